@@ -1,0 +1,68 @@
+"""Exceptions raised by sdrectl.
+
+Every error a user can provoke with a bad argument subclasses the matching
+python-control exception, so ``except ct.ControlArgument`` and
+``except ct.ControlDimension`` keep working.  Numerical failures (a Riccati
+solve that does not converge, a robot driven into a singular configuration)
+subclass :class:`ArithmeticError`.  All of them also subclass
+:class:`SDREError`, so ``except sdrectl.SDREError`` catches everything this
+package raises on purpose.
+"""
+
+import control as ct
+
+__all__ = [
+    "SDREError",
+    "SDREArgumentError",
+    "SDREDimensionError",
+    "RiccatiError",
+    "SDCDomainError",
+    "AssemblyError",
+    "SingularConfigurationError",
+]
+
+
+class SDREError(Exception):
+    """Base class of every error raised on purpose by sdrectl."""
+
+
+class SDREArgumentError(SDREError, ct.ControlArgument):
+    """An argument has the right shape but an unacceptable value or type."""
+
+
+class SDREDimensionError(SDREError, ct.ControlDimension):
+    """An argument, or a value returned by a user callable, has the wrong shape."""
+
+
+class RiccatiError(SDREError, ArithmeticError):
+    """A Riccati equation could not be solved to the requested accuracy.
+
+    Attributes
+    ----------
+    cause : str
+        Short machine-readable reason, for example ``'residual'``,
+        ``'not_stabilizing'``, ``'solver_failed'`` or ``'not_stabilizable'``.
+    details : dict
+        Figures that support the diagnosis (residual, eigenvalues, ...).
+    """
+
+    def __init__(self, message, cause="solver_failed", details=None):
+        super().__init__(message)
+        self.cause = cause
+        self.details = {} if details is None else dict(details)
+
+
+class SDCDomainError(SDREError, ArithmeticError):
+    """The state-dependent coefficients cannot be evaluated at this state.
+
+    Raised, for example, when an SDC factorisation divides by a joint angle
+    that is (numerically) zero.
+    """
+
+
+class AssemblyError(SDREError, ValueError):
+    """A closed-chain configuration does not satisfy its loop-closure equations."""
+
+
+class SingularConfigurationError(SDREError, ArithmeticError):
+    """A mechanism is at (or too close to) a drive or kinematic singularity."""

@@ -1,0 +1,182 @@
+"""Tests of sdrectl.system: SDRESystem as a python-control system."""
+
+import numpy as np
+import pytest
+import control as ct
+
+import sdrectl
+from sdrectl import SDRESystem, sdresys
+
+
+def pendulum(**kwargs):
+    """theta'' = -(g/l) sin(theta) - c omega + u, SDC via sinc."""
+    def A(x, p):
+        return [[0.0, 1.0], [-p["g"] / p["l"] * np.sinc(x[0] / np.pi), -p["c"]]]
+
+    def f(x, p):
+        return [x[1], -p["g"] / p["l"] * np.sin(x[0]) - p["c"] * x[1]]
+
+    return sdresys(A, lambda x, p: [[0.0], [1.0]], f=f,
+                   params={"g": 9.81, "l": 1.0, "c": 0.1},
+                   states=["theta", "omega"], inputs=["tau"],
+                   name="pendulum", **kwargs)
+
+
+class Pendulum(SDRESystem):
+    """The same pendulum, written as a subclass overriding methods."""
+
+    def __init__(self):
+        super().__init__(params={"g": 9.81, "l": 1.0, "c": 0.1},
+                         states=["theta", "omega"], inputs=["tau"],
+                         name="pendulum_cls")
+
+    def sdc_A(self, x, p):
+        return np.array([[0.0, 1.0],
+                         [-p["g"] / p["l"] * np.sinc(x[0] / np.pi), -p["c"]]])
+
+    def sdc_B(self, x, p):
+        return np.array([[0.0], [1.0]])
+
+    def sdc_f(self, x, p):
+        return np.array([x[1], -p["g"] / p["l"] * np.sin(x[0]) - p["c"] * x[1]])
+
+
+@pytest.mark.parametrize("make", [pendulum, Pendulum])
+def test_update_is_sdc_product_and_matches_drift(make):
+    sys = make()
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        x, u = rng.normal(size=2), rng.normal(size=1)
+        A, B, C = sys.sdc(x)
+        np.testing.assert_array_equal(sys.dynamics(0, x, u), A @ x + B @ u)
+        np.testing.assert_array_equal(sys.output(0, x, u), x)
+        assert sys.check_sdc(x) < 1e-14
+
+
+def test_sdc_returns_named_triple_and_merges_params():
+    sys = pendulum()
+    sdc = sys.sdc([0.0, 0.0], params={"l": 2.0})
+    assert isinstance(sdc, sdrectl.SDC)
+    assert sdc.A[1, 0] == pytest.approx(-9.81 / 2.0)
+    assert sys.sdc([0.0, 0.0]).A[1, 0] == pytest.approx(-9.81)
+
+
+def test_output_map_C():
+    sys = sdresys(lambda x, p: [[0, 1], [-1, 0]], lambda x, p: [[0], [1]],
+                  C=lambda x, p: [[1.0 + x[1] ** 2, 0.0]],
+                  states=2, inputs=1, outputs=["y"])
+    assert sys.output(0, [2.0, 3.0], [0]) == pytest.approx([20.0])
+    assert sys.output_labels == ["y"]
+
+
+def test_check_sdc_detects_a_wrong_factorisation():
+    sys = sdresys(lambda x, p: [[2 * x[0]]], lambda x, p: [[1.0]],
+                  f=lambda x, p: [x[0] ** 2], states=1, inputs=1)
+    assert sys.check_sdc([3.0]) == pytest.approx(9.0)
+
+
+def test_works_with_python_control_functions():
+    sys = pendulum()
+    lin = ct.linearize(sys, [0, 0], [0])
+    np.testing.assert_allclose(lin.A, [[0, 1], [-9.81, -0.1]], atol=1e-6)
+    eq = ct.find_eqpt(sys, [0.2, 0.0], [0.0])
+    np.testing.assert_allclose(eq.states, [0, 0], atol=1e-8)
+    t = np.linspace(0, 2, 201)
+    resp = ct.input_output_response(sys, t, 0, [0.5, 0.0],
+                                    solve_ivp_kwargs=dict(rtol=1e-10,
+                                                          atol=1e-12))
+    ref = ct.input_output_response(
+        ct.nlsys(lambda t, x, u, p: sys.sdc_f(x, sys.params), None,
+                 states=2, inputs=1), t, 0, [0.5, 0.0],
+        solve_ivp_kwargs=dict(rtol=1e-10, atol=1e-12))
+    np.testing.assert_allclose(resp.states, ref.states, atol=1e-8)
+
+
+def test_interconnect_with_linear_blocks():
+    sys = pendulum()
+    k = ct.ss([], [], [], [[-4.0, -2.0]], inputs=["theta", "omega"],
+              outputs=["tau"], name="pd")
+    loop = ct.interconnect([sys, k], outputs=["theta"])
+    resp = ct.input_output_response(loop, np.linspace(0, 10, 101),
+                                    initial_state=[1.0, 0.0])
+    assert abs(np.ravel(resp.outputs)[-1]) < 1e-3
+
+
+def test_discrete_time_system():
+    sys = sdresys(lambda x, p: [[0.5 * np.cos(x[0])]], lambda x, p: [[1.0]],
+                  states=1, inputs=1, dt=0.1)
+    assert ct.isdtime(sys, strict=True)
+    resp = ct.input_output_response(sys, np.arange(0, 1.0, 0.1), 0, [1.0])
+    x = 1.0
+    for _ in range(9):
+        x = 0.5 * np.cos(x) * x
+    assert resp.states[0, -1] == pytest.approx(x, rel=1e-14)
+    assert "x[k+1] = A(x) x + B(x) u" in str(sys)
+
+
+def test_str_describes_sdc_form_and_params():
+    text = str(pendulum())
+    assert "SDRESystem" in text and "dx/dt = A(x) x + B(x) u" in text
+    assert "'g'" in text
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(A=lambda x, p: [[1.0]], B=lambda x, p: [[1.0]], inputs=1),
+     sdrectl.SDREArgumentError, "needs `states`"),
+    (dict(A=lambda x, p: [[1.0]], B=lambda x, p: [[1.0]], states=1),
+     sdrectl.SDREArgumentError, "needs `inputs`"),
+    (dict(B=lambda x, p: [[1.0]], states=1, inputs=1),
+     sdrectl.SDREArgumentError, r"needs the SDC matrix A\(x\)"),
+    (dict(A=lambda x, p: [[1.0]], states=1, inputs=1),
+     sdrectl.SDREArgumentError, r"needs the SDC matrix B\(x\)"),
+    (dict(A=[[1.0]], B=lambda x, p: [[1.0]], states=1, inputs=1),
+     sdrectl.SDREArgumentError, "`A` must be a callable"),
+    (dict(A=lambda x, p: [[1.0]], B=lambda x, p: [[1.0]],
+          C=lambda x, p: [[1.0]], states=1, inputs=1),
+     sdrectl.SDREArgumentError, "needs `outputs`"),
+    (dict(A=lambda x, p: [[1.0]], B=lambda x, p: [[1.0]], states=1,
+          inputs=1, outputs=2),
+     sdrectl.SDREDimensionError, "outputs are the 1 states"),
+])
+def test_bad_construction(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        SDRESystem(**kwargs)
+
+
+def test_bad_construction_errors_are_python_control_errors():
+    with pytest.raises(ct.ControlArgument):
+        SDRESystem(A=lambda x, p: [[1.0]], B=lambda x, p: [[1.0]], inputs=1)
+
+
+@pytest.mark.parametrize("A, B, match", [
+    (lambda x, p: np.eye(3), lambda x, p: [[0], [1]],
+     r"A\(x\) must return an array of shape \(2, 2\); received shape \(3, 3\)"),
+    (lambda x, p: np.eye(2), lambda x, p: [[0, 1], [1, 0]],
+     r"B\(x\) must return an array of shape \(2, 1\); received shape \(2, 2\)"),
+])
+def test_callable_returning_wrong_shape(A, B, match):
+    sys = sdresys(A, B, states=2, inputs=1)
+    with pytest.raises(sdrectl.SDREDimensionError, match=match):
+        sys.sdc([0.0, 0.0])
+    with pytest.raises(ct.ControlDimension, match=match):
+        sys.dynamics(0, [0.0, 0.0], [0.0])
+
+
+@pytest.mark.parametrize("x, error, match", [
+    ([np.nan, 0.0], sdrectl.SDREArgumentError, r"entries \[0\] are \[nan\]"),
+    ([0.0, np.inf], sdrectl.SDREArgumentError, r"entries \[1\] are \[inf\]"),
+    ([0.0, 0.0, 0.0], sdrectl.SDREDimensionError, "must have 2 entries; received 3"),
+])
+def test_bad_state(x, error, match):
+    sys = pendulum()
+    with pytest.raises(error, match=match):
+        sys.sdc(x)
+    with pytest.raises(error, match=match):
+        sys.dynamics(0, x, [0.0])
+
+
+def test_check_sdc_without_drift_is_a_clear_error():
+    sys = sdresys(lambda x, p: [[1.0]], lambda x, p: [[1.0]], states=1,
+                  inputs=1, name="nodrift")
+    with pytest.raises(sdrectl.SDREArgumentError, match="needs the true drift"):
+        sys.check_sdc([1.0])
