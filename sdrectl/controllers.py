@@ -23,10 +23,11 @@ the inputs that come from other blocks.  The controllers therefore
   same ``(t, x, z)`` return the identical array without solving again;
 * answer the regulator at exactly ``x = 0`` with ``u = 0`` (Eq. (44)) without a
   solve;
-* return NaN, without logging, when the first pass puts an all-zero state
+* return zeros, without logging, when the first pass puts an all-zero state
   into a model whose SDC is not defined there (a robot at all joint angles
-  zero).  Those values are discarded by the next pass; a genuine evaluation
-  at such a state by the user still raises.
+  zero).  The next pass discards them.  (Not NaN: interconnect multiplies
+  the outputs by its connection matrix, and ``0 * nan`` would poison every
+  signal.)  :meth:`SDREController.control` at such a state still raises.
 """
 
 import logging
@@ -82,6 +83,10 @@ class SDREController(ct.NonlinearIOSystem):
         Number of Riccati equations solved since the last :meth:`reset`.
     nevals : int
         Number of output evaluations (cache hits included).
+    nskipped : int
+        Evaluations answered with zeros because interconnect's first
+        fixed-point pass fed an all-zero state into a model whose SDC is not
+        defined there (see the module notes).
     """
 
     def __init__(self, model, Q, R, *, H=None, tracking=False, dt=0,
@@ -191,6 +196,7 @@ class SDREController(ct.NonlinearIOSystem):
         self._outputs = OrderedDict()
         self._params_in_cache = None
         self._last_good = None
+        self._undefined_at_zero = False
         self.nsolves = 0
         self.nevals = 0
         self.nskipped = 0
@@ -328,6 +334,7 @@ class SDREController(ct.NonlinearIOSystem):
         if not _same_params(params, self._params_in_cache):
             self._solutions.clear()
             self._outputs.clear()
+            self._undefined_at_zero = False
         self._params_in_cache = params
         key = inputs.tobytes()
         u = self._outputs.get(key)
@@ -349,11 +356,15 @@ class SDREController(ct.NonlinearIOSystem):
         if not x.any():
             if not self.tracking:
                 return np.zeros(self._m)          # Eq. (44) at x = 0
+            if self._undefined_at_zero:
+                self.nskipped += 1
+                return np.zeros(self._m)
             try:
                 sol = self._solution_at(t, x, params)
             except _UNDEFINED_AT_ZERO:
-                self.nskipped += 1                # interconnect's first pass
-                return np.full(self._m, np.nan)
+                self._undefined_at_zero = True    # interconnect's first pass
+                self.nskipped += 1
+                return np.zeros(self._m)
         else:
             sol = self._solution_at(t, x, params)
         u = -sol.K @ x
@@ -409,6 +420,9 @@ class SDREController(ct.NonlinearIOSystem):
                 f"{self.name}: a regulator takes no reference z")
         inputs = x if z is None else np.concatenate([x, z])
         self._update_params(params)
+        if self.tracking and not x.any() and np.all(np.isfinite(x)):
+            # Not interconnect's first pass: an undefined SDC must raise.
+            self._solution_at(t, x, self._current_params)
         return self._control(t, None, inputs, self._current_params).copy()
 
     def __str__(self):

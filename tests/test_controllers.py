@@ -392,3 +392,24 @@ def test_str_mentions_kind_and_policy():
     text = str(sdre_tracker(double_integrator_with_gain(), [[1.0]], [[1.0]],
                             H=[[1.0, 0.0]], on_failure="hold"))
     assert "SDRE tracker" in text and "'hold'" in text
+
+
+def test_first_interconnect_pass_at_undefined_zero_state_is_skipped():
+    """A model undefined at x = 0 (like the robot at zero joint angles)."""
+    def A(x, p):
+        if abs(x[0]) < 1e-9:
+            raise sdrectl.SDCDomainError("SDC divides by x[0] = 0")
+        return [[-np.sin(x[0]) / x[0]]]
+
+    plant = sdresys(A, lambda x, p: [[1.0]], states=["x"], inputs=["u"])
+    ctrl = sdre_tracker(plant, [[10.0]], [[1.0]], dt=0.1)
+    dplant = sdrectl.discretize(plant, 0.1)
+    loop = ct.interconnect([dplant, ctrl], inputs=["z[0]"], outputs=["x", "u"])
+    t = np.arange(0, 3, 0.1)
+    resp = ct.input_output_response(loop, t, 2.0 * np.ones_like(t),
+                                    initial_state=[1.0])
+    assert np.all(np.isfinite(resp.outputs))
+    assert ctrl.nskipped > 0 and ctrl.nsolves == len(t)
+    assert np.all(ctrl.log.x[:, 0] != 0.0)      # no record of the zero pass
+    with pytest.raises(sdrectl.SDCDomainError, match="divides by"):
+        ctrl.control([0.0], [1.0])
