@@ -135,9 +135,11 @@ class SDRESystem(ct.NonlinearIOSystem):
         self._A_fun, self._B_fun, self._C_fun, self._f_fun = A, B, C, f
         n = _count(states, "states")
         m = _count(inputs, "inputs")
+        if isinstance(states, (int, np.integer)):
+            states = [f"x[{i}]" for i in range(n)]
         if C is None and not self._overrides("sdc_C"):
             if outputs is None:
-                outputs = states if not isinstance(states, int) else n
+                outputs = list(states)    # same names: connect by name
             elif _count(outputs, "outputs") != n:
                 raise SDREDimensionError(
                     f"without C(x) the outputs are the {n} states; "

@@ -180,3 +180,10 @@ def test_check_sdc_without_drift_is_a_clear_error():
                   inputs=1, name="nodrift")
     with pytest.raises(sdrectl.SDREArgumentError, match="needs the true drift"):
         sys.check_sdc([1.0])
+
+
+def test_unnamed_states_give_outputs_with_the_state_names():
+    sys = sdresys(lambda x, p: -np.eye(3), lambda x, p: np.ones((3, 1)),
+                  states=3, inputs=1)
+    assert sys.state_labels == ["x[0]", "x[1]", "x[2]"]
+    assert sys.output_labels == sys.state_labels
