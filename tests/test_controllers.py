@@ -359,6 +359,7 @@ def test_block_inputs_of_wrong_length():
     (dict(gain=3), r"unknown keyword argument\(s\) \['gain'\]"),
     (dict(on_failure="ignore"), "on_failure must be one of"),
     (dict(cache_size=0), "cache_size must be a positive int"),
+    (dict(method="lapack"), "method must be one of"),
 ])
 def test_bad_keywords(kwargs, match):
     with pytest.raises(sdrectl.SDREArgumentError, match=match):

@@ -1,0 +1,773 @@
+"""Verified algebraic Riccati equation solvers.
+
+:func:`care` and :func:`dare` return the stabilizing solution of the
+continuous- and discrete-time algebraic Riccati equations together with the
+optimal gain, the closed-loop eigenvalues and a relative residual.  Every
+returned solution has been checked: its relative residual is at most ``rtol``
+and the closed loop ``A - B K`` is asymptotically stable.  Anything else
+raises :class:`~sdrectl.exceptions.RiccatiError`.
+
+Equations
+---------
+Continuous time (``care``)::
+
+    A'X + XA - (XB + S) R^{-1} (B'X + S') + Q = 0,     K = R^{-1} (B'X + S')
+
+Discrete time (``dare``)::
+
+    A'XA - X - (A'XB + S) (R + B'XB)^{-1} (B'XA + S') + Q = 0,
+    K = (R + B'XB)^{-1} (B'XA + S')
+
+Relative residual
+-----------------
+The reported ``residual`` is ``||Res(X)||_F / scale`` where ``scale`` is the
+sum of the Frobenius norms of the terms of the equation evaluated at the
+returned ``X``:
+
+* continuous: ``||Q|| + 2 ||A'X|| + ||(XB + S) K||``
+* discrete: ``||Q|| + ||X|| + ||A'XA|| + ||(A'XB + S) K||``
+
+It is therefore invariant under a common scaling of ``Q``, ``R`` and ``S``
+and measures how far the computed terms fail to cancel, relative to their
+size.  If every term is zero (``X = 0``) the absolute residual is reported.
+
+Solver strategy (``method``)
+----------------------------
+``'auto'``
+    If ``X0`` is given, Newton--Kleinman (continuous) / Hewer (discrete)
+    iterations warm-started from ``X0`` are tried first; a warm start that is
+    not stabilizing, or that does not converge, is silently abandoned.  Then
+    SLICOT ``SB02OD`` (generalized Schur method on the extended pencil, which
+    does not invert ``R`` and so copes with an ill-conditioned ``R``) through
+    slycot.  If slycot is missing, raises, or its residual exceeds ``rtol``,
+    SciPy's ``solve_continuous_are`` / ``solve_discrete_are`` is tried.  If
+    the residual is still above ``rtol``, the best stabilizing candidate is
+    refined by Newton iterations.  ``RiccatiSolution.method`` names the path
+    that produced the answer, e.g. ``'slicot'``, ``'scipy+newton'`` or
+    ``'newton'``; ``RiccatiSolution.attempts`` records why earlier solvers
+    were abandoned.
+``'slicot'``, ``'scipy'``
+    Use only that solver (the result is still verified).
+``'newton'``
+    Newton iterations from ``X0`` only (``X0=None`` means the zero matrix,
+    which is stabilizing only if ``A`` itself is stable).  A non-stabilizing
+    ``X0`` raises ``RiccatiError(cause='not_stabilizing')``.
+
+The iterations stop as soon as the residual is at most ``rtol`` (so a warm
+start that already satisfies the tolerance is returned after 0 iterations),
+when the residual has not improved for three consecutive iterations, or after
+:data:`NEWTON_MAX_ITER` iterations.
+
+All routines are deterministic: identical inputs give bit-identical outputs
+(for a fixed BLAS/LAPACK build and thread count).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from .exceptions import RiccatiError, SDREArgumentError, SDREDimensionError
+
+try:
+    import slycot
+except ImportError:  # pragma: no cover - exercised only without slycot
+    slycot = None
+
+__all__ = ["RiccatiSolution", "care", "dare", "validate_weights",
+           "riccati_residual", "HAVE_SLYCOT", "SYMMETRY_RTOL",
+           "NEWTON_MAX_ITER"]
+
+#: True if slycot (SLICOT) could be imported.
+HAVE_SLYCOT = slycot is not None
+
+#: Relative tolerance for symmetry (``||Q - Q'||_F <= SYMMETRY_RTOL ||Q||_F``)
+#: and for semidefiniteness (``min eig(Q) >= -SYMMETRY_RTOL * max |eig(Q)|``).
+SYMMETRY_RTOL = 1e-10
+
+#: Maximum number of Newton--Kleinman / Hewer iterations.
+NEWTON_MAX_ITER = 50
+
+_NEWTON_PATIENCE = 3
+_METHODS = ("auto", "slicot", "scipy", "newton")
+_EPS = np.finfo(float).eps
+
+
+@dataclass(frozen=True, eq=False)
+class RiccatiSolution:
+    """Verified stabilizing solution of an algebraic Riccati equation.
+
+    Attributes
+    ----------
+    X : ndarray, shape (n, n)
+        Stabilizing solution, symmetrised as ``(X + X') / 2``.
+    K : ndarray, shape (m, n)
+        Optimal gain (``u = -K x``), computed from the returned ``X``.
+    residual : float
+        Relative residual of the returned ``X`` (see module documentation).
+    eigenvalues : ndarray, shape (n,)
+        Eigenvalues of ``A - B K``.
+    method : str
+        Solver path that produced ``X``: ``'slicot'``, ``'scipy'``,
+        ``'newton'``, ``'slicot+newton'`` or ``'scipy+newton'``.
+    iterations : int
+        Number of Newton iterations performed (0 if none).
+    attempts : tuple of str
+        One line per solver that was tried and abandoned before ``method``
+        succeeded, with the reason.
+    """
+
+    X: np.ndarray
+    K: np.ndarray
+    residual: float
+    eigenvalues: np.ndarray
+    method: str
+    iterations: int
+    attempts: tuple = field(default=())
+
+
+@dataclass(frozen=True)
+class _Problem:
+    A: np.ndarray
+    B: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    S: np.ndarray
+    discrete: bool
+
+    @property
+    def kind(self):
+        return "discrete" if self.discrete else "continuous"
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    X: np.ndarray
+    K: np.ndarray
+    residual: float
+
+
+class _SolverFailed(Exception):
+    """Internal: a solver raised or produced unusable output."""
+
+
+def _one_line(exc):
+    return " ".join(str(exc).split())
+
+
+# ---------------------------------------------------------------- validation
+
+def _as_real_matrix(value, name):
+    if (type(value) is np.ndarray and value.dtype == np.float64
+            and value.ndim == 2):
+        # Fast path for the common case (called on every SDRE time step).
+        if not np.isfinite(value).all():
+            raise SDREArgumentError(f"{name} contains NaN or inf entries")
+        return value.copy()
+    try:
+        array = np.asarray(value)
+    except Exception as exc:  # e.g. ragged nested lists
+        raise SDREArgumentError(
+            f"{name} must be a real 2-D array, got {type(value).__name__}: {exc}"
+        ) from None
+    if array.dtype == object or not (
+            np.issubdtype(array.dtype, np.number) or array.dtype == bool):
+        raise SDREArgumentError(
+            f"{name} must be a real numeric array, got dtype {array.dtype}")
+    if np.iscomplexobj(array):
+        raise SDREArgumentError(f"{name} must be real, got complex values")
+    if array.ndim == 0:
+        array = array.reshape(1, 1)
+    if array.ndim != 2:
+        raise SDREDimensionError(
+            f"{name} must be a 2-D array, got {array.ndim}-D array with "
+            f"shape {array.shape}")
+    array = np.array(array, dtype=float)
+    if not np.isfinite(array).all():
+        raise SDREArgumentError(f"{name} contains NaN or inf entries")
+    return array
+
+
+def _check_shape(array, expected, name, meaning):
+    if array.shape != expected:
+        raise SDREDimensionError(
+            f"{name} must be {expected[0]}x{expected[1]} ({meaning}), "
+            f"got shape {array.shape}")
+
+
+def _check_symmetric(M, name):
+    asymmetry = np.linalg.norm(M - M.T)
+    size = np.linalg.norm(M)
+    if asymmetry > SYMMETRY_RTOL * size:
+        raise SDREArgumentError(
+            f"{name} must be symmetric: ||{name} - {name}'||_F / ||{name}||_F "
+            f"= {asymmetry / size:.3g} exceeds {SYMMETRY_RTOL:g}")
+    return 0.5 * (M + M.T)
+
+
+def _check_positive_semidefinite(M, name):
+    eigenvalues = np.linalg.eigvalsh(M)
+    scale = np.max(np.abs(eigenvalues)) if eigenvalues.size else 0.0
+    if eigenvalues[0] < -SYMMETRY_RTOL * scale:
+        raise SDREArgumentError(
+            f"{name} must be positive semidefinite: smallest eigenvalue "
+            f"{eigenvalues[0]:.6g} < -{SYMMETRY_RTOL:g} * {scale:.6g}")
+
+
+def _check_positive_definite(M, name):
+    eigenvalues = np.linalg.eigvalsh(M)
+    floor = M.shape[0] * _EPS * eigenvalues[-1]
+    if not eigenvalues[0] > floor:
+        raise SDREArgumentError(
+            f"{name} must be positive definite: smallest eigenvalue "
+            f"{eigenvalues[0]:.6g}, largest {eigenvalues[-1]:.6g} "
+            f"(need smallest > {M.shape[0]}*eps*largest)")
+
+
+def validate_weights(Q, R, n, m, *, names=("Q", "R")):
+    """Check LQ weights and return them as symmetric float arrays.
+
+    Parameters
+    ----------
+    Q : array_like, shape (n, n)
+        State weight; must be symmetric positive semidefinite.
+    R : array_like, shape (m, m)
+        Input weight; must be symmetric positive definite.  A scalar is
+        accepted when ``m == 1``.
+    n, m : int
+        Number of states and inputs.
+    names : tuple of str, optional
+        Names used in error messages.
+
+    Returns
+    -------
+    Q, R : ndarray
+        Float copies, exactly symmetrised.
+
+    Raises
+    ------
+    SDREDimensionError
+        A weight has the wrong shape.
+    SDREArgumentError
+        A weight is not finite, not symmetric, ``Q`` is indefinite or ``R``
+        is not (numerically) positive definite.
+
+    Notes
+    -----
+    Symmetry is tested as ``||Q - Q'||_F <= 1e-10 ||Q||_F``, semidefiniteness
+    as ``min eig(Q) >= -1e-10 max |eig(Q)|`` (see :data:`SYMMETRY_RTOL`).
+    ``R`` is positive definite if ``min eig(R) > m * eps * max eig(R)``,
+    i.e. it is not singular to working precision.
+
+    Examples
+    --------
+    >>> from sdrectl.riccati import validate_weights
+    >>> Q, R = validate_weights([[1, 0], [0, 2]], 0.5, 2, 1)
+    >>> R
+    array([[0.5]])
+    """
+    q_name, r_name = names
+    Q = _as_real_matrix(Q, q_name)
+    R = _as_real_matrix(R, r_name)
+    _check_shape(Q, (n, n), q_name, "n x n state weight")
+    _check_shape(R, (m, m), r_name, "m x m input weight")
+    Q = _check_symmetric(Q, q_name)
+    R = _check_symmetric(R, r_name)
+    _check_positive_semidefinite(Q, q_name)
+    _check_positive_definite(R, r_name)
+    return Q, R
+
+
+def _validate_problem(A, B, Q, R, S, discrete):
+    A = _as_real_matrix(A, "A")
+    if A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        raise SDREDimensionError(
+            f"A must be square n x n with n >= 1, got shape {A.shape}")
+    n = A.shape[0]
+    B = _as_real_matrix(B, "B")
+    if B.shape[0] != n or B.shape[1] == 0:
+        raise SDREDimensionError(
+            f"B must be {n} x m with m >= 1 (rows = number of states of A), "
+            f"got shape {B.shape}")
+    m = B.shape[1]
+    Q, R = validate_weights(Q, R, n, m)
+    if S is None:
+        S = np.zeros((n, m))
+    else:
+        S = _as_real_matrix(S, "S")
+        _check_shape(S, (n, m), "S", "n x m cross weight")
+    return _Problem(A, B, Q, R, S, discrete)
+
+
+def _validate_options(method, rtol, X0, n):
+    if method not in _METHODS:
+        raise SDREArgumentError(
+            f"method must be one of {_METHODS}, got {method!r}")
+    if not (isinstance(rtol, (int, float, np.floating, np.integer))
+            and np.isfinite(rtol) and rtol > 0):
+        raise SDREArgumentError(f"rtol must be a positive finite number, "
+                                f"got {rtol!r}")
+    if X0 is None:
+        return None
+    X0 = _as_real_matrix(X0, "X0")
+    _check_shape(X0, (n, n), "X0", "n x n initial solution")
+    return 0.5 * (X0 + X0.T)
+
+
+# ------------------------------------------------------ residual & stability
+
+def _gain_and_residual(problem, X):
+    """Symmetrise ``X``; return it with its gain and relative residual."""
+    A, B, Q, R, S = problem.A, problem.B, problem.Q, problem.R, problem.S
+    X = 0.5 * (X + X.T)
+    if problem.discrete:
+        BtX = B.T @ X
+        cross = BtX @ A + S.T                       # B'XA + S'
+        K = np.linalg.solve(R + BtX @ B, cross)
+        AtXA = A.T @ X @ A
+        coupling = cross.T @ K
+        res = AtXA - X - coupling + Q
+        scale = (np.linalg.norm(Q) + np.linalg.norm(X)
+                 + np.linalg.norm(AtXA) + np.linalg.norm(coupling))
+    else:
+        cross = B.T @ X + S.T                       # B'X + S'
+        K = np.linalg.solve(R, cross)
+        AtX = A.T @ X
+        coupling = cross.T @ K
+        res = AtX + AtX.T - coupling + Q
+        scale = (np.linalg.norm(Q) + 2.0 * np.linalg.norm(AtX)
+                 + np.linalg.norm(coupling))
+    absolute = np.linalg.norm(res)
+    residual = absolute / scale if scale > 0 else absolute
+    return _Candidate(X, K, float(residual))
+
+
+def riccati_residual(A, B, Q, R, X, *, S=None, discrete=False):
+    """Relative residual of a candidate Riccati solution.
+
+    Parameters
+    ----------
+    A, B, Q, R : array_like
+        Problem data (validated as in :func:`care`).
+    X : array_like, shape (n, n)
+        Candidate solution (symmetrised before evaluation).
+    S : array_like, shape (n, m), optional
+        Cross weight.
+    discrete : bool, optional
+        Evaluate the discrete-time equation instead of the continuous one.
+
+    Returns
+    -------
+    float
+        ``||Res(X)||_F / scale`` as defined in the module documentation.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sdrectl.riccati import riccati_residual
+    >>> X = np.array([[np.sqrt(3), 1], [1, np.sqrt(3)]])
+    >>> riccati_residual([[0, 1], [0, 0]], [[0], [1]], np.eye(2), 1, X) < 1e-15
+    True
+    """
+    problem = _validate_problem(A, B, Q, R, S, discrete)
+    X = _as_real_matrix(X, "X")
+    _check_shape(X, problem.Q.shape, "X", "n x n solution")
+    return _gain_and_residual(problem, X).residual
+
+
+def _closed_loop_eigenvalues(problem, K):
+    return np.linalg.eigvals(problem.A - problem.B @ K)
+
+
+def _stability_figure(eigenvalues, discrete):
+    """Spectral abscissa (continuous) or spectral radius (discrete)."""
+    if discrete:
+        return float(np.max(np.abs(eigenvalues)))
+    return float(np.max(eigenvalues.real))
+
+
+def _is_stable(eigenvalues, discrete):
+    figure = _stability_figure(eigenvalues, discrete)
+    return figure < 1.0 if discrete else figure < 0.0
+
+
+def _stability_text(eigenvalues, discrete):
+    figure = _stability_figure(eigenvalues, discrete)
+    if discrete:
+        return f"max |eig(A - B K)| = {figure:.6g} (need < 1)"
+    return f"max Re eig(A - B K) = {figure:.6g} (need < 0)"
+
+
+# ------------------------------------------------------------ direct solvers
+
+def _solve_slicot(problem):
+    if slycot is None:
+        raise _SolverFailed("slycot is not installed")
+    n, m = problem.B.shape
+    dico = "D" if problem.discrete else "C"
+    L = problem.S if problem.S.any() else None
+    try:
+        X = slycot.sb02od(n, m, problem.A, problem.B, problem.Q, problem.R,
+                          dico, L=L)[0]
+    except Exception as exc:
+        raise _SolverFailed(f"SLICOT sb02od failed: {_one_line(exc)}") \
+            from None
+    return X
+
+
+def _solve_scipy(problem):
+    solve = (scipy.linalg.solve_discrete_are if problem.discrete
+             else scipy.linalg.solve_continuous_are)
+    try:
+        return solve(problem.A, problem.B, problem.Q, problem.R, s=problem.S)
+    except Exception as exc:
+        name = solve.__name__
+        raise _SolverFailed(f"scipy {name} failed: {_one_line(exc)}") \
+            from None
+
+
+_DIRECT_SOLVERS = {"slicot": _solve_slicot, "scipy": _solve_scipy}
+
+
+# ---------------------------------------------------------- Newton iteration
+
+def _solve_lyapunov(Acl, W, discrete):
+    """Solve ``Acl'X + X Acl + W = 0`` or ``Acl'X Acl - X + W = 0``."""
+    if slycot is not None:
+        dico = "D" if discrete else "C"
+        try:
+            _, _, X, scale, *_ = slycot.sb03md57(Acl, C=-W, dico=dico)
+        except Exception as exc:
+            raise _SolverFailed(f"SLICOT sb03md failed: {_one_line(exc)}") \
+                from None
+        return X / scale
+    if discrete:
+        return scipy.linalg.solve_discrete_lyapunov(Acl.T, W)
+    return scipy.linalg.solve_continuous_lyapunov(Acl.T, -W)
+
+
+def _newton_step(problem, candidate):
+    A, B, Q, R, S = problem.A, problem.B, problem.Q, problem.R, problem.S
+    K = candidate.K
+    # Cost of u = -Kx: x'(Q - S K - K'S' + K'R K)x.
+    SK = S @ K
+    W = Q - SK - SK.T + K.T @ R @ K
+    X = _solve_lyapunov(A - B @ K, 0.5 * (W + W.T), problem.discrete)
+    return _gain_and_residual(problem, X)
+
+
+def _newton(problem, start, rtol):
+    """Refine a stabilizing candidate; return (best candidate, iterations)."""
+    best = current = start
+    iterations = stalled = 0
+    while (best.residual > rtol and iterations < NEWTON_MAX_ITER
+           and stalled < _NEWTON_PATIENCE):
+        current = _newton_step(problem, current)
+        iterations += 1
+        if not np.isfinite(current.residual):
+            break
+        if current.residual < best.residual:
+            best, stalled = current, 0
+        else:
+            stalled += 1
+    return best, iterations
+
+
+# ------------------------------------------------------------- orchestration
+
+def _verification_error(problem, candidate, eigenvalues, rtol, solver):
+    """Return a RiccatiError if the candidate fails verification, else None."""
+    details = {"residual": candidate.residual, "rtol": rtol,
+               "eigenvalues": eigenvalues, "solver": solver}
+    if not candidate.residual <= rtol:
+        return RiccatiError(
+            f"{problem.kind}-time Riccati solution from {solver} has relative "
+            f"residual {candidate.residual:.3e} > rtol = {rtol:.3e} "
+            f"(cause: residual)", cause="residual", details=details)
+    if not _is_stable(eigenvalues, problem.discrete):
+        return RiccatiError(
+            f"{problem.kind}-time Riccati solution from {solver} is not "
+            f"stabilizing: {_stability_text(eigenvalues, problem.discrete)} "
+            f"(cause: not_stabilizing)", cause="not_stabilizing",
+            details=details)
+    return None
+
+
+def _solution(problem, candidate, eigenvalues, method, iterations, attempts):
+    return RiccatiSolution(X=candidate.X, K=candidate.K,
+                           residual=candidate.residual,
+                           eigenvalues=eigenvalues, method=method,
+                           iterations=iterations, attempts=tuple(attempts))
+
+
+def _unstabilizable_error(problem, error, earlier):
+    """On the failure path: blame an unstabilizable (A, B) if that is why."""
+    from .diagnostics import stabilizability
+    stabilizable, margin = stabilizability(problem.A, problem.B,
+                                           discrete=problem.discrete)
+    if stabilizable:
+        return None
+    report = "; ".join(list(earlier) + [str(error)])
+    details = dict(error.details)
+    details.update(stabilizability_margin=margin, attempts=tuple(earlier))
+    return RiccatiError(
+        f"{problem.kind}-time Riccati equation has no stabilizing solution: "
+        f"(A, B) is not stabilizable (scaled PBH margin {margin:.3e} on a "
+        f"mode that is not asymptotically stable) (cause: not_stabilizable). "
+        f"Solver report: {report}",
+        cause="not_stabilizable", details=details)
+
+
+def _raise(problem, error, earlier=()):
+    """Raise ``error``, or a better diagnosis, mentioning earlier attempts."""
+    better = _unstabilizable_error(problem, error, earlier)
+    if better is not None:
+        raise better
+    if earlier:
+        error.details["attempts"] = tuple(earlier)
+        raise RiccatiError(f"{error} [earlier attempts: "
+                           f"{'; '.join(earlier)}]",
+                           cause=error.cause, details=error.details)
+    raise error
+
+
+def _start_newton(problem, X0, rtol, solver_name):
+    """Newton from X0: return (solution or None, error)."""
+    start = _gain_and_residual(problem, X0)
+    eigenvalues = _closed_loop_eigenvalues(problem, start.K)
+    if not _is_stable(eigenvalues, problem.discrete):
+        return None, RiccatiError(
+            f"Newton iteration needs a stabilizing initial X0, but "
+            f"{_stability_text(eigenvalues, problem.discrete)} for the gain "
+            f"of X0 (cause: not_stabilizing)", cause="not_stabilizing",
+            details={"eigenvalues": eigenvalues, "solver": solver_name})
+    try:
+        refined, iterations = _newton(problem, start, rtol)
+    except _SolverFailed as exc:
+        return None, RiccatiError(f"newton failed: {exc} "
+                                  f"(cause: solver_failed)",
+                                  cause="solver_failed",
+                                  details={"solver": solver_name})
+    eigenvalues = _closed_loop_eigenvalues(problem, refined.K)
+    error = _verification_error(problem, refined, eigenvalues, rtol,
+                                solver_name)
+    if error is None:
+        return (refined, eigenvalues, iterations), None
+    error.details["iterations"] = iterations
+    return None, error
+
+
+def _run_direct(problem, name, rtol):
+    """Run one direct solver: return (candidate or None, eigenvalues, error)."""
+    try:
+        X = _DIRECT_SOLVERS[name](problem)
+    except _SolverFailed as exc:
+        return None, None, RiccatiError(f"{exc} (cause: solver_failed)",
+                                        cause="solver_failed",
+                                        details={"solver": name})
+    candidate = _gain_and_residual(problem, X)
+    if not np.isfinite(candidate.residual):
+        return None, None, RiccatiError(
+            f"{name} returned a non-finite solution (cause: solver_failed)",
+            cause="solver_failed", details={"solver": name})
+    eigenvalues = _closed_loop_eigenvalues(problem, candidate.K)
+    return candidate, eigenvalues, _verification_error(
+        problem, candidate, eigenvalues, rtol, name)
+
+
+def _solve_forced(problem, method, X0, rtol):
+    if method == "newton":
+        X0 = np.zeros_like(problem.A) if X0 is None else X0
+        result, error = _start_newton(problem, X0, rtol, "newton")
+        if error is not None:
+            _raise(problem, error)
+        candidate, eigenvalues, iterations = result
+        return _solution(problem, candidate, eigenvalues, "newton",
+                         iterations, [])
+    candidate, eigenvalues, error = _run_direct(problem, method, rtol)
+    if error is not None:
+        _raise(problem, error)
+    return _solution(problem, candidate, eigenvalues, method, 0, [])
+
+
+def _solve_auto(problem, X0, rtol):
+    attempts = []
+    error = None
+    if X0 is not None:
+        result, error = _start_newton(problem, X0, rtol, "newton")
+        if result is not None:
+            candidate, eigenvalues, iterations = result
+            return _solution(problem, candidate, eigenvalues, "newton",
+                             iterations, attempts)
+        attempts.append(f"newton from X0: {error}")
+
+    stabilizing = []        # (residual, name, candidate) usable for refining
+    for name in ("slicot", "scipy"):
+        if name == "slicot" and slycot is None:
+            attempts.append("slicot: slycot is not installed, using scipy")
+            continue
+        candidate, eigenvalues, error = _run_direct(problem, name, rtol)
+        if error is None:
+            return _solution(problem, candidate, eigenvalues, name, 0,
+                             attempts)
+        attempts.append(f"{name}: {error}")
+        if candidate is not None and _is_stable(eigenvalues,
+                                                problem.discrete):
+            stabilizing.append((candidate.residual, name, candidate))
+
+    if stabilizing:
+        _, name, start = min(stabilizing, key=lambda item: item[0])
+        result, error = _start_newton(problem, start.X, rtol,
+                                      f"{name}+newton")
+        if result is not None:
+            candidate, eigenvalues, iterations = result
+            return _solution(problem, candidate, eigenvalues,
+                             f"{name}+newton", iterations, attempts)
+        attempts.append(f"{name}+newton: {error}")
+    # The last attempt is the error being raised.
+    _raise(problem, error, attempts[:-1])
+
+
+def _solve(A, B, Q, R, S, method, X0, rtol, discrete):
+    problem = _validate_problem(A, B, Q, R, S, discrete)
+    X0 = _validate_options(method, rtol, X0, problem.A.shape[0])
+    if method == "auto":
+        return _solve_auto(problem, X0, float(rtol))
+    return _solve_forced(problem, method, X0, float(rtol))
+
+
+def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
+    """Stabilizing solution of the continuous-time algebraic Riccati equation.
+
+    Solves ``A'X + XA - (XB + S) R^{-1} (B'X + S') + Q = 0`` for the
+    stabilizing ``X`` and returns it with the LQR gain
+    ``K = R^{-1} (B'X + S')`` (control law ``u = -K x``).
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix.
+    B : array_like, shape (n, m)
+        Input matrix.
+    Q : array_like, shape (n, n)
+        Symmetric positive semidefinite state weight.
+    R : array_like, shape (m, m)
+        Symmetric positive definite input weight (scalar if ``m == 1``).
+    method : {'auto', 'slicot', 'scipy', 'newton'}, optional
+        Solver strategy; see the module documentation.  Default ``'auto'``.
+    X0 : array_like, shape (n, n), optional
+        Initial guess for Newton--Kleinman iterations (e.g. the solution at
+        the previous SDRE time step).  ``A - B R^{-1}(B'X0 + S')`` must be
+        Hurwitz for the warm start to be used.
+    rtol : float, optional
+        Largest accepted relative residual.  Default ``1e-8``.
+    S : array_like, shape (n, m), optional
+        Cross weight of the cost ``x'Qx + 2x'Su + u'Ru``.  Default zero.
+
+    Returns
+    -------
+    RiccatiSolution
+        Verified solution: ``residual <= rtol`` and
+        ``max(eigenvalues.real) < 0``.
+
+    Raises
+    ------
+    SDREDimensionError
+        An argument has the wrong shape.
+    SDREArgumentError
+        An argument has an invalid value (NaN, non-symmetric ``Q``, ...).
+    RiccatiError
+        No verified stabilizing solution was found.  ``cause`` is
+        ``'not_stabilizable'``, ``'residual'``, ``'not_stabilizing'`` or
+        ``'solver_failed'``; ``details`` holds the figures.
+
+    See Also
+    --------
+    dare, control.lqr
+
+    Examples
+    --------
+    Double integrator with ``Q = I``, ``R = 1``:
+
+    >>> import numpy as np
+    >>> from sdrectl.riccati import care
+    >>> A = [[0., 1.], [0., 0.]]
+    >>> B = [[0.], [1.]]
+    >>> sol = care(A, B, np.eye(2), 1.0)
+    >>> np.round(sol.X, 6)
+    array([[1.732051, 1.      ],
+           [1.      , 1.732051]])
+    >>> np.round(sol.K, 6)
+    array([[1.      , 1.732051]])
+    >>> sol.method
+    'slicot'
+    >>> sol.residual < 1e-12
+    True
+
+    Warm start from a nearby solution (as an SDRE controller does):
+
+    >>> sol2 = care(A, B, 1.01 * np.eye(2), 1.0, X0=sol.X)
+    >>> sol2.method, sol2.iterations
+    ('newton', 2)
+    """
+    return _solve(A, B, Q, R, S, method, X0, rtol, discrete=False)
+
+
+def dare(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
+    """Stabilizing solution of the discrete-time algebraic Riccati equation.
+
+    Solves ``A'XA - X - (A'XB + S)(R + B'XB)^{-1}(B'XA + S') + Q = 0`` for
+    the stabilizing ``X`` and returns it with the gain
+    ``K = (R + B'XB)^{-1} (B'XA + S')`` (control law ``u[k] = -K x[k]``).
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix.
+    B : array_like, shape (n, m)
+        Input matrix.
+    Q : array_like, shape (n, n)
+        Symmetric positive semidefinite state weight.
+    R : array_like, shape (m, m)
+        Symmetric positive definite input weight (scalar if ``m == 1``).
+    method : {'auto', 'slicot', 'scipy', 'newton'}, optional
+        Solver strategy; see the module documentation.  ``'newton'`` runs
+        Hewer's iteration (one Stein equation per step).  Default ``'auto'``.
+    X0 : array_like, shape (n, n), optional
+        Initial guess for Hewer's iteration; ``A - B K(X0)`` must be Schur
+        stable for the warm start to be used.
+    rtol : float, optional
+        Largest accepted relative residual.  Default ``1e-8``.
+    S : array_like, shape (n, m), optional
+        Cross weight of the cost ``x'Qx + 2x'Su + u'Ru``.  Default zero.
+
+    Returns
+    -------
+    RiccatiSolution
+        Verified solution: ``residual <= rtol`` and
+        ``max(abs(eigenvalues)) < 1``.
+
+    Raises
+    ------
+    SDREDimensionError, SDREArgumentError, RiccatiError
+        As for :func:`care`.
+
+    See Also
+    --------
+    care, control.dlqr
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sdrectl.riccati import dare
+    >>> A = [[1., 0.1], [0., 1.]]
+    >>> B = [[0.005], [0.1]]
+    >>> sol = dare(A, B, np.eye(2), 1.0)
+    >>> sol.method
+    'slicot'
+    >>> bool(np.max(np.abs(sol.eigenvalues)) < 1)
+    True
+    >>> sol.residual < 1e-12
+    True
+    """
+    return _solve(A, B, Q, R, S, method, X0, rtol, discrete=True)
