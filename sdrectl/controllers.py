@@ -28,6 +28,13 @@ the inputs that come from other blocks.  The controllers therefore
   zero).  The next pass discards them.  (Not NaN: interconnect multiplies
   the outputs by its connection matrix, and ``0 * nan`` would poison every
   signal.)  :meth:`SDREController.control` at such a state still raises.
+
+Static blocks placed *between* the plant's states and the controller (a
+summing junction that adds measurement noise, say) are resolved in the same
+iteration, so the controller is also evaluated on half-propagated inputs
+such as ``0 + noise`` and solves, and logs, at states the plant never
+visited.  Fold such blocks into the simulated plant instead (a system whose
+outputs are ``x + n``); tutorial 02 shows both.
 """
 
 import logging
@@ -37,7 +44,8 @@ from collections import OrderedDict
 import numpy as np
 import control as ct
 
-from .diagnostics import DiagnosticsLog, log_record, pointwise_diagnostics
+from .diagnostics import (DiagnosticsLog, PointwiseDiagnostics, log_record,
+                          pointwise_diagnostics)
 from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
                          SDREArgumentError, SDREDimensionError,
                          SingularConfigurationError)
@@ -50,8 +58,18 @@ __all__ = ["SDREController", "sdre_regulator", "sdre_tracker",
 logger = logging.getLogger("sdrectl")
 
 _POLICIES = ("raise", "hold", "warn")
-_UNDEFINED_AT_ZERO = (SDCDomainError, AssemblyError,
-                      SingularConfigurationError)
+_MODEL_FAILURES = (SDCDomainError, AssemblyError, SingularConfigurationError)
+
+
+def _unavailable_diagnostics(discrete):
+    """Record for a state at which not even ``A(x), B(x)`` could be formed."""
+    nan = float("nan")
+    return PointwiseDiagnostics(
+        controllable=False, pbh_controllable=False, controllable_dim=-1,
+        pbh_controllability_margin=nan, naive_rank=-1, stabilizable=False,
+        stabilizability_margin=nan, detectable=False,
+        detectability_margin=nan, riccati_residual=nan, min_damping=nan,
+        max_cl_real=nan, ok=False, discrete=discrete)
 
 
 class _Solution:
@@ -232,7 +250,12 @@ class SDREController(ct.NonlinearIOSystem):
 
     def _solve(self, t, x, params):
         """Solve the frozen Riccati equation at `x` (Eqs. (45) and (50))."""
-        A, B, _ = self.model._evaluate(x, params, need_C=False)
+        try:
+            A, B, _ = self.model._evaluate(x, params, need_C=False)
+        except _MODEL_FAILURES as exc:
+            if not x.any():
+                raise           # interconnect's first pass: _evaluate_law
+            return self._fail(t, x, type(exc).__name__, str(exc), None, exc)
         Q, R, H, Qx = self._frozen_weights(x, params)
         X0 = None
         if self.warm_start and self._last_good is not None:
@@ -242,31 +265,36 @@ class SDREController(ct.NonlinearIOSystem):
             sol = solver(A, B, Qx, R, method=self.method, X0=X0,
                          rtol=self.rtol)
         except RiccatiError as exc:
-            self._record(t, x, A, B, Qx, R, None, action=self.on_failure,
-                         method="failed", cause=exc.cause)
-            return self._on_solver_failure(t, x, exc)
+            diag = self._diagnose(A, B, Qx, R, None)
+            return self._fail(t, x, exc.cause, str(exc), diag, exc)
         self.nsolves += 1
         Acl = A - B @ sol.K
         solution = _Solution(sol.X, sol.K, Acl,
                              self._reference_gain(A, B, R, sol, Acl, H, Q))
-        diag = self._record(t, x, A, B, Qx, R, sol, action="solved",
-                            method=sol.method, cause="")
+        diag = self._diagnose(A, B, Qx, R, sol) if self.diagnostics else None
         if diag is not None and not diag.ok:
-            return self._on_check_failure(t, x, diag, solution)
+            return self._fail(t, x, "pointwise_check",
+                              "; ".join(diag.failed_checks()), diag, None,
+                              candidate=solution, method=sol.method)
+        if diag is not None:
+            self._append(t, x, diag, "solved", sol.method, "")
         self._last_good = solution
         return solution
 
-    def _record(self, t, x, A, B, Qx, R, sol, **extra):
-        """Append the pointwise diagnostics of one solve to the log."""
-        if not self.diagnostics and sol is not None:
-            return None
+    def _diagnose(self, A, B, Qx, R, sol):
+        """Pointwise diagnostics of one frozen state (sol may be None)."""
         figures = {} if sol is None else dict(
             X=sol.X, cl_eigs=sol.eigenvalues, residual=sol.residual)
-        diag = pointwise_diagnostics(A, B, Qx, R=R, residual_tol=self.rtol,
+        return pointwise_diagnostics(A, B, Qx, R=R, residual_tol=self.rtol,
                                      discrete=self._discrete_model, **figures)
-        self.log.append(t, x, diag, nsolves=self.nsolves, **extra)
+
+    def _append(self, t, x, diag, action, method, cause):
+        """Log one record: the table, and the ``sdrectl`` logger."""
+        if diag is None:
+            diag = _unavailable_diagnostics(self._discrete_model)
+        self.log.append(t, x, diag, nsolves=self.nsolves, action=action,
+                        method=method, cause=cause)
         log_record(logger, t, diag)
-        return diag
 
     def _reference_gain(self, A, B, R, sol, Acl, H, Q):
         """Matrix ``G`` with ``u = -K x + G z`` (Eqs. (51)–(52)).
@@ -290,30 +318,39 @@ class SDREController(ct.NonlinearIOSystem):
         s = -np.linalg.solve(Acl.T, HtQ)
         return np.linalg.solve(R, B.T @ s)
 
-    def _on_solver_failure(self, t, x, exc):
-        message = (f"{self.name}: Riccati solve failed at t={t:.6g} "
-                   f"({exc.cause}): {exc}")
-        logger.warning(message)
-        if self.on_failure == "raise" or self._last_good is None:
-            raise RiccatiError(message, cause=exc.cause,
-                               details=dict(exc.details, t=t,
-                                            x=x.tolist())) from exc
-        if self.on_failure == "warn":
-            warnings.warn(message + "; holding the last good gain",
-                          RuntimeWarning, stacklevel=2)
-        return self._last_good
+    def _fail(self, t, x, cause, reason, diag, exc, candidate=None,
+              method="failed"):
+        """Apply the ``on_failure`` policy and log what it did.
 
-    def _on_check_failure(self, t, x, diag, solution):
-        message = (f"{self.name}: pointwise check failed at t={t:.6g}: "
-                   + "; ".join(diag.failed_checks()))
-        if self.on_failure == "raise":
-            raise RiccatiError(message, cause="pointwise_check",
-                               details=diag.as_dict())
-        if self.on_failure == "hold" and self._last_good is not None:
-            return self._last_good
-        warnings.warn(message, RuntimeWarning, stacklevel=2)
-        self._last_good = solution
-        return solution
+        The ``action`` column of the log reads ``'raised'``, ``'held'``
+        (the last good gain is reused) or ``'warned'`` (the new, failed
+        solution is used after a warning).
+        """
+        if self.on_failure == "raise" or (candidate is None
+                                          and self._last_good is None):
+            action = "raised"
+        elif self._last_good is not None and (self.on_failure == "hold"
+                                              or candidate is None):
+            action = "held"
+        else:
+            action = "warned"
+        message = (f"{self.name}: {cause} at t={t:.6g}: {reason} "
+                   f"-> {action}")
+        self._append(t, x, diag, action, method, cause)
+        logger.warning(message)
+        if action == "raised":
+            if exc is not None and not isinstance(exc, RiccatiError):
+                raise exc                 # keep the model's own error type
+            details = {} if exc is None else dict(exc.details)
+            details.update(t=t, x=x.tolist())
+            raise RiccatiError(message, cause=cause, details=details) \
+                from exc
+        if self.on_failure == "warn":
+            warnings.warn(message, RuntimeWarning, stacklevel=2)
+        if action == "warned":
+            self._last_good = candidate
+            return candidate
+        return self._last_good
 
     def _solution_at(self, t, x, params):
         key = x.tobytes()
@@ -365,7 +402,7 @@ class SDREController(ct.NonlinearIOSystem):
                 return np.zeros(self._m)
             try:
                 sol = self._solution_at(t, x, params)
-            except _UNDEFINED_AT_ZERO:
+            except _MODEL_FAILURES:
                 self._undefined_at_zero = True    # interconnect's first pass
                 self.nskipped += 1
                 return np.zeros(self._m)
@@ -481,9 +518,14 @@ def sdre_regulator(plant, Q, R, **kwargs):
         :func:`sdrectl.discretize`-d) plant; the gain is then held between
         samples, as in the paper's simulations.  Default 0.
     on_failure : {'raise', 'hold', 'warn'}, optional
-        What to do when a Riccati solve fails or a pointwise check fails:
-        raise :class:`RiccatiError`, keep the last good gain (logged), or
-        warn and continue.  Default ``'raise'``.
+        What to do when the model cannot be evaluated at the state
+        (:class:`SingularConfigurationError`, :class:`AssemblyError`,
+        :class:`SDCDomainError`), the Riccati solve fails, or a pointwise
+        check fails: ``'raise'`` the error; ``'hold'`` the last good gain;
+        ``'warn'``, issue a :class:`RuntimeWarning` and use the new solution
+        if there is one, else the last good gain.  Each failure is logged,
+        with the ``action`` column reading ``'raised'``, ``'held'`` or
+        ``'warned'``.  Default ``'raise'``.
     method : str, optional
         Riccati method passed to :func:`sdrectl.care`; default ``'auto'``.
     rtol : float, optional

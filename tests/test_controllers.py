@@ -251,8 +251,11 @@ def test_unstabilizable_pair_raises_with_cause(caplog):
     with caplog.at_level(logging.WARNING, logger="sdrectl"):
         with pytest.raises(sdrectl.RiccatiError, match="t=0"):
             ctrl.control([1.0, 1.0])
-    assert any("Riccati solve failed" in r.message for r in caplog.records)
-    assert len(ctrl.log.failures()) == 1
+    assert any("not_stabilizable at t=0" in r.message
+               for r in caplog.records)
+    failures = ctrl.log.failures()
+    assert len(failures) == 1 and failures[0]["action"] == "raised"
+    assert not failures[0]["stabilizable"]
 
 
 def test_hold_policy_keeps_last_good_gain():
@@ -272,7 +275,7 @@ def test_hold_policy_keeps_last_good_gain():
         states=2, inputs=1), np.eye(2), [[1.0]]), 2)
     np.testing.assert_allclose(u_held, -good @ [1.0, 2.0], rtol=1e-12)
     records = ctrl.log.failures()
-    assert len(records) == 1 and records[0]["action"] == "hold"
+    assert len(records) == 1 and records[0]["action"] == "held"
 
 
 def test_warn_policy_warns_and_continues():
@@ -286,8 +289,9 @@ def test_warn_policy_warns_and_continues():
     ctrl = sdre_regulator(plant, np.eye(2), [[1.0]], on_failure="warn")
     ctrl.control([1.0, 1.0])
     switch["on"] = True
-    with pytest.warns(RuntimeWarning, match="holding the last good gain"):
+    with pytest.warns(RuntimeWarning, match="not_stabilizable.*-> held"):
         ctrl.control([1.0, 3.0])
+    assert ctrl.log.action.tolist() == ["solved", "held"]
 
 
 def test_naive_rank_deficient_but_controllable_is_reported_controllable():
@@ -414,3 +418,57 @@ def test_first_interconnect_pass_at_undefined_zero_state_is_skipped():
     assert np.all(ctrl.log.x[:, 0] != 0.0)      # no record of the zero pass
     with pytest.raises(sdrectl.SDCDomainError, match="divides by"):
         ctrl.control([0.0], [1.0])
+
+
+def singular_model():
+    def A(x, p):
+        if abs(x[0] - 1.0) < 0.1:
+            raise sdrectl.SingularConfigurationError(
+                f"drive singularity near x = {x[0]}")
+        return [[0.0, 1.0], [-1.0, 0.0]]
+    return sdresys(A, lambda x, p: [[0.0], [1.0]], states=2, inputs=1)
+
+
+@pytest.mark.parametrize("policy, action", [("hold", "held"),
+                                            ("warn", "held")])
+def test_model_failure_goes_through_policy(policy, action):
+    ctrl = sdre_regulator(singular_model(), np.eye(2), [[1.0]],
+                          on_failure=policy)
+    u_good = ctrl.control([0.5, 0.0])
+    with pytest.warns(RuntimeWarning) if policy == "warn" else \
+            _no_warning():
+        u_held = ctrl.control([1.0, 0.0], t=2.0)
+    np.testing.assert_allclose(u_held, 2.0 * u_good, rtol=1e-12)
+    rec = ctrl.log.failures()[0]
+    assert rec["action"] == action
+    assert rec["cause"] == "SingularConfigurationError" and rec["t"] == 2.0
+
+
+def test_model_failure_raises_its_own_error_type():
+    ctrl = sdre_regulator(singular_model(), np.eye(2), [[1.0]])
+    with pytest.raises(sdrectl.SingularConfigurationError, match="near x = 1"):
+        ctrl.control([1.0, 0.0])
+    assert ctrl.log.action.tolist() == ["raised"]
+
+
+def test_failed_pointwise_check_is_logged_with_the_action():
+    # B(x) vanishes at x = 1: (A, B) unstabilizable there, A unstable.
+    plant = sdresys(lambda x, p: [[1.0]], lambda x, p: [[x[0] - 1.0]],
+                    states=["x"], inputs=["u"])
+    ctrl = sdre_regulator(plant, [[1.0]], [[1.0]], on_failure="hold")
+    ctrl.control([2.0])
+    ctrl.control([1.0 + 1e-10], t=1.0)
+    assert ctrl.log.action.tolist()[0] == "solved"
+    assert ctrl.log.action.tolist()[-1] == "held"
+    assert not ctrl.log.ok[-1]
+
+
+class _no_warning:
+    def __enter__(self):
+        import warnings
+        self._ctx = warnings.catch_warnings()
+        self._ctx.__enter__()
+        warnings.simplefilter("error")
+
+    def __exit__(self, *exc):
+        return self._ctx.__exit__(*exc)
