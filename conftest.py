@@ -1,15 +1,21 @@
 """Project-wide pytest configuration.
 
-Tutorial notebooks read ``SDRECTL_QUICK`` and shorten their horizons when it
-is ``'1'``; the suite sets it here, before nbmake starts any kernel, so that
-``python -m pytest`` runs every notebook top to bottom in quick mode.  Run a
-notebook in Jupyter to get its full version.
+* Tutorial notebooks read ``SDRECTL_QUICK`` and shorten their horizons when
+  it is ``'1'``; the suite sets it here, before nbmake starts any kernel, so
+  that ``python -m pytest`` runs every notebook top to bottom in quick mode.
+  Run a notebook in Jupyter to get its full version.
+* The SDRE loops solve many small (12 x 12) Riccati equations; threaded
+  OpenBLAS makes those 3-10x slower on a 2-core machine, so the suite (and
+  the notebook kernels it starts) runs BLAS single-threaded.  This must be
+  set before numpy is first imported.
 """
 
 import os
 
-import matplotlib
-
 os.environ.setdefault("SDRECTL_QUICK", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+import matplotlib  # noqa: E402
+
 matplotlib.use("Agg")
