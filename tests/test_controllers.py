@@ -258,14 +258,20 @@ def test_unstabilizable_pair_raises_with_cause(caplog):
     assert not failures[0]["stabilizable"]
 
 
-def test_hold_policy_keeps_last_good_gain():
+def switching_plant():
+    """Stabilizable until ``switch['on']``; then x2 = e^t is unreachable."""
     switch = {"on": False}
 
     def A(x, p):
         return [[-1.0, 0.0], [0.0, 1.0]] if switch["on"] else \
             [[-1.0, 0.0], [1.0, 1.0]]
 
-    plant = sdresys(A, lambda x, p: [[1.0], [0.0]], states=2, inputs=1)
+    return sdresys(A, lambda x, p: [[1.0], [0.0]], states=2, inputs=1), \
+        switch
+
+
+def test_hold_policy_keeps_last_good_gain():
+    plant, switch = switching_plant()
     ctrl = sdre_regulator(plant, np.eye(2), [[1.0]], on_failure="hold")
     u_good = ctrl.control([1.0, 1.0])
     switch["on"] = True
@@ -279,13 +285,7 @@ def test_hold_policy_keeps_last_good_gain():
 
 
 def test_warn_policy_warns_and_continues():
-    switch = {"on": False}
-
-    def A(x, p):
-        return [[-1.0, 0.0], [0.0, 1.0]] if switch["on"] else \
-            [[-1.0, 0.0], [1.0, 1.0]]
-
-    plant = sdresys(A, lambda x, p: [[1.0], [0.0]], states=2, inputs=1)
+    plant, switch = switching_plant()
     ctrl = sdre_regulator(plant, np.eye(2), [[1.0]], on_failure="warn")
     ctrl.control([1.0, 1.0])
     switch["on"] = True
