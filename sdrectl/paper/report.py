@@ -1,0 +1,231 @@
+"""metrics.json and the Markdown table comparing our figures with the paper's.
+
+The paper prints, for each case, the maximum tracking errors after settling,
+the final errors (both signed, ``e = z − y``) and the order of the start-up
+torque (READING-NOTES item 9).  :func:`comparison_rows` puts each of our
+figures beside the printed one with the ratio ``ours / paper`` (a negative
+ratio flags a sign disagreement); :func:`closeness` summarises the ratios as
+the factor by which we are off (``max(|r|, 1/|r|)``).
+"""
+
+import json
+import math
+import os
+
+import numpy as np
+
+from .cases import PAPER_RESULTS, get_case
+from .metrics import COORDINATES
+
+__all__ = ["comparison_rows", "closeness", "verdict", "comparison_table",
+           "write_metrics_json", "write_comparison", "METRICS_FILE",
+           "TABLE_FILE"]
+
+METRICS_FILE = "metrics.json"
+TABLE_FILE = "comparison.md"
+
+_UNITS = {"x": "m", "y": "m", "orientation_deg": "deg"}
+_LABELS = {"x": "x_P", "y": "y_P", "orientation_deg": "θ135"}
+
+
+def _ratio(ours, paper):
+    if paper == 0 or not np.isfinite(ours):
+        return math.nan
+    return float(ours) / float(paper)
+
+
+def comparison_rows(case, metrics):
+    """Rows ``(quantity, unit, ours, paper, ratio)`` for one case.
+
+    Examples
+    --------
+    >>> from sdrectl.paper.report import comparison_rows
+    >>> m = {'max_error_after_settling': {'x': 1e-3, 'y': -1e-3,
+    ...      'orientation_deg': 0.05}, 'final_error': {'x': 0.0, 'y': 0.0,
+    ...      'orientation_deg': 0.0}, 'peak_startup_torque': 35.0}
+    >>> rows = comparison_rows('nominal', m)
+    >>> rows[-1]
+    ('peak start-up torque', 'Nm', 35.0, 70.0, 0.5)
+    """
+    case = get_case(case)
+    paper = PAPER_RESULTS[case.name]
+    rows = []
+    for kind, label in (("max_error_after_settling", "max error after "
+                         "settling"), ("final_error", "final error")):
+        for c in COORDINATES:
+            ours = metrics[kind][c]
+            rows.append((f"{label}, {_LABELS[c]}", _UNITS[c], float(ours),
+                         paper[kind][c], _ratio(ours, paper[kind][c])))
+    ours = metrics["peak_startup_torque"]
+    rows.append(("peak start-up torque", "Nm", float(ours),
+                 paper["peak_startup_torque"],
+                 _ratio(ours, paper["peak_startup_torque"])))
+    return rows
+
+
+def closeness(rows):
+    """Factor-off summary of comparison rows.
+
+    Returns
+    -------
+    dict
+        ``worst_factor`` (largest ``max(|r|, 1/|r|)``), ``median_factor``,
+        ``within_factor_2`` (count), ``sign_disagreements`` (count of
+        negative ratios), ``n``.
+
+    Examples
+    --------
+    >>> from sdrectl.paper.report import closeness
+    >>> closeness([('a', 'm', 1.0, 2.0, 0.5), ('b', 'm', -3.0, 1.0, -3.0)])
+    {'worst_factor': 3.0, 'median_factor': 2.5, 'within_factor_2': 1, 'sign_disagreements': 1, 'n': 2}
+    """
+    ratios = np.array([r[4] for r in rows], dtype=float)
+    ratios = ratios[np.isfinite(ratios)]
+    if ratios.size == 0:
+        return {"worst_factor": math.nan, "median_factor": math.nan,
+                "within_factor_2": 0, "sign_disagreements": 0, "n": 0}
+    mag = np.abs(ratios)
+    factor = np.where(mag > 0, np.maximum(mag, 1.0 / np.where(mag > 0, mag,
+                                                              1.0)), np.inf)
+    return {"worst_factor": float(np.max(factor)),
+            "median_factor": float(np.median(factor)),
+            "within_factor_2": int(np.sum(factor <= 2.0)),
+            "sign_disagreements": int(np.sum(ratios < 0)),
+            "n": int(ratios.size)}
+
+
+def verdict(closeness):
+    """One plain sentence on how close a case gets to the paper.
+
+    Examples
+    --------
+    >>> from sdrectl.paper.report import verdict
+    >>> verdict({'worst_factor': 3.0, 'median_factor': 1.5,
+    ...          'within_factor_2': 5, 'n': 7, 'sign_disagreements': 0})
+    'close: 5 of 7 printed figures within a factor of 2 (median factor 1.5, worst 3)'
+    """
+    w, n = closeness.get("within_factor_2", 0), closeness.get("n", 0)
+    kind = ("reproduced" if w == n and n else
+            "close" if w * 2 > n else "not reproduced")
+    text = (f"{kind}: {w} of {n} printed figures within a factor of 2 "
+            f"(median factor {_fmt(closeness.get('median_factor'))}, worst "
+            f"{_fmt(closeness.get('worst_factor'))})")
+    if closeness.get("sign_disagreements"):
+        text += f"; {closeness['sign_disagreements']} sign disagreement(s)"
+    return text
+
+
+def _fmt(value):
+    if value is None or (isinstance(value, float) and not np.isfinite(value)):
+        return "—"
+    if value == 0:
+        return "0"
+    if abs(value) >= 1e-2 and abs(value) < 1e3:
+        return f"{value:.4g}"
+    return f"{value:.4e}"
+
+
+def comparison_table(case, metrics):
+    """Markdown table of one case: quantity, ours, paper, ratio.
+
+    Examples
+    --------
+    >>> from sdrectl.paper.report import comparison_table
+    >>> m = {'max_error_after_settling': {'x': 1e-3, 'y': -1e-3,
+    ...      'orientation_deg': 0.05}, 'final_error': {'x': 0.0, 'y': 0.0,
+    ...      'orientation_deg': 0.0}, 'peak_startup_torque': 35.0}
+    >>> print(comparison_table('nominal', m).splitlines()[-1])
+    | peak start-up torque | Nm | 35 | 70 | 0.5 |
+    """
+    lines = ["| quantity | unit | ours | paper | ours / paper |",
+             "|---|---|---|---|---|"]
+    for name, unit, ours, paper, ratio in comparison_rows(case, metrics):
+        lines.append(f"| {name} | {unit} | {_fmt(ours)} | {_fmt(paper)} | "
+                     f"{_fmt(ratio)} |")
+    return "\n".join(lines)
+
+
+def _json_ready(value):
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, np.ndarray):
+        return _json_ready(value.tolist())
+    return value
+
+
+def write_metrics_json(document, out_dir):
+    """Write `document` (a dict) as ``metrics.json``; return the path.
+
+    Non-finite numbers become ``null`` so the file is strict JSON.
+    """
+    path = os.path.join(out_dir, METRICS_FILE)
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(_json_ready(document), fh, indent=2, allow_nan=False)
+        fh.write("\n")
+    return path
+
+
+def _settings_lines(document):
+    s = document.get("settings", {})
+    reading = document.get("reading", {})
+    lines = [
+        f"- reading: **{reading.get('name', '?')}** — "
+        f"{reading.get('description', '')} (initial state: "
+        f"{reading.get('initial', '?')}, rate reference: "
+        f"{reading.get('rate_reference', '?')})",
+        f"- integration: {s.get('method', '?')}, dt = {s.get('dt', '?')} s, "
+        f"{s.get('substeps', '?')} RK4 substep(s) per sample; horizon "
+        f"{s.get('t_final', '?')} s",
+    ]
+    return lines
+
+
+def write_comparison(document, out_dir):
+    """Write ``comparison.md`` (tables for every case in `document`)."""
+    lines = ["# Reproduction of the paper's Section 4: our figures beside "
+             "the printed ones", ""]
+    lines += _settings_lines(document)
+    lines.append("- errors are e = z − y (Eq. 47), signed value at the "
+                 "largest magnitude; 'after settling' = t ≥ t_s (see "
+                 "`settling` in metrics.json)")
+    lines.append("")
+    for name, entry in document.get("cases", {}).items():
+        m = entry["metrics"]
+        st = m["stabilizability"]
+        lines.append(f"## {entry['case']['title']}")
+        lines.append("")
+        lines.append(comparison_table(name, m))
+        lines.append("")
+        c = entry.get("closeness", {})
+        lines.append(f"**Verdict: {entry.get('verdict', verdict(c))}.**")
+        lines.append("")
+        lines.append(
+            f"Settling time t_s = {m['settling']['t_settle']:.2f} s; "
+            f"closeness: worst factor {_fmt(c.get('worst_factor'))}, median "
+            f"factor {_fmt(c.get('median_factor'))}, "
+            f"{c.get('within_factor_2', 0)}/{c.get('n', 0)} within a factor "
+            f"of 2, {c.get('sign_disagreements', 0)} sign disagreement(s).")
+        defl = ", ".join(f"{v:.4f}" for v in m["max_deflection_deg"].values())
+        lines.append(f"Max deflections (joints 1–3): {defl} deg.  Stabilizable "
+                     f"at every step: **{st.get('held_at_every_step')}** "
+                     f"({st.get('steps_checked')} checks, "
+                     f"{st.get('riccati_solves')} Riccati solves, min margin "
+                     f"{_fmt(st.get('min_stabilizability_margin'))} at t = "
+                     f"{_fmt(st.get('min_stabilizability_margin_t'))} s; "
+                     f"naive Krylov rank {st.get('naive_rank_min')}–"
+                     f"{st.get('naive_rank_max')} vs controllable dimension "
+                     f"{st.get('controllable_dim_min')}).")
+        lines.append("")
+    path = os.path.join(out_dir, TABLE_FILE)
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write("\n".join(lines))
+    return path

@@ -1,0 +1,22 @@
+"""Plant models: elastic-joint parallel robots in SDC form.
+
+* :class:`ElasticJointPKM` -- generic elastic-joint parallel robot of the
+  paper's Section 2, built from any :class:`OpenTreeModel`;
+* :func:`elastic_2rrr` -- the 2-RRR manipulator of Section 4
+  (:class:`Elastic2RRR`), with the paper's parameters :data:`RRR2_DEFAULTS`;
+* :mod:`sdrectl.plants.dae` -- an independent Lagrange-multiplier model used
+  to validate the SDC plant.
+"""
+
+from .pkm import ElasticJointPKM, OpenTreeModel
+from .dae import LagrangeDAE, PlanarBody, PlanarOpenTree, PlanarPoint
+from .rrr2 import (PAPER_INITIAL_QP, PAPER_PRINTED_POSE, RRR2_DEFAULTS,
+                   RRR2_UNITS, Elastic2RRR, RRR2Model, default_params,
+                   elastic_2rrr, initial_pose_readings, rrr2_dae,
+                   scaled_params)
+
+__all__ = ["ElasticJointPKM", "OpenTreeModel", "LagrangeDAE", "PlanarBody",
+           "PlanarOpenTree", "PlanarPoint", "Elastic2RRR", "RRR2Model",
+           "elastic_2rrr", "rrr2_dae", "RRR2_DEFAULTS", "RRR2_UNITS",
+           "default_params", "scaled_params", "PAPER_INITIAL_QP",
+           "PAPER_PRINTED_POSE", "initial_pose_readings"]
