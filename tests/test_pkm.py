@@ -177,7 +177,7 @@ def test_not_assembled_start_rejected():
     q_bad = np.r_[PAPER_INITIAL_QP, math.radians(50.0), math.radians(-29.0)]
     with pytest.raises(sdrectl.AssemblyError,
                        match=r"not assembled: closure residual max\|psi\| = "
-                             r"1\.\d+e-02 exceeds assembly_tol"):
+                             r"9\.394e-03 exceeds assembly_tol = 1\.0e-09"):
         ElasticJointPKM(model, q_bad)
 
 

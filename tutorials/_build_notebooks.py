@@ -633,7 +633,9 @@ The paper's elastic-joint 2-RRR at its initial configuration
 (notebook 03 builds and draws it):
 """),
     code(r'''
-robot = elastic_2rrr()
+# cond_max lifted far above its default so that section 4 can walk right up
+# to the drive singularity; the end of section 4 shows the guard at work.
+robot = elastic_2rrr(cond_max=1e12)
 x0 = robot.initial_state()
 A, B, _ = robot.sdc(x0)
 krylov = ct.ctrb(A, B)                                  # [B, AB, ..., A^11 B]
@@ -851,7 +853,7 @@ for policy, ctrl in trackers.items():
 ### Beyond `cond_max`: the model refuses
 
 The plant's SDC refuses states where $\mathrm{cond}(J_s)$ exceeds `cond_max`
-(default $10^8$) with a `SingularConfigurationError`.  Lower `cond_max` on the
+(default $10^4$) with a `SingularConfigurationError`.  Lower `cond_max` on the
 controller's model to stop earlier.  The same policies apply: `'raise'`
 re-raises the model's own error, `'hold'` keeps the last good gain.
 """),

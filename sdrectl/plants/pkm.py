@@ -91,6 +91,17 @@ class OpenTreeModel:
         """Closure residual ``psi (m-n,)`` and Jacobian ``J (m-n, m)``."""
         raise NotImplementedError
 
+    def closure_flat(self, q, c):
+        """Closure as one flat list ``[psi..., J row-major...]``.
+
+        `q` may be a list of floats.  Override for speed (used by the Newton
+        solver when there are two dependent joints); the default calls
+        :meth:`closure`.
+        """
+        psi, J = self.closure(np.asarray(q, dtype=float), c)
+        return list(np.asarray(psi, float).ravel()) + \
+            list(np.asarray(J, float).ravel())
+
     def dynamics_terms(self, q, qd, c):
         """``(M (m, m), C (m, m), Gsplit (m, n), Jdot (m-n, m))``.
 
@@ -188,10 +199,10 @@ class ElasticJointPKM(SDRESystem):
         Largest 1-norm condition number of ``J_s`` accepted (default
         ``1e4``); above it :class:`~sdrectl.SingularConfigurationError`
         (drive singularity).  Close to a drive singularity the constraint
-        forces, hence the accelerations, grow without bound and an
-        integrator stalls (an unheld 2-RRR falling from the paper's start
-        reaches cond ~ 1e6 only after ~1e6 tiny steps), so the default is
-        strict; the paper's trajectory has cond(J_s) < 3.
+        forces, hence the accelerations, grow without bound and an adaptive
+        integrator stalls (the unheld 2-RRR falling from the paper's start
+        took ~1e6 right-hand-side calls to creep from cond 5e4 to 1.4e6), so
+        the default is strict; along the paper's trajectory cond(J_s) < 3.
     assembly_tol : float
         Largest closure residual ``max |psi|`` accepted [m] (default
         ``1e-9``).
@@ -203,19 +214,39 @@ class ElasticJointPKM(SDRESystem):
     Notes
     -----
     The dependent joints ``q_s`` are solved from ``psi(q_p, q_s) = 0`` by
-    Newton's method, warm-started from the last solution and iterated to
-    full precision (until the step is below ``1e-11`` rad, then one more
-    step), so the result does not depend on the warm start beyond rounding.
-    A solution whose ``sign(det J_s)`` differs from that of `q0` (a branch
-    jump) is re-solved from `q0`'s ``q_s``; if that fails too,
-    :class:`~sdrectl.AssemblyError` is raised.
+    Newton's method, warm-started from the last solution (plus the
+    first-order predictor ``S dq_p`` of Eq. 15) and iterated to full
+    precision (until the step is below ``1e-11`` rad or the residual is at
+    rounding level, then one more step), so the result does not depend on
+    the warm start beyond rounding.  The last solution is memoised: the same
+    ``q_p`` twice costs no iteration.  A solution whose ``sign(det J_s)``
+    differs from that of `q0` (a branch jump) is re-solved from `q0`'s
+    ``q_s``; if that fails too, :class:`~sdrectl.AssemblyError` is raised.
 
     Parameters passed through python-control (``params=`` of
     :func:`control.input_output_response`, or an interconnection's
     parameters) are merged as usual; keys that are not parameters of this
     plant are ignored there, since an interconnection hands every
     subsystem the parameters of all of them.  Direct calls (``sdc``,
-    ``check_sdc``, ``energy``, ...) reject unknown keys.
+    ``check_sdc``, ``energy``, ...) reject unknown keys.  Constants derived
+    from the parameters are cached and recomputed whenever a value changes.
+
+    Examples
+    --------
+    Any :class:`OpenTreeModel` will do; here the 2-RRR's:
+
+    >>> import numpy as np
+    >>> from sdrectl.plants import ElasticJointPKM, RRR2Model, elastic_2rrr
+    >>> q0 = elastic_2rrr().reference_configuration
+    >>> pkm = ElasticJointPKM(RRR2Model(), q0, name='pkm')
+    >>> pkm.nstates, pkm.input_labels
+    (12, ['tau1', 'tau2', 'tau3'])
+    >>> np.round(np.degrees(pkm.dependent_joints(q0[:3])), 3)
+    array([ 51.437, -29.268])
+    >>> x, u = pkm.static_equilibrium(q0[:3])
+    >>> bool(np.max(np.abs(pkm.dynamics(0, x, u))) < 1e-9)
+    True
+
     """
 
     _NEWTON_TOL = 1e-11
@@ -387,9 +418,13 @@ class ElasticJointPKM(SDRESystem):
         """Newton iterations from `start`; return (q, psi, J) or (None, ...).
 
         Iterates until the step is below ``_NEWTON_TOL`` rad or the residual
-        is at rounding level, then takes one more step, so that the result is converged to rounding and does
-        not depend on `start`.  Steps are limited to 0.5 rad.
+        is at rounding level, then takes one more step, so that the result
+        is converged to rounding and does not depend on `start`.  Steps are
+        limited to 0.5 rad.  ``psi`` and ``J`` are those of the last
+        iterate before the final (rounding-size) step.
         """
+        if self._m - self._n == 2 and not isinstance(self._s, np.ndarray):
+            return self._newton2(qp, start, c)
         q = np.empty(self._m)
         q[self._p] = qp
         q[self._s] = start
@@ -416,6 +451,47 @@ class ElasticJointPKM(SDRESystem):
                 extra = True
         self._fail_q = q
         return None, psi, J
+
+    def _newton2(self, qp, start, c):
+        """:meth:`_newton` for two contiguous dependent joints, in Python
+        floats (numpy calls on 2x2 matrices cost microseconds each)."""
+        m = self._m
+        i0 = self._s.start
+        i1 = i0 + 1
+        ql = [0.0] * m
+        for i, v in zip(range(m)[self._p], qp.tolist()):
+            ql[i] = v
+        ql[i0], ql[i1] = (float(v) for v in start)
+        flat = self.model.closure_flat
+        tol = self._NEWTON_TOL
+        extra = False
+        for _ in range(self.newton_maxiter):
+            f = flat(ql, c)
+            p0, p1 = f[0], f[1]
+            a, b = f[2 + i0], f[2 + i1]
+            cc, d = f[2 + m + i0], f[2 + m + i1]
+            det = a * d - b * cc
+            n1 = max(abs(a) + abs(cc), abs(b) + abs(d))
+            ninf = max(abs(a) + abs(b), abs(cc) + abs(d))
+            if not (det != 0.0 and n1 * ninf < 1e16 * abs(det)):
+                self._fail_q = np.array(ql)
+                return None, np.array(f[:2]), np.array(f[2:]).reshape(2, m)
+            d0 = (d * p0 - b * p1) / det
+            d1 = (a * p1 - cc * p0) / det
+            big = max(abs(d0), abs(d1))
+            if big > 0.5:                       # damp wild steps
+                d0 *= 0.5 / big
+                d1 *= 0.5 / big
+            ql[i0] -= d0
+            ql[i1] -= d1
+            if extra:
+                return (np.array(ql), np.array(f[:2]),
+                        np.array(f[2:]).reshape(2, m))
+            if big < tol or max(abs(p0), abs(p1)) <= \
+                    8e-16 * max(map(abs, f[2:])):
+                extra = True
+        self._fail_q = np.array(ql)
+        return None, np.array(f[:2]), np.array(f[2:]).reshape(2, m)
 
     def _sign_det(self, J):
         return float(np.sign(_inv_det(J[:, self._s])[1]))
@@ -717,4 +793,7 @@ class ElasticJointPKM(SDRESystem):
         x = np.zeros(4 * n)
         x[:n] = qp
         x[2 * n:3 * n] = qp + tau / c.k
-        return x, tau
+        # holding torque from the rounded preload, so that the rotor
+        # equations balance exactly: u = K (phi - q_p)
+        u = c.k * (x[2 * n:3 * n] - qp)
+        return x, u

@@ -42,7 +42,9 @@ Parameters (``RRR2_DEFAULTS``; a plain dict of floats, units in
     g       9.81 m/s^2
 
 The model-error case of the paper ("inertia and elastic parameters 10 %
-smaller") is ``scaled_params(inertia=0.9, stiffness=0.9, damping=0.9)``.
+smaller") is ``scaled_params(inertia=0.9, stiffness=0.9, damping=0.9)``:
+masses, link inertias and rotor inertias (``rotors=False`` to keep those),
+k and d times 0.9; lengths, angles, gear ratios and g unchanged.
 
 Errata and choices
 ------------------
@@ -51,11 +53,16 @@ Every difference from the printed paper, each checked by a test in
 
 1. **M (Eqs. 59-67)** is derived here from the Lagrangian
    (``tools/derive_rrr2.py``, sympy); the printed entries agree with it.
-2. **C (Eqs. 68-75)** is *not* used.  The printed matrix has no rows 1 and 2
-   (the Coriolis/centrifugal torques on θ1 and θ2 are nonzero) and row 3
-   has no θ̇5 terms, so ``C q̇`` printed differs from the true vector.  The
-   Christoffel form derived from M is used instead (``Ṁ - 2C`` is
-   skew-symmetric).
+2. **C (Eqs. 68-75)** is *not* used.  The printed matrix has no rows 1 and
+   2 (the Coriolis/centrifugal torques on θ1 and θ2 are not zero); in row 3
+   the ``a3 c5 m5 sin(θ5+κ)`` θ̇5 terms are missing and the printed C(3,3)
+   and C(3,5) add θ̇1θ̇3 and θ̇1θ̇5 products that the Lagrangian does not
+   have; the printed C(4,4) adds a θ̇2θ̇4 product; C(5,3), C(5,5) add
+   θ̇1θ̇3, θ̇1θ̇5, θ̇3θ̇5 products.  So the printed ``C q̇`` is not the
+   Coriolis vector (it is right only for a single nonzero θ̇1, θ̇2 or θ̇3).
+   The Christoffel form derived from M is used instead (``Ṁ - 2C`` is
+   skew-symmetric); it agrees with an independent Newton-Euler
+   formulation (:mod:`sdrectl.plants.dae`) to rounding.
 3. **G (Eqs. 76-81)** follows the paper's assignment of terms to columns,
    but G(4,2) is derived from the potential:
    ``m4 a4 cos θ24 g / (2 θ2)``; the printed G(4,2) repeats G(2,2).
@@ -68,18 +75,33 @@ Every difference from the printed paper, each checked by a test in
    printed values are the defaults.
 6. **Initial pose**: θ = (135°, 85°, -90°) gives θ4 = 51.437°,
    θ5 = -29.268° as printed, but Eqs. (92)-(94) then give
-   P = (0.24350, 0.88232) m, θ135 = 15.732°, not the printed
-   (0.2501, 0.8729) m, 13.54°.  No simple alternative reading reproduces
-   the printed pose (see :func:`initial_pose_readings`): flipping the sign of
-   γ or κ, measuring γ from RP, or using P = S-side offsets all miss it;
-   the printed θ135 = 13.54° is not even the sum of the printed angles
-   (135 + (-90) + (-29.27) = 15.73).  We use Eqs. (92)-(94) as printed.
+   P = (0.24353, 0.88230) m, θ135 = 15.732°, not the printed
+   (0.2501, 0.8729) m, 13.54°.  The printed θ135 is not even the sum of the
+   printed angles (135 - 90 - 29.27 = 15.73).  No alternative reading of
+   the geometry reproduces it (:func:`initial_pose_readings`: γ -> -γ, P
+   measured from S, orientation taken along RP).  But the printed pose is
+   reproduced to all printed digits by θ1 = 135°, θ3 = -90° and
+   **θ2 = 82.725°** (then θ4 = 56.25°, θ5 = -31.46°): one unknown fits
+   three numbers, so the printed pose was most likely computed for a
+   different θ2 than the printed 85°.  We keep 85° (which reproduces the
+   printed θ4, θ5) and Eqs. (92)-(94) as printed.
 7. **Initial state**: "initially the system is at rest" does not say whether
    the springs are preloaded.  :meth:`Elastic2RRR.initial_state` returns the
    static equilibrium (``phi = q_p + K^{-1} tau_g``, default) or, with
    ``preload='none'``, ``phi = q_p`` (links released from rest).
 8. ``I3zzA`` (stator inertia of motor 3 on link 1) rotates with link 1 and
    enters M(1,1) only; the paper takes it as 0.
+9. **Stability of the start**: held by constant torques, the paper's start
+   is an *unstable* equilibrium (linearisation eigenvalues up to
+   +7.39 1/s), and a drive singularity (R, S, N aligned) lies a few degrees
+   of q_p away from it (e.g. θ = 138.5°, 80.8°, -83.4°).  An open-loop
+   simulation from it topples within a second; the unheld robot (u = 0)
+   reaches the singularity after about 0.21 s.  The plant raises
+   :class:`~sdrectl.SingularConfigurationError` there
+   (``cond(J_s) > cond_max = 1e4``; along the paper's reference trajectory
+   cond(J_s) < 3).
+10. Gravity potential is zero at y = 0 (height of K and L).  Angles are in
+    radians everywhere (γ and κ too); the paper's degrees are converted.
 """
 
 import math
@@ -247,6 +269,9 @@ class RRR2Model(OpenTreeModel):
         a = np.array(_gen.closure(_floats(q), c.p))
         return a[:2], a[2:].reshape(2, 5)
 
+    def closure_flat(self, q, c):
+        return _gen.closure(_floats(q), c.p)
+
     def dynamics_terms(self, q, qd, c):
         a = np.array(_gen.dynamics_terms(_floats(q), _floats(qd), c.p))
         return (a[:25].reshape(5, 5), a[25:50].reshape(5, 5),
@@ -347,7 +372,7 @@ class Elastic2RRR(ElasticJointPKM):
     def task_jacobian(self, q, params=None):
         """Manipulator Jacobian ``J_m (3, 5)`` of Eqs. (95)-(103)."""
         c = self._c(params)
-        t1, t3, t5 = q[0], q[2], q[4]
+        t1, t3, t5 = self._check_q(q)[[0, 2, 4]].tolist()
         t13, t135g = t1 + t3, t1 + t3 + t5 + c.gamma
         s1, s13, sg = math.sin(t1), math.sin(t13), math.sin(t135g)
         c1, c13, cg = math.cos(t1), math.cos(t13), math.cos(t135g)
