@@ -19,6 +19,10 @@ way of filling in what the paper leaves open (READING-NOTES items 4, 5 and
   ``'equilibrium'`` (at rest with the springs preloaded against gravity).
 * ``I5zz``: the platform's centroidal inertia, never given by the paper;
   ``None`` keeps the plant's documented default.
+* ``start``: ``'printed-angles'`` (θ1, θ2, θ3 = 135°, 85°, −90° as printed)
+  or ``'printed-pose'`` (the configuration whose pose is the printed
+  initial pose (0.2501 m, 0.8729 m, 13.54°); the printed angles give
+  (0.2435 m, 0.8823 m, 15.73°) instead, READING-NOTES item 5).
 
 Examples
 --------
@@ -91,6 +95,7 @@ class Reading:
     angle_unit : {'rad', 'deg'}
     rate_reference : {'derivative', 'zero'}
     initial : {'rest', 'equilibrium'}
+    start : {'printed-angles', 'printed-pose'}
     I5zz : float or None
         Platform inertia, kg m²; None: the plant's default.
     q_scale : float
@@ -105,6 +110,7 @@ class Reading:
     angle_unit: str = "rad"
     rate_reference: str = "derivative"
     initial: str = "rest"
+    start: str = "printed-angles"
     I5zz: float = None
     q_scale: float = 1.0
     description: str = ""
@@ -113,7 +119,8 @@ class Reading:
         for attr, allowed in (("space", ("joint", "task")),
                               ("angle_unit", ("rad", "deg")),
                               ("rate_reference", ("derivative", "zero")),
-                              ("initial", ("rest", "equilibrium"))):
+                              ("initial", ("rest", "equilibrium")),
+                              ("start", ("printed-angles", "printed-pose"))):
             if getattr(self, attr) not in allowed:
                 raise SDREArgumentError(
                     f"Reading.{attr} must be one of {allowed}; received "
@@ -201,6 +208,7 @@ see ``docs/reproduction.md``)."""
 STUDY_VARIANTS = (
     {"initial": "equilibrium"},
     {"rate_reference": "zero"},
+    {"start": "printed-pose"},
 )
 STUDY_READINGS = tuple(READINGS)
 

@@ -168,7 +168,12 @@ def write_document(study, path):
     return path
 
 
+_DISCUSSION = os.path.join(os.path.dirname(os.path.dirname(__file__)),
+                           "data", "reproduction_discussion.md")
+
+
 def _discussion(study):
+    """The computed verdict, then the developers' written discussion."""
     rec = _record(study, DEFAULT_READING)
     parts = []
     if rec is not None and not any(e.get("failed")
@@ -180,59 +185,7 @@ def _discussion(study):
             f"{verdict(rec['cases']['model-error']['closeness'])}. "
             "This is not a reproduction of the printed numbers, and no "
             "reading in the study is one.")
-    parts.append(
-        "**Why no reading gets within a factor of 2.** The SDRE tracker of "
-        "Eqs. (50)–(52) has no integral action: at rest it keeps a "
-        "steady-state offset that shrinks roughly in inverse proportion to "
-        "the weight, and during the motion it lags the reference by an "
-        "amount that shrinks much more slowly.  With angles in radians our "
-        "final errors are one to two orders of magnitude larger than the "
-        "printed ones while the start-up torque is about half of the printed "
-        "70–80 Nm.  In degrees (Q × 3283 on the angles) the final errors are "
-        "far smaller than printed, the start-up torque is about twenty times "
-        "too large, and the model-error case leaves the workspace within "
-        "0.1 s under the 0.01 s sample-and-hold (the nominal case survives, "
-        "but not with I5zz = 0: the loop is at the edge of sampled-data "
-        "stability).  The weight scan shows the trade-off continuously: at "
-        "Q × 30 the start-up torque matches the paper (within 4 %), but the "
-        "maximum errors after settling are still 4–14 times the printed ones "
-        "and the final y error is 70–280 times *smaller* than printed; at "
-        "Q × 100 the torque is already 1.6–1.8 times too large and the "
-        "maximum errors are still 3.5–11 times too large.  The pattern of "
-        "the printed errors (the final y error the largest of the three, "
-        "about half of the maximum y error) is not the pattern of any of our "
-        "runs, at any weight.  The task-space readings leave the workspace "
-        "after 0.15–2.9 s (failure list above; in task-rad, nominal, the "
-        "pointwise stabilizability margin falls to 1e-9–1e-11 before the "
-        "exit).  Two discrepancies cannot be removed by any reading: the "
-        "printed initial pose (0.2501 m, 0.8729 m, 13.54°) is not the pose of "
-        "the printed joint angles (0.2435 m, 0.8823 m, 15.73°; READING-NOTES "
-        "5), so the initial misposition differs, and Eq. (51) is printed "
-        "with the wrong sign (READING-NOTES 1), so the code behind the "
-        "printed figures differs from the printed equations in at least one "
-        "place we cannot see.")
-    parts.append(
-        "**What does not matter.** For the radian reading the initial "
-        "spring preload, the rate reference (derivative or zero) and I5zz "
-        "change the score by less than 1 % (table above; for the degree "
-        "reading I5zz decides whether the loop survives at all); the default keeps the documented "
-        "I5zz = m5 a5²/12 rather than the marginally better-scoring I5zz = 0, "
-        "which is physically implausible for a 4 kg platform.")
-    parts.append(
-        "**Numerics.** With the joint-space reading in radians the frozen "
-        "closed loop at the start has its fastest eigenvalue near 140 rad/s "
-        "(|λ| h ≈ 1.4 for h = 0.01 s, inside RK4's stability region) and the "
-        "sample-and-hold loop frozen there has spectral radius 0.998.  Four "
-        "RK4 substeps per sample change every printed figure by at most "
-        "2.1 % (nominal case).  The continuous-time cross-check "
-        "(`sdrectl reproduce --method adaptive`: the control recomputed at "
-        "every evaluation, RK45, rtol 1e-7; 37 813 Riccati solves for the "
-        "nominal 10 s) differs from the sample-and-hold loop by 14 % on the "
-        "maximum x error and by at most 3 % on the other figures; it does "
-        "not change the verdict.  The stabilizability margin "
-        "in the diagnostics figure jumps between ~1e-5 and ~3e-7 because one "
-        "lightly damped open-loop mode (Re λ ≈ −3e-9) moves in and out of the "
-        "set of non-stable modes the test examines; the controllable "
-        "dimension is 12 at every step, while numpy's `matrix_rank` of the "
-        "controllability matrix reports 6 throughout.")
+    if os.path.exists(_DISCUSSION):
+        with open(_DISCUSSION, encoding="utf-8") as fh:
+            parts.append(fh.read().strip())
     return "\n\n".join(parts)

@@ -34,7 +34,7 @@ import control as ct
 from ..controllers import sdre_tracker
 from ..discretize import discretize
 from ..exceptions import SDREArgumentError
-from ..plants import elastic_2rrr, scaled_params
+from ..plants import PAPER_PRINTED_POSE, elastic_2rrr, scaled_params
 from .cases import get_case, get_reading, weights
 from .reference import (MOTION_PERIOD, START_POSE, reference_block,
                         reference_pose, reference_rate)
@@ -186,7 +186,9 @@ def initial_state(plant, reading=None, on_reference=False):
         ``'equilibrium'``: springs preloaded against gravity.
     on_reference : bool, optional
         Start at the inverse kinematics of ``z(0)`` instead of the paper's
-        135°, 85°, −90° (the companion run without initial error).
+        initial configuration (the companion run without initial error).
+        Otherwise ``reading.start`` chooses between the printed angles
+        135°, 85°, −90° and the printed initial pose.
 
     Examples
     --------
@@ -201,6 +203,8 @@ def initial_state(plant, reading=None, on_reference=False):
     qp = None
     if on_reference:
         qp = plant.inverse_kinematics(START_POSE)[:3]
+    elif reading.start == "printed-pose":
+        qp = plant.inverse_kinematics(PAPER_PRINTED_POSE)[:3]
     return plant.initial_state(preload=preload, q_p=qp)
 
 

@@ -232,8 +232,12 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
         "reading_choice": (
             f"the default reading {DEFAULT_READING!r} is the best-scoring "
             "main reading of the interpretation study (`sdrectl study`, "
-            "docs/reproduction.md); how close this run gets to the printed "
-            "figures is each case's 'verdict' and 'closeness'"),
+            "docs/reproduction.md); the one variant that scores better "
+            "(starting from the printed pose instead of the printed angles) "
+            "does so only because its later settling time moves the "
+            "mid-motion error peak out of the 'after settling' window; how "
+            "close this run gets to the printed figures is each case's "
+            "'verdict' and 'closeness'"),
         "cases": {},
         "files": {},
     }
