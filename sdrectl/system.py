@@ -134,7 +134,7 @@ class SDRESystem(ct.NonlinearIOSystem):
                     f"received {type(fun).__name__}")
         self._A_fun, self._B_fun, self._C_fun, self._f_fun = A, B, C, f
         n = _count(states, "states")
-        m = _count(inputs, "inputs")
+        _count(inputs, "inputs")          # raises when inputs are missing
         if isinstance(states, (int, np.integer)):
             states = [f"x[{i}]" for i in range(n)]
         if C is None and not self._overrides("sdc_C"):

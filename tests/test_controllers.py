@@ -273,7 +273,7 @@ def switching_plant():
 def test_hold_policy_keeps_last_good_gain():
     plant, switch = switching_plant()
     ctrl = sdre_regulator(plant, np.eye(2), [[1.0]], on_failure="hold")
-    u_good = ctrl.control([1.0, 1.0])
+    ctrl.control([1.0, 1.0])
     switch["on"] = True
     u_held = ctrl.control([1.0, 2.0], t=1.0)
     good = gain_of(sdre_regulator(sdresys(

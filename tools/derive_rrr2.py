@@ -187,7 +187,6 @@ def generate():
 
 def report():
     d = derive()
-    q, qd, c = d["q"], d["qd"], d["c"]
     for name in ("M", "C", "Gsplit", "J", "Jdot"):
         mat = d[name]
         print(f"== {name}")

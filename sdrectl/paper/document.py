@@ -4,10 +4,9 @@ Every number in the document comes from the study passed in; the prose
 around them states the definitions and what the numbers show.
 """
 
-import math
 import os
 
-from .cases import CASES, DEFAULT_READING, PAPER_RESULTS
+from .cases import CASES, DEFAULT_READING
 from .report import _fmt, comparison_table, verdict
 from .study import study_markdown
 

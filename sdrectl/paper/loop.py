@@ -37,7 +37,7 @@ from ..exceptions import SDREArgumentError
 from ..plants import PAPER_PRINTED_POSE, elastic_2rrr, scaled_params
 from .cases import get_case, get_reading, weights
 from .reference import (MOTION_PERIOD, START_POSE, reference_block,
-                        reference_pose, reference_rate)
+                        reference_pose)
 
 __all__ = ["PAPER_DT", "DEFAULT_T_FINAL", "DEFAULT_SUBSTEPS", "Loop",
            "SimulationResult", "make_plant", "make_model", "tracked_output",
