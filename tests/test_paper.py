@@ -149,6 +149,19 @@ def test_adaptive_loop_is_continuous():
     assert ct.isctime(lp.system, strict=True)
 
 
+def test_adaptive_cross_check_agrees_with_sample_and_hold():
+    """Continuous loop (control at every evaluation) vs RK4 with the torque
+    held over 0.01 s: the same trajectory up to the O(dt) hold effect."""
+    held = loop.simulate("nominal", t_final=0.3)
+    cont = loop.simulate("nominal", t_final=0.3, method="adaptive")
+    np.testing.assert_allclose(cont.t, held.t)
+    motion = np.abs(held.x[:3] - held.x[:3, :1]).max(axis=1)
+    deviation = np.abs(cont.x[:3] - held.x[:3]).max(axis=1)
+    assert np.all(deviation < 0.1 * motion)   # measured: 3-10 % of motion
+    assert np.max(np.abs(cont.u - held.u)) < 0.05 * np.max(np.abs(held.u))
+    assert cont.nsolves > held.nsolves       # solved at every evaluation
+
+
 def test_bad_method_and_horizon():
     with pytest.raises(SDREArgumentError, match="method"):
         loop.build_loop("nominal", method="euler")
