@@ -163,10 +163,17 @@ class SDREController(ct.NonlinearIOSystem):
             raise SDREDimensionError(
                 f"outputs must name the model's {m} inputs; received "
                 f"{len(outputs)} names")
+        # The model's parameters live here, not in the block's ``params``:
+        # ct.interconnect merges every subsystem's params into one dict that
+        # overrides each subsystem's own, so a model sharing parameter names
+        # with the plant would silently become the plant (or the plant the
+        # model) and a deliberate model error would vanish.
+        self._model_params = dict(model.params)
+        if params:
+            self._model_params.update(params)
         super().__init__(
             None, self._control, inputs=inputs,
-            outputs=list(outputs), dt=dt, name=name,
-            params=model.params if params is None else params)
+            outputs=list(outputs), dt=dt, name=name)
         self._n, self._m, self._p = n, m, p
         self.log = DiagnosticsLog()
         self.reset()
@@ -352,7 +359,16 @@ class SDREController(ct.NonlinearIOSystem):
             return candidate
         return self._last_good
 
+    def _sync_cache(self, params):
+        """Drop cached solutions when the parameters in force change."""
+        if not _same_params(params, self._params_in_cache):
+            self._solutions.clear()
+            self._outputs.clear()
+            self._undefined_at_zero = False
+        self._params_in_cache = params
+
     def _solution_at(self, t, x, params):
+        self._sync_cache(params)
         key = x.tobytes()
         sol = self._solutions.get(key)
         if sol is None:
@@ -362,8 +378,22 @@ class SDREController(ct.NonlinearIOSystem):
             self._solutions.move_to_end(key)
         return sol
 
-    def _control(self, t, _state, inputs, params):
-        """Output function ``(t, x, u, params)`` of the block."""
+    def _model_params_with(self, params):
+        """The model's parameters, with a user's explicit overrides."""
+        if not params:
+            return self._model_params
+        return {**self._model_params, **params}
+
+    def _control(self, t, _state, inputs, _params):
+        """Output function ``(t, x, u, params)`` of the block.
+
+        The ``params`` python-control passes are ignored: the model is
+        evaluated with its own parameters (see :func:`sdre_regulator`).
+        """
+        return self._cached_law(t, inputs, self._model_params)
+
+    def _cached_law(self, t, inputs, params):
+        """The control for these exact inputs, from the cache if seen."""
         self.nevals += 1
         inputs = np.asarray(inputs, dtype=float).reshape(-1)
         if inputs.shape != (self.ninputs,):
@@ -372,11 +402,7 @@ class SDREController(ct.NonlinearIOSystem):
                 + (f" and {self.ninputs - self._n} references)"
                    if self.tracking else ")")
                 + f"; received {inputs.size}")
-        if not _same_params(params, self._params_in_cache):
-            self._solutions.clear()
-            self._outputs.clear()
-            self._undefined_at_zero = False
-        self._params_in_cache = params
+        self._sync_cache(params)
         key = inputs.tobytes()
         u = self._outputs.get(key)
         if u is not None:
@@ -460,11 +486,52 @@ class SDREController(ct.NonlinearIOSystem):
             raise SDREArgumentError(
                 f"{self.name}: a regulator takes no reference z")
         inputs = x if z is None else np.concatenate([x, z])
-        self._update_params(params)
+        params = self._model_params_with(params)
         if self.tracking and not x.any() and np.all(np.isfinite(x)):
             # Not interconnect's first pass: an undefined SDC must raise.
-            self._solution_at(t, x, self._current_params)
-        return self._control(t, None, inputs, self._current_params).copy()
+            self._solution_at(t, x, params)
+        return self._cached_law(t, inputs, params).copy()
+
+    def frozen_gains(self, x, t=0.0, params=None):
+        """Gains of the frozen control law ``u = -K x + G z`` at state `x`.
+
+        The SDRE law is linear in ``x`` and ``z`` once ``A(x)``, ``B(x)``
+        are frozen: ``K = R^{-1} B^T P`` (Eq. (44)) and, for a tracker,
+        ``G = -R^{-1} B^T [(A - B K)^T]^{-1} H^T Q`` (Eqs. (51)–(52)).
+        Useful to analyse the loop, e.g. its steady-state offset.  The
+        solve is cached and logged like any other evaluation.
+
+        Parameters
+        ----------
+        x : array_like
+            State at which the model is frozen.
+        t : float, optional
+            Time stamp for the diagnostics log.
+        params : dict, optional
+            Parameters merged over the block's defaults.
+
+        Returns
+        -------
+        K : ndarray, shape (m, n)
+        G : ndarray, shape (m, p), or None for a regulator
+
+        Examples
+        --------
+        >>> import sdrectl
+        >>> plant = sdrectl.sdresys(lambda x, p: [[x[0]]], lambda x, p: [[1.]],
+        ...                         states=['x'], inputs=['u'])
+        >>> K, G = sdrectl.sdre_regulator(plant, [[1.]], [[1.]]).frozen_gains([2.])
+        >>> round(float(K[0, 0]), 6), G                   # x + sqrt(x^2 + 1)
+        (4.236068, None)
+        """
+        x = np.asarray(x, dtype=float).reshape(-1)
+        if x.size != self._n or not np.all(np.isfinite(x)):
+            raise SDREDimensionError(
+                f"{self.name}: x must be {self._n} finite numbers; received "
+                f"{x.tolist()}")
+        sol = self._solution_at(t, x, self._model_params_with(params))
+        G = None if sol.gain_z is None else sol.gain_z.copy()
+        return sol.K.copy(), G
 
     def __str__(self):
         kind = "tracker" if self.tracking else "regulator"
@@ -546,7 +613,13 @@ def sdre_regulator(plant, Q, R, **kwargs):
     name : str, optional
         Block name; default ``'sdre_regulator'``.
     params : dict, optional
-        Parameters of the model used by the block; default the model's.
+        Parameters of the controller's model, merged over the model's own.
+        The model is always evaluated with these, never with the ``params``
+        of a simulation: ``ct.interconnect`` merges every subsystem's
+        parameters into one dict that overrides each subsystem's own, which
+        would silently give the model the plant's parameters (or the plant
+        the model's) where names coincide, and undo a deliberate model
+        error.  To study another model, build the controller on it.
 
     Returns
     -------

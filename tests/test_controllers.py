@@ -472,3 +472,45 @@ class _no_warning:
 
     def __exit__(self, *exc):
         return self._ctx.__exit__(*exc)
+
+
+def test_frozen_gains_reproduce_the_block_output():
+    A, B = random_stabilizable(4, 4, 2)
+    H = np.random.default_rng(1).normal(size=(2, 4))
+    plant = sdresys(lambda x, p: A + 0.1 * np.diag(np.cos(x)), lambda x, p: B,
+                    states=4, inputs=2)
+    ctrl = sdre_tracker(plant, np.diag([5.0, 2.0]), np.eye(2), H=H)
+    x, z = np.array([0.3, -0.2, 0.5, 1.0]), np.array([1.0, -2.0])
+    K, G = ctrl.frozen_gains(x)
+    np.testing.assert_allclose(ctrl.control(x, z), -K @ x + G @ z,
+                               rtol=1e-13, atol=1e-13)
+    assert ctrl.nsolves == 1
+    with pytest.raises(sdrectl.SDREDimensionError, match="4 finite numbers"):
+        ctrl.frozen_gains([0.0, np.nan, 0.0, 0.0])
+
+
+def test_model_error_survives_interconnect_parameter_merging():
+    """ct.interconnect merges all subsystems' params and lets them override
+    each subsystem's own; a model that shares parameter names with the plant
+    must still be evaluated with its own values, and the plant with its."""
+    def A(x, p):
+        return [[-p["a"]]]
+
+    plant = sdresys(A, lambda x, p: [[p["b"]]], params={"a": 1.0, "b": 1.0},
+                    states=["x"], inputs=["u"], name="plant")
+    model = sdresys(A, lambda x, p: [[p["b"]]], params={"a": 1.0, "b": 2.0},
+                    states=["x"], inputs=["u"], name="model")
+    ctrl = sdre_tracker(model, [[10.0]], [[1.0]], dt=0.1)
+    loop = ct.interconnect([sdrectl.discretize(plant, 0.1), ctrl],
+                           inputs=["z[0]"], outputs=["x", "u"])
+    t = np.arange(0, 20, 0.1)
+    resp = ct.input_output_response(loop, t, np.ones_like(t))
+    x_ss, u_ss = resp.outputs[0, -1], resp.outputs[1, -1]
+    # plant at rest: 0 = -a x + b_plant u with the plant's b = 1
+    assert x_ss == pytest.approx(u_ss * 1.0 / 1.0, rel=1e-6)
+    # the controller's law is the one designed on the model (b = 2)
+    K, G = ctrl.frozen_gains([x_ss])
+    assert u_ss == pytest.approx(-K[0, 0] * x_ss + G[0, 0], rel=1e-9)
+    P = (-1.0 + np.sqrt(1.0 + 4.0 * 10.0)) / 4.0      # CARE with b = 2
+    assert K[0, 0] == pytest.approx(2.0 * P, rel=1e-10)
+    assert ctrl.params == {}

@@ -284,8 +284,10 @@ def test_quick_reproduction_tracks_and_is_stabilizable(quick):
         m = entry["metrics"]
         e0 = np.array([m["initial_error"][c] for c in metrics.COORDINATES])
         e1 = np.array([m["final_error"][c] for c in metrics.COORDINATES])
-        # position errors in m, orientation in deg: compare each coordinate
-        assert np.all(np.abs(e1) < np.abs(e0)), (name, e0, e1)
+        # The position error of P (m) shrinks.  The orientation error need
+        # not: the tracker's steady-state offset in θ135 (1.4-2.3 deg, see
+        # docs/reproduction.md) exceeds the initial misorientation (0.73 deg).
+        assert np.hypot(*e1[:2]) < 0.5 * np.hypot(*e0[:2]), (name, e0, e1)
         st = m["stabilizability"]
         assert st["held_at_every_step"] is True
         assert st["steps_checked"] == st["riccati_solves"] == 101
@@ -342,3 +344,8 @@ def test_full_reproduction_matches_stored_values(tmp_path):
         else:
             assert ours == pytest.approx(value, rel=tol["rel"],
                                          abs=tol["abs"]), key
+    for case in ("nominal", "model-error"):
+        metrics = doc["cases"][case]["metrics"]
+        for k in ("x", "y", "orientation_deg"):   # settled onto the offset
+            assert metrics["steady_state_offset"][k] == pytest.approx(
+                metrics["final_error"][k], rel=1e-3), (case, k)

@@ -36,6 +36,7 @@ from ..discretize import discretize
 from ..exceptions import SDREArgumentError
 from ..plants import PAPER_PRINTED_POSE, elastic_2rrr, scaled_params
 from .cases import get_case, get_reading, weights
+from .metrics import tracking_errors
 from .reference import (MOTION_PERIOD, START_POSE, reference_block,
                         reference_pose)
 
@@ -423,3 +424,46 @@ def _result(loop, resp, wall, x0, on_reference):
         loop.case, loop.reading, loop.method, loop.dt, loop.substeps, t, x,
         u, z, pose, pose_ref, deflection, log, loop.tracker.nsolves,
         loop.tracker.nevals, t.size, wall, np.asarray(x0), on_reference)
+
+
+def steady_state_offset(run, tol=1e-6, maxiter=20):
+    """Pose error of the closed loop's equilibrium near a run's final state.
+
+    The SDRE tracker of Eqs. (50)–(52) has no integral action, so a pose held
+    against gravity keeps an offset: the loop settles where
+    ``F(x) = f(x) + B(x) u(x, z_f) = 0`` with the final reference ``z_f``,
+    not at ``y = z_f``.  This solves ``F(x) = 0`` for the *plant* (with the
+    tracker and its own model inside ``u``, so the model-error case is
+    included) by Newton's method from the run's final state, with the
+    Jacobian approximated by the frozen loop ``A(x) - B(x) K(x)``.  When the
+    run has settled, its final error equals this offset, whatever the
+    integrator.
+
+    Parameters
+    ----------
+    run : SimulationResult
+    tol : float, optional
+        Accepted ``max |F(x)|`` (rad/s²).
+    maxiter : int, optional
+        Newton iterations at most.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        Offset ``e = z - y`` of ``(x_P, y_P, θ135)`` in m, m, deg; NaN if
+        the iteration does not reach `tol`.
+    """
+    lp = build_loop(run.case, run.reading, method=run.method, dt=run.dt,
+                    substeps=run.substeps, diagnostics=False)
+    zf = run.z[:, -1]
+    x = np.array(run.x[:, -1], dtype=float)
+    for _ in range(maxiter):
+        residual = lp.plant.dynamics(0.0, x, lp.tracker.control(x, zf))
+        if np.max(np.abs(residual)) <= tol:
+            pose = lp.plant.forward_kinematics(lp.plant.full_configuration(x))
+            return tracking_errors(np.reshape(pose, (3, 1)),
+                                   run.pose_ref[:, -1:])[:, 0]
+        K, _ = lp.tracker.frozen_gains(x)
+        A, B, _ = lp.plant.sdc(x)
+        x = x - np.linalg.solve(A - B @ K, residual)
+    return np.full(3, np.nan)

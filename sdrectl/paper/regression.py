@@ -27,6 +27,8 @@ _CASE_KEYS = (
     "metrics/max_error_after_settling/orientation_deg",
     "metrics/final_error/x", "metrics/final_error/y",
     "metrics/final_error/orientation_deg",
+    "metrics/steady_state_offset/x", "metrics/steady_state_offset/y",
+    "metrics/steady_state_offset/orientation_deg",
     "metrics/peak_startup_torque",
     "metrics/peak_torque/tau1", "metrics/peak_torque/tau2",
     "metrics/peak_torque/tau3",
@@ -60,7 +62,7 @@ def expected_values(document):
     --------
     >>> from sdrectl.paper.regression import KEYS
     >>> len(KEYS), KEYS[0]
-    (42, 'cases/nominal/metrics/settling/t_settle')
+    (48, 'cases/nominal/metrics/settling/t_settle')
     """
     return {
         "description": "expected figures of `sdrectl reproduce` (default "

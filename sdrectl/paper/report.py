@@ -214,6 +214,23 @@ def write_comparison(document, out_dir):
             f"factor {_fmt(c.get('median_factor'))}, "
             f"{c.get('within_factor_2', 0)}/{c.get('n', 0)} within a factor "
             f"of 2, {c.get('sign_disagreements', 0)} sign disagreement(s).")
+        off = m.get("steady_state_offset")
+        if off is not None:
+            fin = m["final_error"]
+            keys = ("x", "y", "orientation_deg")
+            settled = all(np.isclose(off[k], fin[k], rtol=1e-2, atol=1e-9)
+                          for k in keys)
+            lines.append(
+                "Closed-loop equilibrium near the final state: offset "
+                f"(e_x, e_y, e_θ) = ({_fmt(off['x'])} m, {_fmt(off['y'])} m, "
+                f"{_fmt(off['orientation_deg'])} deg) against the simulated "
+                f"final error ({_fmt(fin['x'])} m, {_fmt(fin['y'])} m, "
+                f"{_fmt(fin['orientation_deg'])} deg): "
+                + ("equal to 1 %, so the final error is the steady-state "
+                   "offset that Eqs. (50)–(52) keep without integral action."
+                   if settled else
+                   "not equal: the run had not settled onto the equilibrium "
+                   "(or none was found)."))
         defl = ", ".join(f"{v:.4f}" for v in m["max_deflection_deg"].values())
         lines.append(f"Max deflections (joints 1–3): {defl} deg.  Stabilizable "
                      f"at every step: **{st.get('held_at_every_step')}** "

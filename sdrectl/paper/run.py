@@ -25,7 +25,8 @@ import numpy as np
 from .cases import (DEFAULT_READING, PAPER_RESULTS, get_case, get_reading,
                     weights)
 from .figures import save_case_figures
-from .loop import (DEFAULT_SUBSTEPS, DEFAULT_T_FINAL, PAPER_DT, simulate)
+from .loop import (DEFAULT_SUBSTEPS, DEFAULT_T_FINAL, PAPER_DT, simulate,
+                   steady_state_offset)
 from .metrics import compute_metrics
 from .reference import MOTION_PERIOD
 from .report import (closeness, comparison_rows, verdict, write_comparison,
@@ -127,6 +128,13 @@ def case_entry(case, run, companion):
     """The metrics.json entry of one case (metrics, paper, comparison)."""
     case = get_case(case)
     metrics = compute_metrics(run, companion)
+    offset = steady_state_offset(run)
+    metrics["steady_state_offset"] = {
+        "definition": "pose error at the closed-loop equilibrium near the "
+                      "final state, f(x) + B(x) u(x, z_f) = 0 (Eqs. 50-52 "
+                      "have no integral action)",
+        "x": float(offset[0]), "y": float(offset[1]),
+        "orientation_deg": float(offset[2])}
     rows = comparison_rows(case, metrics)
     Q, R = weights(case)
     return {
