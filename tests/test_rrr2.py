@@ -530,3 +530,17 @@ def test_dependent_joints_closed_form(plant):
         ref = _closure_closed_form(x[:3], plant._consts(plant.params).model, 1.0)
         np.testing.assert_allclose(plant.dependent_joints(x[:3]), ref, atol=1e-14)
         np.testing.assert_allclose(plant.dependent_joints(x), ref, atol=1e-14)
+
+
+def test_model_error_scaling_is_an_input_gain_error(plant):
+    """Masses, inertias, stiffness and damping all times 0.9: A(x) is
+    unchanged (every entry is a ratio of scaled quantities, gravity scales
+    with the masses) and B(x) is divided by 0.9."""
+    from sdrectl.plants import scaled_params
+    model = elastic_2rrr(scaled_params(inertia=0.9, stiffness=0.9,
+                                       damping=0.9))
+    for x in trajectory_states(plant, 5, seed=3):
+        a, b = plant.sdc(x), model.sdc(x)
+        np.testing.assert_allclose(b.A, a.A, rtol=1e-12, atol=1e-12 *
+                                   np.abs(a.A).max())
+        np.testing.assert_allclose(b.B, a.B / 0.9, rtol=1e-12)

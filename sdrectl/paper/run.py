@@ -240,12 +240,11 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
         "reading_choice": (
             f"the default reading {DEFAULT_READING!r} is the best-scoring "
             "main reading of the interpretation study (`sdrectl study`, "
-            "docs/reproduction.md); the one variant that scores better "
-            "(starting from the printed pose instead of the printed angles) "
-            "does so only because its later settling time moves the "
-            "mid-motion error peak out of the 'after settling' window; how "
-            "close this run gets to the printed figures is each case's "
-            "'verdict' and 'closeness'"),
+            "docs/reproduction.md); variants that score better do so for "
+            "reasons that make them no better reproductions (a later "
+            "settling window, or a start-up torque 18-31 times the printed "
+            "one); how close this run gets to the printed figures is each "
+            "case's 'verdict' and 'closeness'"),
         "cases": {},
         "files": {},
     }
