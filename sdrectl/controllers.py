@@ -452,7 +452,8 @@ class SDREController(ct.NonlinearIOSystem):
         t : float, optional
             Time stamp for the diagnostics log.
         params : dict, optional
-            Parameters merged over the block's defaults.
+            Parameters of the controller's model for this call, merged over
+            its own.
 
         Returns
         -------
@@ -508,7 +509,8 @@ class SDREController(ct.NonlinearIOSystem):
         t : float, optional
             Time stamp for the diagnostics log.
         params : dict, optional
-            Parameters merged over the block's defaults.
+            Parameters of the controller's model for this call, merged over
+            its own.
 
         Returns
         -------
