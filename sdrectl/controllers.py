@@ -75,11 +75,10 @@ def _unavailable_diagnostics(discrete):
 class _Solution:
     """Frozen-state solution reused for every reference at the same state."""
 
-    __slots__ = ("P", "K", "Acl", "gain_z", "valid")
+    __slots__ = ("P", "K", "gain_z")
 
-    def __init__(self, P, K, Acl, gain_z, valid=True):
-        self.P, self.K, self.Acl, self.gain_z = P, K, Acl, gain_z
-        self.valid = valid
+    def __init__(self, P, K, gain_z):
+        self.P, self.K, self.gain_z = P, K, gain_z
 
 
 class SDREController(ct.NonlinearIOSystem):
@@ -174,7 +173,7 @@ class SDREController(ct.NonlinearIOSystem):
         super().__init__(
             None, self._control, inputs=inputs,
             outputs=list(outputs), dt=dt, name=name)
-        self._n, self._m, self._p = n, m, p
+        self._n, self._m = n, m
         self.log = DiagnosticsLog()
         self.reset()
 
@@ -276,7 +275,7 @@ class SDREController(ct.NonlinearIOSystem):
             return self._fail(t, x, exc.cause, str(exc), diag, exc)
         self.nsolves += 1
         Acl = A - B @ sol.K
-        solution = _Solution(sol.X, sol.K, Acl,
+        solution = _Solution(sol.X, sol.K,
                              self._reference_gain(A, B, R, sol, Acl, H, Q))
         diag = self._diagnose(A, B, Qx, R, sol) if self.diagnostics else None
         if diag is not None and not diag.ok:
