@@ -41,7 +41,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from .exceptions import SDREArgumentError, SDREDimensionError
-from .riccati import (_as_real_matrix, _closed_loop_eigenvalues,
+from ._linalg import (_as_real_matrix, _closed_loop_eigenvalues,
                       _gain_and_residual, _Problem, slycot)
 
 __all__ = [

@@ -67,12 +67,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from ._linalg import (_as_real_matrix, _closed_loop_eigenvalues,
+                      _gain_and_residual, _Problem, slycot)
+from .diagnostics import stabilizability
 from .exceptions import RiccatiError, SDREArgumentError, SDREDimensionError
-
-try:
-    import slycot
-except ImportError:  # pragma: no cover - exercised only without slycot
-    slycot = None
 
 __all__ = ["RiccatiSolution", "care", "dare", "validate_weights",
            "riccati_residual", "HAVE_SLYCOT", "SYMMETRY_RTOL",
@@ -126,27 +124,6 @@ class RiccatiSolution:
     attempts: tuple = field(default=())
 
 
-@dataclass(frozen=True)
-class _Problem:
-    A: np.ndarray
-    B: np.ndarray
-    Q: np.ndarray
-    R: np.ndarray
-    S: np.ndarray
-    discrete: bool
-
-    @property
-    def kind(self):
-        return "discrete" if self.discrete else "continuous"
-
-
-@dataclass(frozen=True)
-class _Candidate:
-    X: np.ndarray
-    K: np.ndarray
-    residual: float
-
-
 class _SolverFailed(Exception):
     """Internal: a solver raised or produced unusable output."""
 
@@ -156,37 +133,6 @@ def _one_line(exc):
 
 
 # ---------------------------------------------------------------- validation
-
-def _as_real_matrix(value, name):
-    if (type(value) is np.ndarray and value.dtype == np.float64
-            and value.ndim == 2):
-        # Fast path for the common case (called on every SDRE time step).
-        if not np.isfinite(value).all():
-            raise SDREArgumentError(f"{name} contains NaN or inf entries")
-        return value.copy()
-    try:
-        array = np.asarray(value)
-    except Exception as exc:  # e.g. ragged nested lists
-        raise SDREArgumentError(
-            f"{name} must be a real 2-D array, got {type(value).__name__}: {exc}"
-        ) from None
-    if array.dtype == object or not (
-            np.issubdtype(array.dtype, np.number) or array.dtype == bool):
-        raise SDREArgumentError(
-            f"{name} must be a real numeric array, got dtype {array.dtype}")
-    if np.iscomplexobj(array):
-        raise SDREArgumentError(f"{name} must be real, got complex values")
-    if array.ndim == 0:
-        array = array.reshape(1, 1)
-    if array.ndim != 2:
-        raise SDREDimensionError(
-            f"{name} must be a 2-D array, got {array.ndim}-D array with "
-            f"shape {array.shape}")
-    array = np.array(array, dtype=float)
-    if not np.isfinite(array).all():
-        raise SDREArgumentError(f"{name} contains NaN or inf entries")
-    return array
-
 
 def _check_shape(array, expected, name, meaning):
     if array.shape != expected:
@@ -316,32 +262,6 @@ def _validate_options(method, rtol, X0, n):
 
 # ------------------------------------------------------ residual & stability
 
-def _gain_and_residual(problem, X):
-    """Symmetrise ``X``; return it with its gain and relative residual."""
-    A, B, Q, R, S = problem.A, problem.B, problem.Q, problem.R, problem.S
-    X = 0.5 * (X + X.T)
-    if problem.discrete:
-        BtX = B.T @ X
-        cross = BtX @ A + S.T                       # B'XA + S'
-        K = np.linalg.solve(R + BtX @ B, cross)
-        AtXA = A.T @ X @ A
-        coupling = cross.T @ K
-        res = AtXA - X - coupling + Q
-        scale = (np.linalg.norm(Q) + np.linalg.norm(X)
-                 + np.linalg.norm(AtXA) + np.linalg.norm(coupling))
-    else:
-        cross = B.T @ X + S.T                       # B'X + S'
-        K = np.linalg.solve(R, cross)
-        AtX = A.T @ X
-        coupling = cross.T @ K
-        res = AtX + AtX.T - coupling + Q
-        scale = (np.linalg.norm(Q) + 2.0 * np.linalg.norm(AtX)
-                 + np.linalg.norm(coupling))
-    absolute = np.linalg.norm(res)
-    residual = absolute / scale if scale > 0 else absolute
-    return _Candidate(X, K, float(residual))
-
-
 def riccati_residual(A, B, Q, R, X, *, S=None, discrete=False):
     """Relative residual of a candidate Riccati solution.
 
@@ -373,10 +293,6 @@ def riccati_residual(A, B, Q, R, X, *, S=None, discrete=False):
     X = _as_real_matrix(X, "X")
     _check_shape(X, problem.Q.shape, "X", "n x n solution")
     return _gain_and_residual(problem, X).residual
-
-
-def _closed_loop_eigenvalues(problem, K):
-    return np.linalg.eigvals(problem.A - problem.B @ K)
 
 
 def _stability_figure(eigenvalues, discrete):
@@ -502,7 +418,6 @@ def _solution(problem, candidate, eigenvalues, method, iterations, attempts):
 
 def _unstabilizable_error(problem, error, earlier):
     """On the failure path: blame an unstabilizable (A, B) if that is why."""
-    from .diagnostics import stabilizability
     stabilizable, margin = stabilizability(problem.A, problem.B,
                                            discrete=problem.discrete)
     if stabilizable:
