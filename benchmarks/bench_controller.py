@@ -76,7 +76,7 @@ def naive_tracker(model, dt):
         return -K @ x + np.linalg.solve(R, B.T @ s)
 
     block = ct.nlsys(None, out, inputs=list(model.state_labels)
-                     + [f"z[{i}]" for i in range(3)],
+                     + [f"r[{i}]" for i in range(3)],
                      outputs=list(model.input_labels), dt=dt, name="naive")
     return block, calls
 
@@ -89,7 +89,7 @@ def run(kind, horizon, dt=0.01):
         ctrl = sdrectl.sdre_tracker(model, Q, R, H=H, dt=dt,
                                     diagnostics=(kind == "sdrectl+diag"))
     loop = ct.interconnect([sdrectl.discretize(model, dt), ctrl],
-                           inputs=["z[0]", "z[1]", "z[2]"])
+                           inputs=["r[0]", "r[1]", "r[2]"])
     t = np.arange(0, horizon, dt)
     z = np.vstack([0.5 * np.ones_like(t), np.zeros_like(t),
                    -0.5 * np.ones_like(t)])

@@ -16,7 +16,8 @@ The package extends python-control with
 from .exceptions import *  # noqa: F401,F403
 from .system import SDC, SDRESystem, sdresys  # noqa: F401
 from .riccati import RiccatiSolution, care, dare  # noqa: F401
-from .diagnostics import DiagnosticsLog, PointwiseDiagnostics  # noqa: F401
+from .diagnostics import PointwiseDiagnostics  # noqa: F401
+from .log import ControllerLog, DiagnosticsLog  # noqa: F401
 from .controllers import (SDREController, create_sdre_iosystem,  # noqa: F401
                           sdre_regulator, sdre_tracker)
 from .discretize import discretize  # noqa: F401

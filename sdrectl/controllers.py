@@ -1,14 +1,27 @@
-"""SDRE regulator and tracker as python-control I/O blocks.
+"""SDRE regulator and trackers as python-control I/O blocks.
 
-Both controllers are static (memoryless) :class:`control.NonlinearIOSystem`
-blocks.  Their inputs are the plant's state signals, named like the plant's
-states, plus the reference ``z[i]`` for the tracker; their outputs are named
-like the plant's inputs.  ``ct.interconnect([plant, ctrl], ...)`` therefore
-connects them by name with no connection list.
+The blocks mirror :func:`control.create_statefbk_iosystem`, with the gain
+``K(x)`` solved pointwise from the frozen SDC model:
 
-At every state the block sees, it freezes the SDC model ``A(x), B(x)``,
-solves the algebraic Riccati equation, evaluates the pointwise diagnostics
-(:mod:`sdrectl.diagnostics`) and appends them to :attr:`SDREController.log`.
+=================  ==========================================  ===========================
+pattern            law                                         inputs
+=================  ==========================================  ===========================
+regulator          ``u = -K(x) x`` (Eqs. 44–45)                 states
+``'refgain'``      ``u = -K(x) x + G(x) r`` (Eqs. 50–52)        ``r[i]``, states
+``'trajgen'``      ``u = u_d - K(·) (x - x_d)``                  ``xd[i]``, ``ud[i]``, states
+=================  ==========================================  ===========================
+
+``integral_action=C`` adds integrator states ``x_I`` (``x_I' = C (x - x_d)``
+or ``C x - r[:q]``) and solves the SDRE on the augmented pair; see
+:mod:`sdrectl.laws` for the frozen laws and the ``'continuous'`` /
+``'sampled'`` designs.  State inputs are named like the model's states and
+outputs like its inputs, so ``ct.interconnect`` joins the blocks by name.
+
+The block composes four small pieces: the frozen law
+(:func:`sdrectl.laws.frozen_law`), an exact-input cache
+(:class:`sdrectl.cache.ExactCache`), the failure policy
+(:class:`sdrectl.policy.FailurePolicy`) and the log
+(:class:`sdrectl.log.ControllerLog`).
 
 Notes on python-control's interconnect
 --------------------------------------
@@ -16,49 +29,72 @@ Notes on python-control's interconnect
 iteration, so it calls a controller's output function several times per
 right-hand-side evaluation and declares an *algebraic loop* unless two
 consecutive passes are bit-identical.  Its first pass always sees zeros on
-the inputs that come from other blocks.  The controllers therefore
+the inputs that come from other blocks.  The blocks therefore
 
-* keep a small cache of solutions keyed on the exact bytes of the input
-  (and the parameter dictionary in force), so repeated evaluations at the
-  same ``(t, x, z)`` return the identical array without solving again;
-* answer the regulator at exactly ``x = 0`` with ``u = 0`` (Eq. (44)) without a
-  solve;
-* return zeros, without logging, when the first pass puts an all-zero state
-  into a model whose SDC is not defined there (a robot at all joint angles
-  zero).  The next pass discards them.  (Not NaN: interconnect multiplies
-  the outputs by its connection matrix, and ``0 * nan`` would poison every
-  signal.)  :meth:`SDREController.control` at such a state still raises.
+* cache solutions by the exact bytes of the freezing state and outputs by
+  the exact bytes of the inputs (and the block's own state), so repeated
+  evaluations return identical arrays without solving again;
+* answer the regulator at exactly ``x = 0`` with ``u = 0`` (Eq. (44))
+  without a solve;
+* return zeros, without logging, when the first pass puts an all-zero
+  state into a model whose SDC is not defined there (a robot at all joint
+  angles zero).  The next pass discards them.  (Not NaN: interconnect
+  multiplies the outputs by its connection matrix, and ``0 * nan`` would
+  poison every signal.)  :meth:`SDREController.control` at such a state
+  still raises.
 
 Static blocks placed *between* the plant's states and the controller (a
-summing junction that adds measurement noise, say) are resolved in the same
-iteration, so the controller is also evaluated on half-propagated inputs
-such as ``0 + noise`` and solves, and logs, at states the plant never
-visited.  Fold such blocks into the simulated plant instead (a system whose
-outputs are ``x + n``); tutorial 02 shows both.
+summing junction that forms an error or adds measurement noise) are
+resolved in the same iteration, so the controller is also evaluated on
+half-propagated inputs, states the plant never visits.  Those solves cost
+time (``ctrl.log.summary()['unaccepted_solves']`` counts them) but never
+reach ``ctrl.log``, which keeps the last, converged evaluation of each time
+point; ``ctrl.log.raw`` has them all.  Avoid the cost by forming the signal
+inside the diagram instead: the ``'trajgen'`` pattern takes ``xd`` itself,
+and ``ct.interconnect`` accepts signed connections
+(``connections=[['ctrl.e', 'plant.y', '-ref.y']]``) that are summed in one
+pass.
+
+Threads: a block serialises its own evaluations with a lock, so one block
+may be shared between threads; its log then interleaves their evaluations.
 """
 
 import logging
+import threading
 import warnings
-from collections import OrderedDict
 
 import numpy as np
 import control as ct
 
-from .diagnostics import (DiagnosticsLog, PointwiseDiagnostics, log_record,
-                          pointwise_diagnostics)
+from .cache import ExactCache, exact_key
+from .diagnostics import PointwiseDiagnostics, pointwise_diagnostics
 from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
-                         SDREArgumentError, SDREDimensionError,
+                         SDREArgumentError, SDREDimensionError, SDREError,
                          SingularConfigurationError)
-from .riccati import _METHODS as RICCATI_METHODS, care, dare, validate_weights
+from .laws import frozen_law
+from .log import ControllerLog, log_record
+from .policy import FailurePolicy
+from .riccati import _METHODS as RICCATI_METHODS, validate_weights
 from .system import SDRESystem
 
 __all__ = ["SDREController", "sdre_regulator", "sdre_tracker",
-           "create_sdre_iosystem"]
+           "create_sdre_iosystem", "PATTERNS", "DESIGNS"]
 
 logger = logging.getLogger("sdrectl")
 
-_POLICIES = ("raise", "hold", "warn")
+PATTERNS = ("refgain", "trajgen")
+DESIGNS = ("continuous", "sampled")
+_FREEZE_AT = ("x", "xd")
+
+# Errors of the model's own evaluation that the failure policy handles (the
+# SDC is outside its domain, the robot cannot be assembled or is at a drive
+# singularity).
 _MODEL_FAILURES = (SDCDomainError, AssemblyError, SingularConfigurationError)
+
+
+def _no_state_update(t, x, u, params):
+    """Update function of a static block (module level, so it pickles)."""
+    return np.zeros(0)
 
 
 def _unavailable_diagnostics(discrete):
@@ -72,52 +108,140 @@ def _unavailable_diagnostics(discrete):
         max_cl_real=nan, ok=False, discrete=discrete)
 
 
-class _Solution:
-    """Frozen-state solution reused for every reference at the same state."""
+def _labels(spec, default_fmt, size, what):
+    """Signal names from None, a ``'{i}'`` format string or a list."""
+    spec = default_fmt if spec is None else spec
+    if isinstance(spec, str):
+        if "{i}" not in spec:
+            raise SDREArgumentError(
+                f"{what} must be a list of {size} names or a format string "
+                f"with '{{i}}'; received {spec!r}")
+        return [spec.format(i=i) for i in range(size)]
+    names = [str(s) for s in spec]
+    if len(names) != size:
+        raise SDREDimensionError(
+            f"{what} must name {size} signals; received {len(names)}")
+    return names
 
-    __slots__ = ("P", "K", "gain_z")
 
-    def __init__(self, P, K, gain_z):
-        self.P, self.K, self.gain_z = P, K, gain_z
+def _square_weight(W, label, size):
+    """A constant weight as a float ``(size, size)`` array (scalars if 1)."""
+    W = np.asarray(W)
+    if W.ndim == 0:
+        if size != 1:
+            raise SDREDimensionError(
+                f"a scalar {label} needs a problem of size 1; here {label} "
+                f"must be ({size}, {size}); received the scalar {W.item()!r}")
+        W = W.reshape(1, 1)
+    try:
+        W = np.asarray(W, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SDREArgumentError(
+            f"{label} must be a real ({size}, {size}) array or a callable "
+            f"{label}(x, params); received {type(W).__name__}: {exc}") \
+            from None
+    if W.shape != (size, size):
+        raise SDREDimensionError(
+            f"{label} must be a ({size}, {size}) array or a callable "
+            f"{label}(x, params); received shape {W.shape}")
+    return W
+
+
+def _integral_matrix(C, n):
+    if C is None:
+        return None
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    if C.ndim != 2 or C.shape[1] != n or C.shape[0] < 1:
+        raise SDREDimensionError(
+            f"integral_action must be a (q, {n}) matrix: the integrators "
+            f"integrate C (x - x_d), a function of the model's {n} states; "
+            f"received shape {C.shape}")
+    if not np.all(np.isfinite(C)):
+        raise SDREArgumentError("integral_action must be finite")
+    return C
+
+
+def _limits(u_limits, m):
+    if u_limits is None:
+        return None
+    try:
+        lo, hi = u_limits
+    except (TypeError, ValueError):
+        raise SDREArgumentError(
+            f"u_limits must be a pair (lower, upper) of scalars or length-{m} "
+            f"arrays; received {u_limits!r}") from None
+    lo = np.broadcast_to(np.asarray(lo, dtype=float), (m,)).copy()
+    hi = np.broadcast_to(np.asarray(hi, dtype=float), (m,)).copy()
+    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo >= hi):
+        raise SDREArgumentError(
+            f"u_limits must have lower < upper in every input; received "
+            f"{lo.tolist()} and {hi.tolist()}")
+    return lo, hi
+
+
+def _is_discretized(model):
+    return (isinstance(getattr(model, "continuous", None), SDRESystem)
+            and hasattr(model, "integrator"))
+
+
+class _Entry:
+    """A frozen law, its log record and whether it passed its checks."""
+
+    __slots__ = ("law", "index")
+
+    def __init__(self, law, index):
+        self.law, self.index = law, index
 
 
 class SDREController(ct.NonlinearIOSystem):
-    """Static SDRE state-feedback block (regulator or tracker).
+    """SDRE state-feedback block: regulator, ``'refgain'`` or ``'trajgen'``.
 
-    Use the factories :func:`sdre_regulator` and :func:`sdre_tracker`,
-    which document the parameters.  The attributes below are available
-    after a simulation.
+    Use the factories :func:`sdre_regulator`, :func:`sdre_tracker` and
+    :func:`create_sdre_iosystem`, which document the parameters.  The
+    attributes below are available after a simulation.
 
     Attributes
     ----------
     model : SDRESystem
         The SDC model the controller solves with (it may differ from the
         simulated plant, as in the paper's model-error case).
-    log : DiagnosticsLog
-        One time-stamped record per Riccati solve: ``t``, ``x`` and every
-        pointwise diagnostic.  Clear it with :meth:`reset`.
+    pattern : {'regulator', 'refgain', 'trajgen'}
+    design : {'continuous', 'sampled'}
+    log : ControllerLog
+        One record per accepted time point, in time order; every solve is in
+        ``log.raw``.  Clear it with :meth:`reset`.
     nsolves : int
-        Number of Riccati equations solved since the last :meth:`reset`.
+        Riccati equations solved since the last :meth:`reset`.
     nevals : int
-        Number of output evaluations (cache hits included).
+        Output evaluations (cache hits included).
     nskipped : int
         Evaluations answered with zeros because interconnect's first
         fixed-point pass fed an all-zero state into a model whose SDC is not
         defined there (see the module notes).
     """
 
-    def __init__(self, model, Q, R, *, H=None, tracking=False, dt=0,
-                 on_failure="raise", method="auto", rtol=1e-8,
-                 warm_start=False, diagnostics=True, cache_size=8,
-                 reference_names=None, outputs=None, name=None, params=None):
-        if not isinstance(model, SDRESystem):
+    def __init__(self, model, Q, R, *, H=None, pattern="regulator",
+                 integral_action=None, freeze_at="x", design="continuous",
+                 u_limits=None, dt=0, on_failure="raise", method="auto",
+                 rtol=1e-8, warm_start=False, diagnostics=True,
+                 cache_size=8, ref_labels=None, xd_labels=None,
+                 ud_labels=None, outputs=None, name=None, params=None):
+        self._check_model(model)
+        if pattern not in ("regulator",) + PATTERNS:
             raise SDREArgumentError(
-                "the controller model must be an sdrectl.SDRESystem (it "
-                f"supplies A(x) and B(x)); received {type(model).__name__}")
-        if on_failure not in _POLICIES:
+                f"feedfwd_pattern must be one of {PATTERNS}; received "
+                f"{pattern!r}")
+        if design not in DESIGNS:
             raise SDREArgumentError(
-                f"on_failure must be one of {_POLICIES}; received "
-                f"{on_failure!r}")
+                f"design must be one of {DESIGNS}; received {design!r}")
+        if freeze_at not in _FREEZE_AT:
+            raise SDREArgumentError(
+                f"freeze_at must be one of {_FREEZE_AT}; received "
+                f"{freeze_at!r}")
+        if freeze_at == "xd" and pattern != "trajgen":
+            raise SDREArgumentError(
+                "freeze_at='xd' needs the desired state: use "
+                "feedfwd_pattern='trajgen'")
         if method not in RICCATI_METHODS:
             raise SDREArgumentError(
                 f"method must be one of {RICCATI_METHODS}; received "
@@ -125,37 +249,51 @@ class SDREController(ct.NonlinearIOSystem):
         if not isinstance(cache_size, (int, np.integer)) or cache_size < 1:
             raise SDREArgumentError(
                 f"cache_size must be a positive int; received {cache_size!r}")
+        if diagnostics not in (True, False, "lean", "full"):
+            raise SDREArgumentError(
+                "diagnostics must be True, False, 'lean' or 'full'; received "
+                f"{diagnostics!r}")
         self.model = model
-        self.tracking = bool(tracking)
-        self.on_failure = on_failure
+        self.pattern = pattern
+        self.tracking = pattern != "regulator"
+        self.design = design
+        self.freeze_at = freeze_at
+        self.policy = FailurePolicy(on_failure)
         self.method = method
         self.rtol = float(rtol)
         self.warm_start = bool(warm_start)
-        self.diagnostics = bool(diagnostics)
-        self._cache_size = int(cache_size)
+        self.diagnostics = ("lean" if diagnostics is True else diagnostics)
         self._discrete_model = ct.isdtime(model, strict=True)
+        dt = self._check_dt(dt, design)
 
         n, m = model.nstates, model.ninputs
+        self._n, self._m = n, m
+        self._C_int = _integral_matrix(integral_action, n)
+        self._q = 0 if self._C_int is None else self._C_int.shape[0]
+        if self._q and pattern == "regulator":
+            raise SDREArgumentError(
+                "integral_action needs a tracker: use sdre_tracker with "
+                "feedfwd_pattern='trajgen' (x_d = 0 regulates)")
         self._H = self._output_map(H, model)
-        p = self._tracked_size(model, Q, reference_names)
-        self._Q = self._weight(Q, "Q", p)
+        p = self._weighted_size(Q, ref_labels)
+        if self.pattern == "refgain" and self._q > p:
+            raise SDREDimensionError(
+                f"with feedfwd_pattern='refgain' the integrators integrate "
+                f"C x - r[:q], so integral_action can have at most {p} rows "
+                f"(one per reference); received {self._q}")
+        self._p = p
+        self._Q = self._weight(Q, "Q", p + self._q)
         self._R = self._weight(R, "R", m)
         if not callable(self._Q) and not callable(self._R):
-            self._Q, self._R = validate_weights(self._Q, self._R, p, m)
+            self._Q, self._R = validate_weights(self._Q, self._R,
+                                                p + self._q, m)
+        self._limits = _limits(u_limits, m)
+        self._weights_vary = any(callable(W) for W in (self._Q, self._R,
+                                                       self._H))
 
-        inputs = list(model.state_labels)
-        if self.tracking:
-            refs = reference_names or [f"z[{i}]" for i in range(p)]
-            if len(refs) != p:
-                raise SDREDimensionError(
-                    f"reference_names must name {p} references (one per "
-                    f"row of H); received {len(refs)}")
-            inputs += list(refs)
-        elif reference_names is not None:
-            raise SDREArgumentError(
-                "reference_names is only meaningful for a tracker")
+        inputs = self._input_names(ref_labels, xd_labels, ud_labels)
         if name is None:
-            name = ("sdre_tracker" if self.tracking else "sdre_regulator")
+            name = "sdre_tracker" if self.tracking else "sdre_regulator"
         if outputs is None:
             outputs = list(model.input_labels)
         elif len(outputs) != m:
@@ -170,14 +308,59 @@ class SDREController(ct.NonlinearIOSystem):
         self._model_params = dict(model.params)
         if params:
             self._model_params.update(params)
-        super().__init__(
-            None, self._control, inputs=inputs,
-            outputs=list(outputs), dt=dt, name=name)
-        self._n, self._m = n, m
-        self.log = DiagnosticsLog()
+        if self._q:
+            updfcn, states = self._update, self._q
+        else:
+            updfcn, states = _no_state_update, 0
+        super().__init__(updfcn, self._output, inputs=inputs,
+                         outputs=list(outputs), states=states, dt=dt,
+                         name=name)
+        self._lock = threading.RLock()
+        self._laws = ExactCache(cache_size)
+        self._outputs = ExactCache(cache_size)
+        self.log = ControllerLog()
         self.reset()
 
     # --- construction helpers ---------------------------------------------
+    @staticmethod
+    def _check_model(model):
+        if isinstance(model, SDRESystem):
+            return
+        if _is_discretized(model):
+            raise SDREArgumentError(
+                "the controller model is a discretized system "
+                f"({model.name!r}, from sdrectl.discretize), which has no "
+                "SDC form; build the controller on its continuous model "
+                "(`model.continuous`) with dt=model.dt, and choose "
+                "design='sampled' (ZOH discretization of the frozen pair and "
+                "the discrete Riccati equation) or design='continuous' (the "
+                "paper's continuous Riccati equation, held between samples)")
+        raise SDREArgumentError(
+            "the controller model must be an sdrectl.SDRESystem (it "
+            f"supplies A(x) and B(x)); received {type(model).__name__}")
+
+    def _check_dt(self, dt, design):
+        if dt is True or dt is None:
+            raise SDREArgumentError(
+                f"dt must be 0 or a sample time in seconds; received {dt!r}")
+        try:
+            dt = float(dt)
+        except (TypeError, ValueError):
+            raise SDREArgumentError(
+                f"dt must be 0 or a positive sample time in seconds; "
+                f"received {dt!r}") from None
+        if not np.isfinite(dt) or dt < 0:
+            raise SDREArgumentError(
+                f"dt must be 0 or a positive sample time in seconds; "
+                f"received {dt!r}")
+        if self._discrete_model and dt != self.model.dt:
+            dt = float(self.model.dt) if dt == 0 else dt
+        if design == "sampled" and not self._discrete_model and dt == 0:
+            raise SDREArgumentError(
+                "design='sampled' discretizes the frozen pair for the sample "
+                "time: give dt > 0")
+        return dt
+
     def _output_map(self, H, model):
         if H is None:
             return None
@@ -190,192 +373,225 @@ class SDREController(ct.NonlinearIOSystem):
                 f"H(x, params); received shape {H.shape}")
         return H
 
-    def _tracked_size(self, model, Q, reference_names):
-        """Number of weighted signals: states (regulator) or rows of H."""
-        if not self.tracking:
-            return model.nstates
+    def _weighted_size(self, Q, ref_labels):
+        """Rows of the weighted output: states, rows of H or of C(x)."""
         if self._H is None:
-            return model.noutputs
+            if self.pattern == "refgain":
+                return self.model.noutputs
+            return self._n
         if not callable(self._H):
             return self._H.shape[0]
         if not callable(Q):
-            return np.shape(Q)[0] if np.ndim(Q) == 2 else 0
-        if reference_names is None:
+            return np.shape(Q)[0] - self._q if np.ndim(Q) == 2 else 0
+        if ref_labels is None or isinstance(ref_labels, str):
             raise SDREArgumentError(
                 "with callables for both H and Q the number of tracked "
-                "outputs is unknown; pass reference_names")
-        return len(reference_names)
+                "outputs is unknown; pass ref_labels as a list of names")
+        return len(ref_labels)
 
     def _weight(self, W, label, size):
         if callable(W):
             return W
-        W = np.asarray(W, dtype=float)
-        if W.shape != (size, size):
-            raise SDREDimensionError(
-                f"{label} must be a ({size}, {size}) array or a callable "
-                f"{label}(x, params); received shape {W.shape}")
-        return W
+        return _square_weight(W, label, size)
+
+    def _input_names(self, ref_labels, xd_labels, ud_labels):
+        states = list(self.model.state_labels)
+        if self.pattern == "trajgen":
+            if ref_labels is not None:
+                raise SDREArgumentError(
+                    "ref_labels belongs to feedfwd_pattern='refgain'; the "
+                    "trajgen pattern takes xd_labels and ud_labels")
+            self._xd_names = _labels(xd_labels, "xd[{i}]", self._n,
+                                     "xd_labels")
+            self._ud_names = _labels(ud_labels, "ud[{i}]", self._m,
+                                     "ud_labels")
+            return self._xd_names + self._ud_names + states
+        if xd_labels is not None or ud_labels is not None:
+            raise SDREArgumentError(
+                "xd_labels and ud_labels belong to feedfwd_pattern='trajgen'")
+        if self.pattern == "refgain":
+            self._ref_names = _labels(ref_labels, "r[{i}]", self._p,
+                                      "ref_labels")
+            return self._ref_names + states
+        if ref_labels is not None:
+            raise SDREArgumentError(
+                "ref_labels is only meaningful for a tracker")
+        return states
 
     # --- bookkeeping --------------------------------------------------------
     def reset(self):
-        """Clear the diagnostics log, the solution cache and the counters."""
+        """Clear the log, the caches and the counters."""
         self.log.clear()
-        self._solutions = OrderedDict()
-        self._outputs = OrderedDict()
+        self._laws.clear()
+        self._outputs.clear()
         self._params_in_cache = None
         self._last_good = None
         self._undefined_at_zero = False
         self.nsolves = 0
         self.nevals = 0
         self.nskipped = 0
+        self._direct = False
 
-    def _remember(self, cache, key, value):
-        cache[key] = value
-        if len(cache) > self._cache_size:
-            cache.popitem(last=False)
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        del state["_lock"]
+        return state
 
-    # --- the control law ----------------------------------------------------
-    def _frozen_weights(self, x, params):
-        Q = self._Q(x, params) if callable(self._Q) else self._Q
-        R = self._R(x, params) if callable(self._R) else self._R
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._lock = threading.RLock()
+
+    # --- splitting the inputs -------------------------------------------------
+    def _split(self, inputs):
+        """``(x, xd, ud, r)`` from the input vector (absent parts None)."""
+        n, m = self._n, self._m
+        if self.pattern == "trajgen":
+            return inputs[n + m:], inputs[:n], inputs[n:n + m], None
+        if self.pattern == "refgain":
+            return inputs[self._p:], None, None, inputs[:self._p]
+        return inputs, None, None, None
+
+    def _integrator_error(self, x, xd, r):
+        if self.pattern == "trajgen":
+            return self._C_int @ (x - xd)
+        return self._C_int @ x - r[:self._q]
+
+    # --- frozen weights and law -------------------------------------------------
+    def _frozen_weights(self, xf, params):
+        """``Q, R, H`` at the freezing state (callables evaluated)."""
+        def value(W, label):
+            try:
+                return W(xf, params) if callable(W) else W
+            except SDREError:
+                raise
+            except Exception as exc:
+                raise SDREArgumentError(
+                    f"{self.name}: {label}(x) raised {type(exc).__name__} "
+                    f"at x={xf.tolist()}: {exc}") from exc
+
+        Q, R, H = value(self._Q, "Q"), value(self._R, "R"), None
         if self._H is None:
-            H = self.model.sdc_C(x, params) if self.tracking else None
+            if self.pattern == "refgain":
+                H = self.model._evaluate(xf, params, need_C=True).C
+            else:
+                H = np.eye(self._n)
         else:
-            H = self._H(x, params) if callable(self._H) else self._H
-        if callable(self._Q) or callable(self._R) or callable(self._H):
-            p = np.shape(Q)[0] if np.ndim(Q) == 2 else -1
-            if H is not None:
+            H = value(self._H, "H")
+        if self._weights_vary:
+            try:
+                Q = _square_weight(Q, "Q(x)", self._p + self._q)
+                R = _square_weight(R, "R(x)", self._m)
                 H = np.asarray(H, dtype=float)
-                if H.shape != (p, self._n):
+                if H.shape != (self._p, self._n):
                     raise SDREDimensionError(
-                        f"H(x) must have shape ({p}, {self._n}) to match Q; "
-                        f"received {H.shape}")
-            Q, R = validate_weights(Q, R, p, self._m)
-        Qx = Q if H is None else H.T @ Q @ H
-        return Q, R, H, Qx
+                        f"H(x) must have shape ({self._p}, {self._n}) to "
+                        f"match Q; received {H.shape}")
+                Q, R = validate_weights(Q, R, self._p + self._q, self._m,
+                                        names=("Q(x)", "R(x)"))
+            except (SDREArgumentError, SDREDimensionError) as exc:
+                raise type(exc)(f"{self.name}: at x={xf.tolist()}: "
+                                f"{exc}") from exc
+        return Q, R, np.asarray(H, dtype=float)
 
-    def _solve(self, t, x, params):
-        """Solve the frozen Riccati equation at `x` (Eqs. (45) and (50))."""
+    def _solve(self, t, xf, params):
+        """Solve the frozen problem at `xf`: an :class:`_Entry`, policy applied."""
         try:
-            A, B, _ = self.model._evaluate(x, params, need_C=False)
+            A, B, _ = self.model._evaluate(xf, params, need_C=False)
         except _MODEL_FAILURES as exc:
-            if not x.any():
-                raise           # interconnect's first pass: _evaluate_law
-            return self._fail(t, x, type(exc).__name__, str(exc), None, exc)
-        Q, R, H, Qx = self._frozen_weights(x, params)
+            if not xf.any():
+                raise           # interconnect's first pass: _law_for
+            return self._fail(t, xf, type(exc).__name__, str(exc), None, exc)
+        try:
+            Q, R, H = self._frozen_weights(xf, params)
+        except (SDREArgumentError, SDREDimensionError) as exc:
+            if not self._weights_vary:
+                raise
+            return self._fail(t, xf, "weights", str(exc), None, exc)
         X0 = None
         if self.warm_start and self._last_good is not None:
-            X0 = self._last_good.P
-        solver = dare if self._discrete_model else care
+            X0 = self._last_good.law.solution.X
         try:
-            sol = solver(A, B, Qx, R, method=self.method, X0=X0,
-                         rtol=self.rtol)
+            law = frozen_law(A, B, H, Q, R, integral=self._C_int,
+                             pattern=self.pattern, design=self.design,
+                             dt=self.dt, discrete_model=self._discrete_model,
+                             method=self.method, rtol=self.rtol, X0=X0)
         except RiccatiError as exc:
-            diag = self._diagnose(A, B, Qx, R, None)
-            return self._fail(t, x, exc.cause, str(exc), diag, exc)
+            return self._fail(t, xf, exc.cause, str(exc), None, exc)
         self.nsolves += 1
-        Acl = A - B @ sol.K
-        solution = _Solution(sol.X, sol.K,
-                             self._reference_gain(A, B, R, sol, Acl, H, Q))
-        diag = self._diagnose(A, B, Qx, R, sol) if self.diagnostics else None
-        if diag is not None and not diag.ok:
-            return self._fail(t, x, "pointwise_check",
+        self.log.note_solve()
+        if not self.diagnostics:
+            self.log.note_unchecked_solve()
+            entry = _Entry(law, None)
+            self._last_good = entry
+            return entry
+        diag = self._diagnose(law, R)
+        if not diag.ok:
+            return self._fail(t, xf, "pointwise_check",
                               "; ".join(diag.failed_checks()), diag, None,
-                              candidate=solution, method=sol.method)
-        if diag is not None:
-            self._append(t, x, diag, "solved", sol.method, "")
-        self._last_good = solution
-        return solution
+                              candidate=law)
+        index = self._append(t, xf, diag, "solved", law.solution.method, "")
+        entry = _Entry(law, index)
+        self._last_good = entry
+        return entry
 
-    def _diagnose(self, A, B, Qx, R, sol):
-        """Pointwise diagnostics of one frozen state (sol may be None)."""
-        figures = {} if sol is None else dict(
-            X=sol.X, cl_eigs=sol.eigenvalues, residual=sol.residual)
-        return pointwise_diagnostics(A, B, Qx, R=R, residual_tol=self.rtol,
-                                     discrete=self._discrete_model, **figures)
+    def _diagnose(self, law, R):
+        sol = law.solution
+        return pointwise_diagnostics(
+            law.A, law.B, law.W, R=R, X=sol.X, cl_eigs=sol.eigenvalues,
+            residual=sol.residual, residual_tol=self.rtol,
+            discrete=law.discrete)
 
     def _append(self, t, x, diag, action, method, cause):
-        """Log one record: the table, and the ``sdrectl`` logger."""
+        """Log one raw record: the table, and the ``sdrectl`` logger."""
         if diag is None:
             diag = _unavailable_diagnostics(self._discrete_model)
-        self.log.append(t, x, diag, nsolves=self.nsolves, action=action,
-                        method=method, cause=cause)
+        index = self.log.append(t, x, diag, nsolves=self.nsolves,
+                                action=action, method=method, cause=cause)
         log_record(logger, t, diag)
+        return index
 
-    def _reference_gain(self, A, B, R, sol, Acl, H, Q):
-        """Matrix ``G`` with ``u = -K x + G z`` (Eqs. (51)–(52)).
-
-        Continuous time, from the costate ``lambda = P x - s`` of the LQ
-        tracking problem: ``sdot = -(A - B K)^T s - H^T Q z``, whose steady
-        state is ``s = -[(A - B K)^T]^{-1} H^T Q z``.  Eq. (51) of the paper
-        prints this without the minus sign; with the printed sign the
-        reference pushes the plant away from ``z`` (see
-        ``tests/test_controllers.py::test_tracker_sign_matches_hamiltonian``).
-        Then ``u = -R^{-1} B^T (P x - s)``.  In discrete time the steady
-        state of ``v = (A - B K)^T v + H^T Q z`` gives
-        ``u = -K x + (R + B^T P B)^{-1} B^T v``.
-        """
-        if not self.tracking:
-            return None
-        HtQ = H.T @ Q
-        if self._discrete_model:
-            s = np.linalg.solve(np.eye(self._n) - Acl.T, HtQ)
-            return np.linalg.solve(R + B.T @ sol.X @ B, B.T @ s)
-        s = -np.linalg.solve(Acl.T, HtQ)
-        return np.linalg.solve(R, B.T @ s)
-
-    def _fail(self, t, x, cause, reason, diag, exc, candidate=None,
-              method="failed"):
-        """Apply the ``on_failure`` policy and log what it did.
-
-        The ``action`` column of the log reads ``'raised'``, ``'held'``
-        (the last good gain is reused) or ``'warned'`` (the new, failed
-        solution is used after a warning).
-        """
-        if self.on_failure == "raise" or (candidate is None
-                                          and self._last_good is None):
-            action = "raised"
-        elif self._last_good is not None and (self.on_failure == "hold"
-                                              or candidate is None):
-            action = "held"
-        else:
-            action = "warned"
-        message = (f"{self.name}: {cause} at t={t:.6g}: {reason} "
-                   f"-> {action}")
-        self._append(t, x, diag, action, method, cause)
+    def _fail(self, t, x, cause, reason, diag, exc, candidate=None):
+        """Apply the failure policy, log what it did, return the law to use."""
+        action = self.policy.action(candidate is not None,
+                                    self._last_good is not None)
+        message = (f"{self.name}: {cause} at t={t:.6g}, x={np.array2string(x, precision=6)}: "
+                   f"{reason} -> {action}")
+        method = "failed" if candidate is None else candidate.solution.method
+        index = self._append(t, x, diag, action, method, cause)
         logger.warning(message)
         if action == "raised":
+            self.log.note_evaluation(t, index, direct=self._direct)
             if exc is not None and not isinstance(exc, RiccatiError):
                 raise exc                 # keep the model's own error type
             details = {} if exc is None else dict(exc.details)
             details.update(t=t, x=x.tolist())
             raise RiccatiError(message, cause=cause, details=details) \
                 from exc
-        if self.on_failure == "warn":
-            warnings.warn(message, RuntimeWarning, stacklevel=2)
+        if self.policy.warns:
+            warnings.warn(message, RuntimeWarning, stacklevel=3)
         if action == "warned":
-            self._last_good = candidate
-            return candidate
-        return self._last_good
+            entry = _Entry(candidate, index)
+            self._last_good = entry
+            return entry
+        return _Entry(self._last_good.law, index)
 
     def _sync_cache(self, params):
-        """Drop cached solutions when the parameters in force change."""
+        """Drop cached laws and outputs when the parameters in force change."""
         if not _same_params(params, self._params_in_cache):
-            self._solutions.clear()
+            self._laws.clear()
             self._outputs.clear()
             self._undefined_at_zero = False
         self._params_in_cache = params
 
-    def _solution_at(self, t, x, params):
+    def _law_at(self, t, xf, params):
+        """The frozen law at `xf`, from the cache if seen (no skipping)."""
         self._sync_cache(params)
-        key = x.tobytes()
-        sol = self._solutions.get(key)
-        if sol is None:
-            sol = self._solve(t, x, params)
-            self._remember(self._solutions, key, sol)
-        else:
-            self._solutions.move_to_end(key)
-        return sol
+        key = exact_key(xf)
+        entry = self._laws.get(key)
+        if entry is None:
+            entry = self._solve(t, xf, params)
+            self._laws.put(key, entry)
+        return entry
 
     def _model_params_with(self, params):
         """The model's parameters, with a user's explicit overrides."""
@@ -383,76 +599,164 @@ class SDREController(ct.NonlinearIOSystem):
             return self._model_params
         return {**self._model_params, **params}
 
-    def _control(self, t, _state, inputs, _params):
+    # --- the block's callbacks --------------------------------------------------
+    def _output(self, t, xi, inputs, _params):
         """Output function ``(t, x, u, params)`` of the block.
 
         The ``params`` python-control passes are ignored: the model is
         evaluated with its own parameters (see :func:`sdre_regulator`).
+        Returns a fresh array: the caller may modify it.
         """
-        return self._cached_law(t, inputs, self._model_params)
+        return self._cached_output(t, xi, inputs, self._model_params).copy()
 
-    def _cached_law(self, t, inputs, params):
-        """The control for these exact inputs, from the cache if seen."""
-        self.nevals += 1
+    def _update(self, t, xi, inputs, _params):
+        """Integrator dynamics ``x_I' = e_I`` (or ``x_I + h e_I`` sampled).
+
+        With ``u_limits`` (anti-windup by conditional integration), an
+        integrator stops while its contribution would push a saturated
+        input further past its limit.
+        """
+        inputs = self._checked_inputs(inputs)
+        xi = np.asarray(xi, dtype=float).reshape(-1)
+        x, xd, _, r = self._split(inputs)
+        e = self._integrator_error(x, xd, r)
+        if self._limits is not None:
+            u = self._cached_output(t, xi, inputs, self._model_params)
+            e = self._clamp(u, e, t, xi, inputs)
+        if not self.isdtime(strict=True):
+            return e
+        step = 1.0 if (self.design == "sampled"
+                       or self._discrete_model) else self.dt
+        return xi + step * e
+
+    def _clamp(self, u, e, t, xi, inputs):
+        lo, hi = self._limits
+        high, low = u > hi, u < lo
+        if not (high.any() or low.any()):
+            return e
+        entry = self._law_for(t, inputs, self._model_params)
+        if entry is None:
+            return e
+        KI = entry.law.K[:, self._n:]
+        push = -KI * e[None, :]           # rate of u_i due to integrator j
+        windup = ((push > 0) & high[:, None]) | ((push < 0) & low[:, None])
+        return np.where(windup.any(axis=0), 0.0, e)
+
+    def _checked_inputs(self, inputs):
         inputs = np.asarray(inputs, dtype=float).reshape(-1)
         if inputs.shape != (self.ninputs,):
             raise SDREDimensionError(
-                f"{self.name} expects {self.ninputs} inputs ({self._n} states"
-                + (f" and {self.ninputs - self._n} references)"
-                   if self.tracking else ")")
-                + f"; received {inputs.size}")
-        self._sync_cache(params)
-        key = inputs.tobytes()
-        u = self._outputs.get(key)
-        if u is not None:
-            self._outputs.move_to_end(key)
+                f"{self.name} expects {self.ninputs} inputs "
+                f"{self.input_labels}; received {inputs.size}")
+        return inputs
+
+    def _cached_output(self, t, xi, inputs, params, direct=False):
+        """The control for these exact inputs and state, from the cache."""
+        with self._lock:
+            self._direct = direct
+            self.nevals += 1
+            inputs = self._checked_inputs(inputs)
+            xi = np.asarray(xi, dtype=float).reshape(-1)
+            self._sync_cache(params)
+            key = exact_key(inputs, xi)
+            hit = self._outputs.get(key)
+            if hit is None:
+                hit = self._evaluate_law(t, xi, inputs, params)
+                self._outputs.put(key, hit)
+            u, index = hit
+            self.log.note_evaluation(t, index, direct=direct)
             return u
-        u = self._evaluate_law(t, inputs, params)
-        self._remember(self._outputs, key, u)
+
+    def _freezing_state(self, x, xd):
+        return xd if self.freeze_at == "xd" else x
+
+    def _law_for(self, t, inputs, params):
+        """The law for these inputs, or None for interconnect's zero pass."""
+        x, xd, _, _ = self._split(inputs)
+        xf = self._freezing_state(x, xd)
+        if xf.any():
+            return self._law_at(t, xf, params)
+        if self.pattern == "regulator":
+            return None                       # Eq. (44) at x = 0: u = 0
+        if self._undefined_at_zero:
+            return None
+        try:
+            return self._law_at(t, xf, params)
+        except _MODEL_FAILURES:
+            self._undefined_at_zero = True    # interconnect's first pass
+            return None
+
+    def _apply(self, law, xi, inputs):
+        x, xd, ud, r = self._split(inputs)
+        n = self._n
+        if self.pattern == "trajgen":
+            u = ud - law.K[:, :n] @ (x - xd)
+        else:
+            u = -law.K[:, :n] @ x
+            if law.G is not None:
+                u = u + law.G @ r
+        if self._q:
+            u = u - law.K[:, n:] @ xi
         return u
 
-    def _evaluate_law(self, t, inputs, params):
-        x, z = inputs[:self._n], inputs[self._n:]
-        if not np.all(np.isfinite(inputs)):
+    def _evaluate_law(self, t, xi, inputs, params):
+        if not np.all(np.isfinite(inputs)) or not np.all(np.isfinite(xi)):
             bad = [self.input_labels[i]
                    for i in np.flatnonzero(~np.isfinite(inputs))]
+            bad += [self.state_labels[i]
+                    for i in np.flatnonzero(~np.isfinite(xi))]
             raise SDREArgumentError(
                 f"{self.name}: inputs must be finite; {bad} are not "
                 f"(t={t:.6g})")
-        if not x.any():
-            if not self.tracking:
-                return np.zeros(self._m)          # Eq. (44) at x = 0
-            if self._undefined_at_zero:
-                self.nskipped += 1
-                return np.zeros(self._m)
-            try:
-                sol = self._solution_at(t, x, params)
-            except _MODEL_FAILURES:
-                self._undefined_at_zero = True    # interconnect's first pass
-                self.nskipped += 1
-                return np.zeros(self._m)
-        else:
-            sol = self._solution_at(t, x, params)
-        u = -sol.K @ x
-        if self.tracking:
-            u = u + sol.gain_z @ z
-        return u
+        entry = self._law_for(t, inputs, params)
+        if entry is None:
+            self.nskipped += self.pattern != "regulator"
+            return np.zeros(self._m), None
+        u = self._apply(entry.law, xi, inputs)
+        if not np.all(np.isfinite(u)):
+            entry = self._non_finite_output(t, inputs, entry)
+            u = self._apply(entry.law, xi, inputs)
+            if not np.all(np.isfinite(u)):
+                raise SDREArgumentError(
+                    f"{self.name}: the held law also gives a non-finite "
+                    f"control at t={t:.6g}: {u.tolist()}")
+        return u, entry.index
+
+    def _non_finite_output(self, t, inputs, entry):
+        x, xd, _, _ = self._split(inputs)
+        xf = self._freezing_state(x, xd)
+        key = exact_key(xf)
+        if self._last_good is entry:
+            self._last_good = None        # its own gain is not usable
+        fallback = self._fail(t, xf, "non_finite_output",
+                              "the control law gives a non-finite control",
+                              None, SDREArgumentError(
+                                  f"{self.name}: non-finite control at "
+                                  f"t={t:.6g}, x={xf.tolist()}"))
+        self._laws.put(key, fallback)
+        return fallback
 
     # --- user-facing evaluation -----------------------------------------------
-    def control(self, x, z=None, t=0.0, params=None):
-        """Evaluate the control law ``u(x, z)`` outside a simulation.
+    def control(self, x, z=None, t=0.0, params=None, *, xd=None, ud=None,
+                xi=None):
+        """Evaluate the control law outside a simulation.
 
         Parameters
         ----------
         x : array_like
             Plant state, length ``model.nstates``.
         z : array_like, optional
-            Reference (tracker only), one entry per tracked output.
+            Reference ``r`` (``'refgain'`` only), one entry per tracked
+            output.
         t : float, optional
             Time stamp for the diagnostics log.
         params : dict, optional
             Parameters of the controller's model for this call, merged over
             its own.
+        xd, ud : array_like, optional
+            Desired state and input (``'trajgen'`` only).
+        xi : array_like, optional
+            Integrator states (with ``integral_action``); default zeros.
 
         Returns
         -------
@@ -468,38 +772,59 @@ class SDREController(ct.NonlinearIOSystem):
         >>> round(float(ctrl.control([2.0])[0]), 6)      # -(x + sqrt(x^2+1)) x
         -8.472136
         """
-        x = np.asarray(x, dtype=float).reshape(-1)
-        if x.size != self._n:
-            raise SDREDimensionError(
-                f"{self.name}: x must have {self._n} entries; received "
-                f"{x.size}")
-        if self.tracking:
-            if z is None:
+        x = self._user_vector(x, self._n, "x")
+        parts = {"z": z, "xd": xd, "ud": ud}
+        what = {"z": "the reference z", "xd": "the desired state xd",
+                "ud": "the desired input ud"}
+        wanted = {"regulator": (), "refgain": ("z",),
+                  "trajgen": ("xd", "ud")}[self.pattern]
+        for label, value in parts.items():
+            if label in wanted and value is None:
                 raise SDREArgumentError(
-                    f"{self.name}: a tracker needs the reference z")
-            z = np.asarray(z, dtype=float).reshape(-1)
-            if z.size != self.ninputs - self._n:
-                raise SDREDimensionError(
-                    f"{self.name}: the reference z must have "
-                    f"{self.ninputs - self._n} entries; received {z.size}")
-        elif z is not None:
-            raise SDREArgumentError(
-                f"{self.name}: a regulator takes no reference z")
-        inputs = x if z is None else np.concatenate([x, z])
+                    f"{self.name}: the {self.pattern} pattern needs "
+                    f"{what[label]}")
+            if label not in wanted and value is not None:
+                raise SDREArgumentError(
+                    f"{self.name}: the {self.pattern} pattern takes no "
+                    f"{what[label]}")
+        if self.pattern == "trajgen":
+            inputs = np.concatenate([
+                self._user_vector(xd, self._n, "the desired state xd"),
+                self._user_vector(ud, self._m, "the desired input ud"), x])
+        elif self.pattern == "refgain":
+            inputs = np.concatenate([
+                self._user_vector(z, self._p, "the reference z"), x])
+        else:
+            inputs = x
+        xi = (np.zeros(self._q) if xi is None
+              else self._user_vector(xi, self._q, "the integrator state xi"))
         params = self._model_params_with(params)
-        if self.tracking and not x.any() and np.all(np.isfinite(x)):
+        xf = self._freezing_state(*self._split(inputs)[:2])
+        if self.pattern != "regulator" and not xf.any():
             # Not interconnect's first pass: an undefined SDC must raise.
-            self._solution_at(t, x, params)
-        return self._cached_law(t, inputs, params).copy()
+            with self._lock:
+                self._direct = True
+                self._law_at(t, xf, params)
+        return self._cached_output(t, xi, inputs, params, direct=True).copy()
+
+    def _user_vector(self, v, size, label):
+        v = np.asarray(v, dtype=float).reshape(-1)
+        if v.size != size:
+            raise SDREDimensionError(
+                f"{self.name}: {label} must have {size} entries; received "
+                f"{v.size}")
+        return v
 
     def frozen_gains(self, x, t=0.0, params=None):
-        """Gains of the frozen control law ``u = -K x + G z`` at state `x`.
+        """Gains of the frozen control law at state `x`.
 
-        The SDRE law is linear in ``x`` and ``z`` once ``A(x)``, ``B(x)``
-        are frozen: ``K = R^{-1} B^T P`` (Eq. (44)) and, for a tracker,
-        ``G = -R^{-1} B^T [(A - B K)^T]^{-1} H^T Q`` (Eqs. (51)–(52)).
-        Useful to analyse the loop, e.g. its steady-state offset.  The
-        solve is cached and logged like any other evaluation.
+        The SDRE law is linear once ``A(x)``, ``B(x)`` are frozen:
+        ``K = R^{-1} B^T P`` (Eq. (44)) and, for ``'refgain'``,
+        ``G = -R^{-1} B^T [(A - B K)^T]^{-1} H^T Q`` (Eqs. (51)–(52)), so
+        ``u = -K x + G r`` (with integral action ``K`` has ``n + q``
+        columns, the last ``q`` acting on the integrators).  Useful to
+        analyse the loop, e.g. its steady-state offset.  The solve is
+        cached and logged like any other evaluation.
 
         Parameters
         ----------
@@ -513,8 +838,8 @@ class SDREController(ct.NonlinearIOSystem):
 
         Returns
         -------
-        K : ndarray, shape (m, n)
-        G : ndarray, shape (m, p), or None for a regulator
+        K : ndarray, shape (m, n + q)
+        G : ndarray, shape (m, p), or None without a reference gain
 
         Examples
         --------
@@ -530,16 +855,67 @@ class SDREController(ct.NonlinearIOSystem):
             raise SDREDimensionError(
                 f"{self.name}: x must be {self._n} finite numbers; received "
                 f"{x.tolist()}")
-        sol = self._solution_at(t, x, self._model_params_with(params))
-        G = None if sol.gain_z is None else sol.gain_z.copy()
-        return sol.K.copy(), G
+        with self._lock:
+            self._direct = True
+            entry = self._law_at(t, x, self._model_params_with(params))
+            self.log.note_evaluation(t, entry.index, direct=True)
+        law = entry.law
+        return law.K.copy(), None if law.G is None else law.G.copy()
 
     def __str__(self):
-        kind = "tracker" if self.tracking else "regulator"
         out = ct.InputOutputSystem.__str__(self)
-        return (out + f"\nSDRE {kind} on model {self.model.name!r}; "
-                f"policy on failure: {self.on_failure!r}; "
-                f"Riccati solves so far: {self.nsolves}")
+        kind = {"regulator": "regulator (Eqs. 44-45)",
+                "refgain": "tracker, feedfwd_pattern='refgain' (Eqs. 50-52)",
+                "trajgen": "tracker, feedfwd_pattern='trajgen' "
+                           "(u = ud - K (x - xd))"}[self.pattern]
+        if self._discrete_model:
+            timing = "discrete-time model, discrete Riccati equation"
+        elif self.dt and self.design == "continuous":
+            timing = (f"sampled every {self.dt:g} s; gain from the "
+                      "CONTINUOUS Riccati equation of the frozen pair, held "
+                      "between samples (the paper's design)")
+        elif self.dt:
+            timing = (f"sampled every {self.dt:g} s; gain from the discrete "
+                      "Riccati equation of the ZOH-discretized frozen pair")
+        else:
+            timing = "continuous time, continuous Riccati equation"
+        lines = [out, f"SDRE {kind} on model {self.model.name!r}",
+                 f"  design: {timing}",
+                 f"  Q: {_describe(self._Q)}", f"  R: {_describe(self._R)}"]
+        if self.tracking:
+            H = ("C(x) of the model" if self._H is None and
+                 self.pattern == "refgain" else
+                 "identity" if self._H is None else _describe(self._H))
+            lines.append(f"  H: {H}")
+        if self._q:
+            lines.append(f"  integral action: {_describe(self._C_int)}"
+                         + ("" if self._limits is None else
+                            f", anti-windup at u_limits "
+                            f"{self._limits[0].tolist()}, "
+                            f"{self._limits[1].tolist()}"))
+        if self.freeze_at == "xd":
+            lines.append("  frozen at the desired state xd")
+        lines.append(f"  Riccati method: {self.method!r} (rtol "
+                     f"{self.rtol:g}); diagnostics: {self.diagnostics!r}; "
+                     f"on failure: {self.policy.name!r}")
+        lines.append(f"  Riccati solves so far: {self.nsolves}")
+        return "\n".join(lines)
+
+
+def _describe(W):
+    """Shape, and the values when small, of a weight or map."""
+    if callable(W):
+        return f"callable {getattr(W, '__name__', type(W).__name__)}(x, params)"
+    W = np.asarray(W)
+    text = f"{W.shape[0]}x{W.shape[1]}"
+    if W.size <= 16:
+        text += " " + np.array2string(W, precision=4, separator=", ",
+                                      suppress_small=True).replace("\n", "")
+    elif np.count_nonzero(W - np.diag(np.diagonal(W))) == 0:
+        text += " diagonal " + np.array2string(
+            np.diagonal(W), precision=4, separator=", ",
+            threshold=20).replace("\n", "")
+    return text
 
 
 def _same_params(a, b):
@@ -552,9 +928,13 @@ def _same_params(a, b):
         return False
 
 
-def _common_kwargs(kwargs):
-    allowed = {"dt", "on_failure", "method", "rtol", "warm_start",
-               "diagnostics", "cache_size", "outputs", "name", "params"}
+_COMMON = {"dt", "on_failure", "method", "rtol", "warm_start", "diagnostics",
+           "cache_size", "outputs", "name", "params", "design"}
+_TRACKER = _COMMON | {"integral_action", "freeze_at", "u_limits",
+                      "xd_labels", "ud_labels", "ref_labels"}
+
+
+def _checked_kwargs(kwargs, allowed):
     unknown = sorted(set(kwargs) - allowed)
     if unknown:
         raise SDREArgumentError(
@@ -573,27 +953,35 @@ def sdre_regulator(plant, Q, R, **kwargs):
     ----------
     plant : SDRESystem
         The controller's model of the plant (supplies ``A(x)``, ``B(x)``).
-        Discrete-time models use the discrete Riccati equation.
-    Q : array_like or callable
-        State weight, ``(n, n)``, symmetric positive semidefinite, or a
-        callable ``Q(x, params)``.
-    R : array_like or callable
-        Input weight, ``(m, m)``, symmetric positive definite, or a callable
-        ``R(x, params)``.
+        Discrete-time models use the discrete Riccati equation.  A system
+        from :func:`sdrectl.discretize` has no SDC form and is refused:
+        build on its ``.continuous`` model with ``dt=``.
+    Q : array_like, float or callable
+        State weight, ``(n, n)`` symmetric positive semidefinite (a scalar
+        if ``n = 1``, as :func:`control.lqr` takes it), or ``Q(x, params)``.
+    R : array_like, float or callable
+        Input weight, ``(m, m)`` symmetric positive definite (a scalar if
+        ``m = 1``), or ``R(x, params)``.
     dt : 0 or float, optional
-        Timebase of the block.  ``dt > 0`` makes a discrete-time static
-        block, to be interconnected with a discrete-time (for example
-        :func:`sdrectl.discretize`-d) plant; the gain is then held between
-        samples, as in the paper's simulations.  Default 0.
+        Timebase of the block.  ``dt > 0`` makes a discrete-time block, to
+        be interconnected with a discrete-time (for example
+        :func:`sdrectl.discretize`-d) plant; its output is held between
+        samples.  Default 0.
+    design : {'continuous', 'sampled'}, optional
+        With ``dt > 0`` and a continuous model: ``'continuous'`` (default,
+        the paper's choice) solves the *continuous* Riccati equation of the
+        frozen pair and holds the gain; ``'sampled'`` discretizes the frozen
+        pair exactly for the zero-order hold and solves the discrete
+        equation (:mod:`sdrectl.laws`).
     on_failure : {'raise', 'hold', 'warn'}, optional
-        What to do when the model cannot be evaluated at the state
-        (:class:`SingularConfigurationError`, :class:`AssemblyError`,
-        :class:`SDCDomainError`), the Riccati solve fails, or a pointwise
-        check fails: ``'raise'`` the error; ``'hold'`` the last good gain;
-        ``'warn'``, issue a :class:`RuntimeWarning` and use the new solution
-        if there is one, else the last good gain.  Each failure is logged,
-        with the ``action`` column reading ``'raised'``, ``'held'`` or
-        ``'warned'``.  Default ``'raise'``.
+        What to do when the model cannot be evaluated at the state, a weight
+        callable returns an invalid weight, the Riccati solve fails, a
+        pointwise check fails or the control is not finite
+        (:mod:`sdrectl.policy`): ``'raise'`` the error; ``'hold'`` the last
+        good gain; ``'warn'``, issue a :class:`RuntimeWarning` and use the
+        new solution if there is one, else the last good gain.  Each failure
+        is logged, with the ``action`` column reading ``'raised'``,
+        ``'held'`` or ``'warned'``.  Default ``'raise'``.
     method : str, optional
         Riccati method passed to :func:`sdrectl.care`; default ``'auto'``.
     rtol : float, optional
@@ -602,9 +990,9 @@ def sdre_regulator(plant, Q, R, **kwargs):
         Warm-start each solve from the previous solution (faster, but the
         result then depends on the history at rounding level).  Default
         False.
-    diagnostics : bool, optional
-        Compute and log the pointwise diagnostics at every solve.  Default
-        True.
+    diagnostics : bool or {'lean', 'full'}, optional
+        Compute and log the pointwise diagnostics at every solve
+        (True means ``'lean'``).  Default True.
     cache_size : int, optional
         Number of recent states whose solutions are kept; default 8.
     outputs : list of str, optional
@@ -642,7 +1030,7 @@ def sdre_regulator(plant, Q, R, **kwargs):
     >>> import numpy as np, control as ct, sdrectl
     >>> plant = sdrectl.sdresys(lambda x, p: [[x[0]]], lambda x, p: [[1.]],
     ...                         states=['x'], inputs=['u'])
-    >>> ctrl = sdrectl.sdre_regulator(plant, Q=[[1.]], R=[[1.]])
+    >>> ctrl = sdrectl.sdre_regulator(plant, Q=1.0, R=1.0)
     >>> loop = ct.interconnect([plant, ctrl], outputs=['x'])
     >>> resp = ct.input_output_response(loop, np.linspace(0, 5, 51),
     ...                                 initial_state=[1.0])
@@ -651,128 +1039,226 @@ def sdre_regulator(plant, Q, R, **kwargs):
     >>> ctrl.log.summary()['all_stabilizable']
     True
     """
-    return SDREController(plant, Q, R, tracking=False,
-                          **_common_kwargs(kwargs))
+    _checked_kwargs(kwargs, _COMMON)
+    return SDREController(plant, Q, R, pattern="regulator", **kwargs)
 
 
-def sdre_tracker(plant, Q, R, H=None, *, reference_names=None, **kwargs):
-    """SDRE tracker block, Eqs. (50)–(52), with the sign of Eq. (51) corrected.
+def sdre_tracker(plant, Q, R, H=None, *, feedfwd_pattern="refgain",
+                 reference_names=None, **kwargs):
+    """SDRE tracker block: ``'refgain'`` (Eqs. 50–52) or ``'trajgen'``.
 
-    With the tracked output ``y = H(x) x`` and the reference ``z``:
+    ``feedfwd_pattern='refgain'`` (default) is the paper's tracker. With
+    the tracked output ``y = H(x) x`` and the reference ``r`` (the paper's
+    ``z``):
 
     * ``P(x)`` solves ``H^T Q H + P A + A^T P - P B R^{-1} B^T P = 0``
       (Eq. (50));
-    * ``s = -[(A - B R^{-1} B^T P)^T]^{-1} H^T Q z`` (Eq. (51); the paper
+    * ``s = -[(A - B R^{-1} B^T P)^T]^{-1} H^T Q r`` (Eq. (51); the paper
       prints it without the minus sign, which is wrong: the costate
-      ``lambda = P x - s`` gives ``sdot = -(A - BK)^T s - H^T Q z``);
+      ``lambda = P x - s`` gives ``sdot = -(A - BK)^T s - H^T Q r``);
     * ``u = -R^{-1} B^T (P x - s)`` (Eq. (52)).
+
+    **This pattern tracks with an offset** wherever holding the reference
+    needs a non-zero input: at rest the loop settles where
+    ``A(x) x + B(x) u(x, r) = 0``, which is not ``H x = r`` (for a constant
+    reference on an LTI plant the offset is
+    ``r - H (BK - A)^{-1} B G r``; the paper's robot holding its pose
+    against gravity keeps about 1 cm and 2°).  Use
+    ``feedfwd_pattern='trajgen'`` with a feasible ``x_d``, ``u_d``, or add
+    ``integral_action``, to remove it.
+
+    ``feedfwd_pattern='trajgen'``: ``u = u_d - K(·) (x - x_d)`` with ``K``
+    the frozen LQ gain of the weighted error ``H (x - x_d)`` (``H``
+    default: the identity, so ``Q`` weighs the state error); the inputs
+    are ``xd[i]``, ``ud[i]`` and the states, as in
+    :func:`control.create_statefbk_iosystem`.
 
     Parameters
     ----------
     plant : SDRESystem
         The controller's model of the plant.
-    Q : array_like or callable
-        Output-error weight ``(p, p)``, or ``Q(x, params)``.
-    R : array_like or callable
+    Q : array_like, float or callable
+        Weight of the (tracked) output error, ``(p, p)``, or of
+        ``[H x; x_I]``, ``(p + q, p + q)``, with ``integral_action`` of
+        ``q`` rows; or ``Q(x, params)``.
+    R : array_like, float or callable
         Input weight ``(m, m)``, or ``R(x, params)``.
     H : array_like or callable, optional
-        Tracked-output map, ``(p, n)`` or ``H(x, params)``.  Default: the
-        model's output map ``C(x)``.
+        Weighted output map, ``(p, n)`` or ``H(x, params)``.  Default: the
+        model's output map ``C(x)`` (refgain) or the identity (trajgen).
+    feedfwd_pattern : {'refgain', 'trajgen'}, optional
+        Default ``'refgain'``.
+    integral_action : array_like, shape (q, n), optional
+        Integrate ``C (x - x_d)`` (trajgen) or ``C x - r[:q]`` (refgain)
+        in ``q`` controller states and solve the SDRE on the augmented
+        pair ``[[A, 0], [C, 0]]``, ``[B; 0]`` (:mod:`sdrectl.laws`).
+    u_limits : (lower, upper), optional
+        With ``integral_action``: the limits of a saturation that follows
+        the block.  The integrators then stop while they would push a
+        saturated input further (anti-windup by conditional integration).
+        The block's own output is not saturated.
+    freeze_at : {'x', 'xd'}, optional
+        ``'trajgen'`` only: freeze ``A, B`` (and the weights) at the
+        measured state (default) or at the desired state.  At ``x_d`` the
+        gain along a known trajectory is known in advance and independent
+        of the measurement noise; at ``x`` it is the SDRE gain of the state
+        the plant is actually in, which matters when the two differ much.
+    ref_labels, xd_labels, ud_labels : str or list of str, optional
+        Input names, as in :func:`control.create_statefbk_iosystem`:
+        default ``'r[{i}]'`` (refgain), ``'xd[{i}]'``, ``'ud[{i}]'``
+        (trajgen).
     reference_names : list of str, optional
-        Names of the reference inputs; default ``z[0] ... z[p-1]``.
+        Alias of ``ref_labels``.
     **kwargs
-        ``dt``, ``on_failure``, ``method``, ``rtol``, ``warm_start``,
-        ``diagnostics``, ``cache_size``, ``outputs``, ``name``, ``params``:
-        as for
-        :func:`sdre_regulator`.
+        ``dt``, ``design``, ``on_failure``, ``method``, ``rtol``,
+        ``warm_start``, ``diagnostics``, ``cache_size``, ``outputs``,
+        ``name``, ``params``: as for :func:`sdre_regulator`.
 
     Returns
     -------
     SDREController
-        Static block with inputs ``[plant states..., z[0], ...]`` and
-        outputs named like the plant's inputs.
+        Block with inputs ``[r..., states...]`` (refgain) or
+        ``[xd..., ud..., states...]`` (trajgen), states the integrators
+        (if any), and outputs named like the plant's inputs.
 
     Examples
     --------
-    Track a constant reference on a scalar plant:
+    Hold a pendulum at 90°: the refgain tracker stops short, since holding
+    the pendulum there needs a torque; integral action removes the offset.
 
     >>> import numpy as np, control as ct, sdrectl
-    >>> plant = sdrectl.sdresys(lambda x, p: [[-1 - x[0]**2]],
-    ...                         lambda x, p: [[1.]], states=['x'], inputs=['u'])
-    >>> ctrl = sdrectl.sdre_tracker(plant, Q=[[100.]], R=[[1.]])
-    >>> ctrl.input_labels
-    ['x', 'z[0]']
-    >>> loop = ct.interconnect([plant, ctrl], inputs=['z[0]'], outputs=['x'])
-    >>> resp = ct.input_output_response(loop, np.linspace(0, 5, 51), 0.5)
-    >>> bool(abs(np.ravel(resp.outputs)[-1] - 0.5) < 0.05)
-    True
+    >>> pend = sdrectl.sdresys(
+    ...     lambda x, p: [[0, 1], [-np.sinc(x[0] / np.pi), -0.1]],
+    ...     lambda x, p: [[0], [1]], states=['theta', 'omega'],
+    ...     inputs=['tau'])
+    >>> H = [[1.0, 0.0]]
+    >>> plain = sdrectl.sdre_tracker(pend, Q=100.0, R=1.0, H=H)
+    >>> plain.input_labels
+    ['r[0]', 'theta', 'omega']
+    >>> pi = sdrectl.sdre_tracker(pend, Q=np.diag([100.0, 100.0]), R=1.0,
+    ...                           H=H, integral_action=H)
+    >>> t = np.linspace(0, 20, 401)
+    >>> for ctrl in (plain, pi):
+    ...     loop = ct.interconnect([pend, ctrl], inputs=['r[0]'],
+    ...                            outputs=['theta'])
+    ...     y = ct.input_output_response(loop, t, np.pi / 2).outputs
+    ...     print(f"{np.pi / 2 - np.ravel(y)[-1]:.4f}")
+    0.0064
+    0.0000
     """
-    return SDREController(plant, Q, R, H=H, tracking=True,
-                          reference_names=reference_names,
-                          **_common_kwargs(kwargs))
+    if reference_names is not None:
+        if "ref_labels" in kwargs:
+            raise SDREArgumentError(
+                "give ref_labels or its alias reference_names, not both")
+        kwargs["ref_labels"] = reference_names
+    _checked_kwargs(kwargs, _TRACKER)
+    if feedfwd_pattern not in PATTERNS:
+        raise SDREArgumentError(
+            f"feedfwd_pattern must be one of {PATTERNS}; received "
+            f"{feedfwd_pattern!r}")
+    return SDREController(plant, Q, R, H=H, pattern=feedfwd_pattern,
+                          **kwargs)
 
 
-def create_sdre_iosystem(plant, Q, R, *, H=None, model=None, tracking=None,
-                         dt=0, integrator="rk4", substeps=1, **kwargs):
+def _plant_states_are_outputs(plant):
+    return set(plant.state_labels) <= set(plant.output_labels)
+
+
+def create_sdre_iosystem(plant, Q, R, *, H=None, model=None,
+                         feedfwd_pattern=None, integral_action=None,
+                         tracking=None, dt=0, integrator="rk4", substeps=1,
+                         **kwargs):
     """Build an SDRE controller and its closed loop with the plant.
 
-    In the spirit of :func:`control.create_statefbk_iosystem`.
+    In the spirit of :func:`control.create_statefbk_iosystem`: returns
+    ``(ctrl, clsys)`` for every pattern, with the closed loop's inputs the
+    controller's exogenous inputs (``xd``, ``ud`` for ``'trajgen'``, the
+    references ``r`` for ``'refgain'``, none for a regulator) and its
+    outputs the plant's outputs followed by the control inputs.
 
     Parameters
     ----------
     plant : SDRESystem
-        The simulated plant.
-    Q, R : array_like or callable
+        The simulated plant.  Its outputs must include its states, named
+        like them (the controller's state inputs connect to them by name);
+        track another output with ``H``.
+    Q, R : array_like, float or callable
         Weights, as for :func:`sdre_regulator` / :func:`sdre_tracker`.
     H : array_like or callable, optional
-        Tracked-output map; giving it makes a tracker.
+        Weighted output map.
     model : SDRESystem, optional
         The controller's model; default `plant` (no model error).
+    feedfwd_pattern : {'refgain', 'trajgen'}, optional
+        Build a tracker with this pattern.  Default: a regulator, or
+        ``'refgain'`` when `H` is given or ``tracking=True``.
+    integral_action : array_like, optional
+        As for :func:`sdre_tracker`.
     tracking : bool, optional
-        Build a tracker (default: True when `H` is given).
+        Legacy switch: True builds a ``'refgain'`` tracker.
     dt : float, optional
         If positive, the controller is a discrete-time block held between
         samples and a continuous `plant` is discretized with
         :func:`sdrectl.discretize` (`integrator`, `substeps`).
     **kwargs
-        Passed to the controller factory.
+        Passed to the controller factory (``design``, ``u_limits``,
+        ``xd_labels``, ...).
 
     Returns
     -------
     ctrl : SDREController
         The controller block.
     clsys : control.InterconnectedSystem
-        Closed loop with inputs the references (tracker) or none, and
-        outputs the plant outputs followed by the control inputs.
+        The closed loop.
+
+    Raises
+    ------
+    SDREArgumentError
+        If the plant does not output its states (as
+        :func:`control.create_statefbk_iosystem` raises), or on a bad
+        option.
 
     Examples
     --------
     >>> import numpy as np, control as ct, sdrectl
     >>> plant = sdrectl.sdresys(lambda x, p: [[x[0]]], lambda x, p: [[1.]],
     ...                         states=['x'], inputs=['u'])
-    >>> ctrl, clsys = sdrectl.create_sdre_iosystem(plant, [[1.]], [[1.]])
+    >>> ctrl, clsys = sdrectl.create_sdre_iosystem(plant, 1.0, 1.0)
     >>> clsys.output_labels
     ['x', 'u']
+    >>> ctrl, clsys = sdrectl.create_sdre_iosystem(
+    ...     plant, 1.0, 1.0, feedfwd_pattern='trajgen')
+    >>> clsys.input_labels
+    ['xd[0]', 'ud[0]']
     """
     from .discretize import discretize
 
-    if tracking is None:
-        tracking = H is not None
+    if not _plant_states_are_outputs(plant):
+        raise SDREArgumentError(
+            f"system output must include the full state: the controller's "
+            f"state inputs {list(plant.state_labels)} connect by name to "
+            f"the plant's outputs, which are {list(plant.output_labels)}; "
+            "simulate a plant whose outputs are its states (an SDRESystem "
+            "without C) and track other outputs with H")
+    if feedfwd_pattern is None:
+        tracking = (H is not None or integral_action is not None) \
+            if tracking is None else tracking
+        feedfwd_pattern = "refgain" if tracking else None
     model = plant if model is None else model
-    factory = sdre_tracker if tracking else sdre_regulator
-    if tracking:
-        ctrl = factory(model, Q, R, H=H, dt=dt, **kwargs)
-    else:
+    if feedfwd_pattern is None:
         if H is not None:
             raise SDREArgumentError("H is only meaningful for a tracker")
-        ctrl = factory(model, Q, R, dt=dt, **kwargs)
+        ctrl = sdre_regulator(model, Q, R, dt=dt, **kwargs)
+    else:
+        ctrl = sdre_tracker(model, Q, R, H=H, feedfwd_pattern=feedfwd_pattern,
+                            integral_action=integral_action, dt=dt, **kwargs)
     sim_plant = plant
     if dt and not ct.isdtime(plant, strict=True):
         sim_plant = discretize(plant, dt, method=integrator,
                                substeps=substeps)
-    references = ctrl.input_labels[model.nstates:]
+    states = set(model.state_labels)
+    exogenous = [s for s in ctrl.input_labels if s not in states]
     clsys = ct.interconnect(
-        [sim_plant, ctrl], inputs=references or None,
+        [sim_plant, ctrl], inputs=exogenous or None,
         outputs=list(sim_plant.output_labels) + list(ctrl.output_labels),
-        name=f"{plant.name}_sdre_loop")
+        name=f"{plant.name}_{ctrl.name}")
     return ctrl, clsys

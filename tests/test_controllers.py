@@ -123,7 +123,7 @@ def test_tracker_steady_state_reached_in_simulation():
     Q, R, z = np.diag([50.0, 20.0]), np.eye(2), np.array([0.7, -0.3])
     plant = lti(A, B, name="lti")
     ctrl = sdre_tracker(plant, Q, R, H=H)
-    loop = ct.interconnect([plant, ctrl], inputs=["z[0]", "z[1]"],
+    loop = ct.interconnect([plant, ctrl], inputs=["r[0]", "r[1]"],
                            outputs=list(plant.state_labels))
     t = np.linspace(0, 30, 301)
     resp = ct.input_output_response(loop, t, np.tile(z[:, None], (1, t.size)),
@@ -162,17 +162,20 @@ def test_composition_with_filter_summing_junction_and_saturation():
                                       name="sum")
     sat = ct.nlsys(None, lambda t, x, u, p: np.clip(u, -5.0, 5.0),
                    inputs=["w"], outputs=["tau"], name="sat")
-    refilter = ct.tf2ss(ct.tf([1.0], [0.5, 1.0]), inputs=["r"],
-                        outputs=["z[0]"], name="refilter")
+    # (not "r": python-control matches a name "r" to every signal r[i])
+    refilter = ct.tf2ss(ct.tf([1.0], [0.5, 1.0]), inputs=["ref"],
+                        outputs=["r[0]"], name="refilter")
     loop = ct.interconnect([plant, refilter, ctrl, disturbance, sat],
-                           inputs=["r", "d"], outputs=["q", "tau"])
+                           inputs=["ref", "d"], outputs=["q", "tau"])
     t = np.linspace(0, 8, 401)
     resp = ct.input_output_response(loop, t, [np.ones_like(t),
                                               0.1 * np.ones_like(t)])
     assert np.max(np.abs(resp.outputs[1])) <= 5.0 + 1e-12
     assert resp.outputs[0, -1] == pytest.approx(1.0, abs=0.05)
     log = ctrl.log
-    assert len(log) == ctrl.nsolves > 0
+    # one record per output time, in order; every solve (stages too) in raw
+    np.testing.assert_array_equal(log.t, t)
+    assert len(log.raw) == ctrl.nsolves > t.size
     table = log.as_array()
     assert {"t", "stabilizable", "riccati_residual"} <= set(table.dtype.names)
     assert log.summary()["all_stabilizable"]
@@ -197,7 +200,7 @@ def test_create_sdre_iosystem_tracker_discrete():
     ctrl, clsys = sdrectl.create_sdre_iosystem(
         plant, [[10.0]], [[1.0]], H=[[1.0, 0.0]], dt=0.05)
     assert ct.isdtime(clsys, strict=True)
-    assert clsys.input_labels == ["z[0]"]
+    assert clsys.input_labels == ["r[0]"]
     t = np.arange(0, 10, 0.05)
     resp = ct.input_output_response(clsys, t, 0.5 * np.ones_like(t))
     assert resp.outputs[0, -1] == pytest.approx(0.5, abs=1e-3)
@@ -355,7 +358,7 @@ def test_block_inputs_of_wrong_length():
     ctrl = sdre_tracker(double_integrator_with_gain(), [[1.0]], [[1.0]],
                         H=[[1.0, 0.0]])
     with pytest.raises(sdrectl.SDREDimensionError,
-                       match=r"expects 3 inputs \(2 states and 1 references\)"):
+                       match=r"expects 3 inputs \['r\[0\]', 'x1', 'x2'\]; received 2"):
         ctrl.output(0, [], [1.0, 0.0])
 
 
@@ -409,7 +412,7 @@ def test_first_interconnect_pass_at_undefined_zero_state_is_skipped():
     plant = sdresys(A, lambda x, p: [[1.0]], states=["x"], inputs=["u"])
     ctrl = sdre_tracker(plant, [[10.0]], [[1.0]], dt=0.1)
     dplant = sdrectl.discretize(plant, 0.1)
-    loop = ct.interconnect([dplant, ctrl], inputs=["z[0]"], outputs=["x", "u"])
+    loop = ct.interconnect([dplant, ctrl], inputs=["r[0]"], outputs=["x", "u"])
     t = np.arange(0, 3, 0.1)
     resp = ct.input_output_response(loop, t, 2.0 * np.ones_like(t),
                                     initial_state=[1.0])
@@ -502,7 +505,7 @@ def test_model_error_survives_interconnect_parameter_merging():
                     states=["x"], inputs=["u"], name="model")
     ctrl = sdre_tracker(model, [[10.0]], [[1.0]], dt=0.1)
     loop = ct.interconnect([sdrectl.discretize(plant, 0.1), ctrl],
-                           inputs=["z[0]"], outputs=["x", "u"])
+                           inputs=["r[0]"], outputs=["x", "u"])
     t = np.arange(0, 20, 0.1)
     resp = ct.input_output_response(loop, t, np.ones_like(t))
     x_ss, u_ss = resp.outputs[0, -1], resp.outputs[1, -1]

@@ -1,0 +1,582 @@
+"""Logs of the pointwise diagnostics: a plain table, and a controller's log.
+
+:class:`DiagnosticsLog` is a table with one record per Riccati solve: the
+time, the frozen state and every field of
+:class:`~sdrectl.diagnostics.PointwiseDiagnostics`, read back as NumPy
+columns (``log.t``, ``log.x``, ``log.stabilizability_margin`` ...), as a
+structured array, or summarised.
+
+:class:`ControllerLog` is what an SDRE block keeps in ``ctrl.log``.  A
+simulation asks a block for its output many more times than it has time
+points: python-control's ``interconnect`` resolves static blocks by
+fixed-point passes (the early passes see half-propagated inputs, states
+the plant never visits), and an adaptive integrator evaluates Runge-Kutta
+stages and rejected steps.  So the block records every solve in
+``ctrl.log.raw`` and every evaluation in a trace, and ``ctrl.log`` itself
+shows one record per *accepted* time point, in time order: the last
+evaluation at each time of the latest simulation pass (see
+:class:`ControllerLog` for the rule).
+"""
+
+import math
+from dataclasses import fields
+
+import numpy as np
+
+from .diagnostics import PointwiseDiagnostics
+from .exceptions import SDREArgumentError, SDREDimensionError
+
+__all__ = ["DiagnosticsLog", "ControllerLog", "LogSummary", "log_record"]
+
+_DIAG_FIELDS = tuple(f.name for f in fields(PointwiseDiagnostics))
+
+
+def _column_kind(values):
+    present = [v for v in values if v is not None]
+    complete = len(present) == len(values)
+    if complete and all(isinstance(v, (bool, np.bool_)) for v in present):
+        return "bool"
+    if complete and all(isinstance(v, (int, np.integer))
+                        and not isinstance(v, (bool, np.bool_))
+                        for v in present):
+        return "int"
+    if all(isinstance(v, (int, float, np.integer, np.floating))
+           and not isinstance(v, (bool, np.bool_)) for v in present):
+        return "float"
+    return "str"
+
+
+def _column_array(values):
+    kind = _column_kind(values)
+    if kind == "bool":
+        return np.array([bool(v) for v in values], dtype=bool)
+    if kind == "int":
+        return np.array(values, dtype=int)
+    if kind == "float":
+        return np.array([math.nan if v is None else float(v)
+                         for v in values], dtype=float)
+    return np.array(["" if v is None else str(v) for v in values], dtype=str)
+
+
+def _nan_reduce(reduce, values):
+    values = np.asarray(values, dtype=float)
+    values = values[~np.isnan(values)]
+    return float(reduce(values)) if values.size else math.nan
+
+
+def _all_or_none(column):
+    """``all(column)`` as a bool, or None when there is nothing to judge."""
+    return bool(np.all(column)) if len(column) else None
+
+
+class LogSummary(dict):
+    """Summary of a log: a ``dict`` of figures that prints as a table.
+
+    Keys are documented in :meth:`DiagnosticsLog.summary`.  ``all_*``
+    entries are None (not True) when nothing was checked.
+    """
+
+    _LABELS = (
+        ("records", "records", "{}"),
+        ("failures", "failed pointwise checks", "{}"),
+        ("all_ok", "every check passed", "{}"),
+        ("all_stabilizable", "stabilizable at every record", "{}"),
+        ("all_detectable", "detectable at every record", "{}"),
+        ("all_controllable", "controllable at every record", "{}"),
+        ("t_min", "first time [s]", "{:.6g}"),
+        ("t_max", "last time [s]", "{:.6g}"),
+        ("min_stabilizability_margin", "smallest stabilizability margin",
+         "{:.3g}"),
+        ("min_detectability_margin", "smallest detectability margin",
+         "{:.3g}"),
+        ("min_pbh_controllability_margin", "smallest PBH margin (all modes)",
+         "{:.3g}"),
+        ("margin_tol", "margin tolerance", "{:.3g}"),
+        ("min_margin_over_tol", "smallest margin / tolerance", "{:.3g}"),
+        ("max_riccati_residual", "largest Riccati residual", "{:.3g}"),
+        ("min_damping", "smallest closed-loop damping ratio", "{:.3g}"),
+        ("max_cl_real", "largest closed-loop Re(eig) or |eig|", "{:.6g}"),
+        ("solves", "Riccati solves", "{}"),
+        ("unchecked_solves", "solves without diagnostics", "{}"),
+        ("unaccepted_solves",
+         "solves not at an accepted time point (fixed-point passes, "
+         "integrator stages)", "{}"),
+    )
+
+    def __str__(self):
+        if not self.get("records"):
+            solves = self.get("solves")
+            if solves:
+                return (f"{solves} Riccati solves, none checked: the "
+                        "pointwise diagnostics were off, so nothing is "
+                        "known about stabilizability or detectability")
+            return "empty log: nothing was solved or checked"
+        rows = []
+        for key, label, fmt in self._LABELS:
+            if key not in self:
+                continue
+            value = self[key]
+            if isinstance(value, float) and math.isnan(value):
+                text = "n/a"
+            elif value is None:
+                text = "not checked"
+            else:
+                text = fmt.format(value)
+            rows.append((label, text))
+        width = max(len(label) for label, _ in rows)
+        return "\n".join(f"{label:<{width}}  {text}" for label, text in rows)
+
+
+class DiagnosticsLog:
+    """Time-stamped table of the pointwise diagnostics of Riccati solves.
+
+    Columns are ``t``, ``x`` (2-D, one row per record), every field of
+    :class:`~sdrectl.diagnostics.PointwiseDiagnostics`, and every extra
+    keyword given to :meth:`append` (missing extra values read as NaN, or
+    ``''`` for text).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sdrectl.log import DiagnosticsLog
+    >>> from sdrectl.diagnostics import pointwise_diagnostics
+    >>> A, B = np.array([[0., 1.], [0., 0.]]), np.array([[0.], [1.]])
+    >>> d = pointwise_diagnostics(A, B, np.eye(2), residual=1e-15)
+    >>> log = DiagnosticsLog()
+    >>> for t in (0.1, 0.0, 0.1):
+    ...     _ = log.append(t, [1.0, 0.0], d, solve_time=2e-4)
+    >>> len(log), len(log.sorted())
+    (3, 2)
+    >>> log.sorted().t
+    array([0. , 0.1])
+    >>> log['stabilizability_margin'].shape
+    (3,)
+    >>> log.summary()['all_stabilizable']
+    True
+    """
+
+    def __init__(self):
+        self._rows = []
+        self._extra_names = []
+        self._state_size = None
+
+    # The records as a list of dicts; ControllerLog overrides this with a
+    # view, so every method below reads records through it.
+    @property
+    def _records(self):
+        return self._rows
+
+    # -- building
+    def append(self, t, x, diag, **extra):
+        """Add the record of one solve and return its index.
+
+        Parameters
+        ----------
+        t : float
+            Time of the solve.
+        x : array_like, shape (n,)
+            State at which ``A(x)``, ``B(x)`` were frozen.
+        diag : PointwiseDiagnostics
+        **extra
+            Further figures (numbers, booleans or strings), e.g.
+            ``solve_time=...`` or ``action='held'``.
+
+        Returns
+        -------
+        int
+        """
+        if not isinstance(diag, PointwiseDiagnostics):
+            raise SDREArgumentError(
+                f"diag must be a PointwiseDiagnostics, got "
+                f"{type(diag).__name__}")
+        x = np.array(x, dtype=float).ravel()
+        if self._state_size is None:
+            self._state_size = x.size
+        elif x.size != self._state_size:
+            raise SDREDimensionError(
+                f"x must have {self._state_size} entries like the earlier "
+                f"records, got {x.size}")
+        clash = set(extra) & (set(_DIAG_FIELDS) | {"t", "x"})
+        if clash:
+            raise SDREArgumentError(
+                f"extra field names {sorted(clash)} clash with built-in "
+                f"columns")
+        for name in extra:
+            if name not in self._extra_names:
+                self._extra_names.append(name)
+        record = {"t": float(t), "x": x}
+        record.update(diag.as_dict())
+        record.update(extra)
+        self._rows.append(record)
+        return len(self._rows) - 1
+
+    def clear(self):
+        """Remove every record."""
+        self._rows.clear()
+        self._extra_names.clear()
+        self._state_size = None
+
+    def _from_records(self, records):
+        log = DiagnosticsLog()
+        log._rows = list(records)
+        log._extra_names = [name for name in self._extra_names
+                            if any(name in r for r in log._rows)]
+        log._state_size = self._state_size if records else None
+        return log
+
+    # -- access
+    @property
+    def columns(self):
+        """Names of all columns, in order."""
+        return ("t", "x") + _DIAG_FIELDS + tuple(self._extra_names)
+
+    def __len__(self):
+        return len(self._records)
+
+    def __iter__(self):
+        for i in range(len(self)):
+            yield self[i]
+
+    def __getitem__(self, key):
+        if isinstance(key, str):
+            return self.column(key)
+        records = self._records
+        if isinstance(key, slice):
+            return self._from_records(records[key])
+        record = records[key]
+        full = {name: record.get(name) for name in self.columns}
+        full["x"] = record["x"].copy()
+        return full
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        if name in self.columns:
+            return self.column(name)
+        raise AttributeError(
+            f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def column(self, name):
+        """Return one column as a NumPy array (``x`` is 2-D)."""
+        if name not in self.columns:
+            raise KeyError(f"no column {name!r}; columns are {self.columns}")
+        records = self._records
+        if name == "x":
+            if not records:
+                return np.empty((0, self._state_size or 0))
+            return np.vstack([r["x"] for r in records])
+        values = [r.get(name) for r in records]
+        if name == "t":
+            return np.array(values, dtype=float)
+        return _column_array(values)
+
+    def to_dict(self):
+        """Return ``{column name: array}`` for every column."""
+        return {name: self.column(name) for name in self.columns}
+
+    def as_array(self):
+        """Return the log as a NumPy structured array, one row per record.
+
+        ``x`` is a sub-array field of shape ``(n,)``.
+        """
+        columns = self.to_dict()
+        n_state = self._state_size or 0
+        dtype = []
+        for name, values in columns.items():
+            if name == "x":
+                dtype.append(("x", float, (n_state,)))
+            else:
+                dtype.append((name, values.dtype))
+        table = np.empty(len(self), dtype=dtype)
+        for name, values in columns.items():
+            table[name] = values.reshape(len(self), n_state) \
+                if name == "x" else values
+        return table
+
+    # -- derived logs
+    def sorted(self):
+        """New log sorted by ``t`` with exact duplicates (same t and x) removed.
+
+        The sort is stable, so of several records with the same ``t`` and
+        ``x`` the one appended first is kept.  Records with the same ``t``
+        but a different ``x`` (e.g. rejected integrator steps) are kept.
+        """
+        records = self._records
+        order = np.argsort([r["t"] for r in records], kind="stable")
+        seen = set()
+        kept = []
+        for i in order:
+            record = records[i]
+            key = (record["t"], record["x"].tobytes())
+            if key not in seen:
+                seen.add(key)
+                kept.append(record)
+        return self._from_records(kept)
+
+    def failures(self):
+        """New log holding only the records whose ``ok`` is False."""
+        return self._from_records([r for r in self._records if not r["ok"]])
+
+    def summary(self):
+        """Counts and extreme figures over all records.
+
+        Returns
+        -------
+        LogSummary
+            A ``dict`` (printing as a table) with ``records``,
+            ``failures``, ``all_ok``, ``all_stabilizable``,
+            ``all_detectable``, ``all_controllable`` (None when the log is
+            empty: nothing was checked), ``t_min``, ``t_max``,
+            ``min_stabilizability_margin``, ``min_detectability_margin``,
+            ``min_pbh_controllability_margin``, ``margin_tol``,
+            ``min_margin_over_tol`` (the smaller of the two margins divided
+            by their tolerance: how far the worst record is from being
+            declared unstabilizable or undetectable), ``max_riccati_residual``,
+            ``min_damping`` and ``max_cl_real``.  NaN figures (unknown) are
+            ignored; a figure with no known value is NaN.
+        """
+        ok = self.column("ok")
+        t = self.column("t")
+        stab = _nan_reduce(np.min, self.column("stabilizability_margin"))
+        det = _nan_reduce(np.min, self.column("detectability_margin"))
+        tol = _nan_reduce(np.max, self.column("margin_tol"))
+        return LogSummary(
+            records=len(self),
+            failures=int(np.sum(~ok)),
+            all_ok=_all_or_none(ok),
+            all_stabilizable=_all_or_none(self.column("stabilizable")),
+            all_detectable=_all_or_none(self.column("detectable")),
+            all_controllable=_all_or_none(self.column("controllable")),
+            t_min=_nan_reduce(np.min, t),
+            t_max=_nan_reduce(np.max, t),
+            min_stabilizability_margin=stab,
+            min_detectability_margin=det,
+            min_pbh_controllability_margin=_nan_reduce(
+                np.min, self.column("pbh_controllability_margin")),
+            margin_tol=tol,
+            min_margin_over_tol=_nan_reduce(np.min, [stab, det]) / tol,
+            max_riccati_residual=_nan_reduce(
+                np.max, self.column("riccati_residual")),
+            min_damping=_nan_reduce(np.min, self.column("min_damping")),
+            max_cl_real=_nan_reduce(np.max, self.column("max_cl_real")),
+        )
+
+    # -- display
+    def __repr__(self):
+        if not len(self):
+            return f"{type(self).__name__}(0 records)"
+        s = self.summary()
+        return (f"{type(self).__name__}({s['records']} records, t in "
+                f"[{s['t_min']:.6g}, {s['t_max']:.6g}], "
+                f"failures={s['failures']}, "
+                f"min stabilizability margin="
+                f"{s['min_stabilizability_margin']:.3g}, "
+                f"max residual={s['max_riccati_residual']:.3g})")
+
+    def __str__(self, max_rows=10):
+        lines = [repr(self)]
+        records = self._records
+        if not records:
+            return lines[0]
+        lines.append(f"{'t':>12} {'ok':>5} {'stab.margin':>12} "
+                     f"{'det.margin':>12} {'residual':>10} {'max_cl':>10}")
+        rows = list(range(len(records)))
+        if len(rows) > max_rows:
+            half = max_rows // 2
+            rows = rows[:half] + [None] + rows[-half:]
+        for i in rows:
+            if i is None:
+                lines.append(f"{'...':>12}")
+                continue
+            r = records[i]
+            lines.append(f"{r['t']:12.6g} {str(r['ok']):>5} "
+                         f"{r['stabilizability_margin']:12.3g} "
+                         f"{r['detectability_margin']:12.3g} "
+                         f"{r['riccati_residual']:10.3g} "
+                         f"{r['max_cl_real']:10.3g}")
+        return "\n".join(lines)
+
+
+class ControllerLog(DiagnosticsLog):
+    """The log of an SDRE block: accepted time points, and the raw solves.
+
+    Reading the log (``len``, columns, :meth:`as_array`, :meth:`summary`)
+    gives **one record per accepted time point, in time order**: for every
+    time of the latest simulation pass, the record of the *last* evaluation
+    of the block at that time, with ``t`` the evaluation's time.  The latest
+    pass starts at the last evaluation whose time is not later than any
+    evaluation before it (a new simulation restarts at its initial time;
+    python-control's continuous-time solver ends by evaluating the outputs
+    at every requested time, in order, and those are the records kept).
+    So neither interconnect's fixed-point passes at half-propagated inputs
+    nor Runge-Kutta stages nor rejected steps appear, and ``log.x`` lies on
+    the trajectory the simulation returned.
+
+    Every solve, in the order it happened, is in :attr:`raw`.
+
+    Attributes
+    ----------
+    raw : DiagnosticsLog
+        One record per Riccati solve (and per failure), including solves at
+        states that no accepted time point used.
+    solves : int
+        Riccati solves counted by the block.
+    unchecked_solves : int
+        Solves made with the diagnostics off (they leave no record).
+    """
+
+    def __init__(self):
+        super().__init__()
+        self.raw = DiagnosticsLog()
+        self.solves = 0
+        self.unchecked_solves = 0
+        self._trace_t = []
+        self._trace_index = []
+        self._trace_direct = []
+        self._view = None
+
+    @property
+    def _records(self):
+        if self._view is None:
+            self._view = self._accepted_records()
+        return self._view
+
+    @property
+    def _extra_names(self):
+        return self.raw._extra_names
+
+    @_extra_names.setter
+    def _extra_names(self, value):     # set by DiagnosticsLog.__init__
+        pass
+
+    @property
+    def _state_size(self):
+        return self.raw._state_size
+
+    @_state_size.setter
+    def _state_size(self, value):
+        pass
+
+    # -- building (used by the controller)
+    def append(self, t, x, diag, **extra):
+        """Record a solve in :attr:`raw` and return its index.
+
+        Call :meth:`note_evaluation` with the index to make it the answer
+        of an evaluation.
+        """
+        self._view = None
+        return self.raw.append(t, x, diag, **extra)
+
+    def note_solve(self):
+        """Count a Riccati solve."""
+        self.solves += 1
+
+    def note_unchecked_solve(self):
+        """Count a solve made with the diagnostics off."""
+        self.unchecked_solves += 1
+
+    def note_evaluation(self, t, index, direct=False):
+        """The block's output at time `t` came from raw record `index`.
+
+        ``index`` is None for an evaluation with no record (diagnostics
+        off, or an answer without a solve).  ``direct`` marks a call made
+        by the user (``ctrl.control(...)``, ``ctrl.frozen_gains(...)``)
+        rather than by a simulation: each of those is kept in the view.
+        """
+        self._view = None
+        self._trace_t.append(float(t))
+        self._trace_index.append(index)
+        self._trace_direct.append(bool(direct))
+
+    def clear(self):
+        """Remove every record and the evaluation trace."""
+        self.raw.clear()
+        self.solves = 0
+        self.unchecked_solves = 0
+        self._trace_t.clear()
+        self._trace_index.clear()
+        self._trace_direct.clear()
+        self._view = None
+
+    # -- the accepted view
+    def _accepted(self):
+        """``(t, index)`` of the accepted view, in time order."""
+        direct = np.asarray(self._trace_direct, dtype=bool)
+        t_all = np.asarray(self._trace_t, dtype=float)
+        sim = np.flatnonzero(~direct)
+        kept = [(t_all[i], i, self._trace_index[i])
+                for i in np.flatnonzero(direct)]
+        if sim.size:
+            t = t_all[sim]
+            earlier_min = np.concatenate(
+                ([np.inf], np.minimum.accumulate(t)[:-1]))
+            start = int(np.flatnonzero(t <= earlier_min)[-1])
+            last = {}
+            for i in sim[start:]:
+                last[t_all[i]] = i        # the last evaluation at each time
+            kept += [(tt, i, self._trace_index[i]) for tt, i in last.items()]
+        kept.sort(key=lambda item: (item[0], item[1]))
+        return [(tt, index) for tt, _, index in kept if index is not None]
+
+    def _accepted_records(self):
+        rows = self.raw._rows
+        out = []
+        for t, index in self._accepted():
+            record = dict(rows[index])
+            record["t"] = float(t)
+            out.append(record)
+        return out
+
+    def accepted_indices(self):
+        """Indices into :attr:`raw` of the records of the accepted view."""
+        return sorted({index for _, index in self._accepted()})
+
+    def summary(self):
+        """As :meth:`DiagnosticsLog.summary`, over the accepted time points,
+        plus ``solves`` (all Riccati solves), ``unchecked_solves`` and
+        ``unaccepted_solves`` (solves no accepted time point used: the cost
+        of fixed-point passes at half-propagated inputs and of integrator
+        stages)."""
+        out = super().summary()
+        out["solves"] = self.solves
+        out["unchecked_solves"] = self.unchecked_solves
+        accepted = set(self.accepted_indices())
+        out["unaccepted_solves"] = sum(
+            1 for i, r in enumerate(self.raw._rows)
+            if i not in accepted and r.get("action") == "solved")
+        return out
+
+
+def log_record(logger, t, diag):
+    """Emit one diagnostics record to a :mod:`logging` logger.
+
+    ``DEBUG`` for a record whose ``ok`` is True, ``WARNING`` naming every
+    failed check with its figures otherwise.
+
+    Parameters
+    ----------
+    logger : logging.Logger
+        Typically ``logging.getLogger('sdrectl')``.
+    t : float
+    diag : PointwiseDiagnostics
+
+    Examples
+    --------
+    >>> import logging, numpy as np
+    >>> from sdrectl.log import log_record
+    >>> from sdrectl.diagnostics import pointwise_diagnostics
+    >>> d = pointwise_diagnostics(np.diag([1.0, -1.0]), [[0.0], [1.0]],
+    ...                           np.eye(2))
+    >>> d.failed_checks()
+    ['not stabilizable (PBH margin 0 <= 1e-08)']
+    >>> log_record(logging.getLogger('sdrectl'), 0.5, d)
+    """
+    if diag.ok:
+        logger.debug(
+            "t=%.6g: SDRE pointwise diagnostics ok (stabilizability margin "
+            "%.3g, detectability margin %.3g, residual %.3g)", t,
+            diag.stabilizability_margin, diag.detectability_margin,
+            diag.riccati_residual)
+    else:
+        logger.warning("t=%.6g: SDRE pointwise check failed: %s", t,
+                       "; ".join(diag.failed_checks()))
