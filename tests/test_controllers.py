@@ -517,3 +517,423 @@ def test_model_error_survives_interconnect_parameter_merging():
     P = (-1.0 + np.sqrt(1.0 + 4.0 * 10.0)) / 4.0      # CARE with b = 2
     assert K[0, 0] == pytest.approx(2.0 * P, rel=1e-10)
     assert ctrl.params == {}
+
+
+# === feedforward patterns, integral action, sampled data (issue 8) ===========
+def lin2(B_scale=1.0):
+    A = np.array([[0.0, 1.0], [-2.0, -0.5]])
+    B = np.array([[0.0], [1.0]]) * B_scale
+    return A, B
+
+
+def ss_and_sdc(A, B, dt=0, name="lin"):
+    names = dict(states=["x0", "x1"], inputs=["u"])
+    sys = ct.ss(A, B, np.eye(2), 0, outputs=["x0", "x1"], dt=dt, name=name,
+                **names)
+    sdc = sdresys(lambda x, p: A, lambda x, p: B, dt=dt, name=name, **names)
+    return sys, sdc
+
+
+@pytest.mark.parametrize("options, ct_options", [
+    (dict(feedfwd_pattern="trajgen"), dict(feedfwd_pattern="trajgen")),
+    (dict(feedfwd_pattern="trajgen", integral_action=np.array([[1.0, 0.0]])),
+     dict(feedfwd_pattern="trajgen", integral_action=np.array([[1.0, 0.0]]))),
+    (dict(feedfwd_pattern="trajgen", xd_labels="xr[{i}]",
+          ud_labels=["uff"]),
+     dict(feedfwd_pattern="trajgen", xd_labels="xr[{i}]",
+          ud_labels=["uff"])),
+    (dict(feedfwd_pattern="refgain", H=[[1.0, 0.0]]),
+     dict(feedfwd_pattern="refgain", feedfwd_gain=np.eye(1))),
+    (dict(feedfwd_pattern="refgain", H=[[1.0, 0.0]], ref_labels=["w"]),
+     dict(feedfwd_pattern="refgain", feedfwd_gain=np.eye(1),
+          ref_labels=["w"])),
+])
+def test_signal_names_match_create_statefbk_iosystem(options, ct_options):
+    sys, sdc = ss_and_sdc(*lin2())
+    nint = 0 if "integral_action" not in options else 1
+    Q = np.eye((1 if "H" in options else 2) + nint)
+    K = np.ones((1, 2 + nint))
+    ctrl_ct, cl_ct = ct.create_statefbk_iosystem(sys, K, **ct_options)
+    ctrl, cl = sdrectl.create_sdre_iosystem(sdc, Q, 1.0, **options)
+    assert ctrl.input_labels == ctrl_ct.input_labels
+    assert ctrl.output_labels == ctrl_ct.output_labels
+    assert ctrl.nstates == ctrl_ct.nstates
+    assert cl.input_labels == cl_ct.input_labels
+    assert cl.output_labels == cl_ct.output_labels
+
+
+def test_trajgen_follows_a_feasible_trajectory_to_round_off():
+    """Discrete LTI plant: x_d[k+1] = A x_d + B u_d is followed exactly."""
+    A, B = lin2()
+    _, plant = ss_and_sdc(*sdrectl.laws.zoh_pair(A, B, 0.05), dt=0.05)
+    ctrl, cl = sdrectl.create_sdre_iosystem(plant, np.diag([10.0, 1.0]), 1.0,
+                                            feedfwd_pattern="trajgen")
+    k = np.arange(200)
+    ud = np.sin(0.1 * k)[None, :]
+    xd = np.zeros((2, k.size))
+    xd[:, 0] = [0.3, -0.2]
+    for i in range(k.size - 1):
+        xd[:, i + 1] = plant.dynamics(0, xd[:, i], ud[:, i])
+    resp = ct.input_output_response(cl, k * 0.05, np.vstack([xd, ud]),
+                                    X0=xd[:, 0])
+    assert np.max(np.abs(resp.states - xd)) < 1e-13
+    np.testing.assert_allclose(resp.outputs[2], ud[0], rtol=0, atol=1e-13)
+
+
+def pendulum_trajectory_block():
+    """x_d = [sin t, cos t] and u_d = theta'' + sin theta + 0.1 omega."""
+    def out(t, x, u, p):
+        th, om = np.sin(t), np.cos(t)
+        return [th, om, -np.sin(t) + np.sin(th) + 0.1 * om]
+    return ct.nlsys(None, out, inputs=0, outputs=["xd[0]", "xd[1]", "ud[0]"],
+                    name="trajgen")
+
+
+def pendulum():
+    return sdresys(lambda x, p: [[0, 1], [-np.sinc(x[0] / np.pi), -0.1]],
+                   lambda x, p: [[0], [1]], states=["theta", "omega"],
+                   inputs=["tau"], name="pend")
+
+
+@pytest.mark.parametrize("freeze_at", ["x", "xd"])
+def test_trajgen_nonlinear_error_stays_at_the_integrator_tolerance(freeze_at):
+    plant = pendulum()
+    ctrl = sdre_tracker(plant, np.diag([10.0, 1.0]), 1.0,
+                        feedfwd_pattern="trajgen", freeze_at=freeze_at)
+    loop = ct.interconnect([plant, ctrl, pendulum_trajectory_block()],
+                           outputs=["theta", "omega"])
+    t = np.linspace(0, 6, 121)
+    resp = ct.input_output_response(
+        loop, t, X0=[0.0, 1.0],
+        solve_ivp_kwargs=dict(rtol=1e-11, atol=1e-12))
+    err = resp.outputs - np.vstack([np.sin(t), np.cos(t)])
+    assert np.max(np.abs(err)) < 1e-8
+    # and without feedforward the same gain leaves a visible error
+    refgain = sdre_tracker(plant, np.diag([10.0, 1.0]), 1.0, H=np.eye(2))
+    ref = ct.nlsys(None, lambda t, x, u, p: [np.sin(t), np.cos(t)], inputs=0,
+                   outputs=["r[0]", "r[1]"], name="ref")
+    resp2 = ct.input_output_response(
+        ct.interconnect([plant, refgain, ref], outputs=["theta"]), t,
+        X0=[0.0, 1.0])
+    assert np.max(np.abs(resp2.outputs - np.sin(t))) > 1e-2
+
+
+def test_frozen_at_xd_depends_on_xd_only():
+    plant = pendulum()
+    ctrl = sdre_tracker(plant, np.diag([10.0, 1.0]), 1.0,
+                        feedfwd_pattern="trajgen", freeze_at="xd")
+    xd, ud = np.array([0.5, 0.0]), np.array([0.3])
+    u1 = ctrl.control([0.6, 0.1], xd=xd, ud=ud)
+    u2 = ctrl.control([0.9, -0.3], xd=xd, ud=ud)
+    assert ctrl.nsolves == 1
+    K, _ = ctrl.frozen_gains(xd)
+    np.testing.assert_allclose(u1 - u2, -K @ ([0.6, 0.1] - np.array([0.9, -0.3])),
+                               rtol=1e-12)
+
+
+def disturbed_loop(ctrl, plant, d, inputs):
+    dist = ct.summing_junction(inputs=["v", "d"], outputs=["u"], name="dist")
+    return ct.interconnect([plant, ctrl, dist], inputs=inputs + ["d"],
+                           outputs=["x0", "x1"])
+
+
+def test_integral_action_removes_the_offset_refgain_keeps():
+    """Constant input disturbance d on an LTI plant, constant reference r."""
+    A, B = lin2()
+    _, plant = ss_and_sdc(A, B)
+    H, r, d = np.array([[1.0, 0.0]]), 0.7, -0.4
+    plain = sdre_tracker(plant, 50.0, 1.0, H=H, outputs=["v"])
+    pi = sdre_tracker(plant, np.diag([50.0, 200.0]), 1.0, H=H,
+                      integral_action=H, outputs=["v"])
+    t = np.linspace(0, 30, 301)
+    final = []
+    for ctrl in (plain, pi):
+        loop = disturbed_loop(ctrl, plant, d, ["r[0]"])
+        resp = ct.input_output_response(
+            loop, t, [r * np.ones_like(t), d * np.ones_like(t)],
+            solve_ivp_kwargs=dict(rtol=1e-10, atol=1e-12))
+        final.append(r - resp.outputs[0, -1])
+    # analytic offset of Eqs. (50)-(52): x_ss = (BK - A)^{-1} B (G r + d)
+    K, G = plain.frozen_gains([0.1, 0.0])
+    x_ss = np.linalg.solve(B @ K - A, B @ (G @ [r] + d))
+    assert final[0] == pytest.approx(r - x_ss[0], rel=1e-6)
+    assert abs(final[0]) > 0.02
+    assert abs(final[1]) < 1e-6
+
+
+def test_integral_action_removes_a_ten_percent_model_error():
+    A, B = lin2()
+    _, plant = ss_and_sdc(A, B)
+    _, model = ss_and_sdc(A, 0.9 * B)          # 11 % input-gain error
+    t = np.linspace(0, 30, 301)
+    xd = np.vstack([0.5 * np.ones_like(t), np.zeros_like(t)])
+    ud = 2.0 * 0.5 / 0.9 * np.ones((1, t.size))   # the model's holding input
+    final = []
+    for C in (None, np.array([[1.0, 0.0]])):
+        Q = np.diag([10.0, 1.0]) if C is None else np.diag([10.0, 1.0, 200.0])
+        ctrl = sdre_tracker(model, Q, 1.0, feedfwd_pattern="trajgen",
+                            integral_action=C)
+        loop = ct.interconnect([plant, ctrl], inputs=ctrl.input_labels[:3],
+                               outputs=["x0"])
+        resp = ct.input_output_response(
+            loop, t, np.vstack([xd, ud]),
+            solve_ivp_kwargs=dict(rtol=1e-10, atol=1e-12))
+        final.append(0.5 - resp.outputs[0, -1])
+    assert abs(final[0]) > 1e-2
+    assert abs(final[1]) < 1e-6
+
+
+def test_anti_windup_limits_the_overshoot_behind_a_saturation():
+    A, B = lin2()
+    _, plant = ss_and_sdc(A, B)
+    H = np.array([[1.0, 0.0]])
+    sat = ct.nlsys(None, lambda t, x, u, p: np.clip(u, -1.5, 1.5),
+                   inputs=["v"], outputs=["u"], name="sat")
+    t = np.linspace(0, 40, 801)
+    overshoot = {}
+    for limits in (None, (-1.5, 1.5)):
+        ctrl = sdre_tracker(plant, np.diag([100.0, 2000.0]), 0.01, H=H,
+                            integral_action=H, u_limits=limits,
+                            outputs=["v"])
+        loop = ct.interconnect([plant, ctrl, sat], inputs=["r[0]"],
+                               outputs=["x0"])
+        resp = ct.input_output_response(loop, t, 0.7 * np.ones_like(t))
+        overshoot[limits is not None] = np.max(resp.outputs) - 0.7
+        final = resp.outputs[-1]
+    assert overshoot[False] > 0.3          # wound up: 0.48 above the step
+    assert overshoot[True] < 1e-3 and abs(final - 0.7) < 1e-3
+
+
+@pytest.mark.parametrize("dt", [0.05, 0.2])
+def test_sampled_design_gain_equals_dlqr_of_c2d(dt):
+    A, B = lin2()
+    sys, plant = ss_and_sdc(A, B)
+    Q = np.diag([10.0, 1.0])
+    ctrl = sdre_regulator(plant, Q, 1.0, dt=dt, design="sampled")
+    K, _, _ = ct.dlqr(ct.c2d(sys, dt), Q, 1.0)
+    np.testing.assert_allclose(ctrl.frozen_gains([0.2, 0.1])[0], K,
+                               rtol=1e-10, atol=1e-12)
+    held = sdre_regulator(plant, Q, 1.0, dt=dt)     # the paper's design
+    np.testing.assert_allclose(held.frozen_gains([0.2, 0.1])[0],
+                               ct.lqr(sys, Q, 1.0)[0], rtol=1e-10)
+    assert "CONTINUOUS Riccati" in str(held) and "ZOH" in str(ctrl)
+
+
+def test_discrete_integrator_of_the_held_continuous_design_scales_with_dt():
+    A, B = lin2()
+    _, plant = ss_and_sdc(A, B)
+    H = np.array([[1.0, 0.0]])
+    ctrl = sdre_tracker(plant, np.diag([1.0, 1.0]), 1.0, H=H,
+                        integral_action=H, dt=0.1)
+    xi = ctrl.dynamics(0.0, [0.0], [0.5, 0.2, 0.0])   # r, x0, x1
+    assert xi == pytest.approx([0.1 * (0.2 - 0.5)])
+    sampled = sdre_tracker(plant, np.diag([1.0, 1.0]), 1.0, H=H,
+                           integral_action=H, dt=0.1, design="sampled")
+    assert sampled.dynamics(0.0, [0.0], [0.5, 0.2, 0.0]) == \
+        pytest.approx([0.2 - 0.5])
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(feedfwd_pattern="gainsched"), sdrectl.SDREArgumentError,
+     "feedfwd_pattern must be one of"),
+    (dict(feedfwd_pattern="trajgen", integral_action=np.ones((1, 3))),
+     sdrectl.SDREDimensionError,
+     r"integral_action must be a \(q, 2\) matrix.*function of the model's 2 "
+     r"states; received shape \(1, 3\)"),
+    (dict(feedfwd_pattern="trajgen", xd_labels=["a"]),
+     sdrectl.SDREDimensionError, "xd_labels must name 2 signals"),
+    (dict(feedfwd_pattern="trajgen", ud_labels=["a", "b"]),
+     sdrectl.SDREDimensionError, "ud_labels must name 1 signals"),
+    (dict(feedfwd_pattern="trajgen", xd_labels="xd"),
+     sdrectl.SDREArgumentError, "format string with"),
+    (dict(feedfwd_pattern="trajgen", ref_labels=["r"]),
+     sdrectl.SDREArgumentError, "ref_labels belongs to"),
+    (dict(feedfwd_pattern="refgain", xd_labels="xd[{i}]"),
+     sdrectl.SDREArgumentError, "belong to feedfwd_pattern='trajgen'"),
+    (dict(feedfwd_pattern="refgain", freeze_at="xd"),
+     sdrectl.SDREArgumentError, "freeze_at='xd' needs the desired state"),
+    (dict(feedfwd_pattern="trajgen", freeze_at="z"),
+     sdrectl.SDREArgumentError, "freeze_at must be one of"),
+    (dict(design="zoh"), sdrectl.SDREArgumentError, "design must be one of"),
+    (dict(design="sampled"), sdrectl.SDREArgumentError,
+     "design='sampled'.*give dt > 0"),
+    (dict(feedfwd_pattern="trajgen", integral_action=[[1.0, 0.0]],
+          u_limits=(1.0, -1.0)), sdrectl.SDREArgumentError,
+     "u_limits must have lower < upper"),
+    (dict(dt=-0.1), sdrectl.SDREArgumentError, "dt must be 0 or a positive"),
+])
+def test_bad_pattern_options(kwargs, error, match):
+    Q = np.eye(2) if kwargs.get("feedfwd_pattern") == "trajgen" else 1.0
+    if kwargs.get("feedfwd_pattern") == "refgain":
+        kwargs.setdefault("H", [[1.0, 0.0]])
+    if "integral_action" in kwargs and np.shape(kwargs["integral_action"])[1] == 2:
+        Q = np.eye(3)
+    with pytest.raises(error, match=match):
+        sdre_tracker(ss_and_sdc(*lin2())[1], Q, 1.0, **kwargs)
+
+
+def test_wrong_size_Q_with_integral_action_names_the_augmented_size():
+    with pytest.raises(sdrectl.SDREDimensionError,
+                       match=r"Q must be a \(3, 3\) array"):
+        sdre_tracker(ss_and_sdc(*lin2())[1], np.eye(2), 1.0,
+                     feedfwd_pattern="trajgen",
+                     integral_action=np.array([[1.0, 0.0]]))
+
+
+def test_refgain_integrators_at_most_one_per_reference():
+    with pytest.raises(sdrectl.SDREDimensionError,
+                       match="at most 1 rows"):
+        sdre_tracker(ss_and_sdc(*lin2())[1], np.eye(3), 1.0, H=[[1.0, 0.0]],
+                     integral_action=np.eye(2))
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda c: c.control([0.1, 0.0]), "needs the desired state xd"),
+    (lambda c: c.control([0.1, 0.0], xd=[0, 0], ud=[0, 0]),
+     "the desired input ud must have 1 entries; received 2"),
+    (lambda c: c.control([0.1, 0.0], [1.0], xd=[0, 0], ud=[0]),
+     "takes no the reference z|takes no reference"),
+])
+def test_trajgen_control_call_errors(call, match):
+    ctrl = sdre_tracker(ss_and_sdc(*lin2())[1], np.eye(2), 1.0,
+                        feedfwd_pattern="trajgen")
+    with pytest.raises((sdrectl.SDREArgumentError,
+                        sdrectl.SDREDimensionError), match=match):
+        call(ctrl)
+
+
+# === python-control citizenship (issue 11) ===================================
+def test_default_H_from_a_list_returning_C():
+    plant = sdresys(lambda x, p: [[0, 1], [-1, 0]], lambda x, p: [[0], [1]],
+                    C=lambda x, p: [[1.0, 0.0]], states=["q", "dq"],
+                    inputs=["u"], outputs=["y"])
+    ctrl = sdre_tracker(plant, 10.0, 1.0)
+    assert np.isfinite(ctrl.control([0.1, 0.0], [0.5])).all()
+
+
+def test_loop_refuses_a_plant_that_does_not_output_its_states():
+    plant = sdresys(lambda x, p: [[0, 1], [-1, 0]], lambda x, p: [[0], [1]],
+                    C=lambda x, p: [[1.0, 0.0]], states=["q", "dq"],
+                    inputs=["u"], outputs=["y"])
+    with pytest.raises(ct.ControlArgument,
+                       match="system output must include the full state"):
+        sdrectl.create_sdre_iosystem(plant, 10.0, 1.0, H=[[1.0, 0.0]])
+
+
+def test_scalar_weights_for_one_dimensional_problems():
+    ctrl = sdre_tracker(pendulum(), Q=100.0, R=1.0, H=[[1.0, 0.0]])
+    assert ctrl.control([0.1, 0.0], [0.5]).shape == (1,)
+    with pytest.raises(sdrectl.SDREDimensionError,
+                       match=r"a scalar Q needs a problem of size 1; here Q "
+                             r"must be \(2, 2\)"):
+        sdre_regulator(pendulum(), 100.0, 1.0)
+
+
+def test_discretized_model_is_refused_with_what_to_use_instead():
+    d = sdrectl.discretize(pendulum(), 0.01)
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=r"discretized system.*model.continuous.*"
+                             r"design='sampled'"):
+        sdre_regulator(d, np.eye(2), 1.0, dt=0.01)
+
+
+def test_print_shows_weights_pattern_design_and_method():
+    ctrl = sdre_tracker(pendulum(), Q=np.diag([100.0, 5.0]), R=1.0,
+                        H=[[1.0, 0.0]], integral_action=[[1.0, 0.0]],
+                        dt=0.01, design="sampled")
+    text = str(ctrl)
+    for piece in ("feedfwd_pattern='refgain'", "Q: 2x2 [[100.,   0.],",
+                  "R: 1x1 [[1.]]", "H: 1x2 [[1., 0.]]",
+                  "integral action: 1x2", "ZOH-discretized",
+                  "Riccati method: 'auto'"):
+        assert piece in text, piece
+
+
+# === robustness of the controller side (issue 13) ============================
+def test_output_is_a_fresh_array():
+    reg = sdre_regulator(pendulum(), np.eye(2), 1.0)
+    u = reg.output(0.0, [], [0.3, -0.2])
+    u[0] = 999.0
+    assert reg.output(0.0, [], [0.3, -0.2])[0] != 999.0
+    v = reg.control([0.3, -0.2])
+    v[0] = 999.0
+    assert reg.control([0.3, -0.2])[0] != 999.0
+
+
+@pytest.mark.parametrize("policy", ["raise", "hold"])
+def test_non_finite_control_goes_through_the_policy(policy):
+    plant = sdresys(lambda x, p: [[-1.0]], lambda x, p: [[1.0]],
+                    states=["x"], inputs=["u"])
+    trk = sdre_tracker(plant, 100.0, 1.0, H=[[1.0]], on_failure=policy)
+    trk.control([0.3], [0.1])
+    assert trk.frozen_gains([1e308])[1][0, 0] > 2     # G r overflows
+    with pytest.raises(sdrectl.SDREArgumentError, match="non-finite"):
+        trk.control([1e308], [1e308])
+    assert trk.log.raw.action.tolist()[-1] == "raised"
+    assert trk.log.raw.cause.tolist()[-1] == "non_finite_output"
+
+
+def test_weight_turning_indefinite_mid_run_is_held_and_names_R():
+    plant = pendulum()
+
+    def R(x, p):
+        return [[1.0 if x[0] < 1.0 else -1.0]]
+
+    ctrl = sdre_regulator(plant, np.eye(2), R, on_failure="hold")
+    u_good = ctrl.control([0.5, 0.0])
+    u_held = ctrl.control([1.5, 0.0], t=1.0)
+    K, _ = ctrl.frozen_gains([0.5, 0.0])
+    np.testing.assert_allclose(u_held, -K @ [1.5, 0.0])
+    last = ctrl.log.raw[-1]
+    assert last["action"] == "held" and last["cause"] == "weights"
+    strict = sdre_regulator(plant, np.eye(2), R)
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=r"at x=\[1.5, 0.0\].*R\(x\)"):
+        strict.control([1.5, 0.0])
+    assert np.isfinite(u_good).all()
+
+
+def test_controllers_pickle_and_give_identical_outputs():
+    import pickle
+    plant = ss_and_sdc(*lin2(), name="lin")[1]
+    plant = sdresys(_lin_A, _lin_B, states=["x0", "x1"], inputs=["u"],
+                    name="lin")
+    ctrl = sdre_tracker(plant, np.diag([10.0, 1.0, 5.0]), 1.0,
+                        feedfwd_pattern="trajgen",
+                        integral_action=np.array([[1.0, 0.0]]))
+    u = ctrl.control([0.3, 0.1], xd=[0.2, 0.0], ud=[0.4], xi=[0.1])
+    clone = pickle.loads(pickle.dumps(ctrl))
+    assert clone.control([0.3, 0.1], xd=[0.2, 0.0], ud=[0.4],
+                         xi=[0.1]).tobytes() == u.tobytes()
+    assert clone.nsolves == ctrl.nsolves
+
+
+def _lin_A(x, p):
+    return np.array([[0.0, 1.0], [-2.0, -0.5]])
+
+
+def _lin_B(x, p):
+    return np.array([[0.0], [1.0]])
+
+
+def test_one_block_shared_by_threads():
+    import threading
+    ctrl = sdre_regulator(pendulum(), np.eye(2), 1.0)
+    states = [np.array([0.01 * k, 0.0]) for k in range(1, 60)]
+    expected = [sdre_regulator(pendulum(), np.eye(2), 1.0).control(x)
+                for x in states]
+    errors = []
+
+    def work():
+        try:
+            for x, u in zip(states, expected):
+                assert ctrl.control(x).tobytes() == u.tobytes()
+        except Exception as exc:      # pragma: no cover - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert not errors

@@ -1,4 +1,4 @@
-"""Tests of sdrectl.diagnostics: pointwise tests and the diagnostics log."""
+"""Tests of sdrectl.diagnostics: the pointwise tests (the log: test_log.py)."""
 
 import logging
 import math
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from sdrectl import diagnostics
-from sdrectl.diagnostics import (DiagnosticsLog, PointwiseDiagnostics,
+from sdrectl.diagnostics import (PointwiseDiagnostics,
                                  controllability_staircase, detectability,
-                                 log_record, naive_controllability_rank,
+                                 naive_controllability_rank,
                                  pbh_margins, pbh_observability_margins,
                                  pointwise_diagnostics, stabilizability,
                                  symmetric_sqrt)
@@ -280,128 +280,3 @@ def test_unknown_figures_are_nan_and_not_held_against_ok():
 def test_diagnostics_input_errors(call, error, message):
     with pytest.raises(error, match=message):
         call()
-
-
-# ------------------------------------------------------------------- log
-
-def _diag(ok=True, margin=0.5, residual=1e-14):
-    A = np.diag([1.0, -1.0]) if not ok else np.diag([-1.0, 1.0])
-    return pointwise_diagnostics(A, np.array([[0.0], [1.0]]), np.eye(2),
-                                 residual=residual,
-                                 cl_eigs=np.array([-1.0, -margin]))
-
-
-def make_log():
-    log = DiagnosticsLog()
-    log.append(0.2, [1.0, 2.0], _diag(), solve_time=1e-4, action="solve")
-    log.append(0.1, [1.0, 2.0], _diag(ok=False), solve_time=2e-4,
-               action="hold")
-    log.append(0.2, [1.0, 2.0], _diag(), solve_time=3e-4)   # duplicate
-    log.append(0.2, [1.5, 2.0], _diag(residual=1e-9))       # rejected step
-    return log
-
-
-def test_log_length_indexing_and_iteration():
-    log = make_log()
-    assert len(log) == 4
-    record = log[1]
-    assert record["t"] == 0.1 and not record["ok"]
-    assert record["action"] == "hold"
-    np.testing.assert_array_equal(record["x"], [1.0, 2.0])
-    assert [r["t"] for r in log] == [0.2, 0.1, 0.2, 0.2]
-    assert log[3]["solve_time"] is None
-
-
-def test_log_columns_as_arrays():
-    log = make_log()
-    np.testing.assert_array_equal(log.t, [0.2, 0.1, 0.2, 0.2])
-    assert log.x.shape == (4, 2)
-    assert log["stabilizability_margin"].shape == (4,)
-    assert log.ok.dtype == bool
-    assert log.controllable_dim.dtype.kind == "i"
-    np.testing.assert_array_equal(log.solve_time[:3], [1e-4, 2e-4, 3e-4])
-    assert math.isnan(log.solve_time[3])
-    assert list(log.action) == ["solve", "hold", "", ""]
-    with pytest.raises(AttributeError):
-        log.no_such_column
-    with pytest.raises(KeyError):
-        log["no_such_column"]
-
-
-def test_log_structured_array_has_every_field():
-    table = make_log().as_array()
-    expected = ({"t", "x", "solve_time", "action"}
-                | {name for name in PointwiseDiagnostics.__dataclass_fields__})
-    assert set(table.dtype.names) == expected
-    assert table.shape == (4,)
-    assert table["x"].shape == (4, 2)
-    assert table["riccati_residual"][3] == 1e-9
-    assert table["ok"].tolist() == [True, False, True, True]
-
-
-def test_log_to_dict_matches_columns():
-    log = make_log()
-    as_dict = log.to_dict()
-    assert set(as_dict) == set(log.columns)
-    np.testing.assert_array_equal(as_dict["detectability_margin"],
-                                  log.detectability_margin)
-
-
-def test_sorted_orders_by_time_and_drops_exact_duplicates():
-    log = make_log()
-    ordered = log.sorted()
-    assert len(ordered) == 3
-    np.testing.assert_array_equal(ordered.t, [0.1, 0.2, 0.2])
-    np.testing.assert_array_equal(ordered.x, [[1.0, 2.0], [1.0, 2.0],
-                                              [1.5, 2.0]])
-    assert ordered[1]["solve_time"] == 1e-4        # first occurrence kept
-    assert len(log) == 4                           # original untouched
-
-
-def test_failures_and_summary():
-    log = make_log()
-    failures = log.failures()
-    assert len(failures) == 1 and failures[0]["t"] == 0.1
-    summary = log.summary()
-    assert summary["records"] == 4 and summary["failures"] == 1
-    assert summary["all_stabilizable"] is False
-    assert summary["all_ok"] is False
-    assert summary["min_stabilizability_margin"] == 0.0
-    assert summary["max_riccati_residual"] == 1e-9
-    assert summary["t_min"] == 0.1 and summary["t_max"] == 0.2
-    healthy = log.sorted()[1:]
-    assert healthy.summary()["all_stabilizable"] is True
-
-
-def test_clear_repr_and_str():
-    log = make_log()
-    assert "4 records" in repr(log) and "failures=1" in repr(log)
-    text = str(log)
-    assert text.splitlines()[0] == repr(log)
-    assert len(text.splitlines()) == 2 + len(log)
-    log.clear()
-    assert len(log) == 0 and repr(log) == "DiagnosticsLog(0 records)"
-    assert log.summary()["records"] == 0
-
-
-def test_log_rejects_inconsistent_records():
-    log = make_log()
-    with pytest.raises(SDREDimensionError, match="x must have 2 entries"):
-        log.append(0.3, [1.0, 2.0, 3.0], _diag())
-    with pytest.raises(SDREArgumentError, match="clash"):
-        log.append(0.3, [1.0, 2.0], _diag(), ok=1.0)
-    with pytest.raises(SDREArgumentError, match="PointwiseDiagnostics"):
-        log.append(0.3, [1.0, 2.0], {"ok": True})
-
-
-def test_log_record_levels_and_messages(caplog):
-    logger = logging.getLogger("sdrectl")
-    with caplog.at_level(logging.DEBUG, logger="sdrectl"):
-        log_record(logger, 0.5, _diag())
-        log_record(logger, 0.75, _diag(ok=False))
-    first, second = caplog.records
-    assert first.levelno == logging.DEBUG and "ok" in first.getMessage()
-    assert second.levelno == logging.WARNING
-    assert second.getMessage() == (
-        "t=0.75: SDRE pointwise check failed: "
-        "not stabilizable (PBH margin 0 <= 1e-08)")
