@@ -24,13 +24,16 @@ Eq. (38) (:meth:`ElasticJointPKM.joint_velocity`).
 import numbers
 
 import numpy as np
+from numpy.polynomial import chebyshev
 import control as ct
 
-from ..exceptions import SDREArgumentError
+from ..exceptions import SDREArgumentError, SDREDimensionError
+from ..plants.trajectory import FD_STEP, pkm_feedforward
 
 __all__ = ["MOTION_PERIOD", "START_POSE", "POSE_CHANGE", "profile",
-           "reference_pose", "reference_rate", "reference_acceleration",
-           "reference_block", "joint_reference", "task_reference"]
+           "profile_derivatives", "reference_pose", "reference_rate",
+           "reference_acceleration", "reference_block", "joint_reference",
+           "task_reference", "paper_joint_trajectory", "paper_feedforward"]
 
 MOTION_PERIOD = 5.0
 """Motion period ``T`` of Eqs. (104)–(106), seconds."""
@@ -186,6 +189,213 @@ def joint_reference(plant, t, T=MOTION_PERIOD, q_guess=None):
     q = np.asarray(plant.inverse_kinematics(pose), dtype=float).reshape(-1)
     dq = np.asarray(plant.joint_velocity(q, rate), dtype=float).reshape(-1)
     return np.concatenate([q[:3], dq[:3]])
+
+
+def profile_derivatives(t, T=MOTION_PERIOD):
+    """``s(t)`` and its first four time derivatives, left limits at the kinks.
+
+    The cycloidal profile is C² but not C³: its jerk
+    ``s⃛ = (2π/T)² cos(2πt/T) / T`` jumps from 0 to ``(2π/T)²/T`` at
+    ``t = 0`` and back to 0 at ``t = T`` (0.316 1/s³ for T = 5 s).  At those
+    two instants the *left* limits are returned (jerk 0 at ``t = 0``,
+    ``(2π/T)²/T`` at ``t = T``), the convention of
+    :func:`sdrectl.plants.pkm_feedforward`.
+
+    Parameters
+    ----------
+    t : float or array_like
+        Time, s.
+    T : float, optional
+        Motion period, s.
+
+    Returns
+    -------
+    ndarray
+        Shape ``(5,) + shape(t)``: ``s, ṡ, s̈, s⃛, s⁽⁴⁾`` (1, 1/s, …, 1/s⁴).
+
+    Examples
+    --------
+    >>> from sdrectl.paper.reference import profile_derivatives
+    >>> profile_derivatives([0.0, 1e-9, 5.0, 5.0 + 1e-9])[3].round(4).tolist()
+    [0.0, 0.3158, 0.3158, 0.0]
+    """
+    T = _check_period(T)
+    s, ds, dds = profile(t, T)
+    t = np.asarray(t, dtype=float)
+    w = 2.0 * np.pi / T
+    moving = (t > 0.0) & (t < T)
+    tc = np.clip(t, 0.0, T)
+    jerk = np.where((t > 0.0) & (t <= T), w * w * np.cos(w * tc) / T, 0.0)
+    snap = np.where(moving, -w ** 3 * np.sin(w * tc) / T, 0.0)
+    return np.stack([s, ds, dds, jerk, snap + 0.0])
+
+
+IK_SERIES_POINTS = 49
+"""Chebyshev points of ``s`` on which ``g'(s)`` is interpolated."""
+
+
+def _actuated(plant):
+    return np.asarray(plant.model.actuated, dtype=int)
+
+
+def _joint_path(plant, s, params):
+    """``g(s)`` and ``g'(s)`` (actuated joints) by inverse kinematics and
+    Eq. (38) at each ``s`` (arrays of shape (n, len(s)))."""
+    act = _actuated(plant)
+    g = np.empty((act.size, s.size))
+    dg = np.empty_like(g)
+    done = {}
+    for j, sj in enumerate(s.tolist()):
+        if sj not in done:
+            q = np.asarray(plant.inverse_kinematics(
+                START_POSE + POSE_CHANGE * sj, params=params), dtype=float)
+            dq = np.asarray(plant.joint_velocity(q, POSE_CHANGE, params=params),
+                            dtype=float)
+            done[sj] = (q[act], dq[act])
+        g[:, j], dg[:, j] = done[sj]
+    return g, dg
+
+
+def _path_series(plant, params, points=IK_SERIES_POINTS):
+    """Chebyshev coefficients of ``g'(s)`` on ``s ∈ [0, 1]`` (x = 2s - 1),
+    interpolated at `points` Chebyshev points and chopped where the
+    coefficients reach rounding level."""
+    x = np.cos(np.pi * (np.arange(points) + 0.5) / points)
+    _, dg = _joint_path(plant, (x + 1.0) / 2.0, params)
+    coef = chebyshev.chebfit(x, dg.T, points - 1)        # (points, n)
+    size = np.abs(coef).max(axis=1)
+    keep = int(np.flatnonzero(size > 1e-14 * size.max()).max()) + 1
+    return coef[:keep]
+
+
+def paper_joint_trajectory(plant, t, T=MOTION_PERIOD, params=None):
+    """Joint-space reference of Eqs. (104)–(107) and its derivatives.
+
+    The three pose coordinates share the profile ``s(t)``, so
+    ``q_p(t) = g(s(t))`` with ``g(s) = IK(L_0 + ΔL s)``, smooth in ``s``.
+
+    * ``g`` is the plant's inverse kinematics, ``g' = J_c^{-1} [0; ΔL]``
+      exactly (Eq. 38);
+    * ``g'', g''', g''''`` are derivatives of the Chebyshev interpolant of
+      ``g'`` on ``s ∈ [0, 1]`` (:data:`IK_SERIES_POINTS` points, tail
+      chopped at 1e-14).  ``g`` is analytic along the path, so the
+      coefficients decay geometrically (to rounding by degree ~30 on the
+      paper's robot); fits of different degree agree to 1e-12, 1e-10 and
+      4e-9 relative in ``g'', g''', g''''``;
+    * the time derivatives follow by the chain rule (Faà di Bruno) with the
+      analytic profile derivatives of :func:`profile_derivatives` (left
+      limits at ``t = 0`` and ``t = T``).
+
+    Parameters
+    ----------
+    plant : Elastic2RRR
+        Supplies ``inverse_kinematics`` and ``joint_velocity`` (Eq. 38).
+    t : (N,) array_like
+        Times, s.
+    T : float, optional
+        Motion period, s.
+    params : dict, optional
+        Parameter overrides for the kinematics.
+
+    Returns
+    -------
+    qp, dqp, ddqp, dddqp, ddddqp : (n, N) ndarray
+        rad, rad/s, rad/s², rad/s³, rad/s⁴.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sdrectl.plants import elastic_2rrr
+    >>> from sdrectl.paper.reference import (joint_reference,
+    ...                                      paper_joint_trajectory)
+    >>> plant = elastic_2rrr()
+    >>> q, dq, ddq, d3q, d4q = paper_joint_trajectory(plant, [0.0, 2.5, 6.0])
+    >>> bool(np.allclose(np.concatenate([q[:, 1], dq[:, 1]]),
+    ...                  joint_reference(plant, 2.5), rtol=0, atol=1e-14))
+    True
+    >>> float(np.abs(dq[:, 2]).max()), float(np.abs(d3q[:, 0]).max())
+    (0.0, 0.0)
+    """
+    T = _check_period(T)
+    if not hasattr(plant, "inverse_kinematics") or \
+            not hasattr(plant, "joint_velocity"):
+        raise SDREArgumentError(
+            "the paper's joint reference needs a plant with "
+            "inverse_kinematics and joint_velocity (Eq. 38), such as "
+            f"elastic_2rrr(); received {type(plant).__name__}")
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 1:
+        raise SDREDimensionError(
+            f"t must be a 1-D array of times; received shape {t.shape}")
+    if not np.all(np.isfinite(t)):
+        raise SDREArgumentError("t must be finite; received NaN or inf")
+    s, s1, s2, s3, s4 = profile_derivatives(t, T)
+    g, g1 = _joint_path(plant, s, params)
+    coef = _path_series(plant, params)
+    x = 2.0 * s - 1.0
+    g2, g3, g4 = (chebyshev.chebval(x, chebyshev.chebder(coef, m, scl=2.0))
+                  for m in (1, 2, 3))
+    dq = g1 * s1
+    ddq = g2 * s1 ** 2 + g1 * s2
+    dddq = g3 * s1 ** 3 + 3.0 * g2 * s1 * s2 + g1 * s3
+    ddddq = (g4 * s1 ** 4 + 6.0 * g3 * s1 ** 2 * s2
+             + g2 * (3.0 * s2 ** 2 + 4.0 * s1 * s3) + g1 * s4)
+    return g, dq + 0.0, ddq + 0.0, dddq + 0.0, ddddq + 0.0
+
+
+def paper_feedforward(plant, t, T=MOTION_PERIOD, params=None, *,
+                      sampling="point", fd_step=FD_STEP, derivative=False):
+    """Desired state and torque along the paper's reference (Eqs. 104–107).
+
+    :func:`paper_joint_trajectory` fed to
+    :func:`sdrectl.plants.pkm_feedforward`.
+
+    Parameters
+    ----------
+    plant : Elastic2RRR
+        The robot; its parameters (or `params`) are the model.
+    t : (N,) array_like
+        Strictly increasing times, s.
+    T : float, optional
+        Motion period, s.
+    params : dict, optional
+        Parameter overrides, for kinematics and dynamics (for example the
+        controller's model in the paper's model-error case).
+    sampling : {'point', 'zoh'}, optional
+        See :func:`sdrectl.plants.pkm_feedforward`; use ``'zoh'`` for a loop
+        that holds the torque over each sample.
+    fd_step : float, optional
+        Difference step [s] for the link torque's rates.
+    derivative : bool, optional
+        Also return ``ẋ_d``.
+
+    Returns
+    -------
+    xd : (12, N) ndarray
+    ud : (3, N) ndarray
+    dxd : (12, N) ndarray, only with ``derivative=True``
+
+    Notes
+    -----
+    @@JERK@@
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sdrectl.plants import elastic_2rrr
+    >>> from sdrectl.paper.reference import paper_feedforward
+    >>> plant = elastic_2rrr()
+    >>> xd, ud = paper_feedforward(plant, np.arange(3) * 0.01)
+    >>> x, u = plant.static_equilibrium(xd[:3, 0])
+    >>> bool(np.allclose(xd[:, 0], x, rtol=0, atol=1e-13))
+    True
+    >>> bool(np.allclose(ud[:, 0], u, rtol=0, atol=1e-9))
+    True
+    """
+    derivs = paper_joint_trajectory(plant, t, T, params)
+    return pkm_feedforward(plant, t, *derivs, params=params,
+                           sampling=sampling, fd_step=fd_step,
+                           derivative=derivative)
 
 
 def reference_block(names, space="task", plant=None, T=MOTION_PERIOD,

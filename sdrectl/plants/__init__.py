@@ -5,7 +5,9 @@
 * :func:`elastic_2rrr` -- the 2-RRR manipulator of Section 4
   (:class:`Elastic2RRR`), with the paper's parameters :data:`RRR2_DEFAULTS`;
 * :mod:`sdrectl.plants.dae` -- an independent Lagrange-multiplier model used
-  to validate the SDC plant.
+  to validate the SDC plant;
+* :mod:`sdrectl.plants.trajectory` -- feedforward (desired state and motor
+  torque) from a link-side reference, and its python-control block.
 """
 
 from .pkm import ElasticJointPKM, OpenTreeModel
@@ -14,9 +16,13 @@ from .rrr2 import (PAPER_INITIAL_QP, PAPER_PRINTED_POSE, RRR2_DEFAULTS,
                    RRR2_UNITS, Elastic2RRR, RRR2Model, default_params,
                    elastic_2rrr, initial_pose_readings, rrr2_dae,
                    scaled_params)
+from .trajectory import (FD_STEP, feedforward_block, link_torque,
+                         link_torque_rates, pkm_feedforward)
 
 __all__ = ["ElasticJointPKM", "OpenTreeModel", "LagrangeDAE", "PlanarBody",
            "PlanarOpenTree", "PlanarPoint", "Elastic2RRR", "RRR2Model",
            "elastic_2rrr", "rrr2_dae", "RRR2_DEFAULTS", "RRR2_UNITS",
            "default_params", "scaled_params", "PAPER_INITIAL_QP",
-           "PAPER_PRINTED_POSE", "initial_pose_readings"]
+           "PAPER_PRINTED_POSE", "initial_pose_readings", "link_torque",
+           "link_torque_rates", "pkm_feedforward", "feedforward_block",
+           "FD_STEP"]
