@@ -453,14 +453,57 @@ def reference_block(names, space="task", plant=None, T=MOTION_PERIOD,
     if scale.shape != (6,):
         raise SDREArgumentError(
             f"scale must have 6 entries; received shape {scale.shape}")
-    last = {}
+    return ct.nlsys(_no_update, _ReferenceOutput(space, plant, T, scale, dt),
+                    inputs=0, states=0, outputs=names, dt=dt, name=name)
 
-    def output(t, x, u, params):
+
+def _no_update(t, x, u, params):
+    """Update function of a stateless block (picklable, unlike a lambda)."""
+    return np.zeros(0)
+
+
+class _ReferenceOutput:
+    """Output function of :func:`reference_block` (a picklable callable).
+
+    With a numeric sample time the reference on the grid ``k dt`` (``0 <=
+    k dt <= T``) is computed once, when the block is built, by the same
+    calls as an evaluation at that time, so the outputs are bit-identical
+    to a per-step computation; outside ``(0, T)`` the reference is constant
+    and computed once.  Other times are computed when asked.
+    """
+
+    def __init__(self, space, plant, T, scale, dt):
+        self.space, self.plant, self.T, self.scale = space, plant, T, scale
+        self.start = self.compute(0.0)
+        self.end = self.compute(T)
+        self.dt, self.table = None, None
+        if not isinstance(dt, bool) and isinstance(dt, numbers.Real) \
+                and dt > 0:
+            self.dt = float(dt)
+            grid = np.arange(int(np.ceil(T / self.dt)) + 1) * self.dt
+            self.grid = grid
+            self.table = np.array([self.compute(t) for t in grid.tolist()])
+        self.last_t, self.last_z = None, None
+
+    def compute(self, t):
+        """The reference at time `t`, from Eqs. (104)-(107) (and the IK)."""
+        z = (task_reference(t, self.T) if self.space == "task"
+             else joint_reference(self.plant, t, self.T))
+        return self.scale * z
+
+    def lookup(self, t):
+        if t >= self.T:
+            return self.end
+        if t <= 0.0:
+            return self.start
+        if self.table is not None:
+            k = int(round(t / self.dt))
+            if k < self.grid.size and self.grid[k] == t:
+                return self.table[k]
+        return self.compute(t)
+
+    def __call__(self, t, x, u, params):
         t = float(t)
-        if last.get("t") != t:          # interconnect asks several times
-            z = (task_reference(t, T) if space == "task"
-                 else joint_reference(plant, t, T))
-            last["t"], last["z"] = t, scale * z
-        return last["z"].copy()
-
-    return ct.nlsys(None, output, inputs=0, outputs=names, dt=dt, name=name)
+        if self.last_t != t:            # interconnect asks several times
+            self.last_t, self.last_z = t, self.lookup(t)
+        return self.last_z.copy()
