@@ -191,14 +191,14 @@ def joint_reference(plant, t, T=MOTION_PERIOD, q_guess=None):
     return np.concatenate([q[:3], dq[:3]])
 
 
-def profile_derivatives(t, T=MOTION_PERIOD):
-    """``s(t)`` and its first four time derivatives, left limits at the kinks.
+def profile_derivatives(t, T=MOTION_PERIOD, side="left"):
+    """``s(t)`` and its first four time derivatives, one-sided at the kinks.
 
     The cycloidal profile is C² but not C³: its jerk
     ``s⃛ = (2π/T)² cos(2πt/T) / T`` jumps from 0 to ``(2π/T)²/T`` at
     ``t = 0`` and back to 0 at ``t = T`` (0.316 1/s³ for T = 5 s).  At those
-    two instants the *left* limits are returned (jerk 0 at ``t = 0``,
-    ``(2π/T)²/T`` at ``t = T``), the convention of
+    two instants the *left* limits are returned by default (jerk 0 at
+    ``t = 0``, ``(2π/T)²/T`` at ``t = T``), the convention of
     :func:`sdrectl.plants.pkm_feedforward`.
 
     Parameters
@@ -207,6 +207,8 @@ def profile_derivatives(t, T=MOTION_PERIOD):
         Time, s.
     T : float, optional
         Motion period, s.
+    side : {'left', 'right'}, optional
+        Which limit to return at ``t = 0`` and ``t = T``.
 
     Returns
     -------
@@ -220,12 +222,17 @@ def profile_derivatives(t, T=MOTION_PERIOD):
     [0.0, 0.3158, 0.3158, 0.0]
     """
     T = _check_period(T)
+    if side not in ("left", "right"):
+        raise SDREArgumentError(
+            f"side must be 'left' or 'right'; received {side!r}")
     s, ds, dds = profile(t, T)
     t = np.asarray(t, dtype=float)
     w = 2.0 * np.pi / T
     moving = (t > 0.0) & (t < T)
     tc = np.clip(t, 0.0, T)
-    jerk = np.where((t > 0.0) & (t <= T), w * w * np.cos(w * tc) / T, 0.0)
+    jerking = ((t > 0.0) & (t <= T)) if side == "left" else \
+        ((t >= 0.0) & (t < T))
+    jerk = np.where(jerking, w * w * np.cos(w * tc) / T, 0.0)
     snap = np.where(moving, -w ** 3 * np.sin(w * tc) / T, 0.0)
     return np.stack([s, ds, dds, jerk, snap + 0.0])
 
@@ -268,7 +275,8 @@ def _path_series(plant, params, points=IK_SERIES_POINTS):
     return coef[:keep]
 
 
-def paper_joint_trajectory(plant, t, T=MOTION_PERIOD, params=None):
+def paper_joint_trajectory(plant, t, T=MOTION_PERIOD, params=None,
+                           side="left"):
     """Joint-space reference of Eqs. (104)–(107) and its derivatives.
 
     The three pose coordinates share the profile ``s(t)``, so
@@ -296,6 +304,9 @@ def paper_joint_trajectory(plant, t, T=MOTION_PERIOD, params=None):
         Motion period, s.
     params : dict, optional
         Parameter overrides for the kinematics.
+    side : {'left', 'right'}, optional
+        One-sided derivatives at ``t = 0`` and ``t = T`` (where the jerk
+        jumps), see :func:`profile_derivatives`.
 
     Returns
     -------
@@ -329,7 +340,7 @@ def paper_joint_trajectory(plant, t, T=MOTION_PERIOD, params=None):
             f"t must be a 1-D array of times; received shape {t.shape}")
     if not np.all(np.isfinite(t)):
         raise SDREArgumentError("t must be finite; received NaN or inf")
-    s, s1, s2, s3, s4 = profile_derivatives(t, T)
+    s, s1, s2, s3, s4 = profile_derivatives(t, T, side)
     g, g1 = _joint_path(plant, s, params)
     coef = _path_series(plant, params)
     x = 2.0 * s - 1.0
@@ -348,7 +359,8 @@ def paper_feedforward(plant, t, T=MOTION_PERIOD, params=None, *,
     """Desired state and torque along the paper's reference (Eqs. 104–107).
 
     :func:`paper_joint_trajectory` fed to
-    :func:`sdrectl.plants.pkm_feedforward`.
+    :func:`sdrectl.plants.pkm_feedforward`, with the right limits of the
+    jerk at ``t = 0`` and ``t = T`` where those are grid times.
 
     Parameters
     ----------
@@ -393,9 +405,15 @@ def paper_feedforward(plant, t, T=MOTION_PERIOD, params=None, *,
     True
     """
     derivs = paper_joint_trajectory(plant, t, T, params)
+    t = np.asarray(t, dtype=float)
+    right = [derivs[3].copy(), derivs[4].copy()]
+    kinks = (t == 0.0) | (t == _check_period(T))
+    if kinks.any():
+        at = paper_joint_trajectory(plant, t[kinks], T, params, side="right")
+        right[0][:, kinks], right[1][:, kinks] = at[3], at[4]
     return pkm_feedforward(plant, t, *derivs, params=params,
-                           sampling=sampling, fd_step=fd_step,
-                           derivative=derivative)
+                           sampling=sampling, right_limits=right,
+                           fd_step=fd_step, derivative=derivative)
 
 
 def reference_block(names, space="task", plant=None, T=MOTION_PERIOD,

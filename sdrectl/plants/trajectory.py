@@ -317,20 +317,18 @@ def link_torque_rates(plant, t, qp, dqp, ddqp, dddqp, ddddqp=None,
     step = _fd_step(fd_step)
     p = _merged_params(plant, params)
     d = _transmission(plant, p)[1]
-    tau, dtau, ddtau = _torque_and_rates(plant, derivs, params, d, step)
-    if ddtau is None:
-        ddtau = np.gradient(dtau, t, axis=1, edge_order=2 if t.size > 2 else 1)
-    return tau, dtau, ddtau
+    return tuple(_rates(plant, t, derivs, params, d, step))
 
 
 # ---------------------------------------------------- transmission ODE
-def _hermite5(t, r, dr, ddr):
+def _hermite5(t, left, right):
     """Monomial coefficients (6, n, N-1) in ``u = (t - t_i)/h`` of the
-    quintic Hermite interpolant through ``r, ṙ, r̈`` at both ends."""
+    quintic Hermite interpolant through ``r, ṙ, r̈`` at both ends of each
+    interval: the `right` limits at its start, the `left` at its end."""
     h = np.diff(t)
-    f0, f1 = r[:, :-1], r[:, 1:]
-    v0, v1 = dr[:, :-1] * h, dr[:, 1:] * h
-    w0, w1 = ddr[:, :-1] * h ** 2, ddr[:, 1:] * h ** 2
+    f0, f1 = right[0][:, :-1], left[0][:, 1:]
+    v0, v1 = right[1][:, :-1] * h, left[1][:, 1:] * h
+    w0, w1 = right[2][:, :-1] * h ** 2, left[2][:, 1:] * h ** 2
     A = f1 - f0 - v0 - 0.5 * w0
     B = v1 - v0 - w0
     C = w1 - w0
@@ -359,34 +357,39 @@ def _slow_part(eps, r, dr, ddr, hi):
     return P, dP, ddP
 
 
-def _transmission_ode(t, r, dr, ddr, eps):
+def _transmission_ode(t, left, right, eps):
     """Exact solution ``δ, δ̇, δ̈`` at the grid of ``ε δ̇ + δ = r`` (per
     joint) with quintic-Hermite forcing, and ``∫ r dt`` over each interval.
 
-    The solution starts on the slow manifold of the data at ``t[0]``,
-    ``δ = r - ε ṙ + ε² r̈``.  Values at ``t[i+1]`` are the left limits from
-    interval ``i``: ``δ = P_i + a_i e^{-h/ε}`` with the boundary-layer
-    amplitude ``a_i``.
+    `left` and `right` are the limits ``(r, ṙ, r̈)`` at each grid time (the
+    same arrays where the forcing is smooth).  The solution starts on the
+    slow manifold of the left data at ``t[0]``, ``δ = r - ε ṙ + ε² r̈``.
+    Values at ``t[i+1]`` are the left limits from interval ``i``:
+    ``δ = P_i + a_i e^{-h/ε}`` with the boundary-layer amplitude ``a_i``.
     """
+    r, dr, ddr = left
     h = np.diff(t)
     e = eps[:, None]
-    c = _hermite5(t, r, dr, ddr)
+    c = _hermite5(t, left, right)
     hi_start = _high_derivatives(c, h, at_end=False)
     hi_end = _high_derivatives(c, h, at_end=True)
     P1, dP1, ddP1 = _slow_part(eps, r[:, 1:], dr[:, 1:], ddr[:, 1:], hi_end)
     damped = eps > 0
     inv = np.where(damped, 1.0 / np.where(damped, eps, 1.0), 0.0)[:, None]
     E = np.where(damped[:, None], np.exp(-h[None, :] * inv), 0.0)  # e^{-h/ε}
-    # The jump of the particular solution P between neighbouring pieces is
-    # summed term by term: the node data r, ṙ, r̈ cancel exactly, so no
-    # difference of nearly equal numbers is ever divided by ε.
+
+    # The jump of the particular solution P at each node (left piece minus
+    # right piece) is summed term by term: equal node data cancel exactly,
+    # so no difference of nearly equal numbers is ever divided by ε.
     def high(hi, sl):
         return (-e ** 3 * hi[0][:, sl] + e ** 4 * hi[1][:, sl]
                 - e ** 5 * hi[2][:, sl])
-    start = -high(hi_start, slice(0, 1))[:, 0]          # data - P_0 at t[0]
-    jump = high(hi_end, slice(0, -1)) - high(hi_start, slice(1, None))
+    data_jump = (-e * (dr - right[1]) + e ** 2 * (ddr - right[2]))[:, :-1]
+    jump = data_jump[:, 1:] + high(hi_end, slice(0, -1)) \
+        - high(hi_start, slice(1, None))
     amp = np.empty((r.shape[0], h.size))
-    amp[:, 0] = np.where(damped, start, 0.0)
+    amp[:, 0] = np.where(damped, data_jump[:, 0] - high(hi_start,
+                                                        slice(0, 1))[:, 0], 0.0)
     for i in range(1, h.size):
         amp[:, i] = amp[:, i - 1] * E[:, i - 1] + jump[:, i - 1]
     layer = amp * E
@@ -400,6 +403,33 @@ def _transmission_ode(t, r, dr, ddr, eps):
     return delta, ddelta, dddelta, integral
 
 
+def _rates(plant, t, derivs, params, d, step):
+    """``[τ_L, τ̇_L, τ̈_L]`` at the samples (``τ̈_L`` over the grid if there
+    is no fourth derivative)."""
+    tau, dtau, ddtau = _torque_and_rates(plant, derivs, params, d, step)
+    if ddtau is None:
+        ddtau = np.gradient(dtau, t, axis=1, edge_order=2 if t.size > 2 else 1)
+    return [tau, dtau, ddtau]
+
+
+def _right_data(derivs, right_limits, n, N):
+    """Right limits of the jerk and fourth derivative (default: the left)."""
+    if right_limits is None:
+        return [a for a in derivs[3:]]
+    if not isinstance(right_limits, (tuple, list)) or len(right_limits) != 2:
+        raise SDREArgumentError(
+            "right_limits must be a pair (dddqp, ddddqp) of right limits; "
+            f"received {type(right_limits).__name__}")
+    if (right_limits[1] is None) != (len(derivs) == 4):
+        raise SDREArgumentError(
+            "right_limits must give the fourth derivative exactly when "
+            "ddddqp is given")
+    out = [_signal(right_limits[0], "right_limits[0]", n, N)]
+    if right_limits[1] is not None:
+        out.append(_signal(right_limits[1], "right_limits[1]", n, N))
+    return out
+
+
 def _check_sampling(sampling):
     if sampling not in _SAMPLING:
         raise SDREArgumentError(
@@ -407,8 +437,8 @@ def _check_sampling(sampling):
 
 
 def pkm_feedforward(plant, t, qp, dqp, ddqp, dddqp, ddddqp=None,
-                    params=None, *, sampling="point", fd_step=FD_STEP,
-                    derivative=False):
+                    params=None, *, sampling="point", right_limits=None,
+                    fd_step=FD_STEP, derivative=False):
     r"""Desired state and motor torque for a link-side reference.
 
     Turns ``q_p(t)`` with its derivatives into ``x_d = [q_p, q̇_p, φ, φ̇]``
@@ -423,7 +453,8 @@ def pkm_feedforward(plant, t, qp, dqp, ddqp, dddqp, ddddqp=None,
         Strictly increasing sample times, s (at least 2).
     qp, dqp, ddqp, dddqp : (n, N) array_like
         Link reference and its first three time derivatives; left limits
-        where the reference is not smooth.
+        where the jerk jumps.  The acceleration must be continuous (a jump
+        of ``q̈_p`` would need an infinite torque).
     ddddqp : (n, N) array_like, optional
         Fourth derivative.  Without it ``τ̈_L`` (hence ``φ̈`` and ``u_d``)
         comes from differences over the grid: second order in the step,
@@ -435,6 +466,13 @@ def pkm_feedforward(plant, t, qp, dqp, ddqp, dddqp, ddddqp=None,
         ``'point'``: ``u_d`` at the sample times.  ``'zoh'``: the torque
         to hold over ``[t_i, t_{i+1})`` that reproduces the rotors'
         momentum change exactly (last sample: point value).
+    right_limits : (dddqp, ddddqp) pair of (n, N) array_like, optional
+        Right limits of the jerk and the fourth derivative (``ddddqp`` may
+        be None), equal to the left ones except where they jump.  They
+        give the forcing on the interval after a jump its true slope, so
+        that the ``'zoh'`` torque integrates the link torque there
+        correctly (without them the interval after a jerk jump ``Δq⃛``
+        gets an error of about ``N Δq⃛ h / 10``).
     fd_step : float, optional
         Step [s] of the differences for ``τ̇_L, τ̈_L``; default
         :data:`FD_STEP`.
@@ -486,14 +524,23 @@ def pkm_feedforward(plant, t, qp, dqp, ddqp, dddqp, ddddqp=None,
     if ddddqp is not None:
         derivs.append(_signal(ddddqp, "ddddqp", n, t.size))
     step = _fd_step(fd_step)
+    right = _right_data(derivs, right_limits, n, t.size)
     p = _merged_params(plant, params)
     k, d, ir = _transmission(plant, p)
-    tau, dtau, ddtau = _torque_and_rates(plant, derivs, params, d, step)
-    if ddtau is None:
-        ddtau = np.gradient(dtau, t, axis=1, edge_order=2 if t.size > 2 else 1)
+    left_rates = _rates(plant, t, derivs, params, d, step)
+    right_rates = [a.copy() for a in left_rates]
+    jumps = np.flatnonzero(np.any(np.any(
+        [r != a for r, a in zip(right, derivs[3:])], axis=0), axis=0))
+    if jumps.size:
+        at = [a[:, jumps] for a in derivs[:3]] + [r[:, jumps] for r in right]
+        rj = _torque_and_rates(plant, at, params, d, step)
+        for full, part in zip(right_rates[1:], rj[1:]):
+            if part is not None:
+                full[:, jumps] = part
     kc = k[:, None]
+    tau = left_rates[0]
     delta, ddelta, dddelta, integral = _transmission_ode(
-        t, tau / kc, dtau / kc, ddtau / kc, d / k)
+        t, [a / kc for a in left_rates], [a / kc for a in right_rates], d / k)
     q, dq, ddq = derivs[:3]
     phi, dphi, ddphi = q + delta, dq + ddelta, ddq + dddelta
     xd = np.concatenate([q, dq, phi, dphi])
