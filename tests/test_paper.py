@@ -75,6 +75,39 @@ def test_joint_reference_is_ik_and_eq_38(plant, t):
                                atol=1e-10)
 
 
+@pytest.mark.parametrize("space, dt", [("joint", 0.01), ("joint", 0),
+                                       ("task", 0.01), ("joint", 0.3)])
+def test_reference_block_is_bit_identical_to_a_per_step_evaluation(
+        plant, space, dt):
+    """The precomputed grid (dt > 0) gives exactly today's per-step values,
+    on the grid, between grid points and past T; so does a pickled copy."""
+    import pickle
+    scale = np.array([1.0, 1.0, 180 / np.pi, 1.0, 1.0, 180 / np.pi])
+    block = reference.reference_block([f"r{i}" for i in range(6)],
+                                      space=space, plant=plant, dt=dt,
+                                      scale=scale)
+    copy = pickle.loads(pickle.dumps(block))
+    times = np.concatenate([np.arange(0, 1001, 7) * 0.01,
+                            [-0.5, 0.0051, 2.123456, 4.999, 5.0, 5.3]])
+    for t in times.tolist():
+        z = (reference.joint_reference(plant, t) if space == "joint"
+             else reference.task_reference(t))
+        expected = scale * z
+        got = block.output(t, [], [])
+        assert np.array_equal(got, expected), t
+        assert np.array_equal(block.output(t, [], []), expected)
+        assert np.array_equal(copy.output(t, [], []), expected)
+
+
+def test_reference_block_precomputes_the_sample_grid(plant):
+    block = reference.reference_block([f"r{i}" for i in range(6)],
+                                      space="joint", plant=plant, dt=0.01)
+    table = block.outfcn.table
+    assert table.shape == (501, 6)          # 0 .. T = 5 s at 0.01 s
+    np.testing.assert_array_equal(table[250],
+                                  reference.joint_reference(plant, 2.5))
+
+
 # ------------------------------------------------------------------ cases
 def test_cases_are_the_papers():
     Q, R = cases.weights("nominal")

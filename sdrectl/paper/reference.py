@@ -18,7 +18,13 @@ an interpretation of the paper's weights happens at the tracker's interface
 no inputs and no states whose outputs carry the tracker's reference names,
 so ``ct.interconnect`` joins it to the tracker by name.  In joint space the
 pose is converted with the plant's inverse kinematics and the rate with
-Eq. (38) (:meth:`ElasticJointPKM.joint_velocity`).
+Eq. (38) (:meth:`ElasticJointPKM.joint_velocity`).  With a sample time the
+block computes the reference on the sample grid once, when it is built.
+
+:func:`paper_joint_trajectory` gives the joint-space reference with its
+derivatives up to the fourth, and :func:`paper_feedforward` the desired
+state and motor torque along it (:func:`sdrectl.plants.pkm_feedforward`),
+for a tracker of the form ``u = u_d - K(x)(x - x_d)``.
 """
 
 import numbers
@@ -389,7 +395,26 @@ def paper_feedforward(plant, t, T=MOTION_PERIOD, params=None, *,
 
     Notes
     -----
-    @@JERK@@
+    **The jerk jumps at t = 0 and t = T.**  The cycloid is C² only: ``s⃛``
+    jumps by ``±(2π/T)²/T`` there, so ``τ̇_L`` jumps by ``N Δq⃛_p`` (the
+    reference is at rest, every other term vanishes): on the paper's robot
+    by (-0.28, -0.35, -0.24) Nm/s at ``t = 0`` and (0.45, 0.38, 0.11) Nm/s
+    at ``t = T``.  ``τ_L``, ``φ`` and ``φ̇`` stay continuous, but through the
+    damped transmission ``φ̈`` jumps by ``Δτ̇_L / d``, so right after each
+    kink ``u_d`` carries a spike of ``I^r Δτ̇_L / d`` = (-5.6, -7.3, -5.4) Nm
+    at ``0+`` and (8.9, 8.0, 2.4) Nm at ``T+`` that decays with ``d/k`` ≈
+    7-8 µs.  Its impulse ``I^r Δτ̇_L / k`` = (-4.0, -5.5, -4.4)e-5 Nms and
+    (6.3, 6.1, 2.0)e-5 Nms is what the rotors need to change their speed by
+    ``Δτ̇_L / k``.  Point samples (left limits) miss it; with
+    ``sampling='zoh'`` the held torque of the sample after each kink
+    carries it (about -5 and +5 mNm on [0, 0.01) and [T, T + 0.01)).
+    Missing it is not harmless: the open-loop 0.01 s RK4 sample-and-hold
+    plant follows ``x_d`` over the first second to 8.8e-6 rad with the
+    impulse and to 8.9e-4 rad without it (the released rotor-speed error
+    excites the lightly damped transmission modes and the unstable
+    gravity mode).  The peak of ``u_d`` is 30.4 Nm (joint 1, t ≈ 0.38 s);
+    at rest it is the holding torque, (-30.34, 14.90, 5.14) Nm at ``t = 0``
+    and (4.34, 26.37, 27.09) Nm after ``T``.
 
     Examples
     --------

@@ -95,9 +95,10 @@ __all__ = ["link_torque", "link_torque_rates", "pkm_feedforward",
 
 FD_STEP = 1e-2
 """Default step [s] of the central differences along the reference's Taylor
-polynomial (:func:`link_torque_rates`).  Measured on the paper's reference
-(time scale ``T/2π ≈ 0.8 s``): ``τ̇_L`` to about 1e-11 and ``τ̈_L`` to about
-1e-9 relative.  Use about a hundredth of the reference's shortest time
+polynomial (:func:`link_torque_rates`).  On the paper's reference (time
+scale ``T/2π ≈ 0.8 s``) steps of 1e-2 and 5e-3 s give ``τ̇_L, τ̈_L`` that
+agree to 1e-10 relative; 4e-2 s is off by 3e-7 (truncation), 2e-3 s by 1e-9
+(rounding).  Use about a hundredth of the reference's shortest time
 scale."""
 
 _SAMPLING = ("point", "zoh")
@@ -491,12 +492,16 @@ def pkm_feedforward(plant, t, qp, dqp, ddqp, dddqp, ddddqp=None,
 
     Notes
     -----
-    Accuracy on the paper's robot and reference (0.01 s grid): ``x_d`` to
-    rounding in ``q_p, q̇_p`` (the data) and about 1e-15 rad in ``φ``;
-    ``u_d`` about 1e-9 Nm from the differences.  The transmission ODE's
-    solution is exact for the interpolated forcing; its error is the
-    interpolation error seen through the ODE's 7 µs memory, below
-    1e-18 rad.
+    Accuracy on the paper's robot and reference (0.01 s grid): ``q_p, q̇_p``
+    are the data; ``φ`` is exact to rounding (the ODE's 7 µs memory sees
+    the interpolated forcing only through ``ε³ r⃛``, below 1e-18 rad), ``φ̇``
+    to about 1e-9 rad/s next to a jerk jump and rounding elsewhere;
+    ``u_d`` to about 1e-9 Nm (the differences for ``τ̈_L``).  Checked
+    against the plant: ``ẋ_d = f(x_d) + B u_d`` holds at the samples to
+    1e-9 relative, and the plant simulated open loop from ``x_d`` under
+    ``u_d`` (adaptive DOP853, tolerances 1e-11) stays within 2.5e-10 rad
+    of ``x_d`` over 0.5 s of the motion.  Generating the paper's 10 s at
+    0.01 s (1001 samples) takes about 0.9 s of CPU time.
 
     Examples
     --------
