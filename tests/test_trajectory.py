@@ -79,8 +79,8 @@ def test_undamped_transmission_is_algebraic(plant):
                                rtol=1e-15)
     np.testing.assert_allclose(xd[9:], derivs[1] + dtau / k[:, None],
                                rtol=1e-12, atol=1e-16)
-    np.testing.assert_allclose(ud, ir[:, None] * (derivs[2] + ddtau / k[:, None])
-                               + tau, rtol=1e-13)
+    phi2 = derivs[2] + ddtau / k[:, None]
+    np.testing.assert_allclose(ud, ir[:, None] * phi2 + tau, rtol=1e-13)
 
 
 def test_link_torque_is_the_inverse_of_the_link_dynamics(plant):
@@ -129,14 +129,16 @@ def test_link_torque_rates_match_differences_along_time(plant):
     np.testing.assert_allclose(rates[0], taus[1], rtol=1e-13)
     np.testing.assert_allclose(rates[1], (taus[2] - taus[0]) / (2 * h),
                                rtol=0, atol=1e-7)
-    np.testing.assert_allclose(rates[2], (taus[2] - 2 * taus[1] + taus[0]) / h ** 2,
+    np.testing.assert_allclose(rates[2],
+                               (taus[2] - 2 * taus[1] + taus[0]) / h ** 2,
                                rtol=0, atol=2e-4)
 
 
 def test_fd_step_does_not_matter(plant):
     t = grid(2.0, 2.1)
     derivs = paper_joint_trajectory(plant, t)
-    u = [pkm_feedforward(plant, t, *derivs, fd_step=s)[1] for s in (2e-2, 5e-3)]
+    u = [pkm_feedforward(plant, t, *derivs, fd_step=s)[1]
+         for s in (2e-2, 5e-3)]
     np.testing.assert_allclose(u[0], u[1], rtol=0, atol=1e-9)
 
 
@@ -172,8 +174,10 @@ def test_profile_derivatives_take_left_limits_at_the_kinks():
     np.testing.assert_array_equal(s[:3, :0], np.array(profile([]))[:, :0])
     h = 1e-5
     for m in range(4):
-        fd = (profile_derivatives(t + h)[m] - profile_derivatives(t - h)[m]) / (2 * h)
-        np.testing.assert_allclose(fd, profile_derivatives(t)[m + 1], atol=1e-8)
+        fd = (profile_derivatives(t + h)[m]
+              - profile_derivatives(t - h)[m]) / (2 * h)
+        np.testing.assert_allclose(fd, profile_derivatives(t)[m + 1],
+                                   atol=1e-8)
 
 
 def _jerk_jump_of_link_torque(plant, t_kink):
@@ -410,8 +414,8 @@ def test_feedforward_rejects_bad_options(plant, kwargs, match):
 def test_a_plant_that_is_not_a_pkm_is_rejected(plant, func):
     t, d = _good(plant)
     lti = ct.ss(-np.eye(12), np.ones((12, 3)), np.eye(12), 0)
-    with pytest.raises(SDREArgumentError,
-                       match="needs an elastic-joint PKM.*received StateSpace"):
+    with pytest.raises(SDREArgumentError, match="needs an elastic-joint "
+                       "PKM.*received StateSpace"):
         func(lti, t, *d)
 
 

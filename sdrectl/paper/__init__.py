@@ -3,7 +3,8 @@
 Modules
 -------
 reference
-    Eqs. (104)–(107) and their derivatives; the reference as a block.
+    Eqs. (104)–(107) and their derivatives; the reference as a block; the
+    joint trajectory and the feedforward (x_d, u_d) along it.
 cases
     The paper's two cases and the readings of its open choices, as data.
 loop
@@ -31,13 +32,15 @@ from .cases import (CASES, DEFAULT_READING, PAPER_RESULTS,  # noqa: F401
 from .loop import (DEFAULT_T_FINAL, PAPER_DT, SimulationResult,  # noqa: F401
                    build_loop, make_model, make_plant, simulate)
 from .metrics import compute_metrics  # noqa: F401
-from .reference import (reference_block, reference_pose,  # noqa: F401
-                        reference_rate)
+from .reference import (paper_feedforward,  # noqa: F401
+                        paper_joint_trajectory, reference_block,
+                        reference_pose, reference_rate)
 from .run import reproduce, run_case  # noqa: F401
 
 __all__ = ["CASES", "READINGS", "DEFAULT_READING", "PAPER_RESULTS", "Case",
            "Reading", "get_case", "get_reading", "weights", "build_loop",
            "make_model", "make_plant", "simulate", "SimulationResult",
-           "compute_metrics", "reference_block", "reference_pose",
+           "compute_metrics", "paper_feedforward", "paper_joint_trajectory",
+           "reference_block", "reference_pose",
            "reference_rate", "reproduce", "run_case", "PAPER_DT",
            "DEFAULT_T_FINAL"]

@@ -262,8 +262,9 @@ def _joint_path(plant, s, params):
         if sj not in done:
             q = np.asarray(plant.inverse_kinematics(
                 START_POSE + POSE_CHANGE * sj, params=params), dtype=float)
-            dq = np.asarray(plant.joint_velocity(q, POSE_CHANGE, params=params),
-                            dtype=float)
+            dq = np.asarray(
+                plant.joint_velocity(q, POSE_CHANGE, params=params),
+                dtype=float)
             done[sj] = (q[act], dq[act])
         g[:, j], dg[:, j] = done[sj]
     return g, dg

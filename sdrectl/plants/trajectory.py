@@ -1,4 +1,4 @@
-r"""Feedforward for elastic-joint PKMs: desired state and torque from a link reference.
+r"""Feedforward for elastic-joint PKMs: desired state and torque along a reference.
 
 Given a link-side reference ``q_p(t)`` with its time derivatives, this
 module computes the desired state ``x_d = [q_p, q̇_p, φ, φ̇]`` (the state
@@ -70,7 +70,8 @@ reference (rotor equation integrated over the interval):
 
 .. math::
 
-    \bar u_i = \frac{1}{h_i}\Big[I^r\big(\dot\varphi(t_{i+1}) - \dot\varphi(t_i)\big)
+    \bar u_i = \frac{1}{h_i}\Big[I^r\big(\dot\varphi(t_{i+1})
+               - \dot\varphi(t_i)\big)
                + \int_{t_i}^{t_{i+1}} \tau_L\, dt\Big],
 
 boundary-layer impulses included.  The last sample has no interval and
@@ -139,6 +140,13 @@ def _signal(a, name, n, N):
     if not np.all(np.isfinite(a)):
         raise SDREArgumentError(f"{name} must be finite; received NaN or inf")
     return a
+
+
+def _derivatives(arrays, n, N):
+    """The reference and its derivatives, checked; the fourth is optional."""
+    names = ("qp", "dqp", "ddqp", "dddqp", "ddddqp")
+    return [_signal(a, nm, n, N) for a, nm in zip(arrays, names)
+            if a is not None or nm != "ddddqp"]
 
 
 def _merged_params(plant, params):
@@ -295,8 +303,7 @@ def link_torque_rates(plant, t, qp, dqp, ddqp, dddqp, ddddqp=None,
 
     Examples
     --------
-    A reference at constant velocity from rest-like data: the link torque
-    rate is the gravity torque's rate, ``d/dt (W^T g)``.
+    At rest the link torque (the gravity torque) does not change:
 
     >>> import numpy as np
     >>> from sdrectl.plants import elastic_2rrr, link_torque_rates
@@ -311,10 +318,7 @@ def link_torque_rates(plant, t, qp, dqp, ddqp, dddqp, ddddqp=None,
     """
     n = _check_plant(plant)
     t = _time_grid(t)
-    derivs = [_signal(a, name, n, t.size) for a, name in
-              ((qp, "qp"), (dqp, "dqp"), (ddqp, "ddqp"), (dddqp, "dddqp"))]
-    if ddddqp is not None:
-        derivs.append(_signal(ddddqp, "ddddqp", n, t.size))
+    derivs = _derivatives((qp, dqp, ddqp, dddqp, ddddqp), n, t.size)
     step = _fd_step(fd_step)
     p = _merged_params(plant, params)
     d = _transmission(plant, p)[1]
@@ -389,8 +393,8 @@ def _transmission_ode(t, left, right, eps):
     jump = data_jump[:, 1:] + high(hi_end, slice(0, -1)) \
         - high(hi_start, slice(1, None))
     amp = np.empty((r.shape[0], h.size))
-    amp[:, 0] = np.where(damped, data_jump[:, 0] - high(hi_start,
-                                                        slice(0, 1))[:, 0], 0.0)
+    start = data_jump[:, 0] - high(hi_start, slice(0, 1))[:, 0]
+    amp[:, 0] = np.where(damped, start, 0.0)
     for i in range(1, h.size):
         amp[:, i] = amp[:, i - 1] * E[:, i - 1] + jump[:, i - 1]
     layer = amp * E
@@ -524,10 +528,7 @@ def pkm_feedforward(plant, t, qp, dqp, ddqp, dddqp, ddddqp=None,
     n = _check_plant(plant)
     t = _time_grid(t)
     _check_sampling(sampling)
-    derivs = [_signal(a, name, n, t.size) for a, name in
-              ((qp, "qp"), (dqp, "dqp"), (ddqp, "ddqp"), (dddqp, "dddqp"))]
-    if ddddqp is not None:
-        derivs.append(_signal(ddddqp, "ddddqp", n, t.size))
+    derivs = _derivatives((qp, dqp, ddqp, dddqp, ddddqp), n, t.size)
     step = _fd_step(fd_step)
     right = _right_data(derivs, right_limits, n, t.size)
     p = _merged_params(plant, params)
@@ -573,7 +574,7 @@ class _SampleTable:
         self.values = values            # (p, N)
         self.slopes = slopes            # (p, N) or None: Hermite rows
         self.discrete = discrete
-        self.kind = kind                # per row: 'hermite'|'linear'|'previous'
+        self.kind = kind        # per row: 'hermite', 'linear', 'previous'
         span = t[-1] - t[0]
         self.tol = 1e-9 * max(span / max(t.size - 1, 1), 1e-300)
 
@@ -687,7 +688,8 @@ def feedforward_block(t, xd, ud, *, dxd=None, dt=0, xd_labels="xd[{i}]",
             f"received shape {ud.shape}")
     for a, nm in ((xd, "xd"), (ud, "ud")):
         if not np.all(np.isfinite(a)):
-            raise SDREArgumentError(f"{nm} must be finite; received NaN or inf")
+            raise SDREArgumentError(
+                f"{nm} must be finite; received NaN or inf")
     if ud_kind not in ("linear", "previous"):
         raise SDREArgumentError(
             f"ud_kind must be 'linear' or 'previous'; received {ud_kind!r}")
