@@ -427,6 +427,21 @@ def test_paper_trajectory_needs_inverse_kinematics(plant):
         paper_joint_trajectory(plant, [[0.0, 1.0]])
     with pytest.raises(SDREArgumentError, match="motion period"):
         paper_feedforward(plant, [0.0, 1.0], T=-5.0)
+    with pytest.raises(SDREArgumentError, match="side must be 'left' or"):
+        paper_joint_trajectory(plant, [0.0, 1.0], side="both")
+    with pytest.raises(SDREArgumentError, match="t must be finite"):
+        paper_joint_trajectory(plant, [0.0, np.nan])
+
+
+def test_right_limits_are_checked(plant):
+    t, d = _good(plant)
+    with pytest.raises(SDREArgumentError, match="pair"):
+        pkm_feedforward(plant, t, *d, right_limits=d[3])
+    with pytest.raises(SDREArgumentError, match="exactly when"):
+        pkm_feedforward(plant, t, *d, right_limits=(d[3], None))
+    with pytest.raises(SDREDimensionError,
+                       match=r"right_limits\[0\] must have shape"):
+        pkm_feedforward(plant, t, *d, right_limits=(d[3][:, :2], d[4]))
 
 
 @pytest.mark.parametrize("kwargs, error, match", [
