@@ -1,0 +1,457 @@
+"""Beyond the paper: its two cases run with better controllers, side by side.
+
+:func:`compare` is what ``sdrectl compare`` calls.  Every controller is run
+on the paper's two cases from the paper's initial state, with the paper's
+0.01 s RK4 sample-and-hold loop (:func:`sdrectl.discretize`) and the
+paper's reference (Eqs. 104–107), and scored with the figures and the
+definitions of ``sdrectl reproduce`` (:mod:`.metrics`: the settling window
+comes from the start-up transient, run minus a companion run started on the
+reference).  Each loop is built from python-control blocks joined by signal
+name through ``ct.interconnect`` and run by ``ct.input_output_response``.
+
+Controllers (:data:`CONTROLLERS`)
+---------------------------------
+``paper``
+    The tracker of Eqs. (50)–(52) (``feedfwd_pattern='refgain'``) with the
+    paper's weights: what ``sdrectl reproduce`` runs.
+``sdre-trajgen``
+    ``u = u_d - K(x) (x - x_d)``: the feedforward ``x_d``, ``u_d`` of
+    :func:`sdrectl.paper.reference.paper_feedforward`, computed on the
+    *controller's* model (so it is 10 % wrong in the model-error case), with
+    the torque averaged over each held sample (``sampling='zoh'``).
+``sdre-trajgen-integral``
+    The same with integral action on the three actuated joint angles.
+``sdre-trajgen-integral-sampled``
+    The same with the sampled-data design: the frozen pair discretized for
+    the zero-order hold and the discrete Riccati equation.
+``lqr-initial``
+    One LQR gain designed at the initial desired state ``x_d(0)`` with the
+    same weights and the same feedforward, through python-control's own
+    ``ct.create_statefbk_iosystem(..., feedfwd_pattern='trajgen')``.
+``pd-gravity``
+    Motor-side PD on ``φ_d - φ`` with the same feedforward, which contains
+    the gravity compensation (the classic elastic-joint design).
+
+Weights
+-------
+All SDRE variants and the LQR use ``R = I3`` and the case's own ``Q`` of
+the paper (``diag(q I3, I3)`` on ``[q_p, q̇_p]``) times one factor,
+:data:`Q_FACTOR`, the same for both cases; integral action adds
+:data:`Q_INTEGRAL` on the integrated angle errors.  They were chosen once,
+on the nominal case, for the peak start-up torque to stay below the
+paper's, not per case and not on the printed errors.
+"""
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import control as ct
+
+from .._io import atomic_savefig, atomic_write_json, atomic_write_text
+from ..controllers import sdre_tracker
+from ..discretize import discretize
+from ..exceptions import SDREArgumentError, SDREError
+from ..plants.trajectory import feedforward_block
+from .cases import PAPER_RESULTS, get_case, get_reading, weights
+from .loop import (DEFAULT_T_FINAL, PAPER_DT, SimulationResult, build_loop,
+                   initial_state, make_model, make_plant, tracked_output)
+from .metrics import compute_metrics, tracking_errors
+from .reference import MOTION_PERIOD, paper_feedforward, reference_pose
+
+__all__ = ["CONTROLLERS", "RECOMMENDED", "Q_FACTOR", "Q_INTEGRAL",
+           "PD_GAINS", "compare", "run_controller", "compare_case",
+           "write_compare"]
+
+Q_FACTOR = 30.0
+"""Factor on the paper's ``Q`` for the trajgen SDRE and the LQR baseline."""
+
+Q_INTEGRAL = 3e6
+"""Weight on each integrated actuated-angle error, 1/(rad² s²)."""
+
+PD_GAINS = (300.0, 30.0)
+"""Motor-side PD gains ``(K_p [Nm/rad], K_d [Nm s/rad])``: a 20 rad/s,
+critically damped loop on the reflected rotor inertia ``I^r r² ≈ 0.7-0.9
+kg m²``."""
+
+RECOMMENDED = "sdre-trajgen-integral"
+"""The controller ``sdrectl compare`` recommends (see the README)."""
+
+CONTROLLERS = ("paper", "sdre-trajgen", "sdre-trajgen-integral",
+               "sdre-trajgen-integral-sampled", "lqr-initial", "pd-gravity")
+
+_LEGENDS = {
+    "paper": "paper: Eqs. 50-52 (refgain)",
+    "sdre-trajgen": "SDRE trajgen",
+    "sdre-trajgen-integral": "SDRE trajgen + integral",
+    "sdre-trajgen-integral-sampled": "SDRE trajgen + integral, sampled-data",
+    "lqr-initial": "LQR at x_d(0), same feedforward",
+    "pd-gravity": "motor PD + feedforward",
+}
+
+_ACTUATED_ANGLES = np.hstack([np.eye(3), np.zeros((3, 9))])
+
+
+class _MotorPD:
+    """``u = u_d + K_p (φ_d - φ) + K_d (φ̇_d - φ̇)``: picklable output function."""
+
+    def __init__(self, kp, kd, n=3):
+        self.kp, self.kd, self.n = float(kp), float(kd), int(n)
+
+    def __call__(self, t, x, u, params):
+        n = self.n
+        u = np.asarray(u, dtype=float)
+        xd, ud, x = u[:4 * n], u[4 * n:5 * n], u[5 * n:]
+        return (ud + self.kp * (xd[2 * n:3 * n] - x[2 * n:3 * n])
+                + self.kd * (xd[3 * n:] - x[3 * n:]))
+
+
+def _no_update(t, x, u, params):
+    return np.zeros(0)
+
+
+def _weights(case, integral, tuning):
+    Q, R = weights(case)
+    Q = tuning["q_factor"] * Q
+    if integral:
+        Q = np.block([[Q, np.zeros((6, 3))],
+                      [np.zeros((3, 6)), tuning["q_integral"] * np.eye(3)]])
+    return Q, R
+
+
+def default_tuning():
+    """The weights and gains of :data:`Q_FACTOR`, :data:`Q_INTEGRAL`,
+    :data:`PD_GAINS` as a dict (what ``compare.json`` records)."""
+    return {"q_factor": Q_FACTOR, "q_integral": Q_INTEGRAL,
+            "pd_gains": list(PD_GAINS)}
+
+
+def _feedforward(model, t):
+    xd, ud = paper_feedforward(model, t, MOTION_PERIOD, sampling="zoh")
+    return feedforward_block(t, xd, ud, dt=PAPER_DT, name="trajgen"), xd
+
+
+def _controller_block(name, case, model, sim_plant, xd0, tuning):
+    """The controller block of `name` (its inputs named for interconnect)."""
+    H, _, _ = tracked_output(get_reading(None), model)
+    if name.startswith("sdre-trajgen"):
+        integral = "integral" in name
+        Q, R = _weights(case, integral, tuning)
+        return sdre_tracker(
+            model, Q, R, H=H, feedfwd_pattern="trajgen", dt=PAPER_DT,
+            integral_action=_ACTUATED_ANGLES if integral else None,
+            design="sampled" if name.endswith("sampled") else "continuous",
+            name="controller")
+    if name == "lqr-initial":
+        Q, R = _weights(case, False, tuning)
+        A, B, _ = model.sdc(xd0)
+        K, _, _ = ct.lqr(A, B, H.T @ Q @ H, R)
+        ctrl, _ = ct.create_statefbk_iosystem(
+            sim_plant, K, feedfwd_pattern="trajgen", name="controller")
+        return ctrl
+    if name == "pd-gravity":
+        n = model.ninputs
+        inputs = ([f"xd[{i}]" for i in range(4 * n)]
+                  + [f"ud[{i}]" for i in range(n)]
+                  + list(model.state_labels))
+        return ct.nlsys(_no_update, _MotorPD(*tuning["pd_gains"], n=n),
+                        inputs=inputs,
+                        outputs=list(model.input_labels), states=0,
+                        dt=PAPER_DT, name="controller")
+    raise SDREArgumentError(
+        f"unknown controller {name!r}; choose one of {list(CONTROLLERS)}")
+
+
+def build_compare_loop(name, case="nominal", t_final=DEFAULT_T_FINAL,
+                       tuning=None):
+    """The closed loop of controller `name` on one case of the paper.
+
+    Returns
+    -------
+    system : control.InterconnectedSystem
+        Outputs: the plant's 12 states, then its 3 torques.
+    plant, controller : the simulated robot and the controller block
+    """
+    case = get_case(case)
+    tuning = default_tuning() if tuning is None else tuning
+    if name == "paper":
+        loop = build_loop(case)
+        outputs = list(loop.plant.state_labels) + list(loop.plant.input_labels)
+        system = ct.interconnect(
+            [loop.sim_plant, loop.tracker, loop.reference], outputs=outputs,
+            name=f"compare_paper_{case.name}")
+        return system, loop.plant, loop.tracker
+    plant = make_plant()
+    model = make_model(case)
+    sim_plant = discretize(plant, PAPER_DT, method="rk4", name="plant")
+    t = np.arange(int(round(t_final / PAPER_DT)) + 1) * PAPER_DT
+    ff, xd = _feedforward(model, t)
+    ctrl = _controller_block(name, case, model, sim_plant, xd[:, 0], tuning)
+    outputs = list(plant.state_labels) + list(plant.input_labels)
+    system = ct.interconnect([sim_plant, ctrl, ff], outputs=outputs,
+                             name=f"compare_{name}_{case.name}")
+    return system, plant, ctrl
+
+
+@dataclass
+class _Run:
+    result: SimulationResult
+    failed: str
+
+
+def run_controller(name, case="nominal", *, on_reference=False,
+                   t_final=DEFAULT_T_FINAL, tuning=None):
+    """Simulate one controller on one case; a failure is reported, not raised.
+
+    Returns
+    -------
+    (SimulationResult or None, str or None)
+        The run, and the failure message (None if it ran to the end).
+    """
+    case = get_case(case)
+    try:
+        system, plant, ctrl = build_compare_loop(name, case, t_final, tuning)
+        x0 = initial_state(plant, None, on_reference)
+        nsteps = int(round(t_final / PAPER_DT))
+        t = np.arange(nsteps + 1) * PAPER_DT
+        X0 = np.concatenate([x0, np.zeros(system.nstates - x0.size)])
+        start = time.perf_counter()
+        resp = ct.input_output_response(system, t, X0=X0)
+        wall = time.perf_counter() - start
+    except (SDREError, ArithmeticError, ValueError) as exc:
+        return None, f"{type(exc).__name__}: {exc}"
+    y = np.asarray(resp.outputs, dtype=float)
+    x, u = y[:12], y[12:15]
+    pose = np.column_stack([plant.task_pose(xi) for xi in x.T])
+    log = getattr(ctrl, "log", None)
+    run = SimulationResult(
+        case, get_reading(None), "rk4", PAPER_DT, 1, t, x, u,
+        np.zeros((0, t.size)), pose, reference_pose(t, MOTION_PERIOD),
+        x[:3] - x[6:9], log, getattr(ctrl, "nsolves", 0),
+        getattr(ctrl, "nevals", 0), t.size, wall, x0, on_reference)
+    return run, None
+
+
+def _rms(u):
+    return float(np.sqrt(np.mean(np.asarray(u) ** 2)))
+
+
+def _triple(block):
+    return [block["x"], block["y"], block["orientation_deg"]]
+
+
+def _entry(run, companion, failed):
+    if failed is not None:
+        return {"max_error_after_settling": None, "final_error": None,
+                "peak_startup_torque": None, "rms_torque": None,
+                "riccati_solves": None, "wall_time": None, "failed": failed}
+    m = compute_metrics(run, companion)
+    return {
+        "max_error_after_settling": _triple(m["max_error_after_settling"]),
+        "final_error": _triple(m["final_error"]),
+        "peak_startup_torque": m["peak_startup_torque"],
+        "rms_torque": _rms(run.u),
+        "riccati_solves": int(run.nsolves),
+        "wall_time": float(run.wall_time),
+        "failed": None,
+        "t_settle": m["settling"]["t_settle"],
+        "max_error_from_1s": _triple(m["max_error_by_window_start"]["1"])
+        if "1" in m["max_error_by_window_start"] else None,
+        "real_time_factor": float(run.real_time_factor),
+    }
+
+
+def _task(task):
+    from .run import _limit_blas_threads
+    _limit_blas_threads()
+    run, failed = run_controller(**task)
+    if run is not None:
+        run.log = None if run.log is None else run.log.sorted()
+    return run, failed
+
+
+def compare_case(case, controllers=CONTROLLERS, *, t_final=DEFAULT_T_FINAL,
+                 jobs=1, progress=None, tuning=None):
+    """Run every controller (and its companion) on one case.
+
+    Returns
+    -------
+    entries : dict
+        ``{controller: entry}`` with the keys of ``compare.json``.
+    runs : dict
+        ``{controller: SimulationResult or None}``.
+    """
+    case = get_case(case)
+    tasks = []
+    for name in controllers:
+        for ref in (False, True):
+            tasks.append(dict(name=name, case=case.name, on_reference=ref,
+                              t_final=t_final, tuning=tuning))
+    results = _map(tasks, jobs, progress)
+    entries, runs = {}, {}
+    for k, name in enumerate(controllers):
+        (run, failed), (comp, comp_failed) = results[2 * k], results[2 * k + 1]
+        failed = failed or (comp_failed and f"companion run: {comp_failed}")
+        entries[name] = _entry(run, comp, failed)
+        runs[name] = run
+    return entries, runs
+
+
+def _map(tasks, jobs, progress):
+    if jobs <= 1:
+        out = []
+        for i, task in enumerate(tasks):
+            out.append(_task(task))
+            if progress:
+                progress(i + 1, len(tasks), task)
+        return out
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        futures = [pool.submit(_task, task) for task in tasks]
+        out = []
+        for i, future in enumerate(futures):
+            out.append(future.result())
+            if progress:
+                progress(i + 1, len(tasks), tasks[i])
+        return out
+
+
+def _printed(case):
+    p = PAPER_RESULTS[case]
+    return {"max_error_after_settling": _triple(p["max_error_after_settling"]),
+            "final_error": _triple(p["final_error"]),
+            "peak_startup_torque": p["peak_startup_torque"]}
+
+
+def _factors(entry, printed):
+    """``|paper| / |ours|`` for the seven printed errors (>1: ours smaller)."""
+    if entry["failed"]:
+        return None
+    ours = entry["max_error_after_settling"] + entry["final_error"]
+    paper = printed["max_error_after_settling"] + printed["final_error"]
+    return [abs(p) / abs(o) if o != 0 else math.inf
+            for p, o in zip(paper, ours)][:3] + \
+        [abs(p) / abs(o) if o != 0 else math.inf
+         for p, o in zip(paper[3:], ours[3:])]
+
+
+def compare(cases=("nominal", "model-error"), out_dir="compare", *,
+            controllers=CONTROLLERS, t_final=DEFAULT_T_FINAL, jobs=1,
+            progress=None):
+    """Run the comparison and write ``compare.md``, ``compare.json``, plots.
+
+    Returns
+    -------
+    dict
+        The ``compare.json`` document.
+    """
+    tuning = default_tuning()
+    document = {"recommended": RECOMMENDED,
+                "settings": dict(tuning, dt=PAPER_DT, integrator="rk4",
+                                 t_final=t_final),
+                "cases": {}}
+    all_runs = {}
+    for case in cases:
+        entries, runs = compare_case(case, controllers, t_final=t_final,
+                                     jobs=jobs, progress=progress,
+                                     tuning=tuning)
+        printed = _printed(case)
+        for entry in entries.values():
+            entry["factor_vs_paper"] = _factors(entry, printed)
+        document["cases"][case] = {"paper_printed": printed,
+                                   "controllers": entries}
+        all_runs[case] = runs
+    write_compare(document, all_runs, out_dir)
+    return document
+
+
+# ---------------------------------------------------------------- outputs
+_COLUMNS = ("max e_x after settling [m]", "max e_y after settling [m]",
+            "max e_θ after settling [deg]", "final e_x [m]", "final e_y [m]",
+            "final e_θ [deg]", "peak start-up torque [Nm]")
+
+
+def _row(label, values):
+    cells = [f"{v:.3g}" if isinstance(v, float) else str(v) for v in values]
+    return "| " + " | ".join([label] + cells) + " |"
+
+
+def compare_markdown(document):
+    """The tables of ``compare.md``."""
+    lines = ["# Beyond the paper: controllers side by side", "",
+             "Each controller runs the paper's case from the paper's initial "
+             "state in the paper's 0.01 s RK4 sample-and-hold loop; figures "
+             "as in `sdrectl reproduce` (errors e = z − y, 'after settling' "
+             "from the start-up transient of run minus companion run).  "
+             "Factors are |paper| / |ours| (above 1: smaller than the "
+             "paper's).", ""]
+    for case, block in document["cases"].items():
+        lines += [f"## {get_case(case).title}", "",
+                  "| controller | " + " | ".join(_COLUMNS) + " | RMS torque "
+                  "[Nm] | solves | wall [s] |",
+                  "|---" * (len(_COLUMNS) + 4) + "|"]
+        p = block["paper_printed"]
+        lines.append(_row("paper (printed)",
+                          p["max_error_after_settling"] + p["final_error"]
+                          + [p["peak_startup_torque"], "", "", ""]))
+        for name, e in block["controllers"].items():
+            label = f"`{name}`" + (" (recommended)"
+                                  if name == document["recommended"] else "")
+            if e["failed"]:
+                lines.append(f"| {label} | failed: {e['failed']} |")
+                continue
+            lines.append(_row(label, e["max_error_after_settling"]
+                              + e["final_error"]
+                              + [e["peak_startup_torque"], e["rms_torque"],
+                                 e["riccati_solves"], e["wall_time"]]))
+        lines += ["", "Factor |paper| / |ours| per printed figure:", "",
+                  "| controller | " + " | ".join(_COLUMNS[:6]) + " |",
+                  "|---" * 7 + "|"]
+        for name, e in block["controllers"].items():
+            if e["factor_vs_paper"] is not None:
+                lines.append(_row(f"`{name}`", e["factor_vs_paper"]))
+        lines += ["", f"![tracking errors, {case}](compare_{case}_errors.png)",
+                  ""]
+    return "\n".join(lines) + "\n"
+
+
+def _error_figure(runs, case, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    labels = ("|e_x| [m]", "|e_y| [m]", "|e_θ| [deg]")
+    for name, run in runs.items():
+        if run is None:
+            continue
+        e = tracking_errors(run.pose, run.pose_ref)
+        for k, ax in enumerate(axes):
+            ax.semilogy(run.t, np.maximum(np.abs(e[k]), 1e-16),
+                        label=_LEGENDS.get(name, name), lw=1)
+    for ax, label in zip(axes, labels):
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"Tracking error of every controller: {get_case(case).title}",
+                 fontsize=10)
+    fig.tight_layout()
+    atomic_savefig(fig, path, dpi=200)
+    plt.close(fig)
+
+
+def write_compare(document, runs, out_dir):
+    """Write ``compare.json`` (last), ``compare.md`` and the error plots."""
+    os.makedirs(out_dir, exist_ok=True)
+    for case, case_runs in runs.items():
+        _error_figure(case_runs, case,
+                      os.path.join(out_dir, f"compare_{case}_errors.png"))
+    atomic_write_text(os.path.join(out_dir, "compare.md"),
+                      compare_markdown(document))
+    atomic_write_json(os.path.join(out_dir, "compare.json"),
+                      json.loads(json.dumps(document, default=float)))
