@@ -3,7 +3,8 @@
 An SDRE controller solves, at every state ``x``, the Riccati equation of the
 frozen pair ``(A(x), B(x))``.  The solve only makes sense if that pair is
 stabilizable and ``(Q(x)^{1/2}, A(x))`` is detectable; these functions test
-both with numerically sound methods and report *margins*, not just yes/no.
+both with numerically sound methods and report *margins*, not just yes/no,
+and the margins *relative to their tolerance*.
 
 Methods
 -------
@@ -16,6 +17,34 @@ Scaled PBH margin
     *computed* eigenvalues; for a highly non-normal or defective ``A`` the
     true distance to uncontrollability (a minimum over all complex ``λ``) can
     be smaller.
+Balanced pair, normalised weight (``balance=True``, the default)
+    The raw margin above depends on units.  Scaling the weight factor ``C``
+    (that is, ``Q``, which with ``R`` scaled alike does not change the
+    controller) changes the detectability margin although detectability
+    does not change; and on a model with ``||[A, B]|| ≈ 1e5`` whose rows
+    differ by orders of magnitude every margin is tiny.  Before the test:
+
+    1. the output factor ``C`` is *normalised* by one factor to
+       ``||C||_F = ||A||_F``, so the detectability margin is the same for
+       ``1e12 Q`` as for ``Q``.  ``B`` is left in the model's units: an input
+       matrix that is small against ``A`` is what a vanishing actuator
+       looks like, and must read as a small margin;
+    2. the pair is *balanced*: a diagonal similarity ``A ← D^{-1} A D``,
+       ``B ← D^{-1} B`` (``C ← C D``) with powers of 2 in ``D`` makes the
+       rows of ``[A, B]`` and the columns of ``[A; C]`` as close in norm as
+       possible.  This is SLICOT ``TB01ID`` (through slycot), or without
+       slycot LAPACK's ``gebal`` scaling (:func:`scipy.linalg.matrix_balance`)
+       of ``[[A, B], [0, 0]]``, whose zero rows leave the input columns
+       alone.  Why ``TB01ID`` and not ``gebal`` of ``A`` alone: the
+       eigenvalues do not depend on ``B``, the PBH margin does, and
+       ``TB01ID`` balances exactly the matrix the test looks at.  A diagonal
+       similarity changes neither the eigenvalues nor controllability, an
+       exactly uncontrollable mode keeps the margin 0, and powers of 2 add
+       no rounding error.  The two balancings are not identical: on the
+       paper's robot their margins differ by up to a factor 5, against 1e-5
+       for the raw margins.
+
+    ``balance=False`` gives the raw margins of the definition above.
 Orthogonal staircase
     :func:`controllability_staircase` reduces ``(A, B)`` by orthogonal
     similarity to the controllability staircase form (SLICOT ``AB01ND``
@@ -23,29 +52,50 @@ Orthogonal staircase
     backward stable, unlike the rank of the Krylov matrix
     ``[B, AB, ..., A^{n-1}B]`` computed by :func:`naive_controllability_rank`.
 
+Levels of :func:`pointwise_diagnostics`
+---------------------------------------
+``'lean'`` (the default, ``sdrectl.config.defaults['diagnostics.level']``)
+    the staircase, the PBH test on the modes that are not asymptotically
+    stable only (stabilizability and detectability), the Riccati residual and
+    the closed-loop damping; cheap enough to run at every SDRE step.
+``'full'``
+    adds the naive Krylov rank and the PBH test on every eigenvalue
+    (``pbh_controllable``, ``pbh_controllability_margin``).  At level
+    ``'lean'`` those fields are ``None``, NaN and -1.
+
 Decision tolerances
 -------------------
+All defaults live in :data:`sdrectl.config.defaults` and are read when a
+function is called.
+
 * A mode counts as "not asymptotically stable" (and must be controllable for
   stabilizability) if ``Re λ >= -tol`` (continuous) or ``|λ| >= 1 - tol``
   (discrete).  Default ``tol``: ``sqrt(eps) * ||A||_F`` (continuous),
   ``sqrt(eps)`` (discrete).
 * A scaled PBH margin counts as zero if it is ``<= margin_tol``, default
-  :data:`PBH_MARGIN_TOL` ``= 1e-8`` (about ``sqrt(eps)``): the error of a
+  ``1e-8`` (:data:`PBH_MARGIN_TOL`, about ``sqrt(eps)``): the error of a
   computed eigenvalue of condition number ``κ`` is about ``κ eps ||A||``, so
   smaller margins cannot be told apart from an exactly uncontrollable mode.
+  The ratios ``margin / margin_tol`` say how far from that line a state is.
+* A closed loop whose smallest damping ratio is below ``damping_tol``
+  (default ``0.05``) is flagged ``lightly_damped``.
 """
 
 import math
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
+import scipy.linalg
+import scipy.linalg.lapack
 
+from . import config
 from .exceptions import SDREArgumentError, SDREDimensionError
 from ._linalg import (_as_real_matrix, _closed_loop_eigenvalues,
                       _gain_and_residual, _Problem, slycot)
 
 __all__ = [
     "PBH_MARGIN_TOL",
+    "LEVELS",
     "naive_controllability_rank",
     "controllability_staircase",
     "pbh_margins",
@@ -59,13 +109,31 @@ __all__ = [
     "log_record",
 ]
 
-#: Scaled PBH margins at or below this value count as zero.
+#: Package default of ``margin_tol``: scaled PBH margins at or below it count
+#: as zero (the current default is ``config.defaults['diagnostics.margin_tol']``).
 PBH_MARGIN_TOL = 1e-8
 
-#: Default relative residual above which a Riccati solution is not ok.
+#: Package default relative residual above which a Riccati solution is not ok.
 RESIDUAL_TOL = 1e-8
 
+#: Package default damping ratio below which a closed loop is lightly damped.
+DAMPING_TOL = 0.05
+
+#: Levels of :func:`pointwise_diagnostics`.
+LEVELS = ("lean", "full")
+
 _EPS = np.finfo(float).eps
+
+# LAPACK's divide-and-conquer SVD without NumPy's per-call overhead (the
+# diagnostics run at every SDRE step): index 0 real, 1 complex.
+_GESDD = scipy.linalg.lapack.get_lapack_funcs(
+    "gesdd", dtype=np.float64), scipy.linalg.lapack.get_lapack_funcs(
+    "gesdd", dtype=np.complex128)
+
+#: Relative tolerance of symmetry and semidefiniteness in
+#: :func:`symmetric_sqrt`, the same as ``sdrectl.riccati.SYMMETRY_RTOL``
+#: (this module cannot import riccati, which imports it).
+_WEIGHT_RTOL = 1e-10
 
 
 # ---------------------------------------------------------------- validation
@@ -96,6 +164,12 @@ def _output_matrix(A, C):
             f"C must be p x {n} (columns = number of states of A), "
             f"got shape {C.shape}")
     return C
+
+
+def _setting(name, value):
+    """`value`, or the current default of ``diagnostics.<name>``, checked."""
+    value = config._get("diagnostics", name, value)
+    return config._ENTRIES[f"diagnostics.{name}"][1](name, value)
 
 
 # ----------------------------------------------------------- controllability
@@ -208,27 +282,76 @@ def controllability_staircase(A, B, tol=None):
     return _staircase_numpy(A, B, tol)
 
 
+# ------------------------------------------------------------ scaled PBH
+
+def _normalised(A, F):
+    """`F` scaled by one factor to ``||F||_F = ||A||_F`` (1 if ``A = 0``)."""
+    norm_f = np.linalg.norm(F)
+    if norm_f == 0:
+        return F
+    norm_a = np.linalg.norm(A)
+    return F * ((norm_a if norm_a > 0 else 1.0) / norm_f)
+
+
+def _balanced(A, F):
+    """``(D^{-1} A D, D^{-1} F)`` with ``D`` balancing ``[A, F]`` (TB01ID)."""
+    n, k = F.shape
+    if k == 0 or not np.any(F):
+        return A, F
+    if slycot is not None:
+        _, Ab, Fb, _, _ = slycot.tb01id(
+            n, k, 1, 0.0, np.array(A, order="F"), np.array(F, order="F"),
+            np.zeros((1, n), order="F"), job="B")
+        return Ab, Fb
+    padded = np.zeros((n + k, n + k))
+    padded[:n, :n], padded[:n, n:] = A, F
+    _, (scale, _) = scipy.linalg.matrix_balance(padded, permute=False,
+                                                separate=True)
+    d, e = scale[:n], scale[n:]
+    return A * (d[np.newaxis, :] / d[:, np.newaxis]), \
+        F * (e[np.newaxis, :] / d[:, np.newaxis])
+
+
+def _pbh_pair(A, F, balance, output=False):
+    """``[A, F]`` as the PBH test sees it (balanced, or raw).
+
+    An output factor (``output=True``, ``F = C'``) is also normalised: its
+    scale is the scale of the weight, which does not change the controller
+    when ``R`` is scaled with it.  An input matrix is not: ``B`` small
+    against ``A`` in the model's own units is what a vanishing actuator
+    looks like, and must read as a small margin.
+    """
+    if balance:
+        A, F = _balanced(A, _normalised(A, F) if output else F)
+    return np.hstack([A, F])
+
+
+def _singular_values(M):
+    _, sigma, _, info = _GESDD[np.iscomplexobj(M)](M, compute_uv=0)
+    if info != 0:                  # not seen in practice; NumPy raises
+        return np.linalg.svd(M, compute_uv=False)
+    return sigma
+
+
 def _scaled_pbh(AB, eigs):
     """``σ_min(AB - λ [I, 0]) / ||AB||_2`` for every ``λ`` (real AB)."""
     margins = np.zeros(eigs.shape)
-    scale = np.linalg.norm(AB, 2)
-    if scale == 0 or eigs.size == 0:
+    if eigs.size == 0:
         return margins
-    # For real AB the margins of λ and conj(λ) coincide: evaluate each
-    # conjugate pair once, and real eigenvalues in real arithmetic.
-    folded = eigs.real + 1j * np.abs(eigs.imag)
-    unique, inverse = np.unique(folded, return_inverse=True)
-    sigma = np.empty(unique.shape)
-    diagonal = np.arange(AB.shape[0])
-    for subset, dtype in ((unique.imag == 0, float),
-                          (unique.imag != 0, complex)):
-        if not subset.any():
-            continue
-        shifts = unique[subset] if dtype is complex else unique[subset].real
-        stack = np.repeat(AB[np.newaxis].astype(dtype), shifts.size, axis=0)
-        stack[:, diagonal, diagonal] -= shifts[:, np.newaxis]
-        sigma[subset] = np.linalg.svd(stack, compute_uv=False)[:, -1]
-    return sigma[inverse.ravel()] / scale
+    scale = float(_singular_values(AB)[0])
+    if scale == 0:
+        return margins
+    shift = np.eye(*AB.shape)
+    done = {}
+    for i, lam in enumerate(eigs.ravel()):
+        # For real AB the margins of λ and conj(λ) coincide: evaluate each
+        # conjugate pair once, and real eigenvalues in real arithmetic.
+        key = (float(lam.real), abs(float(lam.imag)))
+        if key not in done:
+            lam = key[0] if key[1] == 0 else complex(*key)
+            done[key] = float(_singular_values(AB - lam * shift)[-1])
+        margins.flat[i] = done[key] / scale
+    return margins
 
 
 def _eigenvalue_argument(A, eigs):
@@ -237,7 +360,7 @@ def _eigenvalue_argument(A, eigs):
     return np.atleast_1d(np.asarray(eigs))
 
 
-def pbh_margins(A, B, eigs=None):
+def pbh_margins(A, B, eigs=None, *, balance=None):
     """Scaled PBH controllability margin of every eigenvalue of ``A``.
 
     Parameters
@@ -246,12 +369,16 @@ def pbh_margins(A, B, eigs=None):
     B : array_like, shape (n, m)
     eigs : array_like, optional
         Eigenvalues at which to evaluate; default ``eigvals(A)``.
+    balance : bool, optional
+        Balance the pair first (see the module notes).  Default
+        ``config.defaults['diagnostics.balance']`` (True).
 
     Returns
     -------
     ndarray
         ``σ_min([A - λI, B]) / ||[A, B]||_2`` for each ``λ`` in ``eigs``
-        (0 if ``[A, B]`` is zero).  A margin near zero means the mode is
+        (0 if ``[A, B]`` is zero), of the balanced pair unless
+        ``balance=False``.  A margin near zero means the mode is
         (nearly) uncontrollable.
 
     Examples
@@ -265,10 +392,11 @@ def pbh_margins(A, B, eigs=None):
     """
     A = _state_matrix(A)
     B = _input_matrix(A, B)
-    return _scaled_pbh(np.hstack([A, B]), _eigenvalue_argument(A, eigs))
+    return _scaled_pbh(_pbh_pair(A, B, _setting("balance", balance)),
+                       _eigenvalue_argument(A, eigs))
 
 
-def pbh_observability_margins(A, C, eigs=None):
+def pbh_observability_margins(A, C, eigs=None, *, balance=None):
     """Scaled PBH observability margin ``σ_min([A - λI; C]) / ||[A; C]||_2``.
 
     Parameters
@@ -277,6 +405,10 @@ def pbh_observability_margins(A, C, eigs=None):
     C : array_like, shape (p, n)
     eigs : array_like, optional
         Eigenvalues at which to evaluate; default ``eigvals(A)``.
+    balance : bool, optional
+        Normalise ``C`` to ``||C||_F = ||A||_F`` and balance the pair first
+        (default True), so that the margin does not depend on the scale of
+        ``C`` (of the weight ``Q``).
 
     Returns
     -------
@@ -290,11 +422,21 @@ def pbh_observability_margins(A, C, eigs=None):
     ...                               eigs=[1.0, 2.0])
     >>> float(m[0])
     0.0
+
+    The margin does not depend on the scale of the weight:
+
+    >>> A, C = np.array([[0., 1.], [2., 0.]]), np.array([[1., 0.]])
+    >>> bool(np.allclose(pbh_observability_margins(A, 1e6 * C),
+    ...                  pbh_observability_margins(A, C)))
+    True
     """
     A = _state_matrix(A)
     C = _output_matrix(A, C)
-    # [A - λI; C]' = [A' - λI, C'] has the same singular values.
-    return _scaled_pbh(np.hstack([A.T, C.T]), _eigenvalue_argument(A, eigs))
+    # [A - λI; C]' = [A' - λI, C'] has the same singular values, and a
+    # similarity that balances (A', C') balances (A, C).
+    return _scaled_pbh(_pbh_pair(A.T, C.T, _setting("balance", balance),
+                                 output=True),
+                       _eigenvalue_argument(A, eigs))
 
 
 def _nonstable_mask(eigs, A, tol, discrete):
@@ -311,12 +453,19 @@ def _nonstable_modes(eigs, A, tol, discrete):
 
 
 def _decide(margins, margin_tol):
-    margin_tol = PBH_MARGIN_TOL if margin_tol is None else margin_tol
     margin = float(np.min(margins)) if margins.size else math.inf
     return margin > margin_tol, margin
 
 
-def stabilizability(A, B, tol=None, *, discrete=False, margin_tol=None):
+def _nonstable_margins(A, F, eigs, balance, output=False):
+    """PBH margins of the pair ``[A, F]`` at `eigs` (nothing to do if none)."""
+    if eigs.size == 0:
+        return np.zeros(0)
+    return _scaled_pbh(_pbh_pair(A, F, balance, output), eigs)
+
+
+def stabilizability(A, B, tol=None, *, discrete=False, margin_tol=None,
+                    balance=None):
     """Test stabilizability of ``(A, B)`` by the scaled PBH test.
 
     Parameters
@@ -331,7 +480,9 @@ def stabilizability(A, B, tol=None, *, discrete=False, margin_tol=None):
         Discrete-time test.
     margin_tol : float, optional
         Margins ``<= margin_tol`` count as uncontrollable; default
-        :data:`PBH_MARGIN_TOL`.
+        ``config.defaults['diagnostics.margin_tol']`` (1e-8).
+    balance : bool, optional
+        Balance the pair first (default True, see :func:`pbh_margins`).
 
     Returns
     -------
@@ -352,21 +503,26 @@ def stabilizability(A, B, tol=None, *, discrete=False, margin_tol=None):
     A = _state_matrix(A)
     B = _input_matrix(A, B)
     modes = _nonstable_modes(np.linalg.eigvals(A), A, tol, discrete)
-    return _decide(pbh_margins(A, B, modes), margin_tol)
+    return _decide(_nonstable_margins(A, B, modes,
+                                      _setting("balance", balance)),
+                   _setting("margin_tol", margin_tol))
 
 
-def detectability(A, C, tol=None, *, discrete=False, margin_tol=None):
+def detectability(A, C, tol=None, *, discrete=False, margin_tol=None,
+                  balance=None):
     """Test detectability of ``(C, A)`` by the scaled PBH test.
 
     Dual of :func:`stabilizability`: the margin is
     ``σ_min([A - λI; C]) / ||[A; C]||_2`` over the modes that are not
-    asymptotically stable.
+    asymptotically stable, by default of the normalised and balanced pair
+    (:func:`pbh_observability_margins`), so that it does not change when
+    ``C`` (the weight) is scaled.
 
     Parameters
     ----------
     A : array_like, shape (n, n)
     C : array_like, shape (p, n)
-    tol, discrete, margin_tol
+    tol, discrete, margin_tol, balance
         As for :func:`stabilizability`.
 
     Returns
@@ -384,15 +540,21 @@ def detectability(A, C, tol=None, *, discrete=False, margin_tol=None):
     A = _state_matrix(A)
     C = _output_matrix(A, C)
     modes = _nonstable_modes(np.linalg.eigvals(A), A, tol, discrete)
-    return _decide(pbh_observability_margins(A, C, modes), margin_tol)
+    return _decide(
+        _nonstable_margins(A.T, C.T, modes, _setting("balance", balance),
+                           output=True),
+        _setting("margin_tol", margin_tol))
 
 
 def symmetric_sqrt(W):
     """Symmetric positive semidefinite square root of a weight matrix.
 
-    Computed by ``eigh``; eigenvalues below ``n * eps * max eig`` (rounding
-    noise, including negative ones) are clipped to zero, so the square root
-    has the numerical null space of ``W``.
+    Computed by ``eigh``.  Eigenvalues whose magnitude is rounding noise
+    (below ``1e-10`` times the largest, the tolerance with which
+    :func:`sdrectl.care` accepts a semidefinite weight) are set to zero, so
+    the square root has the numerical null space of ``W``.  A matrix that is
+    not symmetric or has a clearly negative eigenvalue is refused: clipping
+    it would silently test a different weight.
 
     Parameters
     ----------
@@ -404,6 +566,14 @@ def symmetric_sqrt(W):
     ndarray, shape (n, n)
         ``W^{1/2}`` with ``W^{1/2} W^{1/2} ≈ W``.
 
+    Raises
+    ------
+    SDREDimensionError
+        If `W` is not square.
+    SDREArgumentError
+        If `W` is not symmetric, or is indefinite (an eigenvalue below
+        ``-1e-10`` times the largest magnitude).
+
     Examples
     --------
     >>> import numpy as np
@@ -411,15 +581,34 @@ def symmetric_sqrt(W):
     >>> symmetric_sqrt(np.diag([4.0, 0.0]))
     array([[2., 0.],
            [0., 0.]])
+    >>> symmetric_sqrt(np.diag([4.0, -1.0]))
+    Traceback (most recent call last):
+    ...
+    sdrectl.exceptions.SDREArgumentError: W must be positive semidefinite; its smallest eigenvalue is -1 (largest magnitude 4)
     """
     W = _as_real_matrix(W, "W")
+    if W.shape[0] != W.shape[1]:
+        raise SDREDimensionError(f"W must be square, got shape {W.shape}")
+    size = np.linalg.norm(W)
+    if np.linalg.norm(W - W.T) > _WEIGHT_RTOL * size:
+        raise SDREArgumentError(
+            f"W must be symmetric; ||W - W'||_F / ||W||_F = "
+            f"{np.linalg.norm(W - W.T) / size:.3g}")
     values, vectors = np.linalg.eigh(0.5 * (W + W.T))
-    floor = W.shape[0] * _EPS * max(values[-1], 0.0)
+    largest = float(np.max(np.abs(values))) if values.size else 0.0
+    if values.size and values[0] < -_WEIGHT_RTOL * largest:
+        raise SDREArgumentError(
+            f"W must be positive semidefinite; its smallest eigenvalue is "
+            f"{values[0]:.6g} (largest magnitude {largest:.6g})")
+    floor = max(W.shape[0] * _EPS, _WEIGHT_RTOL) * largest
     roots = np.sqrt(np.where(values > floor, values, 0.0))
     return (vectors * roots) @ vectors.T
 
 
 # ---------------------------------------------------- pointwise diagnostics
+
+_NAN = float("nan")
+
 
 @dataclass
 class PointwiseDiagnostics:
@@ -429,15 +618,17 @@ class PointwiseDiagnostics:
     ----------
     controllable : bool
         Controllable according to the orthogonal staircase.
-    pbh_controllable : bool
+    pbh_controllable : bool or None
         Controllable according to the scaled PBH test on every eigenvalue
-        (cross-check of ``controllable``).
+        (cross-check of ``controllable``); None at level ``'lean'``.
     controllable_dim : int
         Dimension of the controllable subspace (staircase).
     pbh_controllability_margin : float
-        Smallest scaled PBH controllability margin over all eigenvalues.
+        Smallest scaled PBH controllability margin over all eigenvalues
+        (NaN at level ``'lean'``).
     naive_rank : int
-        Rank of the Krylov matrix (unreliable; for comparison only).
+        Rank of the Krylov matrix (unreliable; for comparison only); -1 at
+        level ``'lean'``.
     stabilizable, stabilizability_margin
         See :func:`stabilizability`.
     detectable, detectability_margin
@@ -454,11 +645,28 @@ class PointwiseDiagnostics:
         closed-loop eigenvalues (NaN if unknown).
     ok : bool
         Stabilizable, detectable, residual ``<= residual_tol`` (if known)
-        and closed loop asymptotically stable (if known).
+        and closed loop asymptotically stable (if known).  The figures not
+        computed at level ``'lean'`` and the ``lightly_damped`` flag do not
+        count.
     discrete : bool
         Whether the discrete-time tests were used.
     margin_tol, residual_tol : float
         Tolerances used for ``ok``.
+    stabilizability_ratio, detectability_ratio : float
+        ``margin / margin_tol``: how far above the decision line the margin
+        is (a ratio of 27 is 27 times the tolerance, not "well above" it);
+        ``inf`` if no mode needs the test, NaN if unknown.
+    lightly_damped : bool
+        ``min_damping < damping_tol`` (False if the damping is unknown).  A
+        warning, reported by :meth:`flags`; it does not make ``ok`` False,
+        because the solve is valid and the frozen loop stable: light
+        damping is a property of the weights (and of an elastic plant whose
+        flexible modes are not weighted), which the user may well accept,
+        while ``ok`` decides whether the control may be applied at all.
+    damping_tol : float
+        Threshold of ``lightly_damped``.
+    level : str
+        ``'lean'`` or ``'full'``: which checks were run.
     """
 
     controllable: bool
@@ -477,6 +685,11 @@ class PointwiseDiagnostics:
     discrete: bool = False
     margin_tol: float = PBH_MARGIN_TOL
     residual_tol: float = RESIDUAL_TOL
+    stabilizability_ratio: float = _NAN
+    detectability_ratio: float = _NAN
+    lightly_damped: bool = False
+    damping_tol: float = DAMPING_TOL
+    level: str = "full"
 
     def as_dict(self):
         """Return the fields as a plain ``dict``."""
@@ -508,6 +721,30 @@ class PointwiseDiagnostics:
                           f"{self.max_cl_real:.6g})")
         return failed
 
+    def flags(self):
+        """Describe each warning-level finding (these do not affect ``ok``).
+
+        Returns
+        -------
+        list of str
+            Today: the ``lightly_damped`` flag with its figures.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sdrectl.diagnostics import pointwise_diagnostics
+        >>> d = pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+        ...                           cl_eigs=np.array([-0.01 + 1j,
+        ...                                             -0.01 - 1j]))
+        >>> d.ok, d.flags()
+        (True, ['lightly damped closed loop (min damping ratio 0.01 < 0.05)'])
+        """
+        found = []
+        if self.lightly_damped:
+            found.append(f"lightly damped closed loop (min damping ratio "
+                         f"{self.min_damping:.3g} < {self.damping_tol:.3g})")
+        return found
+
 
 def _closed_loop_ok(max_cl_real, discrete):
     if math.isnan(max_cl_real):
@@ -530,19 +767,40 @@ def _damping_ratios(eigs, discrete):
     return np.where(magnitude > 0, -np.real(eigs) / safe, 0.0)
 
 
+# The last weight and its factor: SDRE weights are usually constant, and the
+# eigendecomposition is a tenth of the cost of the lean checks.  One tuple,
+# replaced whole, so concurrent callers see either the old or the new entry.
+_last_weight = None
+
+
 def _state_weight_factor(A, Qh_or_weight):
     """Return (output factor C, weight C'C) from a factor or a weight."""
+    global _last_weight
     M = _as_real_matrix(Qh_or_weight, "Qh_or_weight")
     n = A.shape[0]
+    key = (n, M.shape, M.tobytes())
+    cached = _last_weight
+    if cached is not None and cached[0] == key:
+        return cached[1], cached[2]
     is_weight = (M.shape == (n, n)
                  and np.linalg.norm(M - M.T) <= 1e-10 * np.linalg.norm(M))
     if is_weight:
-        return symmetric_sqrt(M), 0.5 * (M + M.T)
-    if M.shape[1] != n:
+        try:
+            C, W = symmetric_sqrt(M), 0.5 * (M + M.T)
+        except SDREArgumentError as exc:
+            raise SDREArgumentError(
+                f"Qh_or_weight is symmetric, so it is taken as the weight "
+                f"W = C'C, but {exc}; pass a factor C as C'C") from None
+    elif M.shape[1] != n:
         raise SDREDimensionError(
             f"Qh_or_weight must be an {n} x {n} weight or a p x {n} factor, "
             f"got shape {M.shape}")
-    return M, M.T @ M
+    else:
+        C, W = M, M.T @ M
+    C.setflags(write=False)
+    W.setflags(write=False)
+    _last_weight = (key, C, W)
+    return C, W
 
 
 def _closed_loop_figures(A, B, weight, X, R, cl_eigs, residual, discrete):
@@ -566,10 +824,14 @@ def _closed_loop_figures(A, B, weight, X, R, cl_eigs, residual, discrete):
     return residual, cl_eigs
 
 
+def _ratio(margin, margin_tol):
+    return math.inf if math.isinf(margin) else margin / margin_tol
+
+
 def pointwise_diagnostics(A, B, Qh_or_weight, *, X=None, R=None,
                           cl_eigs=None, residual=None, discrete=False,
-                          tol=None, margin_tol=None,
-                          residual_tol=RESIDUAL_TOL):
+                          tol=None, margin_tol=None, residual_tol=None,
+                          damping_tol=None, level=None, balance=None):
     """Frozen-state diagnostics of an SDRE solve at one state.
 
     Parameters
@@ -581,8 +843,9 @@ def pointwise_diagnostics(A, B, Qh_or_weight, *, X=None, R=None,
     Qh_or_weight : array_like, shape (n, n) or (p, n)
         Either the state weight ``W = H'QH`` (any *symmetric* ``n x n``
         matrix is taken to be a weight; its square root is computed by
-        :func:`symmetric_sqrt`) or an output factor ``C`` with ``W = C'C``.
-        Detectability is tested for ``(W^{1/2}, A)`` or ``(C, A)``.
+        :func:`symmetric_sqrt`, which refuses an indefinite one) or an
+        output factor ``C`` with ``W = C'C``.  Detectability is tested for
+        ``(W^{1/2}, A)`` or ``(C, A)``.
     X : array_like, shape (n, n), optional
         Riccati solution; with ``R`` it gives the residual (if ``residual``
         is not supplied) and the closed-loop eigenvalues (if ``cl_eigs`` is
@@ -599,15 +862,27 @@ def pointwise_diagnostics(A, B, Qh_or_weight, *, X=None, R=None,
         Mode-selection tolerance of :func:`stabilizability` and
         :func:`detectability`.
     margin_tol : float, optional
-        PBH margin threshold (default :data:`PBH_MARGIN_TOL`).
+        PBH margin threshold.
     residual_tol : float, optional
-        Largest residual for ``ok`` (default ``1e-8``).
+        Largest residual for ``ok``.
+    damping_tol : float, optional
+        Damping ratio below which the closed loop is ``lightly_damped``.
+    level : {'lean', 'full'}, optional
+        Which checks to run (see the module notes).
+    balance : bool, optional
+        Balance the pairs (and normalise the weight factor) before the PBH
+        tests.
+
+    The defaults of `margin_tol` (1e-8), `residual_tol` (1e-8),
+    `damping_tol` (0.05), `level` (``'lean'``) and `balance` (True) are read
+    from :data:`sdrectl.config.defaults` at every call.
 
     Returns
     -------
     PointwiseDiagnostics
         Unknown figures (no residual / eigenvalues available) are NaN and
-        are not held against ``ok``.
+        are not held against ``ok``; so are the figures a ``'lean'`` level
+        does not compute.
 
     Examples
     --------
@@ -617,25 +892,41 @@ def pointwise_diagnostics(A, B, Qh_or_weight, *, X=None, R=None,
     >>> A, B = np.array([[0., 1.], [0., 0.]]), np.array([[0.], [1.]])
     >>> sol = care(A, B, np.eye(2), 1.0)
     >>> d = pointwise_diagnostics(A, B, np.eye(2), X=sol.X, R=1.0)
-    >>> d.ok, d.controllable, d.controllable_dim
-    (True, True, 2)
-    >>> round(d.min_damping, 6)
-    0.866025
+    >>> d.ok, d.controllable, d.controllable_dim, d.level
+    (True, True, 2, 'lean')
+    >>> round(d.min_damping, 6), d.lightly_damped
+    (0.866025, False)
+    >>> d.naive_rank, d.pbh_controllable
+    (-1, None)
+    >>> full = pointwise_diagnostics(A, B, np.eye(2), level='full')
+    >>> full.naive_rank, full.pbh_controllable
+    (2, True)
     """
     A = _state_matrix(A)
     B = _input_matrix(A, B)
     n = A.shape[0]
+    level = _setting("level", level)
+    margin_tol = _setting("margin_tol", margin_tol)
+    residual_tol = _setting("residual_tol", residual_tol)
+    damping_tol = _setting("damping_tol", damping_tol)
+    balance = _setting("balance", balance)
     C, weight = _state_weight_factor(A, Qh_or_weight)
-    margin_tol = PBH_MARGIN_TOL if margin_tol is None else float(margin_tol)
 
     eigs = np.linalg.eigvals(A)
     controllable_dim = controllability_staircase(A, B)
-    margins = _scaled_pbh(np.hstack([A, B]), eigs)
-    pbh_controllable, pbh_margin = _decide(margins, margin_tol)
     nonstable = _nonstable_mask(eigs, A, tol, discrete)
-    stabilizable, stab_margin = _decide(margins[nonstable], margin_tol)
+    if level == "full":
+        margins = _scaled_pbh(_pbh_pair(A, B, balance), eigs)
+        pbh_controllable, pbh_margin = _decide(margins, margin_tol)
+        stab_margins = margins[nonstable]
+        naive_rank = naive_controllability_rank(A, B)
+    else:
+        stab_margins = _nonstable_margins(A, B, eigs[nonstable], balance)
+        pbh_controllable, pbh_margin, naive_rank = None, _NAN, -1
+    stabilizable, stab_margin = _decide(stab_margins, margin_tol)
     detectable, det_margin = _decide(
-        _scaled_pbh(np.hstack([A.T, C.T]), eigs[nonstable]), margin_tol)
+        _nonstable_margins(A.T, C.T, eigs[nonstable], balance, output=True),
+        margin_tol)
 
     residual, cl_eigs = _closed_loop_figures(A, B, weight, X, R, cl_eigs,
                                              residual, discrete)
@@ -655,7 +946,7 @@ def pointwise_diagnostics(A, B, Qh_or_weight, *, X=None, R=None,
         pbh_controllable=pbh_controllable,
         controllable_dim=controllable_dim,
         pbh_controllability_margin=pbh_margin,
-        naive_rank=naive_controllability_rank(A, B),
+        naive_rank=naive_rank,
         stabilizable=stabilizable,
         stabilizability_margin=stab_margin,
         detectable=detectable,
@@ -666,7 +957,12 @@ def pointwise_diagnostics(A, B, Qh_or_weight, *, X=None, R=None,
         ok=bool(ok),
         discrete=bool(discrete),
         margin_tol=margin_tol,
-        residual_tol=float(residual_tol),
+        residual_tol=residual_tol,
+        stabilizability_ratio=_ratio(stab_margin, margin_tol),
+        detectability_ratio=_ratio(det_margin, margin_tol),
+        lightly_damped=bool(min_damping < damping_tol),
+        damping_tol=damping_tol,
+        level=level,
     )
 
 

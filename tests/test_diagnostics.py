@@ -53,7 +53,7 @@ def test_controllable_pair_with_rank_deficient_krylov_matrix(system, n):
     assert naive_controllability_rank(A, B) < n
     assert controllability_staircase(A, B) == n
     assert np.min(pbh_margins(A, B)) > 1e-5
-    diag = pointwise_diagnostics(A, B, np.eye(n))
+    diag = pointwise_diagnostics(A, B, np.eye(n), level="full")
     assert diag.controllable and diag.pbh_controllable
     assert diag.controllable_dim == n
     assert diag.naive_rank < n
@@ -123,7 +123,7 @@ def test_stabilizability(A, B, discrete, stabilizable):
 
 def test_stable_uncontrollable_mode_is_stabilizable_not_controllable():
     A, B = np.diag([-1.0, 2.0]), np.array([[0.0], [1.0]])
-    diag = pointwise_diagnostics(A, B, np.eye(2))
+    diag = pointwise_diagnostics(A, B, np.eye(2), level="full")
     assert diag.stabilizable and not diag.controllable
     assert not diag.pbh_controllable
     assert diag.controllable_dim == 1
@@ -162,9 +162,9 @@ def test_detectability(C, discrete, detectable):
 def test_observability_margins_are_dual_of_controllability():
     A, B = hidden_uncontrollable_system()
     eigs = np.linalg.eigvals(A)
-    np.testing.assert_allclose(pbh_observability_margins(A.T, B.T, eigs),
-                               pbh_margins(A, B, eigs), rtol=1e-12,
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        pbh_observability_margins(A.T, B.T, eigs, balance=False),
+        pbh_margins(A, B, eigs, balance=False), rtol=1e-12, atol=1e-15)
 
 
 def test_observability_margins_match_definition_at_complex_modes():
@@ -177,8 +177,9 @@ def test_observability_margins_match_definition_at_complex_modes():
     expected = [np.linalg.svd(np.vstack([A - lam * np.eye(4), C]),
                               compute_uv=False)[-1]
                 / np.linalg.norm(stacked, 2) for lam in eigs]
-    np.testing.assert_allclose(pbh_observability_margins(A, C, eigs),
-                               expected, rtol=1e-10)
+    np.testing.assert_allclose(
+        pbh_observability_margins(A, C, eigs, balance=False), expected,
+        rtol=1e-10)
 
 
 @pytest.mark.parametrize("weight, detectable", [
