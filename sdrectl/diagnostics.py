@@ -17,18 +17,22 @@ Scaled PBH margin
     *computed* eigenvalues; for a highly non-normal or defective ``A`` the
     true distance to uncontrollability (a minimum over all complex ``λ``) can
     be smaller.
-Balanced pair, normalised weight (``balance=True``, the default)
+Normalised, balanced pair (``balance=True``, the default)
     The raw margin above depends on units.  Scaling the weight factor ``C``
     (that is, ``Q``, which with ``R`` scaled alike does not change the
     controller) changes the detectability margin although detectability
     does not change; and on a model with ``||[A, B]|| ≈ 1e5`` whose rows
     differ by orders of magnitude every margin is tiny.  Before the test:
 
-    1. the output factor ``C`` is *normalised* by one factor to
-       ``||C||_F = ||A||_F``, so the detectability margin is the same for
-       ``1e12 Q`` as for ``Q``.  ``B`` is left in the model's units: an input
-       matrix that is small against ``A`` is what a vanishing actuator
-       looks like, and must read as a small margin;
+    1. ``B`` (or ``C``) is *normalised* by one factor to ``||B||_F =
+       ||A||_F`` (before the balancing and again after it).  Neither the units of the input nor the scale of the
+       weight changes stabilizability or detectability, and a diagonal
+       similarity (step 2) is only defined up to a scalar that would rescale
+       ``B`` against ``A`` at will; so the detectability margin is the same
+       for ``1e12 Q`` as for ``Q``.  The price: a pair whose whole ``B`` is
+       tiny against ``A`` (a one-state plant with ``b = 1e-10``) reads as
+       well stabilizable, which it is, with a huge gain; a *direction* that
+       the input barely reaches still reads as a small margin;
     2. the pair is *balanced*: a diagonal similarity ``A ← D^{-1} A D``,
        ``B ← D^{-1} B`` (``C ← C D``) with powers of 2 in ``D`` makes the
        rows of ``[A, B]`` and the columns of ``[A; C]`` as close in norm as
@@ -312,17 +316,13 @@ def _balanced(A, F):
         F * (e[np.newaxis, :] / d[:, np.newaxis])
 
 
-def _pbh_pair(A, F, balance, output=False):
-    """``[A, F]`` as the PBH test sees it (balanced, or raw).
-
-    An output factor (``output=True``, ``F = C'``) is also normalised: its
-    scale is the scale of the weight, which does not change the controller
-    when ``R`` is scaled with it.  An input matrix is not: ``B`` small
-    against ``A`` in the model's own units is what a vanishing actuator
-    looks like, and must read as a small margin.
-    """
+def _pbh_pair(A, F, balance):
+    """``[A, F]`` as the PBH test sees it (normalised and balanced, or raw)."""
     if balance:
-        A, F = _balanced(A, _normalised(A, F) if output else F)
+        # Normalised before, so that the balancing weighs F like A, and
+        # after, because D is only defined up to a scalar that rescales F.
+        A, F = _balanced(A, _normalised(A, F))
+        F = _normalised(A, F)
     return np.hstack([A, F])
 
 
@@ -370,15 +370,17 @@ def pbh_margins(A, B, eigs=None, *, balance=None):
     eigs : array_like, optional
         Eigenvalues at which to evaluate; default ``eigvals(A)``.
     balance : bool, optional
-        Balance the pair first (see the module notes).  Default
+        Normalise ``B`` to ``||B||_F = ||A||_F`` and balance the pair first
+        (see the module notes), so that the margin depends neither on the
+        units of the input nor on a scaling of the states.  Default
         ``config.defaults['diagnostics.balance']`` (True).
 
     Returns
     -------
     ndarray
         ``σ_min([A - λI, B]) / ||[A, B]||_2`` for each ``λ`` in ``eigs``
-        (0 if ``[A, B]`` is zero), of the balanced pair unless
-        ``balance=False``.  A margin near zero means the mode is
+        (0 if ``[A, B]`` is zero), of the normalised and balanced pair
+        unless ``balance=False``.  A margin near zero means the mode is
         (nearly) uncontrollable.
 
     Examples
@@ -389,6 +391,12 @@ def pbh_margins(A, B, eigs=None, *, balance=None):
     ...                       eigs=[-1.0, 2.0])
     >>> float(margins[0]), bool(margins[1] > 0.1)
     (0.0, True)
+
+    The margin does not depend on the units of the input:
+
+    >>> A, B = np.array([[0., 1.], [-1., 0.]]), np.array([[0.], [1.]])
+    >>> bool(np.allclose(pbh_margins(A, 1e6 * B), pbh_margins(A, B)))
+    True
     """
     A = _state_matrix(A)
     B = _input_matrix(A, B)
@@ -434,8 +442,7 @@ def pbh_observability_margins(A, C, eigs=None, *, balance=None):
     C = _output_matrix(A, C)
     # [A - λI; C]' = [A' - λI, C'] has the same singular values, and a
     # similarity that balances (A', C') balances (A, C).
-    return _scaled_pbh(_pbh_pair(A.T, C.T, _setting("balance", balance),
-                                 output=True),
+    return _scaled_pbh(_pbh_pair(A.T, C.T, _setting("balance", balance)),
                        _eigenvalue_argument(A, eigs))
 
 
@@ -457,11 +464,11 @@ def _decide(margins, margin_tol):
     return margin > margin_tol, margin
 
 
-def _nonstable_margins(A, F, eigs, balance, output=False):
+def _nonstable_margins(A, F, eigs, balance):
     """PBH margins of the pair ``[A, F]`` at `eigs` (nothing to do if none)."""
     if eigs.size == 0:
         return np.zeros(0)
-    return _scaled_pbh(_pbh_pair(A, F, balance, output), eigs)
+    return _scaled_pbh(_pbh_pair(A, F, balance), eigs)
 
 
 def stabilizability(A, B, tol=None, *, discrete=False, margin_tol=None,
@@ -482,7 +489,8 @@ def stabilizability(A, B, tol=None, *, discrete=False, margin_tol=None,
         Margins ``<= margin_tol`` count as uncontrollable; default
         ``config.defaults['diagnostics.margin_tol']`` (1e-8).
     balance : bool, optional
-        Balance the pair first (default True, see :func:`pbh_margins`).
+        Normalise and balance the pair first (default True, see
+        :func:`pbh_margins`).
 
     Returns
     -------
@@ -541,8 +549,7 @@ def detectability(A, C, tol=None, *, discrete=False, margin_tol=None,
     C = _output_matrix(A, C)
     modes = _nonstable_modes(np.linalg.eigvals(A), A, tol, discrete)
     return _decide(
-        _nonstable_margins(A.T, C.T, modes, _setting("balance", balance),
-                           output=True),
+        _nonstable_margins(A.T, C.T, modes, _setting("balance", balance)),
         _setting("margin_tol", margin_tol))
 
 
@@ -870,8 +877,7 @@ def pointwise_diagnostics(A, B, Qh_or_weight, *, X=None, R=None,
     level : {'lean', 'full'}, optional
         Which checks to run (see the module notes).
     balance : bool, optional
-        Balance the pairs (and normalise the weight factor) before the PBH
-        tests.
+        Normalise and balance the pairs before the PBH tests.
 
     The defaults of `margin_tol` (1e-8), `residual_tol` (1e-8),
     `damping_tol` (0.05), `level` (``'lean'``) and `balance` (True) are read
@@ -925,8 +931,7 @@ def pointwise_diagnostics(A, B, Qh_or_weight, *, X=None, R=None,
         pbh_controllable, pbh_margin, naive_rank = None, _NAN, -1
     stabilizable, stab_margin = _decide(stab_margins, margin_tol)
     detectable, det_margin = _decide(
-        _nonstable_margins(A.T, C.T, eigs[nonstable], balance, output=True),
-        margin_tol)
+        _nonstable_margins(A.T, C.T, eigs[nonstable], balance), margin_tol)
 
     residual, cl_eigs = _closed_loop_figures(A, B, weight, X, R, cl_eigs,
                                              residual, discrete)

@@ -452,12 +452,17 @@ def test_model_failure_raises_its_own_error_type():
 
 
 def test_failed_pointwise_check_is_logged_with_the_action():
-    # B(x) vanishes at x = 1: (A, B) unstabilizable there, A unstable.
-    plant = sdresys(lambda x, p: [[1.0]], lambda x, p: [[x[0] - 1.0]],
+    # Q(x) vanishes at x = 1: the unstable mode is undetectable there, yet
+    # the Riccati equation has a stabilizing solution, so the solve succeeds
+    # and only the pointwise check fails.  (A one-state B(x) that merely
+    # becomes small is no longer a failure: the PBH margins are normalised
+    # for the units of the input, see sdrectl.diagnostics.)
+    plant = sdresys(lambda x, p: [[1.0]], lambda x, p: [[1.0]],
                     states=["x"], inputs=["u"])
-    ctrl = sdre_regulator(plant, [[1.0]], [[1.0]], on_failure="hold")
+    ctrl = sdre_regulator(plant, lambda x, p: [[abs(x[0] - 1.0)]], [[1.0]],
+                          on_failure="hold")
     ctrl.control([2.0])
-    ctrl.control([1.0 + 1e-10], t=1.0)
+    ctrl.control([1.0], t=1.0)
     assert ctrl.log.action.tolist()[0] == "solved"
     assert ctrl.log.action.tolist()[-1] == "held"
     assert not ctrl.log.ok[-1]

@@ -406,3 +406,284 @@ def test_log_record_levels_and_messages(caplog):
     assert second.getMessage() == (
         "t=0.75: SDRE pointwise check failed: "
         "not stabilizable (PBH margin 0 <= 1e-08)")
+
+
+# ------------------------------------------------------------- levels
+
+LEVEL_SYSTEMS = [
+    hidden_uncontrollable_system(0),
+    hidden_uncontrollable_system(2),
+    diagonal_spread(6),
+    (np.diag([1.0, -1.0]), np.array([[0.0], [1.0]])),
+    (np.random.default_rng(7).standard_normal((8, 8)),
+     np.random.default_rng(8).standard_normal((8, 2))),
+]
+
+
+@pytest.mark.parametrize("A, B", LEVEL_SYSTEMS)
+def test_lean_and_full_levels_agree_on_what_both_compute(A, B):
+    n = A.shape[0]
+    lean = pointwise_diagnostics(A, B, np.eye(n), level="lean")
+    full = pointwise_diagnostics(A, B, np.eye(n), level="full")
+    for name in ("ok", "controllable", "controllable_dim", "stabilizable",
+                 "detectable"):
+        assert getattr(lean, name) == getattr(full, name), name
+    for name in ("stabilizability_margin", "detectability_margin",
+                 "stabilizability_ratio", "detectability_ratio"):
+        assert getattr(lean, name) == pytest.approx(getattr(full, name),
+                                                    rel=1e-12), name
+    assert lean.failed_checks() == full.failed_checks()
+    assert (lean.level, full.level) == ("lean", "full")
+    assert full.naive_rank == naive_controllability_rank(A, B)
+    assert full.pbh_controllable in (True, False)
+    assert full.pbh_controllability_margin == pytest.approx(
+        np.min(pbh_margins(A, B)), rel=1e-12)
+
+
+def test_lean_level_leaves_the_full_only_figures_unknown():
+    A, B = hidden_uncontrollable_system()
+    lean = pointwise_diagnostics(A, B, np.eye(6))
+    assert lean.level == "lean"                          # the default
+    assert lean.naive_rank == -1 and lean.pbh_controllable is None
+    assert math.isnan(lean.pbh_controllability_margin)
+    assert lean.ok and lean.failed_checks() == []
+
+
+def test_lean_and_full_columns_in_the_log():
+    A, B = hidden_uncontrollable_system()
+    log = DiagnosticsLog()
+    log.append(0.0, np.zeros(6), pointwise_diagnostics(A, B, np.eye(6)))
+    log.append(0.1, np.zeros(6), pointwise_diagnostics(A, B, np.eye(6)))
+    assert np.all(np.isnan(log.pbh_controllability_margin))
+    assert log.naive_rank.tolist() == [-1, -1]
+    assert log.summary()["all_ok"] is True
+
+
+@pytest.mark.parametrize("options, message", [
+    (dict(level="medium"), r"level must be one of \('lean', 'full'\); "
+                           r"received 'medium'"),
+    (dict(margin_tol=-1.0), "margin_tol must be a positive finite number"),
+    (dict(margin_tol="small"), "margin_tol must be a positive finite"),
+    (dict(residual_tol=float("nan")), "residual_tol must be a positive"),
+    (dict(damping_tol=1.5), r"damping_tol must be a number in \[0, 1\]"),
+    (dict(balance="yes"), "balance must be True or False"),
+])
+def test_bad_options_are_named(options, message):
+    with pytest.raises(SDREArgumentError, match=message):
+        pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2), **options)
+
+
+# ------------------------------------------------------ balanced margins
+
+def badly_scaled(seed=0):
+    """A controllable pair, then the same pair in states scaled 1 ... 1e8."""
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((5, 5))
+    B = rng.standard_normal((5, 2))
+    T = np.diag(10.0 ** np.arange(0, 10, 2))
+    return (A, B), (np.linalg.solve(T, A @ T), np.linalg.solve(T, B))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_balancing_undoes_a_state_scaling(seed):
+    (A, B), (As, Bs) = badly_scaled(seed)
+    eigs = np.linalg.eigvals(A)
+    well = pbh_margins(A, B, eigs, balance=False)
+    raw = pbh_margins(As, Bs, eigs, balance=False)
+    balanced = pbh_margins(As, Bs, eigs)
+    assert np.min(raw) < 1e-3 * np.min(well)           # units hide it
+    assert np.min(balanced) > 0.1 * np.min(well)       # balancing shows it
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_balancing_keeps_an_uncontrollable_mode_at_zero(seed):
+    A, B = hidden_uncontrollable_system(seed)
+    T = np.diag(10.0 ** np.arange(0, 12, 2))
+    As, Bs = np.linalg.solve(T, A @ T), np.linalg.solve(T, B)
+    eigs = np.linalg.eigvals(As)
+    hidden = np.isclose(eigs, -1.0) | np.isclose(eigs, -0.5)
+    margins = pbh_margins(As, Bs, eigs)
+    assert np.all(margins[hidden] < 1e-10)
+    assert np.all(margins[~hidden] > 1e-4)
+
+
+@pytest.mark.parametrize("eps", [1e-4, 1e-7, 1e-10, 1e-13])
+def test_balanced_margin_follows_a_vanishing_input(eps):
+    """Balancing must not inflate a nearly uncontrollable mode."""
+    A, B = np.diag([1.0, 2.0]), np.array([[eps], [1.0]])
+    margin = pbh_margins(A, B, [1.0])[0]
+    assert 0.1 * eps < margin < 10 * eps
+
+
+@pytest.mark.parametrize("A, B", [badly_scaled(0)[1], badly_scaled(1)[1],
+                                  hidden_uncontrollable_system(1)])
+def test_scipy_balancing_without_slycot_decides_alike(A, B, monkeypatch):
+    with_slycot = pbh_margins(A, B)
+    monkeypatch.setattr(diagnostics, "slycot", None)
+    without = pbh_margins(A, B)
+    zero = with_slycot < 1e-10
+    np.testing.assert_array_equal(zero, without < 1e-10)
+    ratio = without[~zero] / with_slycot[~zero]
+    assert np.all((ratio > 0.1) & (ratio < 10))
+
+
+def test_raw_margins_are_the_definition():
+    A, B = badly_scaled(0)[1]
+    eigs = np.linalg.eigvals(A)
+    expected = [np.linalg.svd(np.hstack([A - lam * np.eye(5), B]),
+                              compute_uv=False)[-1]
+                / np.linalg.norm(np.hstack([A, B]), 2) for lam in eigs]
+    np.testing.assert_allclose(pbh_margins(A, B, eigs, balance=False),
+                               expected, rtol=1e-10)
+
+
+# ------------------------------------------- weight-scale invariance
+
+@pytest.fixture(scope="module")
+def robot():
+    from sdrectl.paper import cases, loop
+    model = loop.make_model("nominal")
+    x = loop.initial_state(model)
+    x[3:6] = [0.3, -0.2, 0.1]                 # moving, off equilibrium
+    H, _, _ = loop.tracked_output(None, model)
+    Q, R = cases.weights("nominal")
+    A, B, _ = model.sdc(x)
+    return model, x, H, Q, R, A, B
+
+
+SCALES = [1e-6, 1e-3, 1.0, 1e3, 1e6, 1e9, 1e12]
+
+
+@pytest.mark.parametrize("scale", SCALES)
+def test_margins_do_not_change_when_q_and_r_are_scaled(robot, scale):
+    _, _, H, Q, R, A, B = robot
+    one = pointwise_diagnostics(A, B, H.T @ Q @ H, R=R,
+                                X=care(A, B, H.T @ Q @ H, R).X)
+    W = H.T @ (scale * Q) @ H
+    sol = care(A, B, W, scale * R)
+    scaled = pointwise_diagnostics(A, B, W, R=scale * R, X=sol.X)
+    for name in ("stabilizability_margin", "detectability_margin",
+                 "stabilizability_ratio", "detectability_ratio",
+                 "min_damping"):
+        assert getattr(scaled, name) == pytest.approx(getattr(one, name),
+                                                      rel=1e-8), name
+    assert scaled.ok and one.ok
+    assert scaled.failed_checks() == []
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e12])
+def test_tracker_with_scaled_weights_gives_the_same_torque(robot, scale):
+    from sdrectl import sdre_tracker
+    model, x, H, Q, R, _, _ = robot
+    z = H @ x + 0.01
+    u1 = sdre_tracker(model, Q, R, H=H).control(x, z)
+    trk = sdre_tracker(model, scale * Q, scale * R, H=H)
+    u = trk.control(x, z)                    # raised "not detectable" at 1e12
+    np.testing.assert_allclose(u, u1, rtol=1e-6)
+    assert trk.log.ok.tolist() == [True]
+
+
+@pytest.mark.parametrize("scale", SCALES)
+def test_detectability_margin_of_a_scaled_factor(scale):
+    A = np.array([[0.0, 1.0], [2.0, -0.1]])
+    C = np.array([[1.0, 0.3]])
+    expected = detectability(A, C)[1]
+    assert detectability(A, scale * C)[1] == pytest.approx(expected,
+                                                           rel=1e-10)
+
+
+# ------------------------------------------------ ratios and damping
+
+def test_margins_are_reported_relative_to_their_tolerance():
+    A, B = np.array([[1.0, 0.0], [0.0, 2.0]]), np.array([[1e-6], [1.0]])
+    diag = pointwise_diagnostics(A, B, np.eye(2), margin_tol=1e-9)
+    assert diag.stabilizable
+    assert diag.stabilizability_ratio == pytest.approx(
+        diag.stabilizability_margin / 1e-9)
+    assert 10 < diag.stabilizability_ratio < 1e4
+    stable = pointwise_diagnostics(-np.eye(2), np.zeros((2, 1)), np.eye(2))
+    assert stable.stabilizability_ratio == math.inf
+    lost = pointwise_diagnostics(np.diag([1.0, -1.0]), [[0.0], [1.0]],
+                                 np.eye(2))
+    assert lost.stabilizability_ratio == 0.0
+
+
+@pytest.mark.parametrize("zeta, tol, flagged", [
+    (0.0026, None, True), (0.04, None, True), (0.06, None, False),
+    (0.06, 0.1, True), (0.5, 0.1, False), (0.0026, 0.0, False)])
+def test_lightly_damped_closed_loop_is_flagged_not_failed(zeta, tol, flagged):
+    wn = 100.0
+    pole = wn * (-zeta + 1j * math.sqrt(1 - zeta ** 2))
+    diag = pointwise_diagnostics(
+        -np.eye(2), np.eye(2), np.eye(2), residual=1e-14,
+        cl_eigs=np.array([pole, pole.conjugate()]), damping_tol=tol)
+    assert diag.min_damping == pytest.approx(zeta)
+    assert diag.lightly_damped is flagged
+    assert diag.ok and diag.failed_checks() == []
+    if flagged:
+        assert diag.flags() == [
+            f"lightly damped closed loop (min damping ratio {zeta:.3g} < "
+            f"{diag.damping_tol:.3g})"]
+    else:
+        assert diag.flags() == []
+
+
+def test_unknown_damping_is_not_flagged():
+    diag = pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2))
+    assert math.isnan(diag.min_damping) and not diag.lightly_damped
+
+
+# ------------------------------------------------------ weight factor
+
+@pytest.mark.parametrize("W, message", [
+    (np.diag([4.0, -1.0]), r"W must be positive semidefinite; its smallest "
+                           r"eigenvalue is -1 \(largest magnitude 4\)"),
+    (np.array([[1.0, 2.0], [2.0, 1.0]]), "smallest eigenvalue is -1"),
+    (np.array([[1.0, 1.0], [0.0, 1.0]]), "W must be symmetric"),
+    (np.ones((2, 3)), r"W must be square, got shape \(2, 3\)"),
+])
+def test_symmetric_sqrt_refuses_what_it_cannot_root(W, message):
+    with pytest.raises((SDREArgumentError, SDREDimensionError),
+                       match=message):
+        symmetric_sqrt(W)
+
+
+def test_indefinite_weight_is_refused_by_the_diagnostics():
+    with pytest.raises(SDREArgumentError,
+                       match="taken as the weight W = C'C, but W must be "
+                             "positive semidefinite"):
+        pointwise_diagnostics(np.diag([1.0, -1.0]), np.eye(2),
+                              np.diag([1.0, -1.0]))
+
+
+def test_symmetric_sqrt_tolerance_matches_the_riccati_layer():
+    from sdrectl.riccati import SYMMETRY_RTOL
+    assert diagnostics._WEIGHT_RTOL == SYMMETRY_RTOL
+
+
+def test_consecutive_weights_are_not_confused():
+    A, B = np.diag([1.0, -1.0]), np.array([[1.0], [1.0]])
+    sees = pointwise_diagnostics(A, B, np.diag([1.0, 0.0]))
+    blind = pointwise_diagnostics(A, B, np.diag([0.0, 1.0]))
+    again = pointwise_diagnostics(A, B, np.diag([1.0, 0.0]))
+    assert sees.detectable and not blind.detectable and again.detectable
+
+
+# ------------------------------------------------------------ defaults
+
+def test_diagnostics_read_their_defaults_at_call_time():
+    from sdrectl import config
+    A, B = hidden_uncontrollable_system()
+    try:
+        config.set_defaults("diagnostics", level="full", damping_tol=0.9,
+                            margin_tol=1e-3)
+        diag = pointwise_diagnostics(A, B, np.eye(6),
+                                     cl_eigs=np.array([-1 + 1j, -1 - 1j]))
+        assert diag.level == "full" and diag.naive_rank >= 0
+        assert diag.lightly_damped and diag.damping_tol == 0.9
+        assert diag.margin_tol == 1e-3
+        assert pointwise_diagnostics(A, B, np.eye(6), level="lean").level \
+            == "lean"                                     # argument wins
+    finally:
+        config.reset_defaults()
+    assert pointwise_diagnostics(A, B, np.eye(6)).level == "lean"
