@@ -129,6 +129,18 @@ class _Defaults(dict):
         raise SDREArgumentError(
             f"settings cannot be deleted ({key!r}); use reset_defaults()")
 
+    def pop(self, key, *default):
+        self.__delitem__(key)
+
+    def popitem(self):
+        self.__delitem__("any")
+
+    def clear(self):
+        self.__delitem__("any")
+
+    def setdefault(self, key, default=None):
+        return self[key]
+
     def __call__(self, mapping):
         """Context manager: ``with defaults({...}):`` sets, then restores."""
         return self._temporarily(dict(mapping))
