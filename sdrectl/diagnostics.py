@@ -674,6 +674,11 @@ class PointwiseDiagnostics:
         Threshold of ``lightly_damped``.
     level : str
         ``'lean'`` or ``'full'``: which checks were run.
+    nonstable_modes : int
+        Number of eigenvalues of ``A`` with ``Re λ >= -tol`` (discrete
+        ``|λ| >= 1 - tol``), the modes that stabilizability and
+        detectability test (-1 if unknown).  When a mode crosses that line
+        the margins jump: they are minima over a different set of modes.
     """
 
     controllable: bool
@@ -697,6 +702,7 @@ class PointwiseDiagnostics:
     lightly_damped: bool = False
     damping_tol: float = DAMPING_TOL
     level: str = "full"
+    nonstable_modes: int = -1
 
     def as_dict(self):
         """Return the fields as a plain ``dict``."""
@@ -968,6 +974,7 @@ def pointwise_diagnostics(A, B, Qh_or_weight, *, X=None, R=None,
         lightly_damped=bool(min_damping < damping_tol),
         damping_tol=damping_tol,
         level=level,
+        nonstable_modes=int(np.count_nonzero(nonstable)),
     )
 
 

@@ -277,7 +277,46 @@ def test_comparison_ratios_and_closeness():
     np.testing.assert_allclose(ratios, [1, -1, 2, 1, 1, 1, 0.5])
     c = report.closeness(rows)
     assert c == {"worst_factor": 2.0, "median_factor": 1.0,
-                 "within_factor_2": 7, "sign_disagreements": 1, "n": 7}
+                 "within_factor_2": 6, "sign_disagreements": 1,
+                 "disagreeing": ["max error after settling, y_P"], "n": 7}
+
+
+@pytest.mark.parametrize("ratio, factor, agrees", [
+    (1.0, 1.0, True), (0.5, 2.0, True), (2.0, 2.0, True),
+    (2.5, 2.5, False), (0.25, 4.0, False), (-1.0, 2.0, False),
+    (-1.21, 2.42, False), (-0.1, 20.0, False), (0.0, math.inf, False)])
+def test_a_sign_disagreement_is_a_miss(ratio, factor, agrees):
+    assert report.factor_off(ratio) == pytest.approx(factor)
+    assert report.agrees(ratio) is agrees
+
+
+def test_final_y_error_of_the_wrong_sign_is_not_within_a_factor_of_2():
+    """The case of the issue: +5.85e-4 m against the printed -4.83e-4 m."""
+    m = {"max_error_after_settling": {"x": 6.4148e-4, "y": -1.0342e-3,
+                                      "orientation_deg": 0.0421},
+         "final_error": {"x": -5.5811e-5, "y": 5.851e-4,
+                         "orientation_deg": 7.4787e-3},
+         "peak_startup_torque": 70.0}
+    rows = report.comparison_rows("nominal", m)
+    c = report.closeness(rows)
+    assert c["within_factor_2"] == 6 and c["sign_disagreements"] == 1
+    assert c["disagreeing"] == ["final error, y_P"]
+    assert report.verdict(c).endswith("; opposite sign: final error, y_P")
+    assert "close: 6 of 7 printed figures within a factor of 2 and of the " \
+        "same sign" in report.verdict(c)
+    table = report.comparison_table("nominal", m)
+    assert "| final error, y_P | m | 5.8510e-04 | -4.8338e-04 | -1.21 | " \
+        "no: opposite sign |" in table
+
+
+def test_study_score_counts_a_flipped_sign_against_the_reading():
+    from sdrectl.paper.study import _case_cells, score
+    same = {"a": {"comparison": [{"ours": 1.0, "ratio": 1.2}]}}
+    flipped = {"a": {"comparison": [{"ours": -1.0, "ratio": -1.2}]}}
+    assert score(same) == pytest.approx(1.2)
+    assert score(flipped) == pytest.approx(2.4)
+    assert _case_cells(flipped["a"]) == ["-1 (-1.2, opposite sign)"]
+    assert _case_cells(same["a"]) == ["1 (1.2)"]
 
 
 def test_metrics_json_is_strict(tmp_path):
@@ -298,7 +337,10 @@ REQUIRED_STABILIZABILITY = (
     "held_at_every_step", "steps_checked", "steps_not_stabilizable",
     "riccati_solves", "min_stabilizability_margin",
     "min_stabilizability_margin_t", "naive_rank_min", "naive_rank_max",
-    "controllable_dim_min", "max_riccati_residual")
+    "controllable_dim_min", "max_riccati_residual", "level", "margin_tol",
+    "min_stabilizability_ratio", "min_detectability_margin",
+    "min_detectability_ratio", "min_closed_loop_damping", "damping_tol",
+    "steps_lightly_damped")
 FIGURE_KINDS = ("x_position", "y_position", "orientation", "deflections",
                 "torques", "errors", "diagnostics")
 
@@ -324,7 +366,16 @@ def test_quick_reproduction_tracks_and_is_stabilizable(quick):
         st = m["stabilizability"]
         assert st["held_at_every_step"] is True
         assert st["steps_checked"] == st["riccati_solves"] == 101
-        assert st["naive_rank_min"] < st["controllable_dim_min"] == 12
+        assert st["controllable_dim_min"] == 12
+        assert st["level"] == "lean" and st["naive_rank_min"] is None
+        # Margins of the balanced pair, far above the line; the elastic
+        # modes leave the closed loop lightly damped at every step.
+        assert st["min_stabilizability_ratio"] > 1e5
+        assert st["min_detectability_ratio"] > 1e5
+        assert st["min_stabilizability_ratio"] == pytest.approx(
+            st["min_stabilizability_margin"] / st["margin_tol"])
+        assert st["min_closed_loop_damping"] < st["damping_tol"]
+        assert st["steps_lightly_damped"] == 101
 
 
 def test_quick_reproduction_writes_every_field_and_figure(quick):
@@ -342,11 +393,89 @@ def test_quick_reproduction_writes_every_field_and_figure(quick):
         for kind in FIGURE_KINDS:
             path = os.path.join(out, entry["figures"][kind])
             assert os.path.getsize(path) > 10_000, path
-            with open(path, "rb") as fh:
-                assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
+            width, height = _png_size(path)
+            assert width >= 6.4 * 200 and height >= 4.0 * 200, path
     table = open(os.path.join(out, "comparison.md")).read()
     assert "| max error after settling, x_P | m |" in table
     assert table.count("ours / paper") == 2
+    for entry in on_disk["cases"].values():        # every figure is shown
+        for kind, name in entry["figures"].items():
+            assert f"]({name})" in table, kind
+    assert "times its tolerance" in table and "lightly damped" in table
+
+
+def _png_size(path):
+    with open(path, "rb") as fh:
+        head = fh.read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24],
+                                                               "big")
+
+
+# ---------------------------------------------------------------- figures
+@pytest.fixture(scope="module")
+def short_run():
+    return loop.simulate("nominal", t_final=0.3)
+
+
+def test_figures_in_several_formats(short_run, tmp_path):
+    from sdrectl.paper import figures
+    paths = figures.save_case_figures(short_run, get_case("nominal"),
+                                      str(tmp_path), formats=("png", "svg"))
+    assert set(paths) == set(FIGURE_KINDS)
+    for path in paths.values():
+        assert path.endswith(".png")
+        svg = path[:-4] + ".svg"
+        with open(svg, encoding="utf-8") as fh:
+            assert "<svg" in fh.read(2000)
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".")]
+
+
+@pytest.mark.parametrize("formats", [(), ("gif",), ["png", "jpeg"]])
+def test_unknown_figure_format_is_refused(short_run, tmp_path, formats):
+    from sdrectl.paper import figures
+    with pytest.raises(SDREArgumentError, match="formats must be a "
+                                                "non-empty sequence of"):
+        figures.save_case_figures(short_run, get_case("nominal"),
+                                  str(tmp_path), formats=formats)
+
+
+def test_error_figure_has_one_panel_per_unit(short_run):
+    from sdrectl.paper import figures
+    fig = figures._error_figure(short_run, None, "errors")
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert labels == ["position error [mm]", "orientation error [deg]"]
+    assert "|" not in " ".join(labels)
+    e = metrics.tracking_errors(short_run.pose, short_run.pose_ref)
+    np.testing.assert_allclose(fig.axes[0].lines[0].get_ydata(), 1e3 * e[0])
+    np.testing.assert_allclose(fig.axes[1].lines[0].get_ydata(), e[2])
+
+
+def test_deflection_figure_zooms_on_the_largest_deflection(short_run):
+    from sdrectl.paper import figures
+    fig = figures._deflection_figure(short_run, "deflections")
+    full, zoom = fig.axes
+    t0, t1 = zoom.lines[0].get_xdata()[[0, -1]]
+    assert t1 - t0 == pytest.approx(min(figures.ZOOM_WINDOW,
+                                        short_run.t[-1]), abs=0.011)
+    peak = short_run.t[np.argmax(np.abs(short_run.deflection).max(axis=0))]
+    assert t0 <= peak <= t1
+
+
+def test_diagnostics_figure_draws_the_tolerances(short_run):
+    from sdrectl.paper import figures
+    fig = figures._diagnostics_figure(short_run, "checks")
+    margins, damping, modes = fig.axes
+    tol_lines = [line for line in margins.lines
+                 if np.all(np.asarray(line.get_ydata()) == 1e-8)]
+    assert len(tol_lines) == 1
+    assert any(np.all(np.asarray(line.get_ydata()) == 0.05)
+               for line in damping.lines)
+    np.testing.assert_array_equal(modes.lines[0].get_ydata(),
+                                  short_run.log.nonstable_modes)
+    text = " ".join(t.get_text() for t in fig.texts)
+    assert "Jumps in the margins" in text
+    assert "Controllable dimension (staircase): 12 at every step" in text
 
 
 # ------------------------------------------------------ full regression

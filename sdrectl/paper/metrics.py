@@ -142,36 +142,78 @@ def _window_extremes(t, e, start):
     return out
 
 
+def _rank_range(values):
+    """(min, max) of a rank column, or (None, None) if it was not computed.
+
+    The lean diagnostics level records -1 for the naive Krylov rank.
+    """
+    values = np.asarray(values, dtype=int)
+    values = values[values >= 0]
+    if values.size == 0:
+        return None, None
+    return int(values.min()), int(values.max())
+
+
+def _argmin(values):
+    """Index of the smallest non-NaN value (0 if every value is NaN)."""
+    finite = ~np.isnan(values)
+    return int(np.nanargmin(values)) if finite.any() else 0
+
+
+def _first_setting(log, name, default=None):
+    values = np.asarray(log.column(name))
+    return values[0].item() if values.size else default
+
+
 def _stabilizability(log, nsolves, nsteps):
-    """Figures of the pointwise checks logged along the run."""
+    """Figures of the pointwise checks logged along the run.
+
+    Margins are also given relative to their tolerance (``*_ratio``: 27 is
+    27 times the decision line), and the closed loop's damping against the
+    ``lightly_damped`` threshold of :mod:`sdrectl.diagnostics`.
+    """
     if log is None or len(log) == 0:
         return {"checked": False, "steps": int(nsteps),
                 "riccati_solves": int(nsolves)}
     t = log.t
     stab = np.asarray(log.stabilizable, dtype=bool)
     margin = np.asarray(log.stabilizability_margin, dtype=float)
+    det_margin = np.asarray(log.detectability_margin, dtype=float)
     pbh = np.asarray(log.pbh_controllability_margin, dtype=float)
     resid = np.asarray(log.riccati_residual, dtype=float)
-    naive = np.asarray(log.naive_rank, dtype=int)
     cdim = np.asarray(log.controllable_dim, dtype=int)
-    imin = int(np.nanargmin(margin))
+    damping = np.asarray(log.min_damping, dtype=float)
+    light = np.asarray(log.lightly_damped, dtype=bool)
+    naive_min, naive_max = _rank_range(log.naive_rank)
+    imin, jmin, kmin = _argmin(margin), _argmin(det_margin), _argmin(damping)
+    margin_tol = float(_first_setting(log, "margin_tol"))
     return {
         "checked": True,
+        "level": str(_first_setting(log, "level", "full")),
         "held_at_every_step": bool(np.all(stab)),
         "steps_checked": int(len(log)),
         "steps_not_stabilizable": int(np.sum(~stab)),
         "steps": int(nsteps),
         "riccati_solves": int(nsolves),
+        "margin_tol": margin_tol,
         "min_stabilizability_margin": float(margin[imin]),
         "min_stabilizability_margin_t": float(t[imin]),
+        "min_stabilizability_ratio": float(margin[imin] / margin_tol),
         "median_stabilizability_margin": float(np.nanmedian(margin)),
-        "min_pbh_controllability_margin": float(np.nanmin(pbh)),
+        "min_detectability_margin": float(det_margin[jmin]),
+        "min_detectability_margin_t": float(t[jmin]),
+        "min_detectability_ratio": float(det_margin[jmin] / margin_tol),
+        "min_pbh_controllability_margin": (
+            float(np.nanmin(pbh)) if np.any(np.isfinite(pbh)) else None),
         "controllable_dim_min": int(cdim.min()),
         "controllable_dim_max": int(cdim.max()),
-        "naive_rank_min": int(naive.min()),
-        "naive_rank_max": int(naive.max()),
+        "naive_rank_min": naive_min,
+        "naive_rank_max": naive_max,
         "max_riccati_residual": float(np.nanmax(resid)),
-        "min_closed_loop_damping": float(np.nanmin(log.min_damping)),
+        "min_closed_loop_damping": float(damping[kmin]),
+        "min_closed_loop_damping_t": float(t[kmin]),
+        "damping_tol": float(_first_setting(log, "damping_tol")),
+        "steps_lightly_damped": int(np.sum(light)),
         "max_closed_loop_eig": float(np.nanmax(log.max_cl_real)),
     }
 

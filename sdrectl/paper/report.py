@@ -2,10 +2,14 @@
 
 The paper prints, for each case, the maximum tracking errors after settling,
 the final errors (both signed, ``e = z − y``) and the order of the start-up
-torque (READING-NOTES item 9).  :func:`comparison_rows` puts each of our
-figures beside the printed one with the ratio ``ours / paper`` (a negative
-ratio flags a sign disagreement); :func:`closeness` summarises the ratios as
-the factor by which we are off (``max(|r|, 1/|r|)``).
+torque.  :func:`comparison_rows` puts each of our figures beside the printed
+one with the ratio ``r = ours / paper``.  A figure *agrees* with the paper
+within a factor of 2 only if it has the paper's sign and ``1/2 <= r <= 2``:
+a final error of +5.85e-4 m against a printed −4.83e-4 m is a miss, not a
+match.  :func:`factor_off` turns a ratio into the factor by which we are
+off, ``max(|r|, 1/|r|)``, doubled for a sign disagreement (so a flipped sign
+always counts as at least a factor of 2 off, and as a miss);
+:func:`closeness` summarises a case.
 """
 
 import json
@@ -17,7 +21,8 @@ import numpy as np
 from .cases import PAPER_RESULTS, get_case
 from .metrics import COORDINATES
 
-__all__ = ["comparison_rows", "closeness", "verdict", "comparison_table",
+__all__ = ["comparison_rows", "factor_off", "agrees", "closeness",
+           "verdict", "comparison_table",
            "write_metrics_json", "write_comparison", "METRICS_FILE",
            "TABLE_FILE"]
 
@@ -63,35 +68,73 @@ def comparison_rows(case, metrics):
     return rows
 
 
+def factor_off(ratio):
+    """Factor by which a figure is off the paper, from ``r = ours / paper``.
+
+    ``max(|r|, 1/|r|)`` if the signs agree, twice that if they do not, and
+    ``inf`` for ``r = 0``; NaN stays NaN.
+
+    Examples
+    --------
+    >>> from sdrectl.paper.report import factor_off
+    >>> factor_off(0.5), factor_off(3.0), factor_off(-1.21), factor_off(0.0)
+    (2.0, 3.0, 2.42, inf)
+    """
+    ratio = float(ratio)
+    if math.isnan(ratio):
+        return math.nan
+    magnitude = abs(ratio)
+    if magnitude == 0:
+        return math.inf
+    factor = max(magnitude, 1.0 / magnitude)
+    return factor if ratio > 0 else 2.0 * factor
+
+
+def agrees(ratio):
+    """True if the figure has the paper's sign and is within a factor of 2.
+
+    Examples
+    --------
+    >>> from sdrectl.paper.report import agrees
+    >>> agrees(1.9), agrees(-1.0), agrees(2.5)
+    (True, False, False)
+    """
+    ratio = float(ratio)
+    return bool(0.5 <= ratio <= 2.0)
+
+
 def closeness(rows):
     """Factor-off summary of comparison rows.
 
     Returns
     -------
     dict
-        ``worst_factor`` (largest ``max(|r|, 1/|r|)``), ``median_factor``,
-        ``within_factor_2`` (count), ``sign_disagreements`` (count of
-        negative ratios), ``n``.
+        ``worst_factor`` and ``median_factor`` (of :func:`factor_off`: a
+        sign disagreement counts double), ``within_factor_2`` (count of
+        figures with the paper's sign within a factor of 2),
+        ``sign_disagreements`` (count of negative ratios), ``disagreeing``
+        (their quantities), ``n``.
 
     Examples
     --------
     >>> from sdrectl.paper.report import closeness
-    >>> closeness([('a', 'm', 1.0, 2.0, 0.5), ('b', 'm', -3.0, 1.0, -3.0)])
-    {'worst_factor': 3.0, 'median_factor': 2.5, 'within_factor_2': 1, 'sign_disagreements': 1, 'n': 2}
+    >>> closeness([('a', 'm', 1.0, 2.0, 0.5), ('b', 'm', -3.0, 1.0, -3.0),
+    ...            ('c', 'm', -1.0, 1.0, -1.0)])
+    {'worst_factor': 6.0, 'median_factor': 2.0, 'within_factor_2': 1, 'sign_disagreements': 2, 'disagreeing': ['b', 'c'], 'n': 3}
     """
-    ratios = np.array([r[4] for r in rows], dtype=float)
-    ratios = ratios[np.isfinite(ratios)]
-    if ratios.size == 0:
+    kept = [r for r in rows if np.isfinite(r[4])]
+    if not kept:
         return {"worst_factor": math.nan, "median_factor": math.nan,
-                "within_factor_2": 0, "sign_disagreements": 0, "n": 0}
-    mag = np.abs(ratios)
-    factor = np.where(mag > 0, np.maximum(mag, 1.0 / np.where(mag > 0, mag,
-                                                              1.0)), np.inf)
-    return {"worst_factor": float(np.max(factor)),
-            "median_factor": float(np.median(factor)),
-            "within_factor_2": int(np.sum(factor <= 2.0)),
-            "sign_disagreements": int(np.sum(ratios < 0)),
-            "n": int(ratios.size)}
+                "within_factor_2": 0, "sign_disagreements": 0,
+                "disagreeing": [], "n": 0}
+    factors = np.array([factor_off(r[4]) for r in kept])
+    opposite = [r[0] for r in kept if r[4] < 0]
+    return {"worst_factor": float(np.max(factors)),
+            "median_factor": float(np.median(factors)),
+            "within_factor_2": int(sum(agrees(r[4]) for r in kept)),
+            "sign_disagreements": len(opposite),
+            "disagreeing": opposite,
+            "n": len(kept)}
 
 
 def verdict(closeness):
@@ -102,17 +145,36 @@ def verdict(closeness):
     >>> from sdrectl.paper.report import verdict
     >>> verdict({'worst_factor': 3.0, 'median_factor': 1.5,
     ...          'within_factor_2': 5, 'n': 7, 'sign_disagreements': 0})
-    'close: 5 of 7 printed figures within a factor of 2 (median factor 1.5, worst 3)'
+    'close: 5 of 7 printed figures within a factor of 2 and of the same sign (median factor off 1.5, worst 3)'
+    >>> verdict({'worst_factor': 2.4, 'median_factor': 1.2,
+    ...          'within_factor_2': 6, 'n': 7, 'sign_disagreements': 1,
+    ...          'disagreeing': ['final error, y_P']})
+    'close: 6 of 7 printed figures within a factor of 2 and of the same sign (median factor off 1.2, worst 2.4); opposite sign: final error, y_P'
     """
     w, n = closeness.get("within_factor_2", 0), closeness.get("n", 0)
     kind = ("reproduced" if w == n and n else
             "close" if w * 2 > n else "not reproduced")
-    text = (f"{kind}: {w} of {n} printed figures within a factor of 2 "
-            f"(median factor {_fmt(closeness.get('median_factor'))}, worst "
+    text = (f"{kind}: {w} of {n} printed figures within a factor of 2 and "
+            f"of the same sign (median factor off "
+            f"{_fmt(closeness.get('median_factor'))}, worst "
             f"{_fmt(closeness.get('worst_factor'))})")
     if closeness.get("sign_disagreements"):
-        text += f"; {closeness['sign_disagreements']} sign disagreement(s)"
+        names = closeness.get("disagreeing")
+        text += ("; opposite sign: " + ", ".join(names) if names else
+                 f"; {closeness['sign_disagreements']} sign disagreement(s)")
     return text
+
+
+def _agreement_cell(ratio):
+    if not np.isfinite(ratio):
+        return "—"
+    if ratio < 0:
+        return "no: opposite sign"
+    if ratio == 0:
+        return "no: ours is 0"
+    if agrees(ratio):
+        return "yes"
+    return f"no: {_fmt(factor_off(ratio))}× off"
 
 
 def _fmt(value):
@@ -135,13 +197,16 @@ def comparison_table(case, metrics):
     ...      'orientation_deg': 0.05}, 'final_error': {'x': 0.0, 'y': 0.0,
     ...      'orientation_deg': 0.0}, 'peak_startup_torque': 35.0}
     >>> print(comparison_table('nominal', m).splitlines()[-1])
-    | peak start-up torque | Nm | 35 | 70 | 0.5 |
+    | peak start-up torque | Nm | 35 | 70 | 0.5 | yes |
+    >>> print(comparison_table('nominal', m).splitlines()[6])
+    | final error, y_P | m | 0 | -4.8338e-04 | 0 | no: ours is 0 |
     """
-    lines = ["| quantity | unit | ours | paper | ours / paper |",
-             "|---|---|---|---|---|"]
+    lines = ["| quantity | unit | ours | paper | ours / paper | "
+             "same sign, within 2×? |",
+             "|---|---|---|---|---|---|"]
     for name, unit, ours, paper, ratio in comparison_rows(case, metrics):
         lines.append(f"| {name} | {unit} | {_fmt(ours)} | {_fmt(paper)} | "
-                     f"{_fmt(ratio)} |")
+                     f"{_fmt(ratio)} | {_agreement_cell(ratio)} |")
     return "\n".join(lines)
 
 
@@ -189,6 +254,68 @@ def _settings_lines(document):
     return lines
 
 
+def _g(value):
+    return "—" if value is None else f"{value:.3g}"
+
+
+def _checks_sentence(st):
+    """What the pointwise checks found, with margins against their line."""
+    if not st.get("checked"):
+        return "The pointwise checks were not logged for this run."
+    text = (f"Stabilizable at every step: **{st.get('held_at_every_step')}** "
+            f"({st.get('steps_checked')} checks at level "
+            f"'{st.get('level', '?')}', {st.get('riccati_solves')} Riccati "
+            f"solves).  Smallest stabilizability margin "
+            f"{_fmt(st.get('min_stabilizability_margin'))} at t = "
+            f"{_fmt(st.get('min_stabilizability_margin_t'))} s, "
+            f"{_g(st.get('min_stabilizability_ratio'))} times its tolerance "
+            f"{_g(st.get('margin_tol'))}; smallest detectability margin "
+            f"{_fmt(st.get('min_detectability_margin'))} "
+            f"({_g(st.get('min_detectability_ratio'))} times the "
+            f"tolerance).  Margins are scaled PBH margins of the normalised, "
+            f"balanced pair (`sdrectl.diagnostics`).")
+    light = st.get("steps_lightly_damped")
+    if light is not None:
+        text += (f"  Closed-loop damping: smallest damping ratio "
+                 f"{_fmt(st.get('min_closed_loop_damping'))} (t = "
+                 f"{_fmt(st.get('min_closed_loop_damping_t'))} s); "
+                 + (f"**lightly damped** (ζ < {_fmt(st.get('damping_tol'))}) "
+                    f"at {light} of {st.get('steps_checked')} steps, a "
+                    f"warning, not a failed check."
+                    if light else
+                    f"never below {_fmt(st.get('damping_tol'))}."))
+    if st.get("naive_rank_min") is not None:
+        text += (f"  Naive Krylov rank {st['naive_rank_min']}–"
+                 f"{st['naive_rank_max']} against the staircase's controllable "
+                 f"dimension {st.get('controllable_dim_min')}.")
+    else:
+        text += (f"  Controllable dimension (staircase) "
+                 f"{st.get('controllable_dim_min')}–"
+                 f"{st.get('controllable_dim_max')}.")
+    return text
+
+
+_FIGURE_CAPTIONS = (
+    ("x_position", "x position of P"), ("y_position", "y position of P"),
+    ("orientation", "platform orientation"),
+    ("deflections", "transmission deflections, with a zoomed window"),
+    ("torques", "actuator torques"),
+    ("errors", "Cartesian pose errors e = z − y"),
+    ("diagnostics", "pointwise checks along the run"))
+
+
+def _figure_lines(figures):
+    """Markdown images of the figures of one case (nothing if none)."""
+    if not figures:
+        return []
+    lines = ["Figures:", ""]
+    for kind, caption in _FIGURE_CAPTIONS:
+        if kind in figures:
+            lines.append(f"![{caption}]({figures[kind]})")
+            lines.append("")
+    return lines
+
+
 def write_comparison(document, out_dir):
     """Write ``comparison.md`` (tables for every case in `document`)."""
     lines = ["# Reproduction of the paper's Section 4: our figures beside "
@@ -213,7 +340,8 @@ def write_comparison(document, out_dir):
             f"closeness: worst factor {_fmt(c.get('worst_factor'))}, median "
             f"factor {_fmt(c.get('median_factor'))}, "
             f"{c.get('within_factor_2', 0)}/{c.get('n', 0)} within a factor "
-            f"of 2, {c.get('sign_disagreements', 0)} sign disagreement(s).")
+            f"of 2 with the paper's sign, {c.get('sign_disagreements', 0)} "
+            f"sign disagreement(s).")
         off = m.get("steady_state_offset")
         if off is not None:
             fin = m["final_error"]
@@ -232,16 +360,10 @@ def write_comparison(document, out_dir):
                    "not equal: the run had not settled onto the equilibrium "
                    "(or none was found)."))
         defl = ", ".join(f"{v:.4f}" for v in m["max_deflection_deg"].values())
-        lines.append(f"Max deflections (joints 1–3): {defl} deg.  Stabilizable "
-                     f"at every step: **{st.get('held_at_every_step')}** "
-                     f"({st.get('steps_checked')} checks, "
-                     f"{st.get('riccati_solves')} Riccati solves, min margin "
-                     f"{_fmt(st.get('min_stabilizability_margin'))} at t = "
-                     f"{_fmt(st.get('min_stabilizability_margin_t'))} s; "
-                     f"naive Krylov rank {st.get('naive_rank_min')}–"
-                     f"{st.get('naive_rank_max')} vs controllable dimension "
-                     f"{st.get('controllable_dim_min')}).")
+        lines.append(f"Max deflections (joints 1–3): {defl} deg.")
+        lines.append(_checks_sentence(st))
         lines.append("")
+        lines += _figure_lines(entry.get("figures", {}))
     path = os.path.join(out_dir, TABLE_FILE)
     with open(path, "w", encoding="utf-8") as fh:
         fh.write("\n".join(lines))

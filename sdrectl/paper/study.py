@@ -6,8 +6,9 @@ items 4, 5, 7; :mod:`sdrectl.paper.cases`).  :func:`run_study` simulates
 both cases under each reading (with the companion run that defines the
 settling window), compares every printed figure with ours and scores the
 reading by the geometric mean, over both cases and all seven printed
-figures, of the factor ``max(|r|, 1/|r|)`` by which we are off (``r`` the
-ratio ours / paper).  A run that diverges or fails is kept in the table with
+figures, of the factor by which we are off
+(:func:`~sdrectl.paper.report.factor_off`: ``max(|r|, 1/|r|)`` with ``r``
+the ratio ours / paper, doubled when the signs disagree).  A run that diverges or fails is kept in the table with
 its error message.
 """
 
@@ -20,7 +21,7 @@ import numpy as np
 
 from .cases import CASES, READINGS, STUDY_VARIANTS, get_reading
 from .loop import DEFAULT_T_FINAL
-from .report import _fmt, _json_ready, comparison_rows
+from .report import _fmt, _json_ready, comparison_rows, factor_off
 from .run import _limit_blas_threads, case_entry
 
 __all__ = ["study_readings", "run_study", "score", "study_table",
@@ -101,23 +102,27 @@ def score(entries):
     Returns
     -------
     float
-        ``exp(mean(log factor))``; ``inf`` if a case failed.
+        ``exp(mean(log factor))`` with the factor of
+        :func:`~sdrectl.paper.report.factor_off` (a sign disagreement
+        counts double); ``inf`` if a case failed.
 
     Examples
     --------
     >>> from sdrectl.paper.study import score
     >>> score({'a': {'comparison': [{'ratio': 2.0}, {'ratio': 0.5}]}})
     2.0
+    >>> round(score({'a': {'comparison': [{'ratio': 2.0}, {'ratio': -0.5}]}}), 6)
+    2.828427
     """
     logs = []
     for entry in entries.values():
         if entry.get("failed"):
             return math.inf
         for row in entry["comparison"]:
-            r = abs(row["ratio"])
-            if not np.isfinite(r) or r == 0:
+            factor = factor_off(row["ratio"])
+            if not np.isfinite(factor):
                 return math.inf
-            logs.append(abs(math.log(r)))
+            logs.append(math.log(factor))
     return float(math.exp(np.mean(logs))) if logs else math.inf
 
 
@@ -185,7 +190,8 @@ def run_study(readings=None, cases=tuple(CASES), t_final=DEFAULT_T_FINAL,
 def _case_cells(entry):
     if entry.get("failed"):
         return ["failed"] * 7
-    return [f"{_fmt(row['ours'])} ({_fmt(row['ratio'])})"
+    return [f"{_fmt(row['ours'])} ({_fmt(row['ratio'])}"
+            + (", opposite sign)" if row["ratio"] < 0 else ")")
             for row in entry["comparison"]]
 
 
@@ -234,7 +240,8 @@ def study_markdown(study):
     """The study as Markdown: one table per case, then the failures."""
     lines = [f"Horizon {study['t_final']:g} s; cells are `ours (ours / "
              "paper)`; score = geometric mean over both cases and the seven "
-             "printed figures of max(|r|, 1/|r|) (1 is a perfect match). "
+             "printed figures of the factor off the paper, max(|r|, 1/|r|), "
+             "doubled where the sign is opposite (1 is a perfect match). "
              f"Best reading: **{study['best']}**.", ""]
     for case in CASES:
         lines += [f"### {CASES[case].title}", "", study_table(study, case),
