@@ -228,7 +228,7 @@ def _diagnostics_figure(run, title):
     modes.yaxis.get_major_locator().set_params(integer=True)
     fig.text(0.01, 0.005,
              "Jumps in the margins: a mode of the frozen A(x) crosses "
-             "Re λ = −tol and enters or leaves\nthe set the margins are "
+             "Re λ = −tol and enters or leaves the set the margins are "
              "minima over (bottom strip).  " + _constant_text(log) + ".",
              fontsize=7, va="bottom", wrap=True)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
