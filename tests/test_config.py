@@ -78,3 +78,16 @@ def test_failed_set_changes_nothing():
     with pytest.raises(SDREArgumentError):
         config.set_defaults("diagnostics", level="full", margin_tol="x")
     assert config.defaults["diagnostics.level"] == "lean"
+
+
+@pytest.mark.xfail(strict=True, reason="sdrectl.riccati does not read "
+                   "config.defaults['riccati.rtol'] yet (its owner wires "
+                   "rtol=None -> the registry); remove this mark then")
+def test_care_reads_its_rtol_default():
+    import numpy as np
+    from sdrectl import care
+    from sdrectl.exceptions import RiccatiError
+    config.set_defaults("riccati", rtol=1e-30)       # unattainable
+    with pytest.raises(RiccatiError):
+        care(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]),
+             np.eye(2), np.eye(1))
