@@ -1,4 +1,4 @@
-"""Cost of the pointwise diagnostics per SDRE step, on the paper's 12-state robot.
+"""Cost of the pointwise diagnostics per SDRE step, 12-state 2-RRR robot.
 
 Run ``python benchmarks/bench_diagnostics.py [--repeats N] [--every K]``.
 

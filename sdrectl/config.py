@@ -38,7 +38,8 @@ Settings
     A closed loop whose smallest damping ratio is below this is flagged
     ``lightly_damped``: a mode with ζ = 0.05 still rings for about
     1/(2πζ) ≈ 3 periods before it decays by e.  The flag is a warning, it does
-    not make ``ok`` False (see :class:`sdrectl.diagnostics.PointwiseDiagnostics`).
+    not make ``ok`` False (see
+    :class:`sdrectl.diagnostics.PointwiseDiagnostics`).
 ``diagnostics.balance`` : ``True``
     Normalise and balance the pair before the PBH test (see
     :mod:`sdrectl.diagnostics`); ``False`` gives the raw margins.
@@ -160,7 +161,7 @@ defaults = _Defaults()
 
 
 def set_defaults(module, **keywords):
-    """Set the defaults of one module, e.g. ``set_defaults('diagnostics', level='full')``.
+    """Set defaults of one module: ``set_defaults('diagnostics', level='full')``.
 
     Parameters
     ----------

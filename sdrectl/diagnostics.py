@@ -25,14 +25,15 @@ Normalised, balanced pair (``balance=True``, the default)
     differ by orders of magnitude every margin is tiny.  Before the test:
 
     1. ``B`` (or ``C``) is *normalised* by one factor to ``||B||_F =
-       ||A||_F`` (before the balancing and again after it).  Neither the units of the input nor the scale of the
-       weight changes stabilizability or detectability, and a diagonal
-       similarity (step 2) is only defined up to a scalar that would rescale
-       ``B`` against ``A`` at will; so the detectability margin is the same
-       for ``1e12 Q`` as for ``Q``.  The price: a pair whose whole ``B`` is
-       tiny against ``A`` (a one-state plant with ``b = 1e-10``) reads as
-       well stabilizable, which it is, with a huge gain; a *direction* that
-       the input barely reaches still reads as a small margin;
+       ||A||_F``, before the balancing and again after it.  Neither the
+       units of the input nor the scale of the weight changes
+       stabilizability or detectability, and a diagonal similarity (step 2)
+       is only defined up to a scalar that would rescale ``B`` against ``A``
+       at will; so the detectability margin is the same for ``1e12 Q`` as
+       for ``Q``.  The price: a pair whose whole ``B`` is tiny against ``A``
+       (a one-state plant with ``b = 1e-10``) reads as well stabilizable,
+       which it is, with a huge gain; a *direction* that the input barely
+       reaches still reads as a small margin;
     2. the pair is *balanced*: a diagonal similarity ``A ← D^{-1} A D``,
        ``B ← D^{-1} B`` (``C ← C D``) with powers of 2 in ``D`` makes the
        rows of ``[A, B]`` and the columns of ``[A; C]`` as close in norm as
@@ -113,8 +114,9 @@ __all__ = [
     "log_record",
 ]
 
-#: Package default of ``margin_tol``: scaled PBH margins at or below it count
-#: as zero (the current default is ``config.defaults['diagnostics.margin_tol']``).
+#: Package default of ``margin_tol``: scaled PBH margins at or below it
+#: count as zero (the current default is
+#: ``config.defaults['diagnostics.margin_tol']``).
 PBH_MARGIN_TOL = 1e-8
 
 #: Package default relative residual above which a Riccati solution is not ok.

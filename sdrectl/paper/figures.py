@@ -19,7 +19,8 @@ checks along the run.
   their jumps.
 
 Figures are written at :data:`DPI` dots per inch, in PNG and optionally SVG
-or PDF (``formats``), each file atomically (:func:`sdrectl._io.atomic_savefig`).
+or PDF (``formats``), each file atomically
+(:func:`sdrectl._io.atomic_savefig`).
 """
 
 import os
@@ -111,7 +112,7 @@ def _joint_figure(run, values, ylabel, title):
 
 
 def zoom_window(t, values, length=ZOOM_WINDOW):
-    """``(start, stop)`` of the zoomed window: `length` s from the largest value.
+    """``(start, stop)`` of the zoomed window: `length` s at the largest value.
 
     The window starts a tenth of its length before the sample of largest
     magnitude (over all rows) and is shifted to stay inside ``t``.

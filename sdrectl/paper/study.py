@@ -8,8 +8,8 @@ settling window), compares every printed figure with ours and scores the
 reading by the geometric mean, over both cases and all seven printed
 figures, of the factor by which we are off
 (:func:`~sdrectl.paper.report.factor_off`: ``max(|r|, 1/|r|)`` with ``r``
-the ratio ours / paper, doubled when the signs disagree).  A run that diverges or fails is kept in the table with
-its error message.
+the ratio ours / paper, doubled when the signs disagree).  A run that
+diverges or fails is kept in the table with its error message.
 """
 
 import math
