@@ -105,7 +105,7 @@ def _unavailable_diagnostics(discrete):
         pbh_controllability_margin=nan, naive_rank=-1, stabilizable=False,
         stabilizability_margin=nan, detectable=False,
         detectability_margin=nan, riccati_residual=nan, min_damping=nan,
-        max_cl_real=nan, ok=False, discrete=discrete)
+        max_cl_real=nan, ok=False, discrete=discrete, level="lean")
 
 
 def _labels(spec, default_fmt, size, what):
@@ -539,7 +539,7 @@ class SDREController(ct.NonlinearIOSystem):
         return pointwise_diagnostics(
             law.A, law.B, law.W, R=R, X=sol.X, cl_eigs=sol.eigenvalues,
             residual=sol.residual, residual_tol=self.rtol,
-            discrete=law.discrete)
+            discrete=law.discrete, level=self.diagnostics)
 
     def _append(self, t, x, diag, action, method, cause):
         """Log one raw record: the table, and the ``sdrectl`` logger."""

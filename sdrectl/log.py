@@ -34,8 +34,11 @@ _DIAG_FIELDS = tuple(f.name for f in fields(PointwiseDiagnostics))
 def _column_kind(values):
     present = [v for v in values if v is not None]
     complete = len(present) == len(values)
-    if complete and all(isinstance(v, (bool, np.bool_)) for v in present):
+    flags = all(isinstance(v, (bool, np.bool_)) for v in present)
+    if complete and flags:
         return "bool"
+    if flags:                      # some unknown (None): 1.0, 0.0 or NaN
+        return "float"
     if complete and all(isinstance(v, (int, np.integer))
                         and not isinstance(v, (bool, np.bool_))
                         for v in present):
@@ -54,7 +57,7 @@ def _column_array(values):
         return np.array(values, dtype=int)
     if kind == "float":
         return np.array([math.nan if v is None else float(v)
-                         for v in values], dtype=float)
+                         for v in values], dtype=float)  # bools: 1.0 / 0.0
     return np.array(["" if v is None else str(v) for v in values], dtype=str)
 
 
