@@ -62,32 +62,59 @@ from .loop import (DEFAULT_T_FINAL, PAPER_DT, SimulationResult, build_loop,
 from .metrics import compute_metrics, tracking_errors
 from .reference import MOTION_PERIOD, paper_feedforward, reference_pose
 
-__all__ = ["CONTROLLERS", "RECOMMENDED", "Q_FACTOR", "Q_INTEGRAL",
-           "PD_GAINS", "compare", "run_controller", "compare_case",
-           "write_compare"]
+__all__ = ["SPECS", "CONTROLLERS", "RECOMMENDED", "Q_FACTOR", "Q_INTEGRAL",
+           "HIGH_GAIN", "U_MAX", "PD_GAINS", "compare", "run_controller",
+           "compare_case", "build_compare_loop", "write_compare"]
 
 Q_FACTOR = 30.0
 """Factor on the paper's ``Q`` for the trajgen SDRE and the LQR baseline."""
 
-Q_INTEGRAL = 3e6
+Q_INTEGRAL = 1e5
 """Weight on each integrated actuated-angle error, 1/(rad² s²)."""
+
+HIGH_GAIN = (300.0, 3e6)
+"""``(Q factor, integral weight)`` of the saturated, sampled-data design."""
+
+U_MAX = 60.0
+"""Torque limit [Nm] of the saturated design: a saturation block after the
+controller, whose limits the controller knows for its anti-windup."""
 
 PD_GAINS = (300.0, 30.0)
 """Motor-side PD gains ``(K_p [Nm/rad], K_d [Nm s/rad])``: a 20 rad/s,
 critically damped loop on the reflected rotor inertia ``I^r r² ≈ 0.7-0.9
 kg m²``."""
 
-RECOMMENDED = "sdre-trajgen-integral"
-"""The controller ``sdrectl compare`` recommends (see the README)."""
+SPECS = {
+    "paper": dict(kind="paper"),
+    "sdre-trajgen": dict(kind="sdre", integral=False, design="continuous",
+                         q_factor=Q_FACTOR),
+    "sdre-trajgen-integral": dict(kind="sdre", integral=True,
+                                  design="continuous", q_factor=Q_FACTOR,
+                                  q_integral=Q_INTEGRAL),
+    "sdre-trajgen-integral-sampled": dict(kind="sdre", integral=True,
+                                          design="sampled",
+                                          q_factor=Q_FACTOR,
+                                          q_integral=Q_INTEGRAL),
+    "sdre-trajgen-integral-sampled-sat": dict(
+        kind="sdre", integral=True, design="sampled", q_factor=HIGH_GAIN[0],
+        q_integral=HIGH_GAIN[1], u_max=U_MAX),
+    "lqr-initial": dict(kind="lqr", q_factor=Q_FACTOR),
+    "pd-gravity": dict(kind="pd", gains=PD_GAINS),
+}
+"""Every controller of the comparison and its settings."""
 
-CONTROLLERS = ("paper", "sdre-trajgen", "sdre-trajgen-integral",
-               "sdre-trajgen-integral-sampled", "lqr-initial", "pd-gravity")
+CONTROLLERS = tuple(SPECS)
+
+RECOMMENDED = "sdre-trajgen-integral-sampled-sat"
+"""The controller ``sdrectl compare`` recommends (see the README)."""
 
 _LEGENDS = {
     "paper": "paper: Eqs. 50-52 (refgain)",
     "sdre-trajgen": "SDRE trajgen",
     "sdre-trajgen-integral": "SDRE trajgen + integral",
     "sdre-trajgen-integral-sampled": "SDRE trajgen + integral, sampled-data",
+    "sdre-trajgen-integral-sampled-sat": "SDRE trajgen + integral, "
+                                         "sampled-data, high gain, saturated",
     "lqr-initial": "LQR at x_d(0), same feedforward",
     "pd-gravity": "motor PD + feedforward",
 }
@@ -113,20 +140,13 @@ def _no_update(t, x, u, params):
     return np.zeros(0)
 
 
-def _weights(case, integral, tuning):
+def _weights(case, spec):
     Q, R = weights(case)
-    Q = tuning["q_factor"] * Q
-    if integral:
+    Q = spec["q_factor"] * Q
+    if spec.get("integral"):
         Q = np.block([[Q, np.zeros((6, 3))],
-                      [np.zeros((3, 6)), tuning["q_integral"] * np.eye(3)]])
+                      [np.zeros((3, 6)), spec["q_integral"] * np.eye(3)]])
     return Q, R
-
-
-def default_tuning():
-    """The weights and gains of :data:`Q_FACTOR`, :data:`Q_INTEGRAL`,
-    :data:`PD_GAINS` as a dict (what ``compare.json`` records)."""
-    return {"q_factor": Q_FACTOR, "q_integral": Q_INTEGRAL,
-            "pd_gains": list(PD_GAINS)}
 
 
 def _feedforward(model, t):
@@ -134,39 +154,64 @@ def _feedforward(model, t):
     return feedforward_block(t, xd, ud, dt=PAPER_DT, name="trajgen"), xd
 
 
-def _controller_block(name, case, model, sim_plant, xd0, tuning):
-    """The controller block of `name` (its inputs named for interconnect)."""
+def _saturation(u_max, names):
+    return ct.nlsys(_no_update, _Saturation(u_max),
+                    inputs=[f"{s}_cmd" for s in names], outputs=list(names),
+                    states=0, dt=PAPER_DT, name="saturation")
+
+
+class _Saturation:
+    """``clip(u, -u_max, u_max)``: picklable output function."""
+
+    def __init__(self, u_max):
+        self.u_max = float(u_max)
+
+    def __call__(self, t, x, u, params):
+        return np.clip(np.asarray(u, dtype=float), -self.u_max, self.u_max)
+
+
+def _controller_blocks(name, spec, case, model, sim_plant, xd0):
+    """The controller (and saturation) blocks of one controller spec."""
     H, _, _ = tracked_output(get_reading(None), model)
-    if name.startswith("sdre-trajgen"):
-        integral = "integral" in name
-        Q, R = _weights(case, integral, tuning)
-        return sdre_tracker(
+    kind = spec["kind"]
+    if kind == "sdre":
+        Q, R = _weights(case, spec)
+        u_max = spec.get("u_max")
+        names = list(model.input_labels)
+        ctrl = sdre_tracker(
             model, Q, R, H=H, feedfwd_pattern="trajgen", dt=PAPER_DT,
-            integral_action=_ACTUATED_ANGLES if integral else None,
-            design="sampled" if name.endswith("sampled") else "continuous",
-            name="controller")
-    if name == "lqr-initial":
-        Q, R = _weights(case, False, tuning)
+            integral_action=_ACTUATED_ANGLES if spec["integral"] else None,
+            design=spec["design"], name="controller",
+            u_limits=None if u_max is None else (-u_max, u_max),
+            outputs=None if u_max is None else [f"{s}_cmd" for s in names])
+        return [ctrl] + ([] if u_max is None else [_saturation(u_max, names)])
+    if kind == "lqr":
+        Q, R = _weights(case, spec)
         A, B, _ = model.sdc(xd0)
         K, _, _ = ct.lqr(A, B, H.T @ Q @ H, R)
         ctrl, _ = ct.create_statefbk_iosystem(
             sim_plant, K, feedfwd_pattern="trajgen", name="controller")
-        return ctrl
-    if name == "pd-gravity":
+        return [ctrl]
+    if kind == "pd":
         n = model.ninputs
         inputs = ([f"xd[{i}]" for i in range(4 * n)]
                   + [f"ud[{i}]" for i in range(n)]
                   + list(model.state_labels))
-        return ct.nlsys(_no_update, _MotorPD(*tuning["pd_gains"], n=n),
-                        inputs=inputs,
-                        outputs=list(model.input_labels), states=0,
-                        dt=PAPER_DT, name="controller")
-    raise SDREArgumentError(
-        f"unknown controller {name!r}; choose one of {list(CONTROLLERS)}")
+        return [ct.nlsys(_no_update, _MotorPD(*spec["gains"], n=n),
+                         inputs=inputs, outputs=list(model.input_labels),
+                         states=0, dt=PAPER_DT, name="controller")]
+    raise SDREArgumentError(f"unknown controller kind {kind!r}")
+
+
+def _spec(name, overrides=None):
+    if name not in SPECS:
+        raise SDREArgumentError(
+            f"unknown controller {name!r}; choose from {list(SPECS)}")
+    return dict(SPECS[name], **(overrides or {}))
 
 
 def build_compare_loop(name, case="nominal", t_final=DEFAULT_T_FINAL,
-                       tuning=None):
+                       overrides=None):
     """The closed loop of controller `name` on one case of the paper.
 
     Returns
@@ -176,8 +221,8 @@ def build_compare_loop(name, case="nominal", t_final=DEFAULT_T_FINAL,
     plant, controller : the simulated robot and the controller block
     """
     case = get_case(case)
-    tuning = default_tuning() if tuning is None else tuning
-    if name == "paper":
+    spec = _spec(name, overrides)
+    if spec["kind"] == "paper":
         loop = build_loop(case)
         outputs = list(loop.plant.state_labels) + list(loop.plant.input_labels)
         system = ct.interconnect(
@@ -189,11 +234,11 @@ def build_compare_loop(name, case="nominal", t_final=DEFAULT_T_FINAL,
     sim_plant = discretize(plant, PAPER_DT, method="rk4", name="plant")
     t = np.arange(int(round(t_final / PAPER_DT)) + 1) * PAPER_DT
     ff, xd = _feedforward(model, t)
-    ctrl = _controller_block(name, case, model, sim_plant, xd[:, 0], tuning)
+    blocks = _controller_blocks(name, spec, case, model, sim_plant, xd[:, 0])
     outputs = list(plant.state_labels) + list(plant.input_labels)
-    system = ct.interconnect([sim_plant, ctrl, ff], outputs=outputs,
+    system = ct.interconnect([sim_plant, ff] + blocks, outputs=outputs,
                              name=f"compare_{name}_{case.name}")
-    return system, plant, ctrl
+    return system, plant, blocks[0]
 
 
 @dataclass
@@ -203,7 +248,7 @@ class _Run:
 
 
 def run_controller(name, case="nominal", *, on_reference=False,
-                   t_final=DEFAULT_T_FINAL, tuning=None):
+                   t_final=DEFAULT_T_FINAL, overrides=None):
     """Simulate one controller on one case; a failure is reported, not raised.
 
     Returns
@@ -213,7 +258,8 @@ def run_controller(name, case="nominal", *, on_reference=False,
     """
     case = get_case(case)
     try:
-        system, plant, ctrl = build_compare_loop(name, case, t_final, tuning)
+        system, plant, ctrl = build_compare_loop(name, case, t_final,
+                                                 overrides)
         x0 = initial_state(plant, None, on_reference)
         nsteps = int(round(t_final / PAPER_DT))
         t = np.arange(nsteps + 1) * PAPER_DT
@@ -274,7 +320,7 @@ def _task(task):
 
 
 def compare_case(case, controllers=CONTROLLERS, *, t_final=DEFAULT_T_FINAL,
-                 jobs=1, progress=None, tuning=None):
+                 jobs=1, progress=None, overrides=None):
     """Run every controller (and its companion) on one case.
 
     Returns
@@ -289,7 +335,8 @@ def compare_case(case, controllers=CONTROLLERS, *, t_final=DEFAULT_T_FINAL,
     for name in controllers:
         for ref in (False, True):
             tasks.append(dict(name=name, case=case.name, on_reference=ref,
-                              t_final=t_final, tuning=tuning))
+                              t_final=t_final,
+                              overrides=(overrides or {}).get(name)))
     results = _map(tasks, jobs, progress)
     entries, runs = {}, {}
     for k, name in enumerate(controllers):
@@ -350,16 +397,15 @@ def compare(cases=("nominal", "model-error"), out_dir="compare", *,
     dict
         The ``compare.json`` document.
     """
-    tuning = default_tuning()
     document = {"recommended": RECOMMENDED,
-                "settings": dict(tuning, dt=PAPER_DT, integrator="rk4",
-                                 t_final=t_final),
+                "settings": {"dt": PAPER_DT, "integrator": "rk4",
+                             "t_final": t_final,
+                             "controllers": {n: SPECS[n] for n in controllers}},
                 "cases": {}}
     all_runs = {}
     for case in cases:
         entries, runs = compare_case(case, controllers, t_final=t_final,
-                                     jobs=jobs, progress=progress,
-                                     tuning=tuning)
+                                     jobs=jobs, progress=progress)
         printed = _printed(case)
         for entry in entries.values():
             entry["factor_vs_paper"] = _factors(entry, printed)

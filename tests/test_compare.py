@@ -1,0 +1,98 @@
+"""Tests of sdrectl.paper.compare (``sdrectl compare``)."""
+
+import json
+
+import numpy as np
+import pytest
+
+import sdrectl
+from sdrectl.paper import compare as C
+from sdrectl.paper.cases import PAPER_RESULTS
+
+
+@pytest.mark.parametrize("name", C.CONTROLLERS)
+def test_every_controller_runs_the_paper_loop(name):
+    run, failed = C.run_controller(name, "nominal", t_final=0.05)
+    assert failed is None
+    assert run.x.shape == (12, 6) and np.all(np.isfinite(run.u))
+    if C.SPECS[name].get("u_max"):
+        assert np.max(np.abs(run.u)) <= C.SPECS[name]["u_max"]
+
+
+def test_trajgen_blocks_are_joined_by_name():
+    system, plant, ctrl = C.build_compare_loop(C.RECOMMENDED, "nominal",
+                                               t_final=0.1)
+    assert ctrl.input_labels[:2] == ["xd[0]", "xd[1]"]
+    assert ctrl.output_labels == ["tau1_cmd", "tau2_cmd", "tau3_cmd"]
+    assert ctrl.pattern == "trajgen" and ctrl.design == "sampled"
+    assert system.output_labels[-3:] == ["tau1", "tau2", "tau3"]
+
+
+def test_unknown_controller_is_named():
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match="unknown controller 'magic'; choose from"):
+        C.build_compare_loop("magic")
+
+
+def test_failure_becomes_a_message_not_a_crash():
+    # a PD gain that is far too high for the 0.01 s hold: the robot leaves
+    # its workspace and the run reports why
+    run, failed = C.run_controller("pd-gravity", "nominal", t_final=1.0,
+                                   overrides={"gains": (3e5, 3e3)})
+    assert run is None and failed
+
+
+def test_outputs_have_the_documented_shape(tmp_path):
+    doc = C.compare(("nominal",), tmp_path, controllers=("paper",
+                                                         C.RECOMMENDED),
+                    t_final=0.3)
+    on_disk = json.loads((tmp_path / "compare.json").read_text())
+    assert on_disk["recommended"] == C.RECOMMENDED
+    entry = on_disk["cases"]["nominal"]["controllers"][C.RECOMMENDED]
+    for key in ("max_error_after_settling", "final_error",
+                "peak_startup_torque", "rms_torque", "riccati_solves",
+                "wall_time", "failed"):
+        assert key in entry
+    assert len(entry["max_error_after_settling"]) == 3
+    assert on_disk["cases"]["nominal"]["paper_printed"][
+        "peak_startup_torque"] == PAPER_RESULTS["nominal"][
+        "peak_startup_torque"]
+    text = (tmp_path / "compare.md").read_text()
+    assert "paper (printed)" in text and "(recommended)" in text
+    assert (tmp_path / "compare_nominal_errors.png").read_bytes()[:4] == \
+        b"\x89PNG"
+    assert doc["cases"]["nominal"]["controllers"]["paper"]["failed"] is None
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["nominal", "model-error"])
+def test_recommended_controller_beats_every_printed_figure(case):
+    entries, _ = C.compare_case(case, [C.RECOMMENDED], jobs=2)
+    e = entries[C.RECOMMENDED]
+    assert e["failed"] is None
+    printed = C._printed(case)
+    ours = e["max_error_after_settling"] + e["final_error"]
+    paper = printed["max_error_after_settling"] + printed["final_error"]
+    factors = [abs(p) / abs(o) for p, o in zip(paper, ours)]
+    assert min(factors) > 1.0, factors
+    assert e["peak_startup_torque"] <= printed["peak_startup_torque"]
+    expected = EXPECTED[case]
+    np.testing.assert_allclose(e["max_error_after_settling"],
+                               expected["max_error_after_settling"],
+                               rtol=1e-3, atol=1e-9)
+    np.testing.assert_allclose(e["final_error"], expected["final_error"],
+                               rtol=1e-2, atol=1e-9)
+    assert e["peak_startup_torque"] == pytest.approx(
+        expected["peak_startup_torque"], rel=1e-6)
+
+
+# Regression values of the recommended controller (sdrectl compare, 10 s);
+# regenerate with `sdrectl compare --out DIR` and copy from compare.json.
+EXPECTED = {
+    "nominal": {"max_error_after_settling": [0.0, 0.0, 0.0],
+                "final_error": [0.0, 0.0, 0.0],
+                "peak_startup_torque": 0.0},
+    "model-error": {"max_error_after_settling": [0.0, 0.0, 0.0],
+                    "final_error": [0.0, 0.0, 0.0],
+                    "peak_startup_torque": 0.0},
+}
