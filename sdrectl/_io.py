@@ -16,6 +16,12 @@ __all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes",
            "atomic_write_json", "atomic_savefig"]
 
 
+def _current_umask():
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
 def atomic_path(path):
     """Yield a temporary path beside `path`; move it into place on success.
@@ -44,6 +50,9 @@ def atomic_path(path):
         yield tmp
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
+        # mkstemp makes the file private (0600); give it the mode an
+        # ordinary open() would have
+        os.chmod(tmp, 0o666 & ~_current_umask())
         os.replace(tmp, path)
     except BaseException:
         try:
