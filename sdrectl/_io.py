@@ -5,15 +5,42 @@ through these helpers.  Each writes to a temporary file in the destination's
 directory, flushes it to disk and then ``os.replace``-s it over the
 destination, so an interrupted run, a full disk or a signal never leaves a
 truncated file that looks complete, and a reader never sees half a file.
+
+A run that writes several files into one directory also uses
+
+* :func:`locked_directory`: an exclusive ``flock`` on ``DIR/.sdrectl.lock``,
+  so that a second run into the same directory fails at once
+  (:class:`DirectoryBusyError`) instead of mixing its files with the first;
+* :func:`staged_outputs`: the files are written into a hidden staging
+  directory inside ``DIR`` and moved in only when all of them exist.  The
+  move removes the previous *commit record* (``metrics.json`` for
+  ``sdrectl reproduce``) first, then moves the new files in, deletes the
+  outputs of earlier runs that this run did not produce, and moves the new
+  commit record in last.  So the directory holds either one complete run,
+  with its commit record listing its files, or (while a run commits or
+  after it was killed during the commit) no commit record at all; an
+  interrupted run leaves the previous results untouched.
 """
 
 import json
 import os
+import shutil
 import tempfile
 from contextlib import contextmanager
 
+try:
+    import fcntl
+except ImportError:             # pragma: no cover - Windows: no locking
+    fcntl = None
+
 __all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes",
-           "atomic_write_json", "atomic_savefig"]
+           "atomic_write_json", "atomic_savefig", "locked_directory",
+           "staged_outputs", "DirectoryBusyError", "LOCK_FILE"]
+
+LOCK_FILE = ".sdrectl.lock"
+"""Name of the lock file :func:`locked_directory` keeps in a directory."""
+
+_STAGING_PREFIX = ".sdrectl-staging-"
 
 
 def _current_umask():
@@ -84,3 +111,127 @@ def atomic_savefig(fig, path, **kwargs):
     """``fig.savefig(path, **kwargs)`` through a temporary file."""
     with atomic_path(path) as tmp:
         fig.savefig(tmp, **kwargs)
+
+
+class DirectoryBusyError(BlockingIOError):
+    """Another process holds the lock of an output directory."""
+
+
+@contextmanager
+def locked_directory(path):
+    """Hold an exclusive lock on the existing directory `path`; fail fast.
+
+    The lock is an ``flock`` on ``path/.sdrectl.lock``, which records the
+    holder's pid; the kernel releases it when the holder exits, however it
+    exits, so a killed run never leaves a stale lock.
+
+    Raises
+    ------
+    DirectoryBusyError
+        If another process holds the lock.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from sdrectl._io import locked_directory, DirectoryBusyError
+    >>> d = tempfile.mkdtemp()
+    >>> with locked_directory(d):
+    ...     try:
+    ...         with locked_directory(d):
+    ...             pass
+    ...     except DirectoryBusyError as exc:
+    ...         print('busy')
+    busy
+    """
+    fd = os.open(os.path.join(path, LOCK_FILE), os.O_RDWR | os.O_CREAT,
+                 0o644)
+    try:
+        if fcntl is not None:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+                raise DirectoryBusyError(
+                    f"another sdrectl run (pid {holder or '?'}) is writing "
+                    f"to {path!r}; wait for it to finish or choose another "
+                    "output directory") from None
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        os.close(fd)
+
+
+def _fsync_directory(path):
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:             # pragma: no cover - platforms without it
+        return
+    try:
+        os.fsync(fd)
+    except OSError:             # pragma: no cover
+        pass
+    finally:
+        os.close(fd)
+
+
+def _commit(stage, out_dir, record, is_output):
+    names = set(os.listdir(stage))
+    if record not in names:
+        raise FileNotFoundError(
+            f"the run wrote no {record!r}: nothing committed to {out_dir!r}")
+    target = os.path.join(out_dir, record)
+    if os.path.lexists(target):
+        os.unlink(target)
+        _fsync_directory(out_dir)
+    for name in sorted(names - {record}):
+        os.replace(os.path.join(stage, name), os.path.join(out_dir, name))
+    for name in os.listdir(out_dir):
+        if name not in names and is_output(name):
+            path = os.path.join(out_dir, name)
+            if os.path.isfile(path) or os.path.islink(path):
+                os.unlink(path)
+    os.replace(os.path.join(stage, record), target)
+    _fsync_directory(out_dir)
+
+
+@contextmanager
+def staged_outputs(out_dir, record, is_output=lambda name: False):
+    """Yield a staging directory; move its files into `out_dir` on success.
+
+    Hold :func:`locked_directory` on `out_dir` around this.
+
+    Parameters
+    ----------
+    out_dir : str
+        Existing output directory.
+    record : str
+        File name of the commit record, which the block must write into the
+        staging directory; it is moved last.
+    is_output : callable, optional
+        ``is_output(name)`` is true for the names of files that a run of
+        this kind writes: those in `out_dir` that this run did not write are
+        deleted at the commit, so that no stale output sits beside the new
+        ones.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from sdrectl._io import staged_outputs, atomic_write_text
+    >>> d = tempfile.mkdtemp()
+    >>> atomic_write_text(os.path.join(d, 'old.txt'), 'stale')
+    >>> with staged_outputs(d, 'record.json', lambda n: n.endswith('.txt')) as s:
+    ...     atomic_write_text(os.path.join(s, 'new.txt'), 'x')
+    ...     atomic_write_text(os.path.join(s, 'record.json'), '{}')
+    >>> sorted(os.listdir(d))
+    ['new.txt', 'record.json']
+    """
+    for name in os.listdir(out_dir):        # left by a killed run
+        if name.startswith(_STAGING_PREFIX):
+            shutil.rmtree(os.path.join(out_dir, name), ignore_errors=True)
+    stage = tempfile.mkdtemp(prefix=_STAGING_PREFIX, dir=out_dir)
+    try:
+        yield stage
+        _commit(stage, out_dir, record, is_output)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)

@@ -6,6 +6,7 @@ around them states the definitions and what the numbers show.
 
 import os
 
+from .._io import atomic_write_text
 from .cases import CASES, DEFAULT_READING
 from .report import _fmt, comparison_table, verdict
 from .study import study_markdown
@@ -162,8 +163,7 @@ def write_document(study, path):
     lines += _scan_lines(study)
     lines += ["## Discussion", "", _discussion(study), ""]
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    with open(path, "w", encoding="utf-8") as fh:
-        fh.write("\n".join(lines))
+    atomic_write_text(path, "\n".join(lines))
     return path
 
 

@@ -12,12 +12,12 @@ always counts as at least a factor of 2 off, and as a miss);
 :func:`closeness` summarises a case.
 """
 
-import json
 import math
 import os
 
 import numpy as np
 
+from .._io import atomic_write_json, atomic_write_text
 from .cases import PAPER_RESULTS, get_case
 from .metrics import COORDINATES
 
@@ -233,9 +233,7 @@ def write_metrics_json(document, out_dir):
     Non-finite numbers become ``null`` so the file is strict JSON.
     """
     path = os.path.join(out_dir, METRICS_FILE)
-    with open(path, "w", encoding="utf-8") as fh:
-        json.dump(_json_ready(document), fh, indent=2, allow_nan=False)
-        fh.write("\n")
+    atomic_write_json(path, _json_ready(document), allow_nan=False)
     return path
 
 
@@ -365,6 +363,5 @@ def write_comparison(document, out_dir):
         lines.append("")
         lines += _figure_lines(entry.get("figures", {}))
     path = os.path.join(out_dir, TABLE_FILE)
-    with open(path, "w", encoding="utf-8") as fh:
-        fh.write("\n".join(lines))
+    atomic_write_text(path, "\n".join(lines))
     return path

@@ -1,0 +1,280 @@
+"""Worker processes that never outlive the run that started them.
+
+:func:`run_tasks` runs ``function(task)`` for a list of tasks in spawned
+worker processes and returns the results in task order.  It is a small pool
+written for one property: whatever happens to the parent, no worker
+survives it and none blocks on a pipe.
+
+* Each worker has its own pipe and gets one task at a time, so there is no
+  shared queue lock that a killed process could leave held (the hang of a
+  ``ProcessPoolExecutor`` shut down after a signal).
+* On any exception in the parent (``KeyboardInterrupt``, the CLI's
+  ``SIGTERM`` handler, a failed task), ``finally`` terminates every worker
+  (SIGTERM, then SIGKILL after a bounded wait) and joins it.
+* If the parent dies without running ``finally`` (``SIGKILL``), the kernel
+  kills the workers (Linux ``PR_SET_PDEATHSIG``); elsewhere a watch thread
+  in each worker exits when its parent is gone.
+* Workers never see ``SIGINT``: it is blocked while they are started (and
+  ignored in them), so a Ctrl-C at a terminal, which reaches the whole
+  process group, is handled once, by the parent.
+* An exception in a task is sent back and re-raised in the parent with the
+  worker's traceback as a note; if it cannot be pickled, a ``RuntimeError``
+  with its type and message takes its place.
+
+Warnings in the workers (and in the parent, through
+:func:`log_warnings`) go through the ``logging`` module as one line each,
+without the source line that :func:`warnings.showwarning` prints.
+
+BLAS threads
+------------
+The per-step work is on 12×12 matrices, for which a threaded OpenBLAS is
+several times *slower* than one thread (thread start-up dominates).  Workers
+are therefore started with ``OPENBLAS_NUM_THREADS=1`` (and the OpenMP/MKL
+equivalents) unless the user has set them.
+"""
+
+import logging
+import multiprocessing
+import os
+import pickle
+import signal
+import sys
+import threading
+import time
+import traceback
+import warnings
+from contextlib import contextmanager
+from multiprocessing.connection import wait as _wait_for
+
+__all__ = ["run_tasks", "WorkerError", "log_warnings",
+           "BLAS_THREAD_VARIABLES"]
+
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
+                         "MKL_NUM_THREADS")
+
+_STOP_TIMEOUT = 3.0
+"""Seconds a worker gets to exit after SIGTERM before SIGKILL."""
+
+logger = logging.getLogger("sdrectl")
+
+
+class WorkerError(RuntimeError):
+    """A worker process died (was killed, crashed) before returning a result."""
+
+
+def _one_line_warning(message, category, filename, lineno, file=None,
+                      line=None):
+    logger.warning("%s: %s", category.__name__, message)
+
+
+def log_warnings():
+    """Send :mod:`warnings` to the ``sdrectl`` logger, one line per warning.
+
+    Installs a stderr handler (``sdrectl: warning: ...``) on the ``sdrectl``
+    logger if it has none and the root logger has none either.
+    """
+    warnings.showwarning = _one_line_warning
+    if not logger.handlers and not logging.getLogger().handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter(
+            "sdrectl: %(levelname)s: %(message)s"))
+        logger.addHandler(handler)
+        logger.propagate = False
+    if logger.level == logging.NOTSET:
+        logger.setLevel(logging.INFO)
+
+
+def _limit_blas_threads():
+    for name in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
+
+
+def _die_with_parent(parent_pid):
+    """Make the kernel (or a watch thread) end this process with its parent."""
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        PR_SET_PDEATHSIG = 1
+        armed = libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        armed = False
+    if os.getppid() != parent_pid:      # the parent died before we armed it
+        os._exit(1)
+    if armed:
+        return
+
+    def watch():
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="parent-watch").start()
+
+
+def _picklable(exc):
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return exc
+    except Exception:
+        return RuntimeError(f"{type(exc).__name__}: {exc}")
+
+
+def _worker_main(conn, function, parent_pid):
+    """Worker loop: receive a task, send ``('ok', result)`` or ``('error', exc, tb)``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    _die_with_parent(parent_pid)
+    log_warnings()
+    try:
+        while True:
+            task = conn.recv()
+            if task is None:
+                return
+            try:
+                message = ("ok", function(task))
+            except Exception as exc:
+                message = ("error", _picklable(exc), traceback.format_exc())
+            conn.send(message)
+    except (EOFError, BrokenPipeError):   # the parent is gone
+        os._exit(1)
+
+
+@contextmanager
+def _sigint_blocked():
+    """Block SIGINT while workers start, so that they inherit it blocked.
+
+    A SIGINT that arrives meanwhile stays pending and is delivered to the
+    parent when the block is lifted; none is lost.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+class _Worker:
+    def __init__(self, context, function):
+        self.conn, child = context.Pipe()
+        self.process = context.Process(
+            target=_worker_main, args=(child, function, os.getpid()),
+            daemon=True, name="sdrectl-worker")
+        self.process.start()
+        child.close()
+        self.index = None               # the task it is running
+
+    def stop(self, graceful):
+        if graceful and self.process.is_alive() and self.index is None:
+            try:
+                self.conn.send(None)
+            except OSError:
+                pass
+            self.process.join(_STOP_TIMEOUT)
+        if self.process.is_alive():
+            self.process.terminate()
+            self.process.join(_STOP_TIMEOUT)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(_STOP_TIMEOUT)
+        self.conn.close()
+
+
+def _raise_remote(exc, remote_traceback, label):
+    add_note = getattr(exc, "add_note", None)      # Python >= 3.11
+    if add_note is not None:
+        add_note(f"in the worker running {label}:\n{remote_traceback}")
+    raise exc
+
+
+def run_tasks(function, tasks, jobs=1, on_result=None, label=str):
+    """``[function(t) for t in tasks]``, in up to `jobs` worker processes.
+
+    Parameters
+    ----------
+    function : callable
+        A module-level function (it is pickled by reference).
+    tasks : sequence
+        Picklable arguments, one call each.
+    jobs : int, optional
+        Worker processes; with 1 (or a single task) everything runs in this
+        process.
+    on_result : callable, optional
+        ``on_result(index, result)``, called in this process as each task
+        finishes (in completion order).
+    label : callable, optional
+        ``label(task)`` names a task in error messages.
+
+    Returns
+    -------
+    list
+        Results in task order.
+
+    Raises
+    ------
+    Exception
+        The first exception raised by a task (the other workers are then
+        stopped), or :class:`WorkerError` if a worker process died.
+
+    Examples
+    --------
+    >>> from sdrectl._workers import run_tasks
+    >>> run_tasks(abs, [-1, 2, -3])
+    [1, 2, 3]
+    """
+    tasks = list(tasks)
+    jobs = max(1, int(jobs))
+    if jobs == 1 or len(tasks) <= 1:
+        results = []
+        for i, task in enumerate(tasks):
+            results.append(function(task))
+            if on_result is not None:
+                on_result(i, results[-1])
+        return results
+    _limit_blas_threads()
+    context = multiprocessing.get_context("spawn")
+    workers, results, graceful = [], [None] * len(tasks), False
+    try:
+        with _sigint_blocked():
+            for _ in range(min(jobs, len(tasks))):
+                workers.append(_Worker(context, function))
+        queue = iter(range(len(tasks)))
+        done = 0
+        for worker in workers:
+            worker.index = next(queue, None)
+            if worker.index is not None:
+                worker.conn.send(tasks[worker.index])
+        while done < len(tasks):
+            busy = [w for w in workers if w.index is not None]
+            ready = _wait_for([w.conn for w in busy]
+                              + [w.process.sentinel for w in busy])
+            for worker in busy:
+                if worker.conn not in ready and \
+                        worker.process.sentinel not in ready:
+                    continue
+                index = worker.index
+                try:
+                    message = worker.conn.recv()
+                except (EOFError, OSError):
+                    worker.process.join(_STOP_TIMEOUT)
+                    raise WorkerError(
+                        f"a worker process died (exit code "
+                        f"{worker.process.exitcode}) while running "
+                        f"{label(tasks[index])}") from None
+                worker.index = None
+                if message[0] == "error":
+                    _raise_remote(message[1], message[2], label(tasks[index]))
+                results[index] = message[1]
+                done += 1
+                if on_result is not None:
+                    on_result(index, message[1])
+                worker.index = next(queue, None)
+                if worker.index is not None:
+                    worker.conn.send(tasks[worker.index])
+        graceful = True
+        return results
+    finally:
+        for worker in workers:
+            worker.stop(graceful)
