@@ -113,6 +113,10 @@ def atomic_savefig(fig, path, **kwargs):
         fig.savefig(tmp, **kwargs)
 
 
+_held = {}
+"""Directories this process holds locked: real path -> nesting depth."""
+
+
 class DirectoryBusyError(BlockingIOError):
     """Another process holds the lock of an output directory."""
 
@@ -123,7 +127,8 @@ def locked_directory(path):
 
     The lock is an ``flock`` on ``path/.sdrectl.lock``, which records the
     holder's pid; the kernel releases it when the holder exits, however it
-    exits, so a killed run never leaves a stale lock.
+    exits, so a killed run never leaves a stale lock.  Within one process
+    the lock is re-entrant (a function that locks may call another).
 
     Raises
     ------
@@ -143,6 +148,14 @@ def locked_directory(path):
     ...         print('busy')
     busy
     """
+    key = os.path.realpath(path)
+    if key in _held:            # re-entrant within one process
+        _held[key] += 1
+        try:
+            yield
+        finally:
+            _held[key] -= 1
+        return
     fd = os.open(os.path.join(path, LOCK_FILE), os.O_RDWR | os.O_CREAT,
                  0o644)
     try:
@@ -157,7 +170,11 @@ def locked_directory(path):
                     "output directory") from None
             os.ftruncate(fd, 0)
             os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-        yield
+        _held[key] = 1
+        try:
+            yield
+        finally:
+            del _held[key]
     finally:
         os.close(fd)
 

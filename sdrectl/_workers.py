@@ -46,7 +46,7 @@ import warnings
 from contextlib import contextmanager
 from multiprocessing.connection import wait as _wait_for
 
-__all__ = ["run_tasks", "WorkerError", "log_warnings",
+__all__ = ["run_tasks", "WorkerError", "log_warnings", "log_to_stderr",
            "BLAS_THREAD_VARIABLES"]
 
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
@@ -67,21 +67,56 @@ def _one_line_warning(message, category, filename, lineno, file=None,
     logger.warning("%s: %s", category.__name__, message)
 
 
+class _Formatter(logging.Formatter):
+    """Information as is; ``sdrectl: warning: ...`` from warnings up."""
+
+    def format(self, record):
+        text = super().format(record)
+        if record.levelno >= logging.WARNING:
+            text = f"sdrectl: {record.levelname.lower()}: {text}"
+        return text
+
+
+class _StderrHandler(logging.StreamHandler):
+    """Writes to whatever ``sys.stderr`` is at the time of each record."""
+
+    def __init__(self):
+        super().__init__(sys.stderr)
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value):
+        pass
+
+
+def log_to_stderr():
+    """Give the ``sdrectl`` logger a stderr handler, unless logging is set up.
+
+    Does nothing if the ``sdrectl`` logger or the root logger already has a
+    handler (the application's configuration wins).
+    """
+    if logger.handlers or logging.getLogger().handlers:
+        return
+    handler = _StderrHandler()
+    handler.setFormatter(_Formatter("%(message)s"))
+    logger.addHandler(handler)
+    logger.propagate = False
+    if logger.level == logging.NOTSET:
+        logger.setLevel(logging.INFO)
+
+
 def log_warnings():
     """Send :mod:`warnings` to the ``sdrectl`` logger, one line per warning.
 
-    Installs a stderr handler (``sdrectl: warning: ...``) on the ``sdrectl``
-    logger if it has none and the root logger has none either.
+    Replaces :func:`warnings.showwarning` (so no source line is printed) and
+    calls :func:`log_to_stderr`.  For programs (the CLI, the workers), not
+    for a library call.
     """
     warnings.showwarning = _one_line_warning
-    if not logger.handlers and not logging.getLogger().handlers:
-        handler = logging.StreamHandler(sys.stderr)
-        handler.setFormatter(logging.Formatter(
-            "sdrectl: %(levelname)s: %(message)s"))
-        logger.addHandler(handler)
-        logger.propagate = False
-    if logger.level == logging.NOTSET:
-        logger.setLevel(logging.INFO)
+    log_to_stderr()
 
 
 def _limit_blas_threads():

@@ -57,6 +57,9 @@ that the 0.01 s RK4 step is stable for the closed loop)."""
 
 _METHODS = ("rk4", "adaptive")
 
+_MAX_SAMPLES = 1e9
+"""More samples than this would not fit in memory (12 states each)."""
+
 JOINT_REFERENCE_NAMES = ["theta1_ref", "theta2_ref", "theta3_ref",
                          "dtheta1_ref", "dtheta2_ref", "dtheta3_ref"]
 TASK_REFERENCE_NAMES = ["xP_ref", "yP_ref", "th135_ref",
@@ -353,8 +356,40 @@ class SimulationResult:
         return float(self.t[-1] - self.t[0]) / max(self.wall_time, 1e-12)
 
 
+def _positive(name, received):
+    try:
+        value = float(received)
+    except (TypeError, ValueError):
+        raise SDREArgumentError(
+            f"{name} must be a positive number of seconds; received "
+            f"{received!r}") from None
+    if not np.isfinite(value) or value <= 0:
+        raise SDREArgumentError(
+            f"{name} must be a positive, finite number of seconds; received "
+            f"{received!r}")
+    return value
+
+
 def _time_grid(t_final, dt):
-    nsteps = int(round(t_final / dt))
+    """The sample times ``0, dt, ..., t_final``.
+
+    Examples
+    --------
+    >>> from sdrectl.paper.loop import _time_grid
+    >>> _time_grid(0.03, 0.01).round(3).tolist()
+    [0.0, 0.01, 0.02, 0.03]
+    >>> _time_grid(1.0, 0)
+    Traceback (most recent call last):
+    ...
+    sdrectl.exceptions.SDREArgumentError: dt must be a positive, finite number of seconds; received 0
+    """
+    t_final, dt = _positive("t_final", t_final), _positive("dt", dt)
+    ratio = t_final / dt
+    if not np.isfinite(ratio) or ratio > _MAX_SAMPLES:
+        raise SDREArgumentError(
+            f"t_final / dt = {ratio:.3g} samples (t_final {t_final!r} s, dt "
+            f"{dt!r} s): more than {_MAX_SAMPLES:.0e} cannot be simulated")
+    nsteps = int(round(ratio))
     if nsteps < 1 or not np.isclose(nsteps * dt, t_final, rtol=0,
                                     atol=1e-9 * max(1.0, t_final)):
         raise SDREArgumentError(
@@ -394,7 +429,11 @@ def simulate(case="nominal", reading=None, *, t_final=DEFAULT_T_FINAL,
     >>> run.x.shape, run.nsteps, run.nsolves
     ((12, 6), 6, 6)
     """
-    t_eval = _time_grid(float(t_final), float(dt))
+    t_eval = _time_grid(t_final, dt)
+    if isinstance(substeps, bool) or not isinstance(
+            substeps, (int, np.integer)) or substeps < 1:
+        raise SDREArgumentError(
+            f"substeps must be a positive integer; received {substeps!r}")
     loop = build_loop(case, reading, method=method, dt=dt, substeps=substeps,
                       progress=progress, **kwargs)
     x0 = initial_state(loop.plant, loop.reading, on_reference)

@@ -3,25 +3,32 @@
 :func:`reproduce` is what ``sdrectl reproduce`` calls.  Every case needs two
 simulations (the run itself and the companion run from the reference's
 initial pose, which defines the settling window, :mod:`.metrics`); with
-``jobs > 1`` they run in parallel worker processes.
+``jobs > 1`` they run in parallel worker processes
+(:func:`sdrectl._workers.run_tasks`: they never outlive the run, and they
+are started with one BLAS thread each; for in-process use, set
+``OPENBLAS_NUM_THREADS=1`` before importing numpy).
 
-BLAS threads
+Output files
 ------------
-The Riccati and diagnostics work is on 12×12 matrices, for which a threaded
-OpenBLAS is several times *slower* than a single thread (thread start-up
-dominates).  Worker processes are therefore started with
-``OPENBLAS_NUM_THREADS=1`` (and the OpenMP/MKL equivalents) unless the user
-has set them; for in-process use, set them before importing numpy.
+The output directory is locked for the whole run
+(:func:`sdrectl._io.locked_directory`): a second run into it fails at once.
+Every file is written into a staging directory and moved in at the end
+(:func:`sdrectl._io.staged_outputs`), with ``metrics.json`` last, as the
+run's commit record: it lists the run's files under ``files``, and the
+figures, tables and timing of earlier runs that this run did not write are
+deleted.  ``metrics.json`` holds no timing, so two identical runs write
+identical files; the wall times go to ``timing.json``.
 """
 
-import multiprocessing
 import os
+import re
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from .._io import atomic_write_json, locked_directory, staged_outputs
+from .._workers import BLAS_THREAD_VARIABLES, run_tasks
 from .cases import (DEFAULT_READING, PAPER_RESULTS, get_case, get_reading,
                     weights)
 from .figures import save_case_figures
@@ -29,14 +36,18 @@ from .loop import (DEFAULT_SUBSTEPS, DEFAULT_T_FINAL, PAPER_DT, simulate,
                    steady_state_offset)
 from .metrics import compute_metrics
 from .reference import MOTION_PERIOD
-from .report import (closeness, comparison_rows, verdict, write_comparison,
+from .report import (METRICS_FILE, TABLE_FILE, _json_ready, closeness,
+                     comparison_rows, verdict, write_comparison,
                      write_metrics_json)
 
 __all__ = ["Progress", "reproduce", "run_case", "run_simulations",
-           "case_entry", "BLAS_THREAD_VARIABLES"]
+           "case_entry", "case_timing", "is_reproduction_output",
+           "BLAS_THREAD_VARIABLES", "TIMING_FILE"]
 
-BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
-                         "MKL_NUM_THREADS")
+TIMING_FILE = "timing.json"
+"""Wall times of a run (kept out of ``metrics.json``, which is reproducible)."""
+
+_OUTPUT_NAME = re.compile(r"fig(\d\d)?_[A-Za-z0-9-]+_\w+\.(png|svg|pdf)")
 
 
 class Progress:
@@ -83,11 +94,6 @@ class Progress:
         self(self.t_final)
 
 
-def _limit_blas_threads():
-    for name in BLAS_THREAD_VARIABLES:
-        os.environ.setdefault(name, "1")
-
-
 def _simulate_task(task):
     """Worker entry point: one simulation (module-level so it pickles)."""
     kwargs = dict(task)
@@ -104,16 +110,11 @@ def run_simulations(tasks, jobs=1):
     """Run simulation tasks (dicts of :func:`simulate` keywords), maybe in parallel.
 
     Each task also holds ``label`` and ``show_progress``.  Returns the
-    :class:`SimulationResult` objects in task order.
+    :class:`SimulationResult` objects in task order.  The first failure
+    stops the other workers and is raised here.
     """
-    jobs = max(1, int(jobs))
-    if jobs == 1 or len(tasks) == 1:
-        return [_simulate_task(t) for t in tasks]
-    _limit_blas_threads()
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)),
-                             mp_context=context) as pool:
-        return list(pool.map(_simulate_task, tasks))
+    return run_tasks(_simulate_task, tasks, jobs,
+                     label=lambda task: task["label"])
 
 
 def _tasks(case, reading, method, t_final, dt, substeps, progress):
@@ -125,7 +126,11 @@ def _tasks(case, reading, method, t_final, dt, substeps, progress):
 
 
 def case_entry(case, run, companion):
-    """The metrics.json entry of one case (metrics, paper, comparison)."""
+    """The metrics.json entry of one case (metrics, paper, comparison).
+
+    It holds no wall time (:func:`case_timing`), so that it is the same for
+    the same inputs.
+    """
     case = get_case(case)
     metrics = compute_metrics(run, companion)
     offset = steady_state_offset(run)
@@ -147,10 +152,29 @@ def case_entry(case, run, companion):
                                  "ratio"), row)) for row in rows],
         "closeness": closeness(rows),
         "verdict": verdict(closeness(rows)),
-        "timing": {"wall_time_s": run.wall_time,
-                   "companion_wall_time_s": companion.wall_time,
-                   "real_time_factor": run.real_time_factor},
     }
+
+
+def case_timing(run, companion):
+    """The ``timing.json`` entry of one case: wall times, real-time factor."""
+    return {"wall_time_s": run.wall_time,
+            "companion_wall_time_s": companion.wall_time,
+            "real_time_factor": run.real_time_factor}
+
+
+def is_reproduction_output(name):
+    """True for the file names ``sdrectl reproduce`` writes into ``--out``.
+
+    Examples
+    --------
+    >>> from sdrectl.paper.run import is_reproduction_output
+    >>> [is_reproduction_output(n) for n in ('metrics.json',
+    ...  'fig02_nominal_x_position.png', 'fig_model-error_errors.png',
+    ...  'notes.txt', 'fig2.png')]
+    [True, True, True, False, False]
+    """
+    return (name in (METRICS_FILE, TABLE_FILE, TIMING_FILE)
+            or _OUTPUT_NAME.fullmatch(name) is not None)
 
 
 def run_case(case="nominal", reading=None, *, method="rk4",
@@ -177,6 +201,13 @@ def _check_out_dir(out_dir):
         raise PermissionError(f"output directory {out_dir!r} is not writable")
 
 
+def _settings(method, dt, substeps, t_final):
+    return {"method": method, "dt": dt, "substeps": substeps,
+            "t_final": t_final, "motion_period": MOTION_PERIOD,
+            "integrator": ("RK4, zero-order hold" if method == "rk4"
+                           else "solve_ivp RK45, continuous loop")}
+
+
 def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
               reading=None, method="rk4", t_final=DEFAULT_T_FINAL,
               dt=PAPER_DT, substeps=DEFAULT_SUBSTEPS, progress=True, jobs=2,
@@ -188,7 +219,7 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
     cases : sequence of str
         Case names (:data:`sdrectl.paper.cases.CASES`).
     out_dir : str
-        Output directory (created if needed).
+        Output directory (created if needed; locked for the run).
     reading : str or Reading, optional
         Interpretation; default :data:`~sdrectl.paper.cases.DEFAULT_READING`.
     method : {'rk4', 'adaptive'}
@@ -209,7 +240,12 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
     -------
     dict
         The metrics.json document; its ``files`` entry lists what was
-        written.
+        written.  The wall times are in ``timing.json`` only.
+
+    Raises
+    ------
+    sdrectl._io.DirectoryBusyError
+        If another run holds the lock of `out_dir`.
     """
     cases = [get_case(c) for c in cases]
     reading = get_reading(reading)
@@ -218,6 +254,13 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
             if progress:
                 print(message, file=sys.stderr, flush=True)
     _check_out_dir(out_dir)
+    with locked_directory(out_dir):
+        return _reproduce_locked(cases, out_dir, reading, method, t_final,
+                                 dt, substeps, progress, jobs, figures, log)
+
+
+def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
+                      progress, jobs, figures, log):
     start = time.perf_counter()
     tasks = []
     for case in cases:
@@ -232,10 +275,7 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
         "generated_by": "sdrectl reproduce",
         "paper": "Tracking control of elastic joint parallel robots via "
                  "state-dependent Riccati equation (Section 4)",
-        "settings": {"method": method, "dt": dt, "substeps": substeps,
-                     "t_final": t_final, "motion_period": MOTION_PERIOD,
-                     "integrator": ("RK4, zero-order hold" if method == "rk4"
-                                    else "solve_ivp RK45, continuous loop")},
+        "settings": _settings(method, dt, substeps, t_final),
         "reading": reading.as_dict(),
         "reading_choice": (
             f"the default reading {DEFAULT_READING!r} is the best-scoring "
@@ -246,32 +286,40 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
             "one); how close this run gets to the printed figures is each "
             "case's 'verdict' and 'closeness'"),
         "cases": {},
-        "files": {},
+        "files": {"metrics": METRICS_FILE, "comparison": TABLE_FILE,
+                  "timing": TIMING_FILE},
     }
-    for i, case in enumerate(cases):
-        run, companion = runs[2 * i], runs[2 * i + 1]
-        entry = case_entry(case, run, companion)
-        if figures:
-            paths = save_case_figures(run, case, out_dir, entry["metrics"])
-            entry["figures"] = {k: os.path.basename(p)
-                                for k, p in paths.items()}
-        document["cases"][case.name] = entry
-        st = entry["metrics"]["stabilizability"]
-        log(f"[{case.name}] done: {run.nsteps} steps, {st['riccati_solves']} "
-            f"Riccati solves, stabilizable at every step: "
-            f"{st.get('held_at_every_step')}")
-    total_sim = sum(r.t[-1] for r in runs)
-    wall = time.perf_counter() - start
-    document["timing"] = {
-        "wall_time_s": wall, "simulation_wall_time_s": sim_wall,
-        "simulated_seconds": float(total_sim), "jobs": int(jobs),
-        "real_time_factor": float(total_sim) / max(sim_wall, 1e-12)}
-    document["files"]["metrics"] = os.path.basename(
-        write_metrics_json(document, out_dir))
-    document["files"]["comparison"] = os.path.basename(
-        write_comparison(document, out_dir))
-    write_metrics_json(document, out_dir)
-    log(f"wrote {os.path.join(out_dir, document['files']['metrics'])} and "
-        f"{os.path.join(out_dir, document['files']['comparison'])} in "
-        f"{wall:.1f} s")
+    timing = {"cases": {}}
+    log(f"writing the results into {out_dir}")
+    with staged_outputs(out_dir, METRICS_FILE,
+                        is_reproduction_output) as stage:
+        written = [METRICS_FILE, TABLE_FILE, TIMING_FILE]
+        for i, case in enumerate(cases):
+            run, companion = runs[2 * i], runs[2 * i + 1]
+            entry = case_entry(case, run, companion)
+            if figures:
+                paths = save_case_figures(run, case, stage, entry["metrics"])
+                entry["figures"] = {k: os.path.basename(p)
+                                    for k, p in paths.items()}
+                written += entry["figures"].values()
+            document["cases"][case.name] = entry
+            timing["cases"][case.name] = case_timing(run, companion)
+            st = entry["metrics"]["stabilizability"]
+            log(f"[{case.name}] done: {run.nsteps} steps, "
+                f"{st['riccati_solves']} Riccati solves, stabilizable at "
+                f"every step: {st.get('held_at_every_step')}")
+        document["files"]["written"] = sorted(written)
+        write_comparison(document, stage)
+        total_sim = sum(r.t[-1] for r in runs)
+        wall = time.perf_counter() - start
+        timing.update({
+            "wall_time_s": wall, "simulation_wall_time_s": sim_wall,
+            "simulated_seconds": float(total_sim), "jobs": int(jobs),
+            "real_time_factor": float(total_sim) / max(sim_wall, 1e-12)})
+        atomic_write_json(os.path.join(stage, TIMING_FILE),
+                          _json_ready(timing), allow_nan=False)
+        write_metrics_json(document, stage)
+    log(f"wrote {os.path.join(out_dir, METRICS_FILE)}, "
+        f"{os.path.join(out_dir, TABLE_FILE)} and "
+        f"{len(written) - 3} figure(s) in {wall:.1f} s")
     return document

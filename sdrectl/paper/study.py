@@ -10,22 +10,48 @@ figures, of the factor by which we are off
 (:func:`~sdrectl.paper.report.factor_off`: ``max(|r|, 1/|r|)`` with ``r``
 the ratio ours / paper, doubled when the signs disagree).  A run that
 diverges or fails is kept in the table with its error message.
+
+Cost: the default study is 23 readings × 2 cases × 2 runs = 92 simulations
+of 10 s each.  Each costs about what one run of ``sdrectl reproduce`` costs,
+so on a 2-core machine with ``--jobs 2`` the study takes 46 times the wall
+time of one 10 s run (see ``sdrectl study --help`` for the measured figure).
+
+Warnings raised in a run (the tracker's ``on_failure='warn'`` policy) are
+counted and kept with the run (``n_warnings`` and the first distinct
+``warnings`` of each case entry) and summarised in one line per run,
+instead of being printed one by one with their source line.
 """
 
+import json
+import logging
 import math
 import os
-import sys
 import time
+import warnings
 
 import numpy as np
 
+from .._io import (atomic_write_json, atomic_write_text, locked_directory,
+                   staged_outputs)
+from .._workers import log_to_stderr, run_tasks
+from ..exceptions import SDREArgumentError
 from .cases import CASES, READINGS, STUDY_VARIANTS, get_reading
 from .loop import DEFAULT_T_FINAL
 from .report import _fmt, _json_ready, comparison_rows, factor_off
-from .run import _limit_blas_threads, case_entry
+from .run import case_entry
 
 __all__ = ["study_readings", "run_study", "score", "study_table",
-           "write_study", "load_study"]
+           "write_study", "load_study", "STUDY_FILE", "STUDY_TABLE_FILE"]
+
+STUDY_FILE = "study.json"
+"""The study's commit record (written last)."""
+
+STUDY_TABLE_FILE = "study.md"
+
+_KEPT_WARNINGS = 3
+"""Distinct warning messages kept per run."""
+
+logger = logging.getLogger("sdrectl.study")
 
 I5ZZ_VALUES = (0.0, 4.0 * 0.5 ** 2 / 12, 2 * 4.0 * 0.5 ** 2 / 12)
 """I5zz values of the sensitivity runs, kg m²: none, m5 a5²/12 (default),
@@ -68,27 +94,69 @@ def study_readings(variants=True, i5zz=True, q_scan=True):
 
 
 def _study_task(task):
-    """Worker: one simulation, failures returned rather than raised."""
+    """Worker: one simulation, with its warnings; failures returned, not raised.
+
+    Returns ``{'run': SimulationResult or None, 'failure': dict or None,
+    'warnings': [distinct messages], 'n_warnings': int, 'wall_time': s}``.
+    """
     from .loop import simulate
     kwargs = dict(task)
-    label = kwargs.pop("label")
-    show = kwargs.pop("show_progress")
+    kwargs.pop("label")
+    kwargs.pop("show_progress", None)
     start = time.perf_counter()
     reached = [0.0]
 
     def record(t):
         reached[0] = max(reached[0], float(t))
 
-    try:
-        run = simulate(on_failure="warn", progress=record, **kwargs)
-    except Exception as exc:          # divergence, workspace exit, ...
-        return {"failed": True, "error": f"{type(exc).__name__}: {exc}",
-                "t_failed": reached[0],
-                "wall_time": time.perf_counter() - start}
-    if show:
-        print(f"[study] {label}: {run.wall_time:.1f} s", file=sys.stderr,
-              flush=True)
-    return run
+    out = {"run": None, "failure": None}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            out["run"] = simulate(on_failure="warn", progress=record,
+                                  **kwargs)
+        except Exception as exc:          # divergence, workspace exit, ...
+            out["failure"] = {"failed": True,
+                              "error": f"{type(exc).__name__}: {exc}",
+                              "t_failed": reached[0]}
+    distinct = []
+    for w in caught:
+        text = f"{w.category.__name__}: {w.message}"
+        if text not in distinct and len(distinct) < _KEPT_WARNINGS:
+            distinct.append(text)
+    out.update(warnings=distinct, n_warnings=len(caught),
+               wall_time=time.perf_counter() - start)
+    return out
+
+
+class _StudyProgress:
+    """``[study] 12 of 92 done (1 failed): label, 3.1 s, 4 warnings (...)``."""
+
+    def __init__(self, tasks, show):
+        self.tasks, self.show = tasks, show
+        self.done = self.failed = self.warned = self.n_warnings = 0
+
+    def __call__(self, index, result):
+        self.done += 1
+        self.failed += result["failure"] is not None
+        self.warned += result["n_warnings"] > 0
+        self.n_warnings += result["n_warnings"]
+        if not self.show:
+            return
+        line = (f"[study] {self.done} of {len(self.tasks)} done"
+                f" ({self.failed} failed): {self.tasks[index]['label']}, "
+                f"{result['wall_time']:.1f} s")
+        if result["failure"] is not None:
+            line += f", FAILED: {result['failure']['error'][:120]}"
+        if result["n_warnings"]:
+            line += (f", {result['n_warnings']} warning(s), first: "
+                     f"{result['warnings'][0][:120]}")
+        logger.info(line)
+
+    def summary(self):
+        return (f"[study] {self.done} of {len(self.tasks)} runs done, "
+                f"{self.failed} failed; {self.n_warnings} warning(s) in "
+                f"{self.warned} run(s) (counted per case in study.json)")
 
 
 def score(entries):
@@ -130,6 +198,19 @@ def run_study(readings=None, cases=tuple(CASES), t_final=DEFAULT_T_FINAL,
               jobs=2, progress=True):
     """Simulate every reading for every case and score it.
 
+    Parameters
+    ----------
+    readings : list, optional
+        Readings (default :func:`study_readings`).
+    cases : sequence of str, optional
+    t_final : float, optional
+        Horizon of every run, s.
+    jobs : int, optional
+        Worker processes.
+    progress : bool, optional
+        Log one line per finished run ("k of N done (f failed)") on the
+        ``sdrectl.study`` logger; the final summary line is logged always.
+
     Returns
     -------
     dict
@@ -137,9 +218,6 @@ def run_study(readings=None, cases=tuple(CASES), t_final=DEFAULT_T_FINAL,
         ``cases`` and ``score``), ``best`` (name of the best-scoring
         reading), ``t_final``, ``wall_time_s``.
     """
-    from concurrent.futures import ProcessPoolExecutor
-    import multiprocessing
-
     readings = study_readings() if readings is None else [
         get_reading(r) for r in readings]
     tasks = []
@@ -151,31 +229,32 @@ def run_study(readings=None, cases=tuple(CASES), t_final=DEFAULT_T_FINAL,
                     on_reference=companion, show_progress=progress,
                     label=f"{reading.name} / {case}"
                           + (" companion" if companion else "")))
+    log_to_stderr()
     if progress:
-        print(f"[study] {len(readings)} readings x {len(cases)} cases: "
-              f"{len(tasks)} simulations on {jobs} worker(s)",
-              file=sys.stderr, flush=True)
+        logger.info(f"[study] {len(readings)} readings x {len(cases)} "
+                    f"cases: {len(tasks)} simulations on {jobs} worker(s)")
     start = time.perf_counter()
-    if jobs > 1:
-        _limit_blas_threads()
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-            results = list(pool.map(_study_task, tasks))
-    else:
-        results = [_study_task(t) for t in tasks]
+    tracker = _StudyProgress(tasks, progress)
+    results = run_tasks(_study_task, tasks, jobs, on_result=tracker,
+                        label=lambda task: task["label"])
+    (logger.warning if tracker.failed else logger.info)(tracker.summary())
     records, k = [], 0
     for reading in readings:
         entries = {}
         for case in cases:
-            run, companion = results[k], results[k + 1]
+            pair = results[k:k + 2]
             k += 2
-            failed = [r for r in (run, companion) if isinstance(r, dict)]
+            failed = [r["failure"] for r in pair if r["failure"] is not None]
             if failed:
-                entries[case] = {"failed": True, "error": failed[0]["error"],
-                                 "t_failed": failed[0]["t_failed"]}
+                entries[case] = dict(failed[0])
             else:
-                entry = case_entry(case, run, companion)
-                entries[case] = entry
+                entries[case] = case_entry(case, pair[0]["run"],
+                                           pair[1]["run"])
+            messages = []
+            for r in pair:
+                messages += [m for m in r["warnings"] if m not in messages]
+            entries[case]["n_warnings"] = sum(r["n_warnings"] for r in pair)
+            entries[case]["warnings"] = messages[:_KEPT_WARNINGS]
         records.append({"reading": reading.as_dict(), "cases": entries,
                         "score": score(entries)})
     candidates = [r for r in records if r["reading"]["q_scale"] == 1.0]
@@ -252,26 +331,106 @@ def study_markdown(study):
     return "\n".join(lines)
 
 
+def _require(value, kind, where):
+    if not isinstance(value, kind) or isinstance(value, bool) and \
+            kind is not bool:
+        expected = (" or ".join(k.__name__ for k in kind)
+                    if isinstance(kind, tuple) else kind.__name__)
+        raise SDREArgumentError(
+            f"{where}: expected {expected}, found {type(value).__name__}")
+    return value
+
+
+def _check_structure(study, path):
+    """Check the parts of a study.json that the tables and document read."""
+    number = (int, float)
+    top = _require(study, dict, f"{path}: the top level")
+    for key, kind in (("readings", list), ("t_final", number),
+                      ("best", str), ("wall_time_s", number)):
+        if key not in top:
+            raise SDREArgumentError(f"{path}: no {key!r} entry at the top "
+                                    "level")
+        _require(top[key], kind, f"{path}: {key!r}")
+    if not top["readings"]:
+        raise SDREArgumentError(f"{path}: 'readings' is empty")
+    for i, rec in enumerate(top["readings"]):
+        where = f"{path}: readings[{i}]"
+        _require(rec, dict, where)
+        for key in ("reading", "cases", "score"):
+            if key not in rec:
+                raise SDREArgumentError(f"{where} has no {key!r} entry")
+        _require(rec["reading"], dict, f"{where}['reading']")
+        _require(rec["reading"].get("name"), str, f"{where}['reading']"
+                 "['name']")
+        _require(rec["reading"].get("q_scale"), number,
+                 f"{where}['reading']['q_scale']")
+        _require(rec["cases"], dict, f"{where}['cases']")
+        if rec["score"] is not None:
+            _require(rec["score"], number, f"{where}['score']")
+        for case, entry in rec["cases"].items():
+            here = f"{where}['cases'][{case!r}]"
+            _require(entry, dict, here)
+            keys = (("error", "t_failed") if entry.get("failed") else
+                    ("metrics", "comparison", "closeness"))
+            for key in keys:
+                if key not in entry:
+                    raise SDREArgumentError(f"{here} has no {key!r} entry")
+            if not entry.get("failed"):
+                rows = _require(entry["comparison"], list,
+                                f"{here}['comparison']")
+                for row in rows:
+                    _require(row, dict, f"{here}['comparison'] row")
+
+
 def load_study(path):
-    """Read a ``study.json`` written by :func:`write_study`."""
-    import json
+    """Read and check a ``study.json`` written by :func:`write_study`.
+
+    Raises
+    ------
+    SDREArgumentError
+        If the file is not JSON, or not shaped like a study (the message
+        names the file and the first entry that is missing or wrong).
+    OSError
+        If it cannot be read.
+    """
     with open(path, encoding="utf-8") as fh:
-        return json.load(fh)
+        try:
+            study = json.load(fh)
+        except json.JSONDecodeError as exc:
+            raise SDREArgumentError(
+                f"{path} is not valid JSON: {exc.msg} at line {exc.lineno} "
+                f"column {exc.colno}") from None
+        except UnicodeDecodeError as exc:
+            raise SDREArgumentError(
+                f"{path} is not UTF-8 text: {exc.reason}") from None
+    _check_structure(study, path)
+    return study
+
+
+def is_study_output(name):
+    """True for the file names :func:`write_study` writes."""
+    return name in (STUDY_FILE, STUDY_TABLE_FILE)
 
 
 def write_study(study, out_dir, doc=None):
-    """Write ``study.json`` and ``study.md`` (and the document `doc`)."""
+    """Write ``study.md`` and ``study.json`` (and the document `doc`).
+
+    Everything is rendered before anything is written; the document is
+    written first, then ``study.md``, then ``study.json`` last, each file
+    atomically, under the lock of `out_dir`
+    (:func:`sdrectl._io.staged_outputs`).
+    """
     os.makedirs(out_dir, exist_ok=True)
     slim = _json_ready(study)
-    path_json = os.path.join(out_dir, "study.json")
-    import json
-    with open(path_json, "w", encoding="utf-8") as fh:
-        json.dump(slim, fh, indent=1, allow_nan=False)
-    path_md = os.path.join(out_dir, "study.md")
-    with open(path_md, "w", encoding="utf-8") as fh:
-        fh.write(study_markdown(study))
-    paths = [path_json, path_md]
-    if doc:
-        from .document import write_document
-        paths.append(write_document(study, doc))
-    return paths
+    table = study_markdown(study)
+    paths = []
+    with locked_directory(out_dir):
+        if doc:
+            from .document import write_document
+            paths.append(write_document(study, doc))
+        with staged_outputs(out_dir, STUDY_FILE, is_study_output) as stage:
+            atomic_write_text(os.path.join(stage, STUDY_TABLE_FILE), table)
+            atomic_write_json(os.path.join(stage, STUDY_FILE), slim,
+                              indent=1, allow_nan=False)
+    return [os.path.join(out_dir, STUDY_FILE),
+            os.path.join(out_dir, STUDY_TABLE_FILE)] + paths
