@@ -11,14 +11,47 @@ The package extends python-control with
   and detectability tests, logged during simulations;
 * :func:`discretize`: the paper's RK4 sample-and-hold plant;
 * :mod:`sdrectl.plants`: the elastic-joint parallel robot of the paper.
+
+The names are imported on first use (PEP 562), so that ``import sdrectl``
+(and the ``sdrectl --help`` console script) does not wait for
+python-control; ``sdrectl.sdre_tracker``, ``from sdrectl import care`` and
+``from sdrectl import *`` work as usual.
 """
 
-from .exceptions import *  # noqa: F401,F403
-from .system import SDC, SDRESystem, sdresys  # noqa: F401
-from .riccati import RiccatiSolution, care, dare  # noqa: F401
-from .diagnostics import DiagnosticsLog, PointwiseDiagnostics  # noqa: F401
-from .controllers import (SDREController, create_sdre_iosystem,  # noqa: F401
-                          sdre_regulator, sdre_tracker)
-from .discretize import discretize  # noqa: F401
+import importlib
 
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    ".exceptions": ("SDREError", "SDREArgumentError", "SDREDimensionError",
+                    "RiccatiError", "SDCDomainError", "AssemblyError",
+                    "SingularConfigurationError"),
+    ".system": ("SDC", "SDRESystem", "sdresys"),
+    ".riccati": ("RiccatiSolution", "care", "dare"),
+    ".diagnostics": ("DiagnosticsLog", "PointwiseDiagnostics"),
+    ".controllers": ("SDREController", "create_sdre_iosystem",
+                     "sdre_regulator", "sdre_tracker"),
+    ".discretize": ("discretize",),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items()
+              for name in names}
+_SUBMODULES = ("cli", "controllers", "diagnostics", "discretize",
+               "exceptions", "paper", "plants", "riccati", "system")
+
+__all__ = [name for names in _EXPORTS.values() for name in names]
+
+
+def __getattr__(name):
+    if name in _MODULE_OF:
+        value = getattr(importlib.import_module(_MODULE_OF[name], __name__),
+                        name)
+    elif name in _SUBMODULES:
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__) | set(_SUBMODULES))

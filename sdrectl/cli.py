@@ -9,18 +9,60 @@ Examples
     sdrectl diagnose --case model-error --t-final 2 --every 0.1
     sdrectl study --out study               # the interpretation study
 
-Every command takes ``--help``.  Bad arguments and unwritable output
-directories end with exit status 2 and a one-line message on stderr.
+Every command takes ``--help``; ``sdrectl --version`` prints the version.
+
+Exit status
+-----------
+0
+    Success.
+1
+    ``diagnose`` found a step that was not stabilizable, or a worker
+    process died.
+2
+    A one-line message on stderr: a bad argument, an unusable output
+    directory (not creatable, not writable, a dangling symbolic link, or
+    locked by another run), a corrupt ``--from-json`` file, more work than
+    the guard allows without ``--force``, a simulation that failed (with a
+    hint when the sample time is too large for RK4), or a failed write
+    (a full disk).
+130, 143
+    Interrupted by SIGINT or SIGTERM: the worker processes are ended, the
+    files being written are discarded, and the output directory keeps its
+    previous complete results.
+
+The parser is built without importing python-control: each command's
+arguments are added when that command is parsed or its help is shown, so
+``sdrectl --help`` and ``sdrectl --version`` answer at once.
 """
 
 import argparse
 import math
 import os
+import signal
 import sys
+import tempfile
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "MAX_STEPS_PER_RUN"]
 
 _CASE_CHOICES = ("nominal", "model-error", "all")
+
+_PAPER_DT = 0.01
+"""The paper's sample time, s (``sdrectl.paper.loop.PAPER_DT``)."""
+
+MAX_STEPS_PER_RUN = 100_000
+"""RK4 steps per simulation allowed without ``--force``: 100 times the
+paper's run (10 s at 0.01 s), which takes about a minute or two here."""
+
+_STUDY_RUNS = 92
+"""Simulations of the default study (23 readings x 2 cases x 2 runs)."""
+
+
+class _Interrupted(BaseException):
+    """Raised by the SIGINT/SIGTERM handler of :func:`main`."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
 
 
 def _positive_float(text):
@@ -47,51 +89,67 @@ def _positive_int(text):
     return value
 
 
-def _readings():
-    from .paper.cases import READINGS
-    return sorted(READINGS)
+class _LazyParser(argparse.ArgumentParser):
+    """A command's parser whose arguments are added on first use.
+
+    The arguments need :mod:`sdrectl.paper.cases` (the reading names), which
+    imports python-control; adding them only when the command is parsed or
+    its help is shown keeps ``sdrectl --help`` fast.
+    """
+
+    populate = None
+
+    def _populate(self):
+        if self.populate is not None:
+            populate, self.populate = self.populate, None
+            populate(self)
+
+    def parse_known_args(self, args=None, namespace=None):
+        self._populate()
+        return super().parse_known_args(args, namespace)
+
+    def format_help(self):
+        self._populate()
+        return super().format_help()
+
+    def format_usage(self):
+        self._populate()
+        return super().format_usage()
 
 
-def _add_common(p, default_t_final):
-    from .paper.cases import DEFAULT_READING
-    p.add_argument("--case", default="all", choices=_CASE_CHOICES,
-                   help="which case of the paper (default: all)")
+def _add_common(p, default_case):
+    from .paper.cases import DEFAULT_READING, READINGS
+    p.add_argument("--case", default=default_case, choices=_CASE_CHOICES,
+                   help=f"which case of the paper (default: {default_case})")
     p.add_argument("--method", default="rk4", choices=("rk4", "adaptive"),
                    help="rk4: the paper's RK4 with the torque held over "
                         "each 0.01 s sample (default); adaptive: "
                         "continuous-time loop with solve_ivp (cross-check)")
-    p.add_argument("--reading", default=DEFAULT_READING, choices=_readings(),
+    p.add_argument("--reading", default=DEFAULT_READING,
+                   choices=sorted(READINGS),
                    help="interpretation of the tracked output and units "
                         f"(default: {DEFAULT_READING})")
-    p.add_argument("--t-final", type=_positive_float, default=default_t_final,
-                   metavar="SECONDS",
-                   help=f"simulated horizon (default: {default_t_final:g})")
-    p.add_argument("--dt", type=_positive_float, default=0.01,
+    p.add_argument("--t-final", type=_positive_float, default=10.0,
+                   metavar="SECONDS", help="simulated horizon (default: 10)")
+    p.add_argument("--dt", type=_positive_float, default=_PAPER_DT,
                    metavar="SECONDS", help="sample time (default: 0.01)")
     p.add_argument("--substeps", type=_positive_int, default=1,
                    help="RK4 steps per sample (default: 1)")
+    _add_force(p)
 
 
-def build_parser():
-    """The argparse parser of the ``sdrectl`` command."""
-    parser = argparse.ArgumentParser(
-        prog="sdrectl",
-        description="SDRE control of an elastic-joint 2-RRR parallel robot: "
-                    "reproduce the paper's Section 4.")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    sub.required = True
+def _add_force(p):
+    p.add_argument("--force", action="store_true",
+                   help="run even if the estimated work exceeds "
+                        f"{MAX_STEPS_PER_RUN:,} RK4 steps per simulation "
+                        "(100 times the paper's run)")
 
-    rep = sub.add_parser(
-        "reproduce", help="simulate the paper's cases and write "
-                          "metrics.json, comparison.md and figures",
-        description="Simulate the paper's cases (run + companion run from "
-                    "the reference start, for the settling window) and write "
-                    "metrics.json, comparison.md and the PNG figures of "
-                    "Figs. 2-11 into --out.")
-    _add_common(rep, 10.0)
+
+def _reproduce_arguments(rep):
+    _add_common(rep, "all")
     rep.add_argument("--out", default="reproduction", metavar="DIR",
-                     help="output directory (created; default: "
-                          "./reproduction)")
+                     help="output directory (created; locked while the run "
+                          "writes; default: ./reproduction)")
     rep.add_argument("--jobs", type=_positive_int, default=2,
                      help="worker processes (default: 2)")
     rep.add_argument("--no-figures", action="store_true",
@@ -99,57 +157,121 @@ def build_parser():
     rep.add_argument("--quiet", action="store_true",
                      help="no progress lines on stderr")
 
-    diag = sub.add_parser(
-        "diagnose", help="run the loop and print the pointwise diagnostics",
-        description="Run the closed loop and print, along it, the sound "
-                    "controllability test (staircase dimension, PBH "
-                    "margin), the naive Krylov rank, the stabilizability "
-                    "margin and the Riccati residual.")
-    _add_common(diag, 10.0)
-    diag.set_defaults(case="nominal")
+
+def _diagnose_arguments(diag):
+    _add_common(diag, "nominal")
     diag.add_argument("--every", type=_positive_float, default=0.5,
                       metavar="SECONDS",
                       help="print one row per this much simulated time "
                            "(default: 0.5)")
 
-    st = sub.add_parser(
-        "study", help="run the interpretation study (all readings)",
-        description="Run every reading of the paper's open choices for both "
-                    "cases and tabulate the metrics against the paper.")
+
+def _study_arguments(st):
     st.add_argument("--out", default="study", metavar="DIR",
                     help="output directory (default: ./study)")
     st.add_argument("--t-final", type=_positive_float, default=10.0,
-                    metavar="SECONDS")
-    st.add_argument("--jobs", type=_positive_int, default=2)
+                    metavar="SECONDS",
+                    help="simulated horizon of every run (default: 10); "
+                         "the cost grows in proportion")
+    st.add_argument("--jobs", type=_positive_int, default=2,
+                    help="worker processes (default: 2); more than the "
+                         "number of cores does not help")
     st.add_argument("--doc", metavar="FILE", default=None,
                     help="also write the reproduction document (e.g. "
                          "docs/reproduction.md)")
     st.add_argument("--from-json", metavar="FILE", default=None,
                     help="do not simulate: rewrite the tables (and --doc) "
                          "from a study.json of an earlier run")
-    st.add_argument("--quiet", action="store_true")
+    st.add_argument("--quiet", action="store_true",
+                    help="no progress lines (one per finished run) on "
+                         "stderr; the final summary and errors are still "
+                         "printed")
+    _add_force(st)
+
+
+def _version():
+    from . import __version__
+    return __version__
+
+
+def build_parser():
+    """The argparse parser of the ``sdrectl`` command.
+
+    Examples
+    --------
+    >>> from sdrectl.cli import build_parser
+    >>> args = build_parser().parse_args(['diagnose', '--t-final', '1'])
+    >>> args.case, args.t_final, args.dt
+    ('nominal', 1.0, 0.01)
+    """
+    parser = argparse.ArgumentParser(
+        prog="sdrectl",
+        description="SDRE control of an elastic-joint 2-RRR parallel robot: "
+                    "reproduce the paper's Section 4.")
+    parser.add_argument("--version", action="version",
+                        version=f"sdrectl {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND",
+                                parser_class=_LazyParser)
+    sub.required = True
+
+    rep = sub.add_parser(
+        "reproduce", help="simulate the paper's cases and write "
+                          "metrics.json, comparison.md and figures",
+        description="Simulate the paper's cases (run + companion run from "
+                    "the reference start, for the settling window) and write "
+                    "metrics.json, comparison.md, timing.json and the PNG "
+                    "figures of Figs. 2-11 into --out.  The files appear "
+                    "only when all are written, metrics.json last; outputs "
+                    "of an earlier run that this run does not write (say, "
+                    "of another --case) are removed.  A second run into the "
+                    "same directory fails at once.  Both cases take about "
+                    "30 s with 2 jobs on a 2-core machine.")
+    rep.populate = _reproduce_arguments
+
+    diag = sub.add_parser(
+        "diagnose", help="run the loop and print the pointwise diagnostics",
+        description="Run the closed loop and print, along it, the sound "
+                    "controllability test (staircase dimension, PBH "
+                    "margin), the naive Krylov rank, the stabilizability "
+                    "margin and the Riccati residual.")
+    diag.populate = _diagnose_arguments
+
+    st = sub.add_parser(
+        "study", help="run the interpretation study (all readings)",
+        description="Run every reading of the paper's open choices for both "
+                    f"cases ({_STUDY_RUNS} simulations of --t-final seconds) "
+                    "and tabulate the metrics against the paper.  Cost: "
+                    "about 46 times one run of `sdrectl reproduce --case "
+                    "nominal` on 2 cores; measured 9.5 min for 10 s runs "
+                    "with --jobs 2 on a shared 2-core machine (about 3 s "
+                    "per simulated second per run, plus start-up).")
+    st.populate = _study_arguments
     return parser
 
 
 def _fail(message):
-    print(f"sdrectl: error: {message}", file=sys.stderr)
+    print(f"sdrectl: error: {message}", file=sys.stderr, flush=True)
     return 2
 
 
-def _writable_dir(path):
+def _writable_dir(path, create=True):
     """Create `path` if needed; return an error message or None."""
+    if os.path.islink(path) and not os.path.exists(path):
+        return (f"output path {path!r} is a symbolic link to "
+                f"{os.readlink(path)!r}, which does not exist")
     if os.path.exists(path) and not os.path.isdir(path):
         return f"output path {path!r} exists and is not a directory"
+    if not create:
+        return None
     try:
         os.makedirs(path, exist_ok=True)
     except OSError as exc:
         return f"cannot create output directory {path!r}: {exc.strerror}"
     if not os.path.isdir(path):
         return f"output path {path!r} is not a directory"
-    probe = os.path.join(path, ".sdrectl-write-test")
     try:
-        with open(probe, "w") as fh:
-            fh.write("")
+        fd, probe = tempfile.mkstemp(prefix=".sdrectl-write-test-", dir=path)
+        os.close(fd)
         os.remove(probe)
     except OSError as exc:
         return f"output directory {path!r} is not writable: {exc.strerror}"
@@ -157,8 +279,23 @@ def _writable_dir(path):
 
 
 def _cases(choice):
-    from .paper.cases import CASES
-    return list(CASES) if choice == "all" else [choice]
+    return ["nominal", "model-error"] if choice == "all" else [choice]
+
+
+def _check_work(t_final, dt, substeps, runs, force):
+    """Refuse (message) a run whose RK4 step count exceeds the guard."""
+    samples = t_final / dt
+    steps = samples * substeps
+    if not math.isfinite(steps):
+        return (f"--t-final {t_final:g} s with --dt {dt:g} s is more samples "
+                "than can be counted")
+    if steps > MAX_STEPS_PER_RUN and not force:
+        return (f"estimated {steps:.3g} RK4 steps per simulation (t-final "
+                f"{t_final:g} s / dt {dt:g} s x {substeps} substep(s)), "
+                f"{runs} simulation(s): {steps / 1000:.3g} times the "
+                f"paper's run of 1000 steps, above the limit of "
+                f"{MAX_STEPS_PER_RUN:,}; pass --force to run it anyway")
+    return None
 
 
 def _check_horizon(args):
@@ -169,33 +306,65 @@ def _check_horizon(args):
     return None
 
 
+def _check_run(args, runs):
+    return (_check_work(args.t_final, args.dt, args.substeps, runs,
+                        args.force) or _check_horizon(args))
+
+
+def _factor(ratio):
+    if ratio is None or not math.isfinite(ratio):
+        return math.nan
+    r = abs(ratio)
+    return math.inf if r == 0 else max(r, 1.0 / r)
+
+
+def _summary_lines(name, entry):
+    """What ``reproduce`` prints for one case: closeness, then stabilizability."""
+    c = entry.get("closeness", {})
+    rows = [r for r in entry.get("comparison", [])
+            if math.isfinite(_factor(r.get("ratio")))]
+    lines = [f"{name}: {c.get('within_factor_2', 0)} of {c.get('n', 0)} "
+             f"printed figures within a factor of 2 of the paper's "
+             f"(factor = max(r, 1/r), r = |ours / paper|); median factor "
+             f"{c.get('median_factor', math.nan):.3g}"]
+    if rows:
+        worst = max(rows, key=lambda r: _factor(r["ratio"]))
+        lines[0] += (f"; worst {_factor(worst['ratio']):.3g}: "
+                     f"{worst['quantity']}, ours / paper = "
+                     f"{worst['ratio']:.3g}")
+    if c.get("sign_disagreements"):
+        lines[0] += f"; {c['sign_disagreements']} sign disagreement(s)"
+    st = entry["metrics"]["stabilizability"]
+    lines.append(f"{name}: stabilizable at every step: "
+                 f"{st.get('held_at_every_step')} "
+                 f"({st['riccati_solves']} Riccati solves)")
+    return lines
+
+
 def _cmd_reproduce(args):
-    from .paper.run import reproduce
-    problem = _check_horizon(args) or _writable_dir(args.out)
+    problem = (_check_run(args, 2 * len(_cases(args.case)))
+               or _writable_dir(args.out))
     if problem:
         return _fail(problem)
+    from .paper.run import reproduce
     document = reproduce(
         _cases(args.case), args.out, reading=args.reading,
         method=args.method, t_final=args.t_final, dt=args.dt,
         substeps=args.substeps, progress=not args.quiet, jobs=args.jobs,
         figures=not args.no_figures)
     for name, entry in document["cases"].items():
-        c = entry["closeness"]
-        st = entry["metrics"]["stabilizability"]
-        print(f"{name}: worst factor vs paper {c['worst_factor']:.3g}, "
-              f"median {c['median_factor']:.3g}; stabilizable at every step: "
-              f"{st.get('held_at_every_step')} "
-              f"({st['riccati_solves']} Riccati solves)")
+        for line in _summary_lines(name, entry):
+            print(line)
     print(f"results in {os.path.abspath(args.out)}")
     return 0
 
 
 def _cmd_diagnose(args):
-    import numpy as np
-    from .paper.loop import simulate
-    problem = _check_horizon(args)
+    problem = _check_run(args, len(_cases(args.case)))
     if problem:
         return _fail(problem)
+    import numpy as np
+    from .paper.loop import simulate
     status = 0
     for case in _cases(args.case):
         run = simulate(case, args.reading, method=args.method,
@@ -235,22 +404,90 @@ def _cmd_diagnose(args):
 
 def _cmd_study(args):
     from .paper.study import load_study, run_study, write_study
-    problem = _writable_dir(args.out)
-    if not problem and args.from_json and not os.path.isfile(args.from_json):
-        problem = f"--from-json: no such file {args.from_json!r}"
-    if not problem and args.doc:
-        problem = _writable_dir(os.path.dirname(os.path.abspath(args.doc)))
-    if problem:
-        return _fail(problem)
+    study = None
     if args.from_json:
+        if not os.path.isfile(args.from_json):
+            return _fail(f"--from-json: no such file {args.from_json!r}")
         study = load_study(args.from_json)
     else:
-        study = run_study(t_final=args.t_final, jobs=args.jobs,
-                          progress=not args.quiet)
-    paths = write_study(study, args.out, doc=args.doc)
+        problem = _check_work(args.t_final, _PAPER_DT, 1, _STUDY_RUNS,
+                              args.force)
+        if problem:
+            return _fail(problem)
+    problem = _writable_dir(args.out, create=False)
+    if not problem and args.doc:
+        problem = _writable_dir(os.path.dirname(os.path.abspath(args.doc)))
+    problem = problem or _writable_dir(args.out)
+    if problem:
+        return _fail(problem)
+    from ._io import locked_directory
+    with locked_directory(args.out):
+        if study is None:
+            study = run_study(t_final=args.t_final, jobs=args.jobs,
+                              progress=not args.quiet)
+        try:
+            paths = write_study(study, args.out, doc=args.doc)
+        except (KeyError, TypeError, ValueError, AttributeError,
+                IndexError) as exc:
+            if not args.from_json:
+                raise
+            return _fail(f"--from-json {args.from_json!r} is not a study "
+                         f"written by `sdrectl study` ({type(exc).__name__}"
+                         f": {exc})")
     for p in paths:
         print(p)
     return 0
+
+
+def _step_hint(args):
+    dt, substeps = getattr(args, "dt", None), getattr(args, "substeps", 1)
+    if dt is None or dt / substeps <= _PAPER_DT * (1 + 1e-9):
+        return ""
+    return (f"; the RK4 step --dt / --substeps = {dt / substeps:g} s is "
+            f"larger than the paper's {_PAPER_DT:g} s and probably too large "
+            "for RK4 on this stiff plant: use a smaller --dt or more "
+            "--substeps")
+
+
+def _error_message(exc, args):
+    """The one-line message for an expected failure, or None for a bug."""
+    from ._io import DirectoryBusyError
+    from ._workers import WorkerError
+    from .exceptions import SDREArgumentError, SDREError
+    if isinstance(exc, DirectoryBusyError):
+        return 2, str(exc)
+    if isinstance(exc, SDREArgumentError):
+        return 2, str(exc)
+    if isinstance(exc, SDREError):
+        return 2, (f"the simulation failed: {type(exc).__name__}: {exc}"
+                   + _step_hint(args))
+    if isinstance(exc, WorkerError):
+        return 1, str(exc)
+    if isinstance(exc, OSError):
+        where = f" {exc.filename!r}" if exc.filename else ""
+        return 2, (f"cannot write or read{where}: "
+                   f"{exc.strerror or exc}")
+    return None
+
+
+def _on_signal(signum, frame):
+    # The cleanup that follows (ending the workers, discarding temporary
+    # files) must not be interrupted by a second signal.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise _Interrupted(signum)
+
+
+def _install_signal_handlers():
+    """Handlers that turn SIGINT and SIGTERM into :class:`_Interrupted`."""
+    if sys.modules.get("threading") is not None:
+        import threading
+        if threading.current_thread() is not threading.main_thread():
+            return {}
+    previous = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        previous[signum] = signal.signal(signum, _on_signal)
+    return previous
 
 
 def main(argv=None):
@@ -264,14 +501,37 @@ def main(argv=None):
     Returns
     -------
     int
-        Exit status: 0 on success, 2 on bad arguments or an unusable output
-        directory, 1 if ``diagnose`` found a step that was not stabilizable.
+        Exit status: 0 on success; 2 on bad arguments, an unusable or locked
+        output directory, a failed simulation or write (one line on
+        stderr); 1 if ``diagnose`` found a step that was not stabilizable or
+        a worker died; 130 or 143 after SIGINT or SIGTERM.
     """
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    handlers = {"reproduce": _cmd_reproduce, "diagnose": _cmd_diagnose,
-                "study": _cmd_study}
-    return handlers[args.command](args)
+    previous = _install_signal_handlers()
+    args = None
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        from ._workers import log_warnings
+        log_warnings()
+        handlers = {"reproduce": _cmd_reproduce, "diagnose": _cmd_diagnose,
+                    "study": _cmd_study}
+        return handlers[args.command](args)
+    except (_Interrupted, KeyboardInterrupt) as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"sdrectl: interrupted by {signal.Signals(signum).name}: the "
+              "run was stopped, its workers ended and its unfinished files "
+              "discarded", file=sys.stderr, flush=True)
+        return 128 + int(signum)
+    except Exception as exc:
+        known = _error_message(exc, args)
+        if known is None:
+            raise
+        status, message = known
+        print(f"sdrectl: error: {message}", file=sys.stderr, flush=True)
+        return status
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 if __name__ == "__main__":      # pragma: no cover
