@@ -137,16 +137,14 @@ def locked_directory(path):
 
     Examples
     --------
-    >>> import tempfile
-    >>> from sdrectl._io import locked_directory, DirectoryBusyError
+    >>> import os, tempfile
+    >>> from sdrectl._io import locked_directory, LOCK_FILE
     >>> d = tempfile.mkdtemp()
     >>> with locked_directory(d):
-    ...     try:
-    ...         with locked_directory(d):
-    ...             pass
-    ...     except DirectoryBusyError as exc:
-    ...         print('busy')
-    busy
+    ...     with locked_directory(d):      # the same process: re-entrant
+    ...         holder = open(os.path.join(d, LOCK_FILE)).read()
+    >>> int(holder) == os.getpid()
+    True
     """
     key = os.path.realpath(path)
     if key in _held:            # re-entrant within one process

@@ -1,12 +1,15 @@
 """Atomic output files (sdrectl._io)."""
 
 import os
+import subprocess
+import sys
 
 import matplotlib.pyplot as plt
 import pytest
 
-from sdrectl._io import (atomic_path, atomic_savefig, atomic_write_json,
-                         atomic_write_text)
+from sdrectl._io import (DirectoryBusyError, atomic_path, atomic_savefig,
+                         atomic_write_json, atomic_write_text,
+                         locked_directory, staged_outputs)
 
 
 def test_text_and_json_are_written_whole(tmp_path):
@@ -51,3 +54,65 @@ def test_written_files_have_the_usual_permissions(tmp_path):
     finally:
         os.umask(old)
     assert (tmp_path / "r.md").stat().st_mode & 0o777 == 0o644
+
+
+_HOLD_LOCK = """
+import sys, time
+from sdrectl._io import locked_directory
+with locked_directory(sys.argv[1]):
+    print('locked', flush=True)
+    time.sleep(60)
+"""
+
+
+def test_a_second_process_cannot_lock_a_locked_directory(tmp_path):
+    holder = subprocess.Popen([sys.executable, "-c", _HOLD_LOCK,
+                               str(tmp_path)], stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(DirectoryBusyError,
+                           match=rf"another sdrectl run \(pid {holder.pid}\) "
+                                 "is writing to"):
+            with locked_directory(tmp_path):
+                pass
+    finally:
+        holder.kill()
+        holder.wait()
+    with locked_directory(tmp_path):        # released when the holder died
+        pass
+
+
+def _stage_and_fail(out, fail_at):
+    with staged_outputs(out, "record.json",
+                        lambda n: n.endswith(".txt")) as stage:
+        atomic_write_text(os.path.join(stage, "new.txt"), "new")
+        if fail_at == "before-record":
+            raise OSError(28, "No space left on device")
+        atomic_write_text(os.path.join(stage, "record.json"), "{}")
+
+
+def test_a_failed_stage_leaves_the_previous_run_untouched(tmp_path):
+    (tmp_path / "old.txt").write_text("old")
+    (tmp_path / "record.json").write_text('{"old": 1}')
+    with pytest.raises(OSError, match="No space left"):
+        _stage_and_fail(tmp_path, "before-record")
+    assert sorted(os.listdir(tmp_path)) == ["old.txt", "record.json"]
+    _stage_and_fail(tmp_path, None)
+    assert sorted(os.listdir(tmp_path)) == ["new.txt", "record.json"]
+    assert (tmp_path / "record.json").read_text() == "{}"
+
+
+def test_a_stage_without_its_record_commits_nothing(tmp_path):
+    with pytest.raises(FileNotFoundError, match="wrote no 'record.json'"):
+        with staged_outputs(tmp_path, "record.json") as stage:
+            atomic_write_text(os.path.join(stage, "a.txt"), "x")
+    assert os.listdir(tmp_path) == []
+
+
+def test_leftover_stages_of_a_killed_run_are_removed(tmp_path):
+    (tmp_path / ".sdrectl-staging-dead").mkdir()
+    (tmp_path / ".sdrectl-staging-dead" / "half.png").write_bytes(b"\x89P")
+    with staged_outputs(tmp_path, "r.json") as stage:
+        atomic_write_text(os.path.join(stage, "r.json"), "{}")
+    assert os.listdir(tmp_path) == ["r.json"]

@@ -1,0 +1,145 @@
+"""``sdrectl reproduce`` under SIGINT, SIGTERM and SIGKILL: no process survives.
+
+Each test starts the CLI in a subprocess whose environment carries a unique
+tag (inherited by every worker it spawns), sends a signal at a chosen moment
+and then looks through ``/proc`` for any process that still carries the tag.
+The waits are generous (a loaded 2-core machine) but bounded.
+"""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+import uuid
+
+import pytest
+
+pytestmark = pytest.mark.skipif(not os.path.isdir("/proc/self"),
+                                reason="needs /proc to find processes")
+
+_EXIT_WAIT = 30.0
+"""Seconds the parent may take to exit after the signal."""
+
+_START_WAIT = 120.0
+"""Seconds to wait for the moment at which the signal is sent."""
+
+
+def _tagged(tag):
+    """Pids of live processes whose environment holds `tag`."""
+    needle = f"SDRECTL_TEST_TAG={tag}".encode()
+    pids = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/environ", "rb") as fh:
+                env = fh.read()
+            with open(f"/proc/{entry}/stat", "rb") as fh:
+                state = fh.read().rsplit(b")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if needle in env.split(b"\0") and state != b"Z":
+            pids.append(int(entry))
+    return pids
+
+
+class _Run:
+    """The CLI in a subprocess, its stderr read line by line in a thread."""
+
+    def __init__(self, argv, cwd):
+        self.tag = uuid.uuid4().hex
+        env = dict(os.environ, SDRECTL_TEST_TAG=self.tag,
+                   PYTHONPATH=os.pathsep.join(
+                       [os.path.dirname(os.path.dirname(__file__))]
+                       + os.environ.get("PYTHONPATH", "").split(os.pathsep)))
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "sdrectl.cli"] + argv, cwd=cwd, env=env,
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE, text=True)
+        self.lines = []
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+
+    def _read(self):
+        for line in self.proc.stderr:
+            self.lines.append(line)
+
+    def wait_for(self, pattern):
+        deadline = time.monotonic() + _START_WAIT
+        while time.monotonic() < deadline:
+            if any(re.search(pattern, line) for line in self.lines):
+                return
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.05)
+        pytest.fail(f"never saw {pattern!r}; stderr: {''.join(self.lines)}")
+
+    def finish(self, signum):
+        self.proc.send_signal(signum)
+        try:
+            status = self.proc.wait(_EXIT_WAIT)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            pytest.fail(f"the parent did not exit within {_EXIT_WAIT} s of "
+                        f"{signal.Signals(signum).name}")
+        # stderr reaches EOF only when no process holds it any more
+        self.reader.join(_EXIT_WAIT)
+        assert not self.reader.is_alive(), "a process still holds stderr"
+        deadline = time.monotonic() + 10.0
+        while _tagged(self.tag) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert _tagged(self.tag) == [], "processes of the run survived"
+        return status
+
+
+def _leftovers(out):
+    """Files in `out` other than the lock file: an interrupted first run
+    must leave no result, least of all a metrics.json."""
+    if not out.exists():
+        return []
+    return sorted(n for n in os.listdir(out) if n != ".sdrectl.lock")
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130),
+                                            (signal.SIGTERM, 143)])
+def test_signal_during_start_up(signum, status, tmp_path):
+    run = _Run(["reproduce", "--t-final", "0.1", "--out", "out"], tmp_path)
+    time.sleep(0.3)                 # the parent is importing python-control
+    code = run.finish(signum)
+    assert code in (status, -signum)    # the handler may not be installed yet
+    assert _leftovers(tmp_path / "out") == []
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130),
+                                            (signal.SIGTERM, 143),
+                                            (signal.SIGKILL, -9)])
+def test_signal_mid_simulation_ends_every_worker(signum, status, tmp_path):
+    run = _Run(["reproduce", "--case", "all", "--t-final", "2", "--jobs", "2",
+                "--out", "out"], tmp_path)
+    run.wait_for(r"^\[(nominal|model-error)[a-z ]*\]\s+\d+%")
+    assert len(_tagged(run.tag)) >= 3       # the parent and two workers
+    assert run.finish(signum) == status
+    if signum != signal.SIGKILL:
+        name = signal.Signals(signum).name
+        assert run.lines[-1] == (f"sdrectl: interrupted by {name}: the run "
+                                 "was stopped, its workers ended and its "
+                                 "unfinished files discarded\n")
+    assert not (tmp_path / "out" / "metrics.json").exists()
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130),
+                                            (signal.SIGTERM, 143)])
+def test_signal_while_writing_leaves_no_partial_result(signum, status,
+                                                       tmp_path):
+    run = _Run(["reproduce", "--case", "nominal", "--t-final", "0.05",
+                "--jobs", "1", "--out", "out"], tmp_path)
+    run.wait_for(r"^writing the results into")
+    code = run.finish(signum)
+    if code == 0:                   # the run won the race: it is complete
+        assert "metrics.json" in _leftovers(tmp_path / "out")
+    else:
+        assert code == status
+        assert _leftovers(tmp_path / "out") == []
