@@ -464,9 +464,12 @@ def _error_message(exc, args):
     if isinstance(exc, WorkerError):
         return 1, str(exc)
     if isinstance(exc, OSError):
-        where = f" {exc.filename!r}" if exc.filename else ""
-        return 2, (f"cannot write or read{where}: "
-                   f"{exc.strerror or exc}")
+        name = os.fspath(exc.filename) if exc.filename else ""
+        if ".sdrectl-staging-" in name:
+            return 2, (f"{exc.strerror or exc} while writing the results "
+                       f"into {args.out!r}; nothing of this run was "
+                       "committed, the directory keeps its previous results")
+        return 2, f"{exc.strerror or exc}" + (f": {name!r}" if name else "")
     return None
 
 

@@ -1,13 +1,16 @@
 """Tests of the ``sdrectl`` command line (sdrectl.cli)."""
 
+import errno
 import json
 import os
+import re
 import subprocess
 import sys
+import time
 
 import pytest
 
-from sdrectl.cli import main
+from sdrectl.cli import MAX_STEPS_PER_RUN, main
 
 
 @pytest.mark.parametrize("argv", [["--help"], ["reproduce", "--help"],
@@ -100,6 +103,11 @@ def test_reproduce_quick(tmp_path, capsys):
     assert "[nominal] 100% (t = 0.20 / 0.20 s)" in captured.err
     assert "[nominal companion]  50%" in captured.err
     assert "stabilizable at every step: True" in captured.out
+    assert ("nominal: 2 of 7 printed figures within a factor of 2 of the "
+            "paper's (factor = max(r, 1/r), r = |ours / paper|)"
+            in captured.out)
+    assert re.search(r"; worst [\d.e+]+: [^,]+, [^,]+, ours / paper = ",
+                     captured.out)
     doc = json.load(open(out / "metrics.json"))
     assert list(doc["cases"]) == ["nominal"]
     assert doc["settings"]["t_final"] == 0.2
@@ -141,3 +149,344 @@ def test_console_script_entry_point(tmp_path):
         capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 2
     assert "invalid choice: 'bogus'" in proc.stderr
+
+
+
+# ------------------------------------------------- start-up without control
+@pytest.mark.parametrize("argv, expected", [
+    (["--version"], "sdrectl 0.1.0"),
+    (["--help"], "usage: sdrectl"),
+])
+def test_help_and_version_do_not_import_python_control(argv, expected):
+    code = ("import sys\n"
+            "from sdrectl.cli import main\n"
+            "try:\n"
+            f"    main({argv!r})\n"
+            "except SystemExit:\n"
+            "    pass\n"
+            "print('control imported:', 'control' in sys.modules)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                          text=True)
+    assert expected in proc.stdout
+    assert "control imported: False" in proc.stdout, proc.stdout
+
+
+def test_version(capsys):
+    import sdrectl
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out == f"sdrectl {sdrectl.__version__}\n"
+
+
+def test_lazy_package_names_still_work():
+    import sdrectl
+    from sdrectl.controllers import sdre_tracker
+    assert sdrectl.sdre_tracker is sdre_tracker
+    assert sdrectl.diagnostics.__name__ == "sdrectl.diagnostics"
+    names = {}
+    exec("from sdrectl import *", names)
+    assert {"care", "sdre_tracker", "SDREArgumentError"} <= set(names)
+    with pytest.raises(AttributeError, match="has no attribute 'bogus'"):
+        sdrectl.bogus
+
+
+# ---------------------------------------------------------- help = behaviour
+def test_diagnose_default_case_is_the_one_its_help_names(capsys):
+    from sdrectl.cli import build_parser
+    args = build_parser().parse_args(["diagnose"])
+    with pytest.raises(SystemExit):
+        main(["diagnose", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"which case of the paper (default: {args.case})" in text
+    assert args.case == "nominal"
+
+
+def test_study_help_documents_every_option_and_the_cost(capsys):
+    with pytest.raises(SystemExit):
+        main(["study", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for option in ("--t-final SECONDS simulated horizon of every run",
+                   "--jobs JOBS worker processes",
+                   "--quiet no progress lines", "--force run even if"):
+        assert option in text, option
+    assert "92 simulations" in text and "min" in text
+
+
+# ---------------------------------------------------- one-line errors, exit 2
+def _one_line_error(capsys, argv, status=2):
+    assert main(argv) == status
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("sdrectl: error: ")
+    return lines[0]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["reproduce", "--t-final", "1e308"],
+     "--t-final 1e+308 s with --dt 0.01 s is more samples than can be counted"),
+    (["reproduce", "--dt", "1e-5"],
+     "estimated 1e+06 RK4 steps per simulation (t-final 10 s / dt 1e-05 s x 1 "
+     "substep(s)), 4 simulation(s): 1e+03 times the paper's run of 1000 "
+     "steps, above the limit of 100,000; pass --force to run it anyway"),
+    (["reproduce", "--case", "nominal", "--substeps", "100000"],
+     "estimated 1e+08 RK4 steps per simulation (t-final 10 s / dt 0.01 s x "
+     "100000 substep(s)), 2 simulation(s)"),
+    (["diagnose", "--t-final", "2000"], "estimated 2e+05 RK4 steps"),
+    (["study", "--t-final", "1001"], "estimated 1e+05 RK4 steps per "
+     "simulation (t-final 1001 s / dt 0.01 s x 1 substep(s)), 92 "
+     "simulation(s)"),
+])
+def test_too_much_work_is_refused_before_anything_runs(argv, message, capsys,
+                                                       tmp_path):
+    out = tmp_path / "out"
+    start = time.perf_counter()
+    line = _one_line_error(capsys, argv + ["--out", str(out)]
+                           if argv[0] != "diagnose" else argv)
+    assert message in line
+    assert time.perf_counter() - start < 60          # nothing was simulated
+    assert not out.exists()
+
+
+def test_force_passes_the_work_guard_to_the_simulation(capsys):
+    line = _one_line_error(capsys, ["diagnose", "--t-final", "1e308",
+                                    "--dt", "1", "--force"])
+    assert line == ("sdrectl: error: t_final / dt = 1e+308 samples (t_final "
+                    "1e+308 s, dt 1.0 s): more than 1e+09 cannot be "
+                    "simulated")
+
+
+def test_the_guard_allows_the_paper_run_with_room():
+    assert MAX_STEPS_PER_RUN >= 100 * 1000
+
+
+@pytest.mark.parametrize("dt", ["0.05", "0.5"])
+def test_a_step_too_large_for_rk4_says_so(dt, capsys, tmp_path):
+    line = _one_line_error(capsys, [
+        "reproduce", "--case", "nominal", "--dt", dt, "--t-final", "1",
+        "--jobs", "1", "--quiet", "--no-figures", "--out", str(tmp_path)])
+    assert "the simulation failed: AssemblyError: " in line
+    assert (f"the RK4 step --dt / --substeps = {float(dt):g} s is larger than "
+            "the paper's 0.01 s and probably too large for RK4") in line
+    assert _outputs(tmp_path) == []
+
+
+def test_out_is_a_dangling_symlink(tmp_path, capsys):
+    link = tmp_path / "results"
+    link.symlink_to(tmp_path / "gone")
+    line = _one_line_error(capsys, ["reproduce", "--out", str(link),
+                                    "--t-final", "0.01"])
+    assert line.endswith(f"output path {str(link)!r} is a symbolic link to "
+                         f"{str(tmp_path / 'gone')!r}, which does not exist")
+
+
+@pytest.mark.parametrize("content, message", [
+    ("{bad", "is not valid JSON: Expecting property name enclosed in double "
+             "quotes at line 1 column 2"),
+    ("", "is not valid JSON: Expecting value at line 1 column 1"),
+    ("[1, 2]", "the top level: expected dict, found list"),
+    ('{"readings": [], "t_final": 10, "best": "x", "wall_time_s": 1}',
+     "'readings' is empty"),
+    ('{"readings": [{}], "t_final": 10}', "no 'best' entry at the top level"),
+    ('{"readings": [{"reading": {}, "cases": {}, "score": 1}], '
+     '"t_final": 10, "best": "x", "wall_time_s": 1}',
+     "readings[0]['reading']['name']: expected str, found NoneType"),
+    ('{"readings": [{"reading": {"name": "a", "q_scale": 1}, '
+     '"cases": {"nominal": {"metrics": {}}}, "score": 1}], '
+     '"t_final": 10, "best": "x", "wall_time_s": 1}',
+     "readings[0]['cases']['nominal'] has no 'comparison' entry"),
+])
+def test_study_from_a_corrupt_json_is_refused_before_out_is_created(
+        content, message, tmp_path, capsys):
+    source = tmp_path / "study.json"
+    source.write_text(content)
+    out = tmp_path / "never"
+    line = _one_line_error(capsys, ["study", "--from-json", str(source),
+                                    "--out", str(out)])
+    assert message in line
+    assert str(source) in line
+    assert not out.exists()
+
+
+def test_study_from_a_missing_json(tmp_path, capsys):
+    line = _one_line_error(capsys, ["study", "--from-json",
+                                    str(tmp_path / "nope.json"), "--out",
+                                    str(tmp_path / "never")])
+    assert "--from-json: no such file" in line
+    assert not (tmp_path / "never").exists()
+
+
+# ------------------------------------------ atomic, reproducible, locked runs
+def _outputs(directory):
+    return sorted(n for n in os.listdir(directory) if n != ".sdrectl.lock")
+
+
+def _quick(out, *extra):
+    return ["reproduce", "--t-final", "0.05", "--jobs", "1", "--quiet",
+            "--out", str(out)] + list(extra)
+
+
+def test_reruns_are_identical_and_stale_outputs_are_removed(tmp_path,
+                                                           capsys):
+    out = tmp_path / "out"
+    assert main(_quick(out, "--case", "nominal")) == 0
+    first = json.load(open(out / "metrics.json"))
+    assert sorted(first["files"]["written"]) == _outputs(out)
+    assert "fig02_nominal_x_position.png" in _outputs(out)
+    (out / "notes.txt").write_text("mine")          # not an sdrectl output
+    assert main(_quick(out, "--case", "model-error", "--no-figures")) == 0
+    # the nominal figures of the first run are gone, the user's file stays
+    assert _outputs(out) == ["comparison.md", "metrics.json", "notes.txt",
+                             "timing.json"]
+    second = (out / "metrics.json").read_bytes()
+    timing = json.load(open(out / "timing.json"))
+    assert main(_quick(out, "--case", "model-error", "--no-figures")) == 0
+    assert (out / "metrics.json").read_bytes() == second
+    assert b"wall_time" not in second
+    assert timing["cases"]["model-error"]["wall_time_s"] > 0
+    assert json.load(open(out / "timing.json")) != timing
+    capsys.readouterr()
+
+
+def _disk_full_after(after):
+    """A savefig that writes half a file and, after `after` figures, fails
+    the way a full disk does."""
+    calls = []
+
+    def savefig(fig, path, *args, **kwargs):
+        calls.append(path)
+        with open(path, "wb") as fh:
+            fh.write(b"\x89PNG\r\n\x1a\n" + b"\0" * 100)
+        if len(calls) > after:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    return savefig
+
+
+@pytest.mark.parametrize("after", [0, 5])
+def test_a_full_disk_leaves_the_previous_results_whole(after, tmp_path,
+                                                       capsys, monkeypatch):
+    out = tmp_path / "out"
+    assert main(_quick(out, "--case", "model-error", "--no-figures")) == 0
+    before = {n: (out / n).read_bytes() for n in _outputs(out)}
+    from matplotlib.figure import Figure
+    monkeypatch.setattr(Figure, "savefig", _disk_full_after(after))
+    line = _one_line_error(capsys, _quick(out, "--case", "nominal"))
+    assert line == (f"sdrectl: error: No space left on device while writing "
+                    f"the results into {str(out)!r}; nothing of this run was "
+                    "committed, the directory keeps its previous results")
+    assert {n: (out / n).read_bytes() for n in _outputs(out)} == before
+    assert [n for n in os.listdir(out) if n.startswith(".")] == \
+        [".sdrectl.lock"]
+
+
+_HOLD = """
+import sys, time
+from sdrectl._io import locked_directory
+with locked_directory(sys.argv[1]):
+    print('locked', flush=True)
+    time.sleep(120)
+"""
+
+
+def test_a_second_run_into_a_busy_directory_fails_at_once(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", _HOLD, str(out)],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        for argv in (_quick(out, "--case", "nominal"),
+                     ["study", "--out", str(out), "--t-final", "0.01"]):
+            line = _one_line_error(capsys, argv)
+            assert line == (f"sdrectl: error: another sdrectl run (pid "
+                            f"{holder.pid}) is writing to {str(out)!r}; wait "
+                            "for it to finish or choose another output "
+                            "directory")
+    finally:
+        holder.kill()
+        holder.wait()
+    assert _outputs(out) == []
+
+
+# ------------------------------------------------------------ study progress
+def _warn_then_fail(case, reading, **kwargs):
+    import warnings
+    warnings.warn("SDRE solve failed at t = 0.01 s; held the torque",
+                  RuntimeWarning)
+    warnings.warn("SDRE solve failed at t = 0.02 s; held the torque",
+                  RuntimeWarning)
+    kwargs["progress"](0.03)
+    raise RuntimeError("diverged")
+
+
+def test_study_progress_counts_total_failures_and_summarises_warnings(
+        monkeypatch, capsys, caplog):
+    import logging
+    import sdrectl.paper.loop
+    from sdrectl.paper.study import run_study
+    monkeypatch.setattr(sdrectl.paper.loop, "simulate", _warn_then_fail)
+    caplog.set_level(logging.INFO, logger="sdrectl")
+    study = run_study(readings=["joint-rad"], cases=("nominal",),
+                      t_final=0.05, jobs=1, progress=True)
+    assert capsys.readouterr().err == ""    # no warning printed as such
+    lines = [r.getMessage() for r in caplog.records]
+    assert lines[0] == ("[study] 1 readings x 1 cases: 2 simulations on 1 "
+                        "worker(s)")
+    assert lines[1].startswith("[study] 1 of 2 done (1 failed): joint-rad / "
+                               "nominal, ")
+    assert lines[1].endswith(", FAILED: RuntimeError: diverged, 2 "
+                             "warning(s), first: RuntimeWarning: SDRE solve "
+                             "failed at t = 0.01 s; held the torque")
+    assert lines[2].startswith("[study] 2 of 2 done (2 failed): joint-rad / "
+                               "nominal companion, ")
+    assert caplog.records[3].levelname == "WARNING"
+    assert lines[3] == ("[study] 2 of 2 runs done, 2 "
+                        "failed; 4 warning(s) in 2 run(s) (counted per case "
+                        "in study.json)")
+    assert len(lines) == 4              # no source lines, nothing else
+    entry = study["readings"][0]["cases"]["nominal"]
+    assert entry["failed"] and entry["t_failed"] == 0.03
+    assert entry["n_warnings"] == 4 and len(entry["warnings"]) == 2
+
+
+def test_study_round_trip_through_from_json(tmp_path, capsys):
+    from sdrectl.paper.study import run_study, write_study
+    study = run_study(readings=["joint-rad"], t_final=0.05, jobs=1,
+                      progress=False)
+    paths = write_study(study, tmp_path / "a")
+    assert _outputs(tmp_path / "a") == ["study.json", "study.md"]
+    status = main(["study", "--from-json", paths[0], "--out",
+                   str(tmp_path / "b"), "--doc", str(tmp_path / "doc.md")])
+    assert status == 0
+    assert ((tmp_path / "b" / "study.md").read_text()
+            == (tmp_path / "a" / "study.md").read_text())
+    assert "# Reproduction of the paper's Section 4" in \
+        (tmp_path / "doc.md").read_text()
+    # a structurally valid file with a broken entry deep inside
+    broken = json.load(open(paths[0]))
+    del broken["readings"][0]["cases"]["nominal"]["metrics"]["settling"]
+    (tmp_path / "broken.json").write_text(json.dumps(broken))
+    capsys.readouterr()
+    line = _one_line_error(capsys, ["study", "--from-json",
+                                    str(tmp_path / "broken.json"), "--out",
+                                    str(tmp_path / "c"), "--doc",
+                                    str(tmp_path / "doc2.md")])
+    assert "is not a study written by `sdrectl study` (KeyError: " \
+           "'settling')" in line
+    assert not (tmp_path / "doc2.md").exists()
+    assert _outputs(tmp_path / "c") == []
+
+
+def test_warnings_are_one_line_without_source(tmp_path):
+    code = ("import warnings, logging\n"
+            "logging.getLogger().handlers.clear()\n"
+            "from sdrectl._workers import log_warnings\n"
+            "log_warnings()\n"
+            "warnings.warn('held the torque', RuntimeWarning)\n"
+            "logging.getLogger('sdrectl.study').info('[study] 1 of 2 done')\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                          text=True, cwd=tmp_path)
+    assert proc.stderr == ("sdrectl: warning: RuntimeWarning: held the "
+                           "torque\n[study] 1 of 2 done\n")

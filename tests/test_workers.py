@@ -1,0 +1,44 @@
+"""Worker processes of the CLI runs (sdrectl._workers)."""
+
+import math
+import multiprocessing
+import os
+
+import pytest
+
+from sdrectl._workers import WorkerError, run_tasks
+
+
+def test_results_come_back_in_task_order_and_are_reported_as_they_finish():
+    seen = []
+    results = run_tasks(abs, [-3, 1, -2, 5, -4], jobs=2,
+                        on_result=lambda i, r: seen.append((i, r)))
+    assert results == [3, 1, 2, 5, 4]
+    assert sorted(seen) == [(0, 3), (1, 1), (2, 2), (3, 5), (4, 4)]
+    assert multiprocessing.active_children() == []
+
+
+def test_a_failing_task_raises_its_own_exception_and_stops_the_workers():
+    with pytest.raises(ValueError, match="math domain error") as info:
+        run_tasks(math.sqrt, [4.0, -1.0, 9.0, 16.0], jobs=2,
+                  label=lambda t: f"sqrt({t})")
+    notes = getattr(info.value, "__notes__", None)
+    if notes is not None:                           # Python >= 3.11
+        assert "in the worker running sqrt(-1.0)" in notes[0]
+    assert multiprocessing.active_children() == []
+
+
+def test_a_worker_that_dies_is_an_error_not_a_hang():
+    with pytest.raises(WorkerError, match=r"a worker process died \(exit "
+                                          r"code 3\) while running 3"):
+        run_tasks(os._exit, [3, 3], jobs=2)
+    assert multiprocessing.active_children() == []
+
+
+def test_one_job_runs_in_this_process():
+    pids = run_tasks(_pid, [None, None], jobs=1)
+    assert pids == [os.getpid()] * 2
+
+
+def _pid(_):
+    return os.getpid()
