@@ -43,21 +43,23 @@ def main(argv=None):
 
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
-        doc = reproduce(("nominal", "model-error"), out, method=args.method,
-                        t_final=args.t_final, jobs=args.jobs, progress=False)
+        reproduce(("nominal", "model-error"), out, method=args.method,
+                  t_final=args.t_final, jobs=args.jobs, progress=False)
         wall = time.perf_counter() - start
-    per_run = {name: entry["timing"] for name, entry in doc["cases"].items()}
+        with open(os.path.join(out, "timing.json")) as fh:
+            timing = json.load(fh)
+    per_run = timing["cases"]
     result = {
         "cpu_count": os.cpu_count(),
         "python": platform.python_version(),
         "method": args.method,
         "jobs": args.jobs,
         "t_final": args.t_final,
-        "simulations": 2 * len(doc["cases"]),
+        "simulations": 2 * len(per_run),
         "wall_time_s": wall,
-        "simulation_wall_time_s": doc["timing"]["simulation_wall_time_s"],
-        "simulated_seconds": doc["timing"]["simulated_seconds"],
-        "real_time_factor_overall": doc["timing"]["real_time_factor"],
+        "simulation_wall_time_s": timing["simulation_wall_time_s"],
+        "simulated_seconds": timing["simulated_seconds"],
+        "real_time_factor_overall": timing["real_time_factor"],
         "per_case": per_run,
     }
     print(f"reproduction of both cases ({result['simulations']} simulations "

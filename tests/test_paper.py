@@ -387,8 +387,11 @@ def test_quick_reproduction_writes_every_field_and_figure(quick):
             assert key in entry["metrics"], key
         for key in REQUIRED_STABILIZABILITY:
             assert key in entry["metrics"]["stabilizability"], key
-        for key in ("comparison", "closeness", "paper", "weights", "timing"):
+        for key in ("comparison", "closeness", "paper", "weights"):
             assert key in entry
+        assert "timing" not in entry        # timing.json: metrics.json is
+        timing = json.load(open(os.path.join(out, "timing.json")))  # stable
+        assert timing["cases"][name]["wall_time_s"] > 0
         assert len(entry["comparison"]) == 7
         for kind in FIGURE_KINDS:
             path = os.path.join(out, entry["figures"][kind])
