@@ -224,8 +224,7 @@ def build_parser():
                     "only when all are written, metrics.json last; outputs "
                     "of an earlier run that this run does not write (say, "
                     "of another --case) are removed.  A second run into the "
-                    "same directory fails at once.  Both cases take about "
-                    "30 s with 2 jobs on a 2-core machine.")
+                    "same directory fails at once.")
     rep.populate = _reproduce_arguments
 
     diag = sub.add_parser(
@@ -241,10 +240,13 @@ def build_parser():
         description="Run every reading of the paper's open choices for both "
                     f"cases ({_STUDY_RUNS} simulations of --t-final seconds) "
                     "and tabulate the metrics against the paper.  Cost: "
-                    "about 46 times one run of `sdrectl reproduce --case "
-                    "nominal` on 2 cores; measured 9.5 min for 10 s runs "
-                    "with --jobs 2 on a shared 2-core machine (about 3 s "
-                    "per simulated second per run, plus start-up).")
+                    "each simulation costs about as much as one run of "
+                    "`sdrectl reproduce` with the same --t-final, so the "
+                    "study costs 23 times `sdrectl reproduce --case all`. "
+                    "Measured with --jobs 2 on a shared 2-core machine "
+                    "(Python 3.11, one BLAS thread per worker): 598 s for "
+                    "the default 10 s study, and 223 s for --t-final 1 "
+                    "under a load of 10; plan for 10 to 30 min.")
     st.populate = _study_arguments
     return parser
 

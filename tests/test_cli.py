@@ -490,3 +490,20 @@ def test_warnings_are_one_line_without_source(tmp_path):
                           text=True, cwd=tmp_path)
     assert proc.stderr == ("sdrectl: warning: RuntimeWarning: held the "
                            "torque\n[study] 1 of 2 done\n")
+
+
+def test_a_case_whose_metrics_fail_is_kept_as_a_failure(monkeypatch):
+    from sdrectl import SDCDomainError
+    import sdrectl.paper.study as study_module
+    from sdrectl.paper.study import run_study
+
+    def singular(case, run, companion):
+        raise SDCDomainError("gravity SDC G(q) divides column 2 by theta2")
+
+    monkeypatch.setattr(study_module, "case_entry", singular)
+    study = run_study(readings=["joint-rad"], cases=("nominal",),
+                      t_final=0.02, jobs=1, progress=False)
+    entry = study["readings"][0]["cases"]["nominal"]
+    assert entry["failed"] and entry["t_failed"] == pytest.approx(0.02)
+    assert entry["error"] == ("metrics: SDCDomainError: gravity SDC G(q) "
+                              "divides column 2 by theta2")

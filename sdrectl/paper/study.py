@@ -12,9 +12,11 @@ the ratio ours / paper, doubled when the signs disagree).  A run that
 diverges or fails is kept in the table with its error message.
 
 Cost: the default study is 23 readings × 2 cases × 2 runs = 92 simulations
-of 10 s each.  Each costs about what one run of ``sdrectl reproduce`` costs,
-so on a 2-core machine with ``--jobs 2`` the study takes 46 times the wall
-time of one 10 s run (see ``sdrectl study --help`` for the measured figure).
+of 10 s each.  Each costs about what one simulation of ``sdrectl
+reproduce`` costs, so the study costs 23 times ``sdrectl reproduce``.
+Measured with ``jobs=2`` on a shared 2-core machine: 598 s for the default
+study, 223 s for ``t_final=1`` under a load of 10 (10 to 30 minutes in
+all, depending on the load).
 
 Warnings raised in a run (the tracker's ``on_failure='warn'`` policy) are
 counted and kept with the run (``n_warnings`` and the first distinct
@@ -34,7 +36,7 @@ import numpy as np
 from .._io import (atomic_write_json, atomic_write_text, locked_directory,
                    staged_outputs)
 from .._workers import log_to_stderr, run_tasks
-from ..exceptions import SDREArgumentError
+from ..exceptions import SDREArgumentError, SDREError
 from .cases import CASES, READINGS, STUDY_VARIANTS, get_reading
 from .loop import DEFAULT_T_FINAL
 from .report import _fmt, _json_ready, comparison_rows, factor_off
@@ -159,6 +161,21 @@ class _StudyProgress:
                 f"{self.warned} run(s) (counted per case in study.json)")
 
 
+def _entry_or_failure(case, pair):
+    """The case entry, or a failure record if its metrics cannot be formed.
+
+    The steady-state offset evaluates the tracker at the final state, which
+    can fail (say, at a singular configuration of a short horizon); one such
+    case must not discard the whole study.
+    """
+    try:
+        return case_entry(case, pair[0]["run"], pair[1]["run"])
+    except SDREError as exc:
+        return {"failed": True,
+                "error": f"metrics: {type(exc).__name__}: {exc}",
+                "t_failed": float(pair[0]["run"].t[-1])}
+
+
 def score(entries):
     """Geometric-mean factor off the paper over all printed figures.
 
@@ -248,8 +265,7 @@ def run_study(readings=None, cases=tuple(CASES), t_final=DEFAULT_T_FINAL,
             if failed:
                 entries[case] = dict(failed[0])
             else:
-                entries[case] = case_entry(case, pair[0]["run"],
-                                           pair[1]["run"])
+                entries[case] = _entry_or_failure(case, pair)
             messages = []
             for r in pair:
                 messages += [m for m in r["warnings"] if m not in messages]
