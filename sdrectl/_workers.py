@@ -157,7 +157,8 @@ def _picklable(exc):
 def _worker_main(conn, function, parent_pid):
     """Worker loop: receive a task, send ``('ok', result)`` or ``('error', exc, tb)``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     _die_with_parent(parent_pid)
     log_warnings()
     try:
@@ -181,7 +182,8 @@ def _sigint_blocked():
     A SIGINT that arrives meanwhile stays pending and is delivered to the
     parent when the block is lifted; none is lost.
     """
-    if threading.current_thread() is not threading.main_thread():
+    if (not hasattr(signal, "pthread_sigmask")
+            or threading.current_thread() is not threading.main_thread()):
         yield
         return
     old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})

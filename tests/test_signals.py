@@ -157,3 +157,11 @@ def test_signal_while_writing_leaves_no_partial_result(signum, status,
     _assert_consistent(tmp_path / "out")
     if code == 0:
         assert "metrics.json" in _leftovers(tmp_path / "out")
+
+
+def test_sigterm_ends_a_study_and_its_workers(tmp_path):
+    run = _Run(["study", "--t-final", "0.05", "--jobs", "2", "--out", "s"],
+                tmp_path)
+    run.wait_for(r"^\[study\] 1 of 92 done \(0 failed\)")
+    assert run.finish(signal.SIGTERM) == 143
+    assert _leftovers(tmp_path / "s") == []
