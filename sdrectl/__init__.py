@@ -37,6 +37,7 @@ _MODULE_OF = {name: module for module, names in _EXPORTS.items()
               for name in names}
 _SUBMODULES = ("cli", "controllers", "diagnostics", "discretize",
                "exceptions", "paper", "plants", "riccati", "system")
+"""The public submodules (listed by ``dir(sdrectl)``)."""
 
 __all__ = [name for names in _EXPORTS.values() for name in names]
 
@@ -45,10 +46,14 @@ def __getattr__(name):
     if name in _MODULE_OF:
         value = getattr(importlib.import_module(_MODULE_OF[name], __name__),
                         name)
-    elif name in _SUBMODULES:
-        value = importlib.import_module(f".{name}", __name__)
-    else:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    else:                       # a submodule, as if it had been imported
+        try:
+            value = importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+            raise AttributeError(
+                f"module {__name__!r} has no attribute {name!r}") from None
     globals()[name] = value
     return value
 

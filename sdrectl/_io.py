@@ -246,7 +246,14 @@ def staged_outputs(out_dir, record, is_output=lambda name: False):
             shutil.rmtree(os.path.join(out_dir, name), ignore_errors=True)
     stage = tempfile.mkdtemp(prefix=_STAGING_PREFIX, dir=out_dir)
     try:
-        yield stage
+        try:
+            yield stage
+        except OSError as exc:
+            if exc.filename is None and exc.errno is not None:
+                # a write error without a name (matplotlib's, for one):
+                # name the staging directory, so callers can say where
+                raise OSError(exc.errno, exc.strerror, stage) from exc
+            raise
         _commit(stage, out_dir, record, is_output)
     finally:
         shutil.rmtree(stage, ignore_errors=True)

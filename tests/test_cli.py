@@ -507,3 +507,29 @@ def test_a_case_whose_metrics_fail_is_kept_as_a_failure(monkeypatch):
     assert entry["failed"] and entry["t_failed"] == pytest.approx(0.02)
     assert entry["error"] == ("metrics: SDCDomainError: gravity SDC G(q) "
                               "divides column 2 by theta2")
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path):
+    """A 300 kB tmpfs (needs root and mount rights; skipped otherwise)."""
+    mount = tmp_path / "tmpfs"
+    mount.mkdir()
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k",
+                           "tmpfs", str(mount)], capture_output=True)
+    if proc.returncode != 0:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", str(mount)], check=True)
+
+
+def test_a_really_full_disk_leaves_the_previous_results_whole(small_tmpfs,
+                                                              capsys):
+    out = small_tmpfs / "out"
+    assert main(_quick(out, "--case", "nominal", "--no-figures")) == 0
+    before = {n: (out / n).read_bytes() for n in _outputs(out)}
+    line = _one_line_error(capsys, _quick(out, "--case", "all"))
+    assert "No space left on device while writing the results" in line
+    assert {n: (out / n).read_bytes() for n in _outputs(out)} == before
+    assert sorted(os.listdir(out)) == [".sdrectl.lock"] + sorted(before)
