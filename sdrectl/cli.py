@@ -89,6 +89,15 @@ def _positive_int(text):
     return value
 
 
+def _formats(text):
+    formats = tuple(f.strip().lower() for f in text.split(",") if f.strip())
+    bad = [f for f in formats if f not in ("png", "svg", "pdf")]
+    if bad or not formats:
+        raise argparse.ArgumentTypeError(
+            f"expected a comma-separated list of png, svg, pdf, got {text!r}")
+    return tuple(dict.fromkeys(formats))
+
+
 class _LazyParser(argparse.ArgumentParser):
     """A command's parser whose arguments are added on first use.
 
@@ -153,7 +162,11 @@ def _reproduce_arguments(rep):
     rep.add_argument("--jobs", type=_positive_int, default=2,
                      help="worker processes (default: 2)")
     rep.add_argument("--no-figures", action="store_true",
-                     help="skip the PNG figures")
+                     help="skip the figures")
+    rep.add_argument("--formats", type=_formats, default=("png",),
+                     metavar="LIST",
+                     help="figure file formats, comma-separated, of png, "
+                          "svg, pdf (default: png)")
     rep.add_argument("--quiet", action="store_true",
                      help="no progress lines on stderr")
 
@@ -313,25 +326,21 @@ def _check_run(args, runs):
                         args.force) or _check_horizon(args))
 
 
-def _factor(ratio):
-    if ratio is None or not math.isfinite(ratio):
-        return math.nan
-    r = abs(ratio)
-    return math.inf if r == 0 else max(r, 1.0 / r)
-
-
 def _summary_lines(name, entry):
     """What ``reproduce`` prints for one case: closeness, then stabilizability."""
+    from .paper.report import factor_off
     c = entry.get("closeness", {})
     rows = [r for r in entry.get("comparison", [])
-            if math.isfinite(_factor(r.get("ratio")))]
+            if r.get("ratio") is not None
+            and not math.isnan(factor_off(r["ratio"]))]
     lines = [f"{name}: {c.get('within_factor_2', 0)} of {c.get('n', 0)} "
-             f"printed figures within a factor of 2 of the paper's "
-             f"(factor = max(r, 1/r), r = |ours / paper|); median factor "
+             f"printed figures agree with the paper's within a factor of 2 "
+             f"(factor = max(|r|, 1/|r|) of r = ours / paper, doubled if "
+             f"the signs differ); median factor "
              f"{c.get('median_factor', math.nan):.3g}"]
     if rows:
-        worst = max(rows, key=lambda r: _factor(r["ratio"]))
-        lines[0] += (f"; worst {_factor(worst['ratio']):.3g}: "
+        worst = max(rows, key=lambda r: factor_off(r["ratio"]))
+        lines[0] += (f"; worst {factor_off(worst['ratio']):.3g}: "
                      f"{worst['quantity']}, ours / paper = "
                      f"{worst['ratio']:.3g}")
     if c.get("sign_disagreements"):
@@ -353,7 +362,7 @@ def _cmd_reproduce(args):
         _cases(args.case), args.out, reading=args.reading,
         method=args.method, t_final=args.t_final, dt=args.dt,
         substeps=args.substeps, progress=not args.quiet, jobs=args.jobs,
-        figures=not args.no_figures)
+        figures=not args.no_figures, formats=args.formats)
     for name, entry in document["cases"].items():
         for line in _summary_lines(name, entry):
             print(line)

@@ -37,6 +37,8 @@ def test_help(argv, capsys):
     (["reproduce", "--substeps", "0"], "argument --substeps: expected a positive integer, got '0'"),
     (["reproduce", "--jobs", "two"], "argument --jobs: expected a positive integer"),
     (["reproduce", "--frobnicate"], "unrecognized arguments: --frobnicate"),
+    (["reproduce", "--formats", "png,gif"], "argument --formats: expected a "
+     "comma-separated list of png, svg, pdf, got 'png,gif'"),
     (["diagnose", "--case", "bogus"], "argument --case: invalid choice: 'bogus'"),
     (["diagnose", "--every", "0"], "argument --every: expected a positive number"),
 ])
@@ -103,9 +105,9 @@ def test_reproduce_quick(tmp_path, capsys):
     assert "[nominal] 100% (t = 0.20 / 0.20 s)" in captured.err
     assert "[nominal companion]  50%" in captured.err
     assert "stabilizable at every step: True" in captured.out
-    assert ("nominal: 2 of 7 printed figures within a factor of 2 of the "
-            "paper's (factor = max(r, 1/r), r = |ours / paper|)"
-            in captured.out)
+    assert ("nominal: 2 of 7 printed figures agree with the paper's within a "
+            "factor of 2 (factor = max(|r|, 1/|r|) of r = ours / paper, "
+            "doubled if the signs differ); median factor " in captured.out)
     assert re.search(r"; worst [\d.e+]+: [^,]+, [^,]+, ours / paper = ",
                      captured.out)
     doc = json.load(open(out / "metrics.json"))
@@ -330,10 +332,11 @@ def _quick(out, *extra):
 def test_reruns_are_identical_and_stale_outputs_are_removed(tmp_path,
                                                            capsys):
     out = tmp_path / "out"
-    assert main(_quick(out, "--case", "nominal")) == 0
+    assert main(_quick(out, "--case", "nominal", "--formats", "png,svg")) == 0
     first = json.load(open(out / "metrics.json"))
     assert sorted(first["files"]["written"]) == _outputs(out)
-    assert "fig02_nominal_x_position.png" in _outputs(out)
+    assert {"fig02_nominal_x_position.png",
+            "fig02_nominal_x_position.svg"} <= set(_outputs(out))
     (out / "notes.txt").write_text("mine")          # not an sdrectl output
     assert main(_quick(out, "--case", "model-error", "--no-figures")) == 0
     # the nominal figures of the first run are gone, the user's file stays

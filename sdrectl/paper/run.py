@@ -211,7 +211,7 @@ def _settings(method, dt, substeps, t_final):
 def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
               reading=None, method="rk4", t_final=DEFAULT_T_FINAL,
               dt=PAPER_DT, substeps=DEFAULT_SUBSTEPS, progress=True, jobs=2,
-              figures=True, log=None):
+              figures=True, formats=("png",), log=None):
     """Reproduce the paper's Section 4 and write metrics, table and figures.
 
     Parameters
@@ -231,7 +231,9 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
         Worker processes (the run and companion of every case are
         independent).
     figures : bool
-        Write the PNG figures.
+        Write the figures.
+    formats : sequence of {'png', 'svg', 'pdf'}, optional
+        File formats of the figures (each figure once per format).
     log : callable, optional
         Called with status messages (default: print to stderr if
         `progress`).
@@ -256,11 +258,12 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
     _check_out_dir(out_dir)
     with locked_directory(out_dir):
         return _reproduce_locked(cases, out_dir, reading, method, t_final,
-                                 dt, substeps, progress, jobs, figures, log)
+                                 dt, substeps, progress, jobs, figures,
+                                 formats, log)
 
 
 def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
-                      progress, jobs, figures, log):
+                      progress, jobs, figures, formats, log):
     start = time.perf_counter()
     tasks = []
     for case in cases:
@@ -298,16 +301,17 @@ def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
             run, companion = runs[2 * i], runs[2 * i + 1]
             entry = case_entry(case, run, companion)
             if figures:
-                paths = save_case_figures(run, case, stage, entry["metrics"])
+                paths = save_case_figures(run, case, stage, entry["metrics"],
+                                          formats=formats)
                 entry["figures"] = {k: os.path.basename(p)
                                     for k, p in paths.items()}
-                written += entry["figures"].values()
             document["cases"][case.name] = entry
             timing["cases"][case.name] = case_timing(run, companion)
             st = entry["metrics"]["stabilizability"]
             log(f"[{case.name}] done: {run.nsteps} steps, "
                 f"{st['riccati_solves']} Riccati solves, stabilizable at "
                 f"every step: {st.get('held_at_every_step')}")
+        written += os.listdir(stage)            # the figures, all formats
         document["files"]["written"] = sorted(written)
         write_comparison(document, stage)
         total_sim = sum(r.t[-1] for r in runs)
@@ -321,5 +325,5 @@ def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
         write_metrics_json(document, stage)
     log(f"wrote {os.path.join(out_dir, METRICS_FILE)}, "
         f"{os.path.join(out_dir, TABLE_FILE)} and "
-        f"{len(written) - 3} figure(s) in {wall:.1f} s")
+        f"{len(written) - 3} figure file(s) in {wall:.1f} s")
     return document
