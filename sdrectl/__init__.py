@@ -19,6 +19,8 @@ python-control; ``sdrectl.sdre_tracker``, ``from sdrectl import care`` and
 """
 
 import importlib
+import sys
+import types
 
 __version__ = "0.1.0"
 
@@ -60,3 +62,21 @@ def __getattr__(name):
 
 def __dir__():
     return sorted(set(globals()) | set(__all__) | set(_SUBMODULES))
+
+
+class _Package(types.ModuleType):
+    """The package module, keeping its names when a submodule is imported.
+
+    Importing the submodule ``sdrectl.discretize`` makes the import system
+    set the attribute ``sdrectl.discretize`` to that module, which would hide
+    the function of the same name; that assignment is ignored, so that
+    ``sdrectl.discretize`` stays the function, as with eager imports.
+    """
+
+    def __setattr__(self, name, value):
+        if name in _MODULE_OF and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

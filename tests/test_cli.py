@@ -191,6 +191,9 @@ def test_lazy_package_names_still_work():
     assert {"care", "sdre_tracker", "SDREArgumentError"} <= set(names)
     with pytest.raises(AttributeError, match="has no attribute 'bogus'"):
         sdrectl.bogus
+    import sdrectl.discretize               # the submodule, imported ...
+    from sdrectl.discretize import discretize
+    assert sdrectl.discretize is discretize     # ... keeps the function
 
 
 # ---------------------------------------------------------- help = behaviour
