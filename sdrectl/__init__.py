@@ -8,18 +8,79 @@ The package extends python-control with
 * :func:`sdre_regulator`, :func:`sdre_tracker`,
   :func:`create_sdre_iosystem`: SDRE controllers as I/O blocks;
 * :mod:`sdrectl.diagnostics`: pointwise controllability, stabilizability
-  and detectability tests, logged during simulations;
+  and detectability tests, logged during simulations (:mod:`sdrectl.log`);
+* :mod:`sdrectl.laws`: the frozen SDRE laws (refgain, trajgen, integral
+  action, sampled-data design);
 * :func:`discretize`: the paper's RK4 sample-and-hold plant;
 * :mod:`sdrectl.plants`: the elastic-joint parallel robot of the paper.
+
+The names are imported on first use (PEP 562), so that ``import sdrectl``
+(and the ``sdrectl --help`` console script) does not wait for
+python-control; ``sdrectl.sdre_tracker``, ``from sdrectl import care`` and
+``from sdrectl import *`` work as usual.
 """
 
-from .exceptions import *  # noqa: F401,F403
-from .system import SDC, SDRESystem, sdresys  # noqa: F401
-from .riccati import RiccatiSolution, care, dare  # noqa: F401
-from .diagnostics import PointwiseDiagnostics  # noqa: F401
-from .log import ControllerLog, DiagnosticsLog  # noqa: F401
-from .controllers import (SDREController, create_sdre_iosystem,  # noqa: F401
-                          sdre_regulator, sdre_tracker)
-from .discretize import discretize  # noqa: F401
+import importlib
+import sys
+import types
 
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    ".exceptions": ("SDREError", "SDREArgumentError", "SDREDimensionError",
+                    "RiccatiError", "SDCDomainError", "AssemblyError",
+                    "SingularConfigurationError"),
+    ".system": ("SDC", "SDRESystem", "sdresys"),
+    ".riccati": ("RiccatiSolution", "care", "dare"),
+    ".diagnostics": ("PointwiseDiagnostics",),
+    ".log": ("DiagnosticsLog", "ControllerLog"),
+    ".controllers": ("SDREController", "create_sdre_iosystem",
+                     "sdre_regulator", "sdre_tracker"),
+    ".discretize": ("discretize",),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items()
+              for name in names}
+_SUBMODULES = ("cache", "cli", "config", "controllers", "diagnostics",
+               "discretize", "exceptions", "laws", "log", "paper", "plants",
+               "policy", "riccati", "system")
+"""The public submodules (listed by ``dir(sdrectl)``)."""
+
+__all__ = [name for names in _EXPORTS.values() for name in names]
+
+
+def __getattr__(name):
+    if name in _MODULE_OF:
+        value = getattr(importlib.import_module(_MODULE_OF[name], __name__),
+                        name)
+    else:                       # a submodule, as if it had been imported
+        try:
+            value = importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+            raise AttributeError(
+                f"module {__name__!r} has no attribute {name!r}") from None
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__) | set(_SUBMODULES))
+
+
+class _Package(types.ModuleType):
+    """The package module, keeping its names when a submodule is imported.
+
+    Importing the submodule ``sdrectl.discretize`` makes the import system
+    set the attribute ``sdrectl.discretize`` to that module, which would hide
+    the function of the same name; that assignment is ignored, so that
+    ``sdrectl.discretize`` stays the function, as with eager imports.
+    """
+
+    def __setattr__(self, name, value):
+        if name in _MODULE_OF and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
