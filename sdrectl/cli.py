@@ -202,6 +202,25 @@ def _study_arguments(st):
     _add_force(st)
 
 
+def _compare_arguments(c):
+    from .paper.compare import CONTROLLERS
+    c.add_argument("--case", default="all", choices=_CASE_CHOICES,
+                   help="which case of the paper (default: all)")
+    c.add_argument("--out", default="compare", metavar="DIR",
+                   help="output directory (default: compare)")
+    c.add_argument("--controllers", default=",".join(CONTROLLERS),
+                   metavar="NAMES",
+                   help="comma-separated controllers (default: all of "
+                        f"{', '.join(CONTROLLERS)})")
+    c.add_argument("--t-final", type=_positive_float, default=10.0,
+                   metavar="SECONDS", help="simulated horizon (default: 10)")
+    c.add_argument("--jobs", type=_positive_int, default=2,
+                   help="worker processes (default: 2)")
+    c.add_argument("--quiet", action="store_true",
+                   help="no progress lines on stderr")
+    _add_force(c)
+
+
 def _version():
     from . import __version__
     return __version__
@@ -261,6 +280,19 @@ def build_parser():
                     "the default 10 s study, and 223 s for --t-final 1 "
                     "under a load of 10; plan for 10 to 30 min.")
     st.populate = _study_arguments
+
+    cmp_ = sub.add_parser(
+        "compare", help="beyond the paper: run its cases with better "
+                        "controllers and tabulate them against it",
+        description="Run the paper's two cases from the paper's initial "
+                    "state in its 0.01 s RK4 sample-and-hold loop with the "
+                    "paper's tracker, SDRE trajectory-feedforward trackers "
+                    "(with integral action, sampled-data design, saturation), "
+                    "an LQR designed once and a motor-side PD, and write "
+                    "compare.md, compare.json and one log-scale error plot "
+                    "per case into --out.  Each controller costs two "
+                    "10 s simulations per case (run and companion).")
+    cmp_.populate = _compare_arguments
     return parser
 
 
@@ -366,6 +398,46 @@ def _cmd_reproduce(args):
     for name, entry in document["cases"].items():
         for line in _summary_lines(name, entry):
             print(line)
+    print(f"results in {os.path.abspath(args.out)}")
+    return 0
+
+
+def _cmd_compare(args):
+    from .paper.compare import CONTROLLERS
+    names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    unknown = sorted(set(names) - set(CONTROLLERS))
+    if unknown or not names:
+        return _fail(f"unknown controller(s) {unknown}; choose from "
+                     f"{', '.join(CONTROLLERS)}")
+    problem = (_check_work(args.t_final, 0.01, 1,
+                           2 * len(names) * len(_cases(args.case)),
+                           args.force)
+               or _writable_dir(args.out))
+    if problem:
+        return _fail(problem)
+    from .paper.compare import compare
+
+    def progress(index, total, task, failed):
+        if not args.quiet:
+            state = f"failed: {failed}" if failed else "done"
+            print(f"[compare] {index + 1} of {total}: {task['name']} on "
+                  f"{task['case']}{' (companion)' if task['on_reference'] else ''}"
+                  f" {state}", file=sys.stderr, flush=True)
+
+    document = compare(_cases(args.case), args.out, controllers=names,
+                       t_final=args.t_final, jobs=args.jobs,
+                       progress=progress)
+    best = document["recommended"]
+    for case, block in document["cases"].items():
+        entry = block["controllers"].get(best)
+        if entry is None or entry["failed"]:
+            continue
+        factors = entry["factor_vs_paper"]
+        print(f"{case}: {best}: the seven printed errors are "
+              f"{min(factors):.3g}x to {max(factors):.3g}x smaller than the "
+              f"paper's (factor = |paper| / |ours|); peak start-up torque "
+              f"{entry['peak_startup_torque']:.1f} Nm (paper "
+              f"{block['paper_printed']['peak_startup_torque']:g} Nm)")
     print(f"results in {os.path.abspath(args.out)}")
     return 0
 
@@ -528,6 +600,7 @@ def main(argv=None):
         from ._workers import log_warnings
         log_warnings()
         handlers = {"reproduce": _cmd_reproduce, "diagnose": _cmd_diagnose,
+                    "compare": _cmd_compare,
                     "study": _cmd_study}
         return handlers[args.command](args)
     except (_Interrupted, KeyboardInterrupt) as exc:

@@ -51,7 +51,9 @@ from dataclasses import dataclass
 import numpy as np
 import control as ct
 
-from .._io import atomic_savefig, atomic_write_json, atomic_write_text
+from .._io import (atomic_savefig, atomic_write_json, atomic_write_text,
+                   locked_directory, staged_outputs)
+from .._workers import run_tasks
 from ..controllers import sdre_tracker
 from ..discretize import discretize
 from ..exceptions import SDREArgumentError, SDREError
@@ -311,12 +313,15 @@ def _entry(run, companion, failed):
 
 
 def _task(task):
-    from .run import _limit_blas_threads
-    _limit_blas_threads()
     run, failed = run_controller(**task)
-    if run is not None:
-        run.log = None if run.log is None else run.log.sorted()
+    if run is not None and run.log is not None:
+        run.log = run.log.sorted()      # a plain table: cheap to send back
     return run, failed
+
+
+def _label(task):
+    return f"{task['name']} on {task['case']}" + (
+        " (companion)" if task["on_reference"] else "")
 
 
 def compare_case(case, controllers=CONTROLLERS, *, t_final=DEFAULT_T_FINAL,
@@ -337,7 +342,11 @@ def compare_case(case, controllers=CONTROLLERS, *, t_final=DEFAULT_T_FINAL,
             tasks.append(dict(name=name, case=case.name, on_reference=ref,
                               t_final=t_final,
                               overrides=(overrides or {}).get(name)))
-    results = _map(tasks, jobs, progress)
+    def report(index, result):
+        if progress is not None:
+            progress(index, len(tasks), tasks[index], result[1])
+
+    results = run_tasks(_task, tasks, jobs, on_result=report, label=_label)
     entries, runs = {}, {}
     for k, name in enumerate(controllers):
         (run, failed), (comp, comp_failed) = results[2 * k], results[2 * k + 1]
@@ -345,27 +354,6 @@ def compare_case(case, controllers=CONTROLLERS, *, t_final=DEFAULT_T_FINAL,
         entries[name] = _entry(run, comp, failed)
         runs[name] = run
     return entries, runs
-
-
-def _map(tasks, jobs, progress):
-    if jobs <= 1:
-        out = []
-        for i, task in enumerate(tasks):
-            out.append(_task(task))
-            if progress:
-                progress(i + 1, len(tasks), task)
-        return out
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-        futures = [pool.submit(_task, task) for task in tasks]
-        out = []
-        for i, future in enumerate(futures):
-            out.append(future.result())
-            if progress:
-                progress(i + 1, len(tasks), tasks[i])
-        return out
 
 
 def _printed(case):
@@ -414,6 +402,12 @@ def compare(cases=("nominal", "model-error"), out_dir="compare", *,
         all_runs[case] = runs
     write_compare(document, all_runs, out_dir)
     return document
+
+
+def is_compare_output(name):
+    """Whether `name` is a file ``sdrectl compare`` writes."""
+    return name in ("compare.json", "compare.md") or (
+        name.startswith("compare_") and name.endswith("_errors.png"))
 
 
 # ---------------------------------------------------------------- outputs
@@ -492,12 +486,18 @@ def _error_figure(runs, case, path):
 
 
 def write_compare(document, runs, out_dir):
-    """Write ``compare.json`` (last), ``compare.md`` and the error plots."""
+    """Write ``compare.md``, the error plots and ``compare.json`` (last).
+
+    The directory is locked while it is written and the files appear
+    together (:func:`sdrectl._io.staged_outputs`), ``compare.json`` last.
+    """
     os.makedirs(out_dir, exist_ok=True)
-    for case, case_runs in runs.items():
-        _error_figure(case_runs, case,
-                      os.path.join(out_dir, f"compare_{case}_errors.png"))
-    atomic_write_text(os.path.join(out_dir, "compare.md"),
-                      compare_markdown(document))
-    atomic_write_json(os.path.join(out_dir, "compare.json"),
-                      json.loads(json.dumps(document, default=float)))
+    with locked_directory(out_dir), \
+            staged_outputs(out_dir, "compare.json", is_compare_output) as stage:
+        for case, case_runs in runs.items():
+            _error_figure(case_runs, case,
+                          os.path.join(stage, f"compare_{case}_errors.png"))
+        atomic_write_text(os.path.join(stage, "compare.md"),
+                          compare_markdown(document))
+        atomic_write_json(os.path.join(stage, "compare.json"),
+                          json.loads(json.dumps(document, default=float)))
