@@ -245,7 +245,7 @@ def _with_progress(sys, callback):
 
 def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
                substeps=DEFAULT_SUBSTEPS, progress=None, T=MOTION_PERIOD,
-               on_failure="raise", diagnostics=True):
+               on_failure="raise", diagnostics="full"):
     """Build the closed loop of one case of the paper.
 
     Parameters
@@ -267,8 +267,10 @@ def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
         Motion period of the reference.
     on_failure : str, optional
         Tracker policy on a failed solve or pointwise check.
-    diagnostics : bool, optional
-        Log the pointwise diagnostics at every solve.
+    diagnostics : bool or {'lean', 'full'}, optional
+        Pointwise diagnostics logged at every solve; default ``'full'``, so
+        that the reproduction reports the naive Krylov rank and the PBH
+        margin of every mode beside the sound tests.
 
     Returns
     -------
