@@ -911,7 +911,8 @@ def _describe(W):
     if W.size <= 16:
         text += " " + np.array2string(W, precision=4, separator=", ",
                                       suppress_small=True).replace("\n", "")
-    elif np.count_nonzero(W - np.diag(np.diagonal(W))) == 0:
+    elif W.shape[0] == W.shape[1] and \
+            np.count_nonzero(W - np.diag(np.diagonal(W))) == 0:
         text += " diagonal " + np.array2string(
             np.diagonal(W), precision=4, separator=", ",
             threshold=20).replace("\n", "")

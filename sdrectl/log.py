@@ -101,9 +101,9 @@ class LogSummary(dict):
         ("max_cl_real", "largest closed-loop Re(eig) or |eig|", "{:.6g}"),
         ("solves", "Riccati solves", "{}"),
         ("unchecked_solves", "solves without diagnostics", "{}"),
-        ("unaccepted_solves",
-         "solves not at an accepted time point (fixed-point passes, "
-         "integrator stages)", "{}"),
+        ("lightly_damped", "records with damping below damping_tol", "{}"),
+        ("unaccepted_solves", "solves outside the view (passes, stages)",
+         "{}"),
     )
 
     def __str__(self):
@@ -335,7 +335,9 @@ class DiagnosticsLog:
             ``min_margin_over_tol`` (the smaller of the two margins divided
             by their tolerance: how far the worst record is from being
             declared unstabilizable or undetectable), ``max_riccati_residual``,
-            ``min_damping`` and ``max_cl_real``.  NaN figures (unknown) are
+            ``min_damping``, ``max_cl_real`` and ``lightly_damped`` (how many
+            records have a closed-loop damping ratio below their
+            ``damping_tol``).  NaN figures (unknown) are
             ignored; a figure with no known value is NaN.
         """
         ok = self.column("ok")
@@ -362,6 +364,8 @@ class DiagnosticsLog:
                 np.max, self.column("riccati_residual")),
             min_damping=_nan_reduce(np.min, self.column("min_damping")),
             max_cl_real=_nan_reduce(np.max, self.column("max_cl_real")),
+            lightly_damped=int(np.nansum(np.asarray(
+                self.column("lightly_damped"), dtype=float))),
         )
 
     # -- display

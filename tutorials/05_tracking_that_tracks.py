@@ -81,13 +81,20 @@ for label, ctrl in [
 #   inverse kinematics, the link torque of Eq. (22), the transmission
 #   equation integrated for `φ`, and the rotor equation for the torque,
 #   averaged over each held sample.  It is 10 % wrong here, on purpose.
-# * **controller**: `u = u_d − K(x)(x − x_d) − K_I x_I`, `K` from the
+# * **controller**: `u = u_d − K(x)(x − x_d) − K_I x_I`, with `K` from the
 #   Riccati equation of the frozen, integrator-augmented SDC pair at every
-#   sample, `x_I = ∫(q_p − q_pd)`.
+#   sample, `x_I = ∫(q_p − q_pd)`.  The design is *sampled-data*: the frozen
+#   pair is discretized for the zero-order hold of the 0.01 s sample before
+#   the discrete Riccati equation is solved, which keeps high gains stable
+#   under the hold.
+# * **saturation**: the torque is limited to ±60 Nm; the controller knows the
+#   limits (`u_limits`) and stops its integrators while they would push a
+#   saturated torque further (anti-windup).
 #
 # They are joined by signal name: the feedforward block's outputs
 # `xd[i]`, `ud[i]` are the controller's inputs, as in
-# `ct.create_statefbk_iosystem`.
+# `ct.create_statefbk_iosystem`; the controller's outputs `tau1_cmd` ... feed
+# the saturation, whose outputs `tau1` ... feed the plant.
 
 # %%
 case = "model-error"
@@ -98,19 +105,27 @@ t = np.arange(int(round(T_FINAL / PAPER_DT)) + 1) * PAPER_DT
 xd, ud = paper_feedforward(model, t, sampling="zoh")
 trajgen = feedforward_block(t, xd, ud, dt=PAPER_DT, name="trajgen")
 
-from sdrectl.paper.compare import Q_FACTOR, Q_INTEGRAL
-Q, R = weights(case)
+from sdrectl.paper.compare import RECOMMENDED, SPECS
+spec = SPECS[RECOMMENDED]
+print(RECOMMENDED, spec)
+Q, R = weights(case)                              # the paper's Q of this case
+Qa = np.block([[spec["q_factor"] * Q, np.zeros((6, 3))],
+               [np.zeros((3, 6)), spec["q_integral"] * np.eye(3)]])
 C = np.hstack([np.eye(3), np.zeros((3, 9))])      # integrate the joint-angle errors
-Qa = np.block([[Q_FACTOR * Q, np.zeros((6, 3))], [np.zeros((3, 6)), Q_INTEGRAL * np.eye(3)]])
 H = np.hstack([np.eye(6), np.zeros((6, 6))])      # weigh [q_p, q̇_p] as the paper does
-controller = sdrectl.sdre_tracker(model, Qa, R, H=H, feedfwd_pattern="trajgen",
-                                  integral_action=C, dt=PAPER_DT, name="controller")
+u_max = spec["u_max"]
+commands = [f"{name}_cmd" for name in plant.input_labels]
+controller = sdrectl.sdre_tracker(
+    model, Qa, R, H=H, feedfwd_pattern="trajgen", integral_action=C,
+    design="sampled", dt=PAPER_DT, u_limits=(-u_max, u_max),
+    outputs=commands, name="controller")
+saturation = ct.nlsys(None, lambda t, x, u, p: np.clip(u, -u_max, u_max),
+                      inputs=commands, outputs=list(plant.input_labels),
+                      dt=PAPER_DT, name="saturation")
 print(controller)
-print("controller inputs:", controller.input_labels[:3], "...",
-      controller.input_labels[12:15], "...", controller.input_labels[-2:])
 
 # %%
-loop = ct.interconnect([sim_plant, controller, trajgen],
+loop = ct.interconnect([sim_plant, trajgen, controller, saturation],
                        outputs=list(plant.state_labels) + list(plant.input_labels),
                        name="recommended")
 x0 = initial_state(plant)          # the paper's start: 135°, 85°, −90°, at rest
@@ -133,15 +148,15 @@ e_paper = tracking_errors(paper_run.pose, paper_run.pose_ref)
 fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
 for ax, k, unit in zip(axes, range(3), ["x_P [m]", "y_P [m]", "θ135 [deg]"]):
     ax.semilogy(t, np.abs(e_paper[k]) + 1e-16, label="paper's tracker (Eqs. 50–52)")
-    ax.semilogy(t, np.abs(e_ours[k]) + 1e-16, label="trajgen + integral")
+    ax.semilogy(t, np.abs(e_ours[k]) + 1e-16, label=RECOMMENDED)
     ax.set_ylabel(f"|e| {unit}")
 axes[0].legend()
 axes[-1].set_xlabel("t [s]")
 fig.suptitle("Tracking error, model-error case (log scale)")
 plt.show()
 
-for label, e in (("paper's tracker", e_paper), ("trajgen + integral", e_ours)):
-    print(f"{label:20s} final error x, y, θ: {e[0, -1]: .2e} m {e[1, -1]: .2e} m "
+for label, e in (("paper's tracker", e_paper), (RECOMMENDED, e_ours)):
+    print(f"{label:34s} final error x, y, θ: {e[0, -1]: .2e} m {e[1, -1]: .2e} m "
           f"{e[2, -1]: .2e} deg")
 print(f"peak torque: ours {np.abs(u).max():.1f} Nm, paper's tracker "
       f"{np.abs(paper_run.u).max():.1f} Nm")

@@ -74,7 +74,7 @@ Q_FACTOR = 30.0
 Q_INTEGRAL = 1e5
 """Weight on each integrated actuated-angle error, 1/(rad² s²)."""
 
-HIGH_GAIN = (300.0, 3e6)
+HIGH_GAIN = (100.0, 1e6)
 """``(Q factor, integral weight)`` of the saturated, sampled-data design."""
 
 U_MAX = 60.0
