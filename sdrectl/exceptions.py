@@ -9,6 +9,7 @@ subclass :class:`ArithmeticError`.  All of them also subclass
 package raises on purpose.
 """
 
+import numpy as np
 import control as ct
 
 __all__ = [
@@ -17,6 +18,7 @@ __all__ = [
     "SDREDimensionError",
     "RiccatiError",
     "SDCDomainError",
+    "SDCEvaluationError",
     "AssemblyError",
     "SingularConfigurationError",
 ]
@@ -58,6 +60,39 @@ class SDCDomainError(SDREError, ArithmeticError):
     Raised, for example, when an SDC factorisation divides by a joint angle
     that is (numerically) zero.
     """
+
+
+class SDCEvaluationError(SDCDomainError):
+    """A model callable returned NaN or inf at a finite state.
+
+    Raised when ``A(x)``, ``B(x)``, ``C(x)`` or the drift ``f(x)`` of an
+    :class:`~sdrectl.SDRESystem` (or a step of a discretized plant) gives a
+    non-finite value although the state itself is finite.  It is a
+    :class:`SDCDomainError`, so the SDRE controllers treat it as a model
+    failure and apply their failure policy (``on_failure``) to it.
+
+    Attributes
+    ----------
+    state : ndarray
+        Copy of the state at which the evaluation failed.
+    callable_name : str
+        What returned the non-finite value, for example ``'A(x)'``,
+        ``'B(x)'``, ``'C(x)'``, ``'f(x)'``, ``'A(x) x + B(x) u'`` or
+        ``'rk4 step'``.
+    system : str or None
+        Name of the system, if known.
+    """
+
+    def __init__(self, message, state=None, callable_name=None, system=None):
+        super().__init__(message)
+        self.state = None if state is None else np.array(state, dtype=float)
+        self.callable_name = callable_name
+        self.system = system
+
+    def __reduce__(self):
+        # picklable with its attributes (Exception pickles args only)
+        return (type(self), (str(self), self.state, self.callable_name,
+                             self.system))
 
 
 class AssemblyError(SDREError, ValueError):

@@ -19,8 +19,10 @@ from collections import namedtuple
 
 import numpy as np
 import control as ct
+from scipy import sparse
 
-from .exceptions import SDREArgumentError, SDREDimensionError
+from .exceptions import (SDCEvaluationError, SDREArgumentError,
+                         SDREDimensionError)
 
 __all__ = ["SDC", "SDRESystem", "sdresys"]
 
@@ -29,34 +31,90 @@ SDC.__doc__ = """State-dependent coefficient matrices ``(A, B, C)`` at one state
 
 
 def _count(spec, what):
-    """Number of signals in a python-control signal specification."""
+    """Number of signals in a python-control signal specification (>= 1)."""
     if spec is None:
         raise SDREArgumentError(
             f"SDRESystem needs `{what}`: an int or a list of signal names; "
             "received None")
-    if isinstance(spec, (int, np.integer)):
-        return int(spec)
-    if isinstance(spec, str):
-        return 1
-    return len(spec)
+    if isinstance(spec, (bool, np.bool_)) or not (
+            isinstance(spec, (int, np.integer, str)) or hasattr(spec, "__len__")):
+        raise SDREArgumentError(
+            f"`{what}` must be an int >= 1 or a list of signal names; "
+            f"received {spec!r} ({type(spec).__name__})")
+    count = 1 if isinstance(spec, str) else \
+        int(spec) if isinstance(spec, (int, np.integer)) else len(spec)
+    if count < 1:
+        raise SDREArgumentError(
+            f"`{what}` must be an int >= 1 or a non-empty list of signal "
+            f"names; received {spec!r}")
+    return count
 
 
-def _as_state_vector(x, n):
+def _nonfinite_entries(a):
+    """Indices and values of the first few non-finite entries of `a`."""
+    idx = np.argwhere(~np.isfinite(a))[:4]
+    return ", ".join(f"{tuple(int(i) for i in ij)}: {a[tuple(ij)]}"
+                     for ij in idx)
+
+
+def _as_state_vector(x, n, what="state `x`"):
     """Return `x` as a finite float vector of length `n`, or raise."""
-    x = np.asarray(x, dtype=float).reshape(-1)
+    try:
+        x = np.asarray(x, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise SDREArgumentError(
+            f"{what} must be a vector of {n} real numbers; received "
+            f"{type(x).__name__} ({exc})") from None
     if x.shape != (n,):
         raise SDREDimensionError(
-            f"state `x` must have {n} entries; received {x.size}")
-    if not np.all(np.isfinite(x)):
+            f"{what} must have {n} entries; received {x.size}")
+    if not np.isfinite(x).all():
         bad = np.flatnonzero(~np.isfinite(x)).tolist()
         raise SDREArgumentError(
-            f"state `x` must be finite; entries {bad} are {x[bad].tolist()}")
+            f"{what} must be finite; entries {bad} are {x[bad].tolist()}")
     return x
 
 
+def _as_real_array(M, label):
+    """`M` as a real float ndarray, or raise naming `label` (no shape check).
+
+    Rejects sparse matrices, ragged sequences, strings, objects and complex
+    values instead of letting numpy cast them (a complex ``A(x)`` would
+    otherwise lose its imaginary part with only a ``ComplexWarning``).
+    """
+    if type(M) is np.ndarray and M.dtype == np.float64:
+        return M                        # fast path: every time step
+    if sparse.issparse(M):
+        raise SDREArgumentError(
+            f"{label} must return a dense array; received a scipy.sparse "
+            f"{type(M).__name__} (convert it with .toarray())")
+    if isinstance(M, (str, bytes)):
+        raise SDREArgumentError(
+            f"{label} must return a real array; received the string {M!r}")
+    try:
+        M = np.asarray(M)
+    except ValueError as exc:           # ragged nested sequences
+        raise SDREDimensionError(
+            f"{label} must return a rectangular array; received a ragged "
+            f"{type(M).__name__} ({exc})") from None
+    if np.iscomplexobj(M):
+        raise SDREArgumentError(
+            f"{label} must return real values; received dtype {M.dtype} "
+            "(complex SDC matrices are not supported)")
+    if not (np.issubdtype(M.dtype, np.number) or M.dtype == np.bool_):
+        raise SDREArgumentError(
+            f"{label} must return an array of real numbers; received dtype "
+            f"{M.dtype} ({type(M).__name__})")
+    return np.asarray(M, dtype=float)
+
+
 def _checked(M, shape, label):
-    """Return `M` as a float array of `shape`, or raise naming `label`."""
-    M = np.asarray(M, dtype=float)
+    """Return `M` as a real float array of `shape`, or raise naming `label`.
+
+    Finiteness is checked separately (:func:`_require_finite`), where the
+    state is known.
+    """
+    M = _as_real_array(M, label)
     if M.shape != shape:
         if M.ndim == 1 and shape[1] == 1 and M.shape == (shape[0],):
             return M.reshape(shape)
@@ -64,6 +122,17 @@ def _checked(M, shape, label):
             f"{label} must return an array of shape {shape}; "
             f"received shape {M.shape}")
     return M
+
+
+def _require_finite(M, system, callable_name, x):
+    """Raise :class:`SDCEvaluationError` unless every entry of `M` is finite."""
+    if np.isfinite(M).all():
+        return M
+    raise SDCEvaluationError(
+        f"{system}: {callable_name} returned NaN or inf at the finite state "
+        f"x = {np.array2string(np.asarray(x), precision=6)} (entries "
+        f"{_nonfinite_entries(np.atleast_1d(M))})",
+        state=x, callable_name=callable_name, system=system)
 
 
 class SDRESystem(ct.NonlinearIOSystem):
@@ -209,13 +278,28 @@ class SDRESystem(ct.NonlinearIOSystem):
             merged.update(params)
         return merged
 
-    def _evaluate(self, x, params, need_C=True):
+    def _matrices(self, x, params, need_C):
+        """SDC matrices at a checked state: shapes and types checked, not
+        finiteness."""
         n, m = self.nstates, self.ninputs
         A, B, C = self.sdc_matrices(x, params)
         A = _checked(A, (n, n), f"{self.name}: A(x)")
         B = _checked(B, (n, m), f"{self.name}: B(x)")
         if need_C:
             C = _checked(C, (self._ny, n), f"{self.name}: C(x)")
+        return A, B, C
+
+    def _evaluate(self, x, params, need_C=True):
+        """Checked ``SDC(A, B, C)`` at the finite state `x` (controller entry).
+
+        Raises :class:`~sdrectl.SDCEvaluationError` when a matrix has NaN or
+        inf entries (naming the matrix and the state).
+        """
+        A, B, C = self._matrices(x, params, need_C)
+        _require_finite(A, self.name, "A(x)", x)
+        _require_finite(B, self.name, "B(x)", x)
+        if need_C:
+            _require_finite(C, self.name, "C(x)", x)
         return SDC(A, B, C)
 
     def sdc(self, x, params=None):
@@ -236,9 +320,13 @@ class SDRESystem(ct.NonlinearIOSystem):
         Raises
         ------
         SDREDimensionError
-            If `x` has the wrong length or a callable returns the wrong shape.
+            If `x` has the wrong length or a callable returns the wrong
+            shape (or a ragged sequence).
         SDREArgumentError
-            If `x` contains NaN or inf.
+            If `x` contains NaN or inf, or a callable returns something that
+            is not a dense real array (complex, sparse, strings, objects).
+        SDCEvaluationError
+            If a callable returns NaN or inf at the (finite) state `x`.
 
         Examples
         --------
@@ -271,6 +359,9 @@ class SDRESystem(ct.NonlinearIOSystem):
         ------
         SDREArgumentError
             If no true drift was given (`f=` or :meth:`sdc_f`).
+        SDCEvaluationError
+            If ``A(x)`` or ``f(x)`` returns NaN or inf, or the deviation
+            overflows (never a NaN result).
 
         Examples
         --------
@@ -283,26 +374,51 @@ class SDRESystem(ct.NonlinearIOSystem):
         x = _as_state_vector(x, self.nstates)
         params = self._merged(params)
         A = self._evaluate(x, params, need_C=False).A
-        f = np.asarray(self.sdc_f(x, params), dtype=float).reshape(-1)
+        f = _as_real_array(self.sdc_f(x, params), f"{self.name}: f(x)")
+        f = f.reshape(-1) if f.size == self.nstates else f
         if f.shape != (self.nstates,):
             raise SDREDimensionError(
                 f"{self.name}: f(x) must return {self.nstates} entries; "
                 f"received shape {f.shape}")
-        return float(np.max(np.abs(A @ x - f)))
+        _require_finite(f, self.name, "f(x)", x)
+        return float(np.max(np.abs(
+            _require_finite(A @ x - f, self.name, "A(x) x - f(x)", x))))
 
     # --- python-control callbacks -------------------------------------------
+    def _input_vector(self, u):
+        try:
+            u = np.asarray(u, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise SDREArgumentError(
+                f"{self.name}: input `u` must be a vector of {self.ninputs} "
+                f"real numbers; received {type(u).__name__} ({exc})") from None
+        if u.shape != (self.ninputs,):
+            raise SDREDimensionError(
+                f"{self.name}: input `u` must have {self.ninputs} entries "
+                f"{self.input_labels}; received {u.size}")
+        return u
+
     def _update(self, t, x, u, params):
         x = _as_state_vector(x, self.nstates)
-        A, B, _ = self._evaluate(x, params, need_C=False)
-        return A @ x + B @ np.asarray(u, dtype=float).reshape(-1)
+        u = self._input_vector(u)
+        A, B, _ = self._matrices(x, params, need_C=False)
+        dx = A @ x + B @ u
+        if not np.isfinite(dx).all():
+            # NaN/inf in A or B always reaches dx (0 * inf is NaN), so one
+            # check on the hot path; find the culprit only on failure
+            _require_finite(A, self.name, "A(x)", x)
+            _require_finite(B, self.name, "B(x)", x)
+            _as_state_vector(u, self.ninputs, f"{self.name}: input `u`")
+            _require_finite(dx, self.name, "A(x) x + B(x) u (overflow)", x)
+        return dx
 
     def _output(self, t, x, u, params):
-        if self._C_fun is None and not self._overrides("sdc_C"):
-            return np.array(x, dtype=float).reshape(-1)
         x = _as_state_vector(x, self.nstates)
+        if self._C_fun is None and not self._overrides("sdc_C"):
+            return x.copy()
         C = _checked(self.sdc_C(x, params), (self._ny, self.nstates),
                      f"{self.name}: C(x)")
-        return C @ x
+        return _require_finite(C @ x, self.name, "C(x)", x)
 
     def __str__(self):
         kind = "discrete-time" if ct.isdtime(self, strict=True) else \

@@ -1,7 +1,12 @@
 """Tests of sdrectl.system: SDRESystem as a python-control system."""
 
+import pickle
+import re
+import warnings
+
 import numpy as np
 import pytest
+import scipy.sparse
 import control as ct
 
 import sdrectl
@@ -187,3 +192,177 @@ def test_unnamed_states_give_outputs_with_the_state_names():
                   states=3, inputs=1)
     assert sys.state_labels == ["x[0]", "x[1]", "x[2]"]
     assert sys.output_labels == sys.state_labels
+
+
+# --- non-finite and malformed SDC matrices (issue 13) ----------------------
+def _nan_at_large_x(x, p):
+    """A(x) that breaks down for x > 1 (as a real model might)."""
+    return [[np.nan if x[0] > 1.0 else -1.0]]
+
+
+def _one(x, p):
+    return [[1.0]]
+
+
+def _inf_B(x, p):
+    return [[np.inf]]
+
+
+@pytest.mark.parametrize("A, B, C, name", [
+    (_nan_at_large_x, _one, None, "A(x)"),
+    (_one, _inf_B, None, "B(x)"),
+    (_one, _one, lambda x, p: [[np.nan]], "C(x)"),
+])
+def test_non_finite_sdc_matrix_names_callable_and_state(A, B, C, name):
+    sys = sdresys(A, B, C, states=1, inputs=1, outputs=1, name="bad")
+    for call in (lambda: sys.sdc([2.0]),
+                 lambda: sys._evaluate(np.array([2.0]), sys.params)):
+        with pytest.raises(sdrectl.SDCEvaluationError,
+                           match=rf"bad: {re.escape(name)} returned NaN or inf "
+                                 r"at the finite state x = \[2\.\]") as err:
+            call()
+        assert err.value.callable_name == name
+        np.testing.assert_array_equal(err.value.state, [2.0])
+        assert err.value.system == "bad"
+    if name == "C(x)":
+        with pytest.raises(sdrectl.SDCEvaluationError, match=r"C\(x\)"):
+            sys.output(0, [2.0], [0.0])
+    else:
+        with pytest.raises(sdrectl.SDCEvaluationError,
+                           match=rf"{re.escape(name)} returned NaN") as err:
+            sys.dynamics(0, [2.0], [1.0])
+        assert err.value.callable_name == name
+
+
+def test_sdc_evaluation_error_is_a_domain_error_and_pickles():
+    # the controllers route SDCDomainError through their failure policy
+    err = sdrectl.SDCEvaluationError("msg", state=[1.0, 2.0],
+                                     callable_name="A(x)", system="s")
+    assert isinstance(err, sdrectl.SDCDomainError)
+    assert isinstance(err, ArithmeticError) and isinstance(err, sdrectl.SDREError)
+    back = pickle.loads(pickle.dumps(err))
+    assert str(back) == "msg" and back.callable_name == "A(x)"
+    np.testing.assert_array_equal(back.state, [1.0, 2.0])
+
+
+def test_finite_sdc_still_passes_where_a_is_fine():
+    sys = sdresys(_nan_at_large_x, _one, states=1, inputs=1)
+    assert sys.dynamics(0, [0.5], [1.0]) == pytest.approx([0.5])
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+def test_dynamics_overflow_is_not_returned_silently():
+    sys = sdresys(lambda x, p: [[1e308]], _one, states=1, inputs=1,
+                  name="big")
+    with pytest.raises(sdrectl.SDCEvaluationError,
+                       match=r"big: A\(x\) x \+ B\(x\) u \(overflow\) returned"):
+        sys.dynamics(0, [10.0], [0.0])
+
+
+@pytest.mark.parametrize("A, error, match", [
+    (lambda x, p: [[1.0 + 1.0j]], sdrectl.SDREArgumentError,
+     r"A\(x\) must return real values; received dtype complex128"),
+    (lambda x, p: np.array([[1.0 + 0.0j]]), sdrectl.SDREArgumentError,
+     r"A\(x\) must return real values"),
+    (lambda x, p: [[1.0], [1.0, 2.0]], sdrectl.SDREDimensionError,
+     r"A\(x\) must return a rectangular array; received a ragged list"),
+    (lambda x, p: scipy.sparse.csr_matrix([[1.0]]), sdrectl.SDREArgumentError,
+     r"A\(x\) must return a dense array; received a scipy.sparse csr_matrix"),
+    (lambda x, p: "1.0", sdrectl.SDREArgumentError,
+     r"A\(x\) must return a real array; received the string '1.0'"),
+    (lambda x, p: [["a"]], sdrectl.SDREArgumentError,
+     r"A\(x\) must return an array of real numbers; received dtype <U1"),
+    (lambda x, p: np.array([[object()]]), sdrectl.SDREArgumentError,
+     r"A\(x\) must return an array of real numbers; received dtype object"),
+])
+def test_malformed_a_names_the_argument(A, error, match):
+    sys = sdresys(A, _one, states=1, inputs=1, name="mal")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")          # no ComplexWarning cast
+        with pytest.raises(error, match="mal: " + match):
+            sys.sdc([1.0])
+        with pytest.raises(error, match=match):
+            sys.dynamics(0, [1.0], [0.0])
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(states=0, inputs=1), r"`states` must be an int >= 1 .* received 0"),
+    (dict(states=-1, inputs=1), r"`states` must be an int >= 1 .* received -1"),
+    (dict(states=[], inputs=1), r"`states` must be .* received \[\]"),
+    (dict(states=2.0, inputs=1), r"`states` must be an int >= 1 .* \(float\)"),
+    (dict(states=True, inputs=1), r"`states` must be an int >= 1 .* \(bool\)"),
+    (dict(states=1, inputs=0), r"`inputs` must be an int >= 1 .* received 0"),
+    (dict(states=1, inputs=-2), r"`inputs` must be an int >= 1 .* received -2"),
+])
+def test_signal_counts_must_be_positive(kwargs, match):
+    with pytest.raises(sdrectl.SDREArgumentError, match=match):
+        SDRESystem(A=_one, B=_one, **kwargs)
+
+
+@pytest.mark.parametrize("f, error, match", [
+    (lambda x, p: [np.nan], sdrectl.SDCEvaluationError,
+     r"f\(x\) returned NaN or inf at the finite state x = \[1\.\]"),
+    (lambda x, p: [1e308], sdrectl.SDCEvaluationError,
+     r"A\(x\) x - f\(x\) returned NaN or inf"),
+    (lambda x, p: [1j], sdrectl.SDREArgumentError, r"f\(x\) must return real"),
+    (lambda x, p: [1.0, 2.0], sdrectl.SDREDimensionError,
+     r"f\(x\) must return 1 entries; received shape \(2,\)"),
+])
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+def test_check_sdc_never_returns_nan(f, error, match):
+    sys = sdresys(lambda x, p: [[-1e308]], _one, f=f, states=1, inputs=1)
+    with pytest.raises(error, match=match):
+        sys.check_sdc([1.0])
+
+
+@pytest.mark.parametrize("u, error, match", [
+    ([1.0, 2.0], sdrectl.SDREDimensionError,
+     r"pendulum: input `u` must have 1 entries \['tau'\]; received 2"),
+    ([], sdrectl.SDREDimensionError, r"input `u` must have 1 entries"),
+    ([np.nan], sdrectl.SDREArgumentError,
+     r"pendulum: input `u` must be finite; entries \[0\] are \[nan\]"),
+    (["a"], sdrectl.SDREArgumentError,
+     r"input `u` must be a vector of 1 real numbers"),
+])
+def test_dynamics_rejects_bad_input(u, error, match):
+    with pytest.raises(error, match=match):
+        pendulum().dynamics(0, [0.1, 0.0], u)
+
+
+def test_output_rejects_non_finite_state():
+    with pytest.raises(sdrectl.SDREArgumentError, match="must be finite"):
+        pendulum().output(0, [np.nan, 0.0], [0.0])
+
+
+# --- pickling (issue 10 prerequisite) --------------------------------------
+def _pend_A(x, p):
+    return [[0.0, 1.0], [-p["g"] / p["l"] * np.sinc(x[0] / np.pi), -p["c"]]]
+
+
+def _pend_B(x, p):
+    return [[0.0], [1.0 + 0.1 * x[1] ** 2]]
+
+
+def _pend_f(x, p):
+    return [x[1], -p["g"] / p["l"] * np.sin(x[0]) - p["c"] * x[1]]
+
+
+@pytest.mark.parametrize("make", [
+    lambda: sdresys(_pend_A, _pend_B, f=_pend_f, params={"g": 9.81, "l": 1.0,
+                                                         "c": 0.1},
+                    states=["theta", "omega"], inputs=["tau"], name="p"),
+    Pendulum,
+])
+def test_pickle_round_trip_is_bit_identical(make):
+    sys = make()
+    back = pickle.loads(pickle.dumps(sys))
+    assert type(back) is type(sys) and back.name == sys.name
+    assert back.params == sys.params and back.state_labels == sys.state_labels
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        x, u = rng.normal(size=2), rng.normal(size=1)
+        np.testing.assert_array_equal(back.dynamics(0, x, u),
+                                      sys.dynamics(0, x, u))
+        for a, b in zip(back.sdc(x), sys.sdc(x)):
+            np.testing.assert_array_equal(a, b)
+        assert back.check_sdc(x) == sys.check_sdc(x)
