@@ -154,8 +154,8 @@ class ZOHUpdate:
                 f"{self.plant.name}: {self.method} step of h = {h:g} s from "
                 f"x = {np.array2string(x0, precision=6)} with u = "
                 f"{np.array2string(u, precision=6)} gave a non-finite state; "
-                "the step is probably too large for this plant (see the "
-                "step-size warning of sdrectl.discretize)",
+                "the step is too large for this plant, or its solution "
+                "escapes to infinity within the step",
                 state=x0, callable_name=f"{self.method} step",
                 system=self.plant.name)
         return x

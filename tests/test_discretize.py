@@ -1,5 +1,9 @@
 """Tests of sdrectl.discretize (zero-order hold + fixed-step integrators)."""
 
+import pickle
+import re
+import warnings
+
 import numpy as np
 import pytest
 import control as ct
@@ -73,3 +77,145 @@ def test_rejects_discrete_plant_and_non_systems():
         discretize(d, 0.1)
     with pytest.raises(sdrectl.SDREArgumentError, match="NonlinearIOSystem"):
         discretize(lambda x: x, 0.1)
+
+
+@pytest.mark.parametrize("dt", ["0.1", None, [0.1], True, np.inf])
+def test_dt_must_be_a_number(dt):
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=r"dt must be a positive number of seconds; "
+                             rf"received {re.escape(repr(dt))} "):
+        discretize(decay(), dt)
+
+
+def test_bad_check_state():
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=r"check_state must be a finite state of 1"):
+        discretize(decay(), 0.1, check_state=[np.nan])
+
+
+# --- step-size (stability) check ----------------------------------------
+def _step_warnings(plant, dt, x, u, caplog, **kwargs):
+    """Warnings (and sdrectl log records) of the first two steps."""
+    caplog.clear()
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        d = discretize(plant, dt, **kwargs)
+        with np.errstate(over="ignore", invalid="ignore"):
+            x1 = d.dynamics(0, x, u)
+            d.dynamics(0, x1, u)
+    ours = [w for w in rec if issubclass(w.category, RuntimeWarning)
+            and "stability region" in str(w.message)]
+    logged = [r for r in caplog.records if r.name == "sdrectl"
+              and "stability region" in r.getMessage()]
+    return ours, logged
+
+
+def test_far_too_large_step_warns_once(caplog):
+    ours, logged = _step_warnings(decay(), 1e3, [1.0], [0.0], caplog)
+    assert len(ours) == 1 and len(logged) == 1      # once per system
+    msg = str(ours[0].message)
+    assert "rk4 step h = 1000 s is outside the integrator's stability " \
+        "region for 'decay'" in msg
+    assert "eigenvalue -1" in msg and "|h lambda| = 1e+03" in msg
+    assert "substeps >= 360" in msg
+
+
+@pytest.mark.parametrize("dt, method, substeps, warns", [
+    (2.7, "rk4", 1, False),       # |h lambda| = 2.7 < 2.785 (real axis)
+    (2.9, "rk4", 1, True),
+    (2.9, "rk4", 2, False),
+    (1.9, "euler", 1, False),     # euler: stable for h < 2
+    (2.1, "euler", 1, True),
+    (2.1, "heun", 1, True),
+])
+def test_stability_region_on_real_axis(dt, method, substeps, warns, caplog):
+    ours, logged = _step_warnings(decay(), dt, [1.0], [0.0], caplog,
+                                  method=method, substeps=substeps)
+    assert bool(ours) == warns and bool(logged) == warns
+
+
+def oscillator(w=100.0):
+    return sdrectl.sdresys(lambda x, p: [[0.0, 1.0], [-w * w, 0.0]],
+                           lambda x, p: [[0.0], [1.0]], states=2, inputs=1,
+                           name="osc")
+
+
+@pytest.mark.parametrize("dt, warns", [(0.0282, False), (0.0284, True)])
+def test_stability_region_on_imaginary_axis(dt, warns, caplog):
+    # RK4 is stable on the imaginary axis for |h lambda| <= 2 sqrt(2)
+    ours, _ = _step_warnings(oscillator(), dt, [1.0, 0.0], [0.0], caplog)
+    assert bool(ours) == warns
+
+
+def test_explicit_check_state_warns_at_construction(caplog):
+    with pytest.warns(RuntimeWarning, match=r"frozen plant has the "
+                      r"eigenvalue .*100j"):
+        discretize(oscillator(), 0.05, check_state=[0.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def rrr2():
+    from sdrectl.plants import elastic_2rrr
+    plant = elastic_2rrr()
+    x0 = plant.initial_state()
+    return plant, x0, plant.gravity_torques(x0)
+
+
+@pytest.mark.parametrize("dt, warns", [(0.01, False), (0.05, True),
+                                       (0.5, True)])
+def test_2rrr_step_too_large_for_rk4_warns(rrr2, dt, warns, caplog):
+    plant, x0, u0 = rrr2
+    caplog.clear()
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        d = discretize(plant, dt)
+        try:
+            d.dynamics(0, x0, u0)
+        except sdrectl.SDREError:
+            pass
+    ours = [str(w.message) for w in rec if "stability region" in str(w.message)]
+    assert bool(ours) == warns
+    if warns:
+        assert "for 'rrr2'" in ours[0] and "dt <= 0.02" in ours[0]
+
+
+def test_non_finite_step_raises():
+    blow = ct.nlsys(lambda t, x, u, p: x * x, None, states=1, inputs=1,
+                    outputs=1, name="blow")
+    d = discretize(blow, 1.0, check_state=[0.0])   # fine at 0: no warning
+    with np.errstate(over="ignore", invalid="ignore"), pytest.raises(
+            sdrectl.SDCEvaluationError,
+            match=r"blow: rk4 step of h = 1 s from x = \[1\.e\+200\] with u = \[0\.\] "
+                  r"gave a non-finite state") as err:
+        d.dynamics(0, [1e200], [0.0])
+    assert err.value.callable_name == "rk4 step"
+
+
+# --- pickling ------------------------------------------------------------
+def _decay_rhs(t, x, u, p):
+    return -p["a"] * x + u
+
+
+def test_pickle_generic_plant():
+    plant = ct.nlsys(_decay_rhs, None, states=["x"], inputs=["u"],
+                     outputs=["x"], params={"a": 2.0}, name="d2")
+    d = discretize(plant, 0.1, method="heun", substeps=3)
+    back = pickle.loads(pickle.dumps(d))
+    assert back.dt == 0.1 and back.integrator == ("heun", 3)
+    assert back.continuous.name == "d2" and back.params == {"a": 2.0}
+    assert back.dynamics(0, [1.0], [0.5])[0] == d.dynamics(0, [1.0], [0.5])[0]
+
+
+def test_pickle_round_trip_of_discretized_2rrr_is_bit_identical(rrr2):
+    plant, x0, u0 = rrr2
+    d = discretize(plant, 0.01)
+    d.dynamics(0, x0, u0)                     # some history before pickling
+    back = pickle.loads(pickle.dumps(d))
+    assert isinstance(back.continuous, type(plant))
+    xa = xb = x0 + 0.01
+    u = u0 + 0.5
+    for k in range(4):
+        xa = d.dynamics(0.01 * k, xa, u)
+        xb = back.dynamics(0.01 * k, xb, u)
+        np.testing.assert_array_equal(xa, xb)
+        np.testing.assert_array_equal(back.output(0, xb, u), d.output(0, xa, u))
