@@ -6,6 +6,8 @@ joints come first.
 """
 
 import math
+import pickle
+import re
 
 import numpy as np
 import pytest
@@ -343,3 +345,130 @@ def test_generic_with_permuted_joints():
         np.testing.assert_allclose(plant.sdc(x).A, ref.sdc(x).A,
                                    rtol=1e-11, atol=1e-9)
         assert plant.energy(x) == pytest.approx(ref.energy(x), rel=1e-13)
+
+
+# ---------------------------------------------------------------------------
+# option and argument validation (issue 13)
+@pytest.mark.parametrize("option, value, match", [
+    ("angle_min", float("nan"), r"angle_min must be finite and > 0 .*nan"),
+    ("angle_min", -1e-6, r"angle_min must be finite and > 0 .*-1e-06"),
+    ("angle_min", 0.0, r"angle_min must be finite and > 0 \(smallest \|q_p\|"),
+    ("angle_min", "1e-6", r"angle_min must be a real number .*'1e-6' \(str\)"),
+    ("cond_max", "big", r"cond_max must be a real number .*'big' \(str\)"),
+    ("cond_max", float("nan"), r"cond_max must be finite and >= 1 .*nan"),
+    ("cond_max", float("inf"), r"cond_max must be finite and >= 1 .*inf"),
+    ("cond_max", 0.5, r"cond_max must be finite and >= 1 .*cond >= 1 always"),
+    ("cond_max", -1.0, r"cond_max must be finite and >= 1"),
+    ("assembly_tol", 0.0, r"assembly_tol must be finite and > 0 .*residual"),
+    ("assembly_tol", -1e-9, r"assembly_tol must be finite and > 0"),
+    ("assembly_tol", float("nan"), r"assembly_tol must be finite and > 0"),
+    ("assembly_tol", None, r"assembly_tol must be a real number .*\(NoneType\)"),
+    ("newton_maxiter", 0, r"newton_maxiter must be an int >= 1 .*received 0"),
+    ("newton_maxiter", -3, r"newton_maxiter must be an int >= 1 .*received -3"),
+    ("newton_maxiter", 2.5, r"newton_maxiter must be an int >= 1 .*\(float\)"),
+    ("newton_maxiter", "50", r"newton_maxiter must be an int >= 1 .*\(str\)"),
+    ("newton_maxiter", True, r"newton_maxiter must be an int >= 1 .*\(bool\)"),
+])
+def test_bad_plant_options(option, value, match):
+    with pytest.raises(sdrectl.SDREArgumentError, match=match):
+        elastic_2rrr(**{option: value})
+    with pytest.raises(sdrectl.SDREArgumentError, match=match):
+        ElasticJointPKM(RRR2Model(), elastic_2rrr().reference_configuration,
+                        **{option: value})
+
+
+def test_good_plant_options_are_kept():
+    p = elastic_2rrr(angle_min=1e-3, cond_max=100, assembly_tol=1e-8,
+                     newton_maxiter=np.int64(20))
+    assert (p.angle_min, p.cond_max, p.assembly_tol, p.newton_maxiter) == \
+        (1e-3, 100.0, 1e-8, 20)
+    assert type(p.newton_maxiter) is int
+
+
+_MASSLESS = {k: 0.0 for k in ("m1", "m2", "m3", "m4", "m5", "m3A", "I1zz",
+                              "I2zz", "I3zz", "I4zz", "I5zz", "I3zzA")}
+
+
+def test_massless_links_fail_with_a_physical_message(plant):
+    match = (r"RRR2Model: the reduced mass matrix N = W\^T M W \(Eq\. 23\) is "
+             r"not positive definite at the reference configuration .* moves "
+             r"no mass or inertia.* \(m1, m2, m3, m4, m5, m3A, I1zz")
+    with pytest.raises(sdrectl.SDREArgumentError, match=match):
+        elastic_2rrr(params=_MASSLESS)
+    # the same values given later, at evaluation time
+    with pytest.raises(sdrectl.SDREArgumentError, match=match):
+        plant.sdc(plant.initial_state(), params=_MASSLESS)
+    # a massive platform alone is enough: it fixes all three actuated joints
+    only_platform = dict(_MASSLESS, m5=4.0, I5zz=0.08)
+    assert np.isfinite(elastic_2rrr(params=only_platform).sdc(
+        plant.initial_state(), params=only_platform).A).all()
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("call", [
+    lambda p, qp: p.dependent_joints(qp),
+    lambda p, qp: p.full_configuration(qp),
+    lambda p, qp: p.gravity_torques(qp),
+    lambda p, qp: p.static_equilibrium(qp),
+    lambda p, qp: p.full_configuration(np.concatenate([qp, np.zeros(9)])),
+])
+def test_non_finite_qp_is_not_a_drive_singularity(plant, call, bad):
+    qp = PAPER_INITIAL_QP.copy()
+    qp[1] = bad
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=rf"q_p must be finite; entries \[1\] are "
+                             rf"\[{re.escape(repr(float(bad)))}\]"):
+        call(plant, qp)
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda p, x: p.energy(x), r"state x must be finite; entries \[4\]"),
+    (lambda p, x: p.full_velocity(x), r"state x must be finite"),
+    (lambda p, x: p.reduced_dynamics(x), r"state x must be finite"),
+    (lambda p, x: p.deflections(x), r"state x must be finite"),
+    (lambda p, x: p.sdc(x), r"state `x` must be finite; entries \[4\]"),
+    (lambda p, x: p.dynamics(0, x, np.zeros(3)), r"state `x` must be finite"),
+    (lambda p, x: p.drive_condition(x[:5]),
+     r"q, the open-tree joint angles, must be finite; entries \[4\]"),
+    (lambda p, x: p.set_reference_configuration(x[:5]),
+     r"q0, the open-tree joint angles, must be finite"),
+])
+def test_non_finite_state_or_configuration(plant, call, match):
+    x = plant.initial_state()
+    x[4] = np.nan
+    with pytest.raises(sdrectl.SDREArgumentError, match=match):
+        call(plant, x)
+
+
+def test_wrong_length_configuration_lists_joint_names(plant):
+    with pytest.raises(sdrectl.SDREDimensionError,
+                       match=r"q, the open-tree joint angles, must have 5 "
+                             r"entries \['theta1', .*'theta5'\]; received 4"):
+        plant.constraint_residual(np.zeros(4))
+
+
+# ---------------------------------------------------------------------------
+# pickling (issue 10 prerequisite)
+@pytest.mark.parametrize("make", [
+    lambda: elastic_2rrr(gravity_sdc="norm", cond_max=2e4),
+    lambda: ElasticJointPKM(RRR2Model(), elastic_2rrr().reference_configuration,
+                            params={"g": 9.0}, name="generic"),
+])
+def test_pickle_round_trip_is_bit_identical(make):
+    plant = make()
+    states = trajectory_states(elastic_2rrr(), 3, seed=21)
+    plant.sdc(states[0])                  # some history before pickling
+    back = pickle.loads(pickle.dumps(plant))
+    assert type(back) is type(plant) and back.name == plant.name
+    assert (back.gravity_sdc, back.cond_max) == (plant.gravity_sdc,
+                                                 plant.cond_max)
+    assert back.params == plant.params
+    u = np.array([1.0, -2.0, 0.5])
+    for x in states:
+        np.testing.assert_array_equal(back.dynamics(0, x, u),
+                                      plant.dynamics(0, x, u))
+        for a, b in zip(back.sdc(x), plant.sdc(x)):
+            np.testing.assert_array_equal(a, b)
+        assert back.check_sdc(x) == plant.check_sdc(x)
+    np.testing.assert_array_equal(back.reference_configuration,
+                                  plant.reference_configuration)

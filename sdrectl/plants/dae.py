@@ -277,8 +277,16 @@ class LagrangeDAE:
         """Integrate with :func:`scipy.integrate.solve_ivp`.
 
         `u` is ``None`` (zero torque), an array (constant) or a callable
-        ``u(t) -> (n,)``.
+        ``u(t) -> (n,)``.  `rtol` and `atol` must be positive finite
+        numbers (a NaN tolerance would make the integrator loop forever).
         """
+        for name, tol in (("rtol", rtol), ("atol", atol)):
+            if isinstance(tol, (bool, np.bool_)) or not isinstance(
+                    tol, (int, float, np.integer, np.floating)) or \
+                    not (np.isfinite(tol) and tol > 0):
+                raise SDREArgumentError(
+                    f"{name} must be a positive finite number (tolerance of "
+                    f"solve_ivp); received {tol!r} ({type(tol).__name__})")
         if u is None:
             ufun = lambda t: np.zeros(self.n)  # noqa: E731
         elif callable(u):
@@ -308,12 +316,27 @@ class LagrangeDAE:
             [f"phi{i + 1}" for i in range(n)] + [f"dphi{i + 1}" for i in range(n)]
         inputs = input_names or [f"tau{i + 1}" for i in range(n)]
         idx = np.concatenate([p, m + p, 2 * m + np.arange(2 * n)])
+        return ct.NonlinearIOSystem(
+            _DAEUpdate(self), _DAEOutput(idx), states=states, inputs=inputs,
+            outputs=outputs, name=name)
 
-        def upd(t, z, u, params):
-            return self.rhs(t, z, u)
 
-        def out(t, z, u, params):
-            return np.asarray(z, dtype=float)[idx]
+class _DAEUpdate:
+    """Update function of :meth:`LagrangeDAE.as_iosystem` (picklable)."""
 
-        return ct.NonlinearIOSystem(upd, out, states=states, inputs=inputs,
-                                    outputs=outputs, name=name)
+    def __init__(self, dae):
+        self.dae = dae
+
+    def __call__(self, t, z, u, params):
+        return self.dae.rhs(t, z, u)
+
+
+class _DAEOutput:
+    """Output function of :meth:`LagrangeDAE.as_iosystem`: the reduced
+    plant's state ``[q_p, qdot_p, phi, phidot]`` (picklable)."""
+
+    def __init__(self, idx):
+        self.idx = idx
+
+    def __call__(self, t, z, u, params):
+        return np.asarray(z, dtype=float)[self.idx]

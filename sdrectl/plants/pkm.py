@@ -76,12 +76,16 @@ class OpenTreeModel:
         Default values of every parameter (plain floats).
     param_units : dict
         Unit and description of every parameter, for documentation.
+    inertia_params : tuple of str
+        Names of the mass and inertia parameters (quoted when the reduced
+        mass matrix is singular); optional.
     """
 
     joint_names = ()
     actuated = ()
     param_defaults = {}
     param_units = {}
+    inertia_params = ()
 
     def constants(self, params):
         """Precompute whatever the other methods need from `params`."""
@@ -170,6 +174,54 @@ def _inv_det(Js):
         return np.full(Js.shape, np.nan), 0.0, float("inf")
     cond = np.abs(Js).sum(axis=0).max() * np.abs(inv).sum(axis=0).max()
     return inv, float(np.linalg.det(Js)), float(cond)
+
+
+def _real_option(value, name, *, lower, closed=False, upper=None,
+                 meaning=""):
+    """`value` as a float in ``(lower, upper)`` (``[lower, ...)`` if
+    `closed`), or raise naming the option."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+            value, (int, float, np.integer, np.floating)):
+        raise SDREArgumentError(
+            f"{name} must be a real number{meaning}; received {value!r} "
+            f"({type(value).__name__})")
+    v = float(value)
+    ok = (v >= lower if closed else v > lower) and \
+        (upper is None or v < upper)
+    if not (ok and np.isfinite(v)):
+        bound = f"{'>=' if closed else '>'} {lower:g}"
+        raise SDREArgumentError(
+            f"{name} must be finite and {bound}{meaning}; received {value!r}")
+    return v
+
+
+def _count_option(value, name, meaning=""):
+    if isinstance(value, (bool, np.bool_)) or \
+            not isinstance(value, (int, np.integer)) or value < 1:
+        raise SDREArgumentError(
+            f"{name} must be an int >= 1{meaning}; received {value!r} "
+            f"({type(value).__name__})")
+    return int(value)
+
+
+def _finite_vector(v, size, what, names=None):
+    """`v` as a finite float vector of `size` entries, or raise naming it
+    (and listing the entries' `names`)."""
+    try:
+        v = np.asarray(v, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise SDREArgumentError(
+            f"{what} must be real numbers; received {type(v).__name__} "
+            f"({exc})") from None
+    if v.size != size:
+        listed = "" if names is None else f" {list(names)}"
+        raise SDREDimensionError(
+            f"{what} must have {size} entries{listed}; received {v.size}")
+    if not np.isfinite(v).all():
+        bad = np.flatnonzero(~np.isfinite(v)).tolist()
+        raise SDREArgumentError(
+            f"{what} must be finite; entries {bad} are {v[bad].tolist()}")
+    return v
 
 
 class _Consts:
@@ -269,10 +321,18 @@ class ElasticJointPKM(SDRESystem):
             raise SDREArgumentError(
                 f"gravity_sdc must be 'paper' or 'norm'; received {gravity_sdc!r}")
         self.gravity_sdc = gravity_sdc
-        self.angle_min = float(angle_min)
-        self.cond_max = float(cond_max)
-        self.assembly_tol = float(assembly_tol)
-        self.newton_maxiter = int(newton_maxiter)
+        self.angle_min = _real_option(
+            angle_min, "angle_min", lower=0.0,
+            meaning=" (smallest |q_p| [rad] the gravity SDC divides by)")
+        self.cond_max = _real_option(
+            cond_max, "cond_max", lower=1.0, closed=True,
+            meaning=" (largest condition number of J_s; cond >= 1 always)")
+        self.assembly_tol = _real_option(
+            assembly_tol, "assembly_tol", lower=0.0,
+            meaning=" (largest closure residual max|psi| [m] accepted)")
+        self.newton_maxiter = _count_option(
+            newton_maxiter, "newton_maxiter",
+            " (Newton iterations for the dependent joints)")
         full = dict(model.param_defaults)
         if params:
             self._check_keys(params)
@@ -286,9 +346,10 @@ class ElasticJointPKM(SDRESystem):
                 [f"dphi{i + 1}" for i in range(n)]
         if inputs is None:
             inputs = [f"tau{i + 1}" for i in range(n)]
-        self._cache_params = None
-        self._cache_obj = None
-        self._cache_val = None
+        # (params object, copy of its values, constants), replaced as one
+        # tuple so that a thread never pairs one set's key with another's
+        # constants
+        self._cache = (None, None, None)
         super().__init__(params=full, states=states, inputs=inputs,
                          outputs=outputs, name=name)
         if self.nstates != 4 * n or self.ninputs != n:
@@ -324,15 +385,16 @@ class ElasticJointPKM(SDRESystem):
 
     def _consts(self, params):
         """Constants for `params`, cached on the parameter values."""
-        if params is self._cache_obj:
-            return self._cache_val
+        cache_obj, cache_params, cache_val = self._cache
+        if params is cache_obj:
+            return cache_val
         try:
-            same = params == self._cache_params
+            same = params == cache_params
         except (ValueError, TypeError):
             same = False
         if same:
-            self._cache_obj = params
-            return self._cache_val
+            self._cache = (params, cache_params, cache_val)
+            return cache_val
         defaults = self.params
         vals = {k: params.get(k, defaults[k]) for k in self.model.param_defaults}
         self.model.validate(vals)
@@ -355,9 +417,9 @@ class ElasticJointPKM(SDRESystem):
         B = np.zeros((4 * n, n))
         B[3 * n:] = np.diag(1.0 / ir)
         c.B = B
-        self._cache_params = dict(params)
-        self._cache_obj = params
-        self._cache_val = c
+        if hasattr(self, "_q0"):
+            self._check_inertia(self._q0, c)
+        self._cache = (params, dict(params), c)
         return c
 
     # ------------------------------------------------------------------
@@ -372,11 +434,8 @@ class ElasticJointPKM(SDRESystem):
         SingularConfigurationError
             If `q0` is at a drive singularity.
         """
-        q0 = np.asarray(q0, dtype=float).reshape(-1)
-        if q0.size != self._m:
-            raise SDREDimensionError(
-                f"q0 must have the {self._m} open-tree joint angles "
-                f"{list(self.model.joint_names)}; received {q0.size} entries")
+        q0 = _finite_vector(q0, self._m, "q0, the open-tree joint angles,",
+                            self.model.joint_names)
         c = self._consts(self._user_params(params))
         psi, J = self.model.closure(q0, c.model)
         res = float(np.max(np.abs(psi)))
@@ -386,6 +445,7 @@ class ElasticJointPKM(SDRESystem):
                 f"assembled: closure residual max|psi| = {res:.3e} exceeds "
                 f"assembly_tol = {self.assembly_tol:.1e}")
         _, det = self._check_cond(J[:, self._s], q0)
+        self._check_inertia(q0, c)
         self._q0 = q0.copy()
         self._branch = float(np.sign(det))
         self._warm = q0[self._s_arr].copy()
@@ -397,6 +457,32 @@ class ElasticJointPKM(SDRESystem):
     def reference_configuration(self):
         """Configuration fixing the assembly branch (copy)."""
         return self._q0.copy()
+
+    def _check_inertia(self, q, c):
+        """Raise unless the reduced mass matrix ``N = W^T M W`` (Eq. 23) is
+        positive definite at `q` (else the accelerations are undefined)."""
+        _, J = self.model.closure(q, c.model)
+        J = np.asarray(J, dtype=float)
+        Jsi = _inv_det(J[:, self._s])[0]
+        W = np.zeros((self._m, self._n))
+        W[self._p] = self._eye_n
+        W[self._s] = -(Jsi @ J[:, self._p])
+        N = W.T @ np.asarray(self.model.mass_matrix(q, c.model), float) @ W
+        if not np.isfinite(N).all():
+            return          # J_s singular here: reported where it matters
+        ev = np.linalg.eigvalsh(0.5 * (N + N.T))
+        if ev[-1] > 0 and ev[0] > 1e-12 * ev[-1]:
+            return
+        keys = getattr(self.model, "inertia_params", ())
+        which = f" ({', '.join(keys)})" if keys else ""
+        raise SDREArgumentError(
+            f"{type(self.model).__name__}: the reduced mass matrix "
+            f"N = W^T M W (Eq. 23) is not positive definite at the reference "
+            f"configuration (eigenvalues "
+            f"{np.array2string(ev, precision=3)}): some motion of the "
+            f"actuated joints moves no mass or inertia, so the robot's "
+            f"accelerations are undefined; give the links positive masses "
+            f"and inertias{which}")
 
     def _check_cond(self, Js, q):
         """Inverse of ``J_s``; raise at a drive singularity."""
@@ -550,12 +636,16 @@ class ElasticJointPKM(SDRESystem):
         x = np.asarray(x, dtype=float).reshape(-1)
         n = self._n
         if x.size == 4 * n:
-            return x[:n]
-        if x.size == n:
-            return x
-        raise SDREDimensionError(
-            f"{what} must be the state ({4 * n} entries) or the actuated "
-            f"joint angles q_p ({n} entries); received {x.size} entries")
+            qp = x[:n]
+        elif x.size == n:
+            qp = x
+        else:
+            raise SDREDimensionError(
+                f"{what} must be the state ({4 * n} entries) or the actuated "
+                f"joint angles q_p ({n} entries); received {x.size} entries")
+        # a NaN or inf angle is a bad argument, not a drive singularity
+        return _finite_vector(qp, n, "q_p" if what == "q_p" else
+                              f"{what}: the actuated joint angles q_p")
 
     def dependent_joints(self, q_p, params=None):
         """Dependent joint angles ``q_s`` [rad] closing the loops at `q_p`.
@@ -617,20 +707,11 @@ class ElasticJointPKM(SDRESystem):
         return float(_inv_det(J[:, self._s])[2])
 
     def _check_q(self, q):
-        q = np.asarray(q, dtype=float).reshape(-1)
-        if q.size != self._m:
-            raise SDREDimensionError(
-                f"q must have the {self._m} open-tree joint angles "
-                f"{list(self.model.joint_names)}; received {q.size} entries")
-        return q
+        return _finite_vector(q, self._m, "q, the open-tree joint angles,",
+                              self.model.joint_names)
 
     def _state(self, x):
-        x = np.asarray(x, dtype=float).reshape(-1)
-        if x.size != 4 * self._n:
-            raise SDREDimensionError(
-                f"state x must have {4 * self._n} entries {self.state_labels}; "
-                f"received {x.size}")
-        return x
+        return _finite_vector(x, 4 * self._n, "state x", self.state_labels)
 
     # ------------------------------------------------------------------
     # reduced dynamics and SDC matrices

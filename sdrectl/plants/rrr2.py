@@ -109,10 +109,10 @@ import math
 import numpy as np
 
 from ..exceptions import (AssemblyError, SDREArgumentError,
-                          SingularConfigurationError)
+                          SDREDimensionError, SingularConfigurationError)
 from . import _rrr2_generated as _gen
 from .dae import LagrangeDAE, PlanarBody, PlanarOpenTree, PlanarPoint
-from .pkm import ElasticJointPKM, OpenTreeModel
+from .pkm import ElasticJointPKM, OpenTreeModel, _finite_vector
 
 __all__ = ["RRR2_DEFAULTS", "RRR2_UNITS", "RRR2Model", "Elastic2RRR",
            "elastic_2rrr", "default_params", "scaled_params",
@@ -230,6 +230,7 @@ class RRR2Model(OpenTreeModel):
     actuated = (0, 1, 2)
     param_defaults = RRR2_DEFAULTS
     param_units = RRR2_UNITS
+    inertia_params = _INERTIA_KEYS
 
     def validate(self, params):
         for k, v in params.items():
@@ -288,6 +289,26 @@ class RRR2Model(OpenTreeModel):
 
     def potential_energy(self, q, c):
         return float(_gen.gravity_potential(_floats(q), c.p)[0])
+
+
+def _joint_array(q):
+    """`q` as a finite float array ``(..., 5)`` of open-tree angles."""
+    try:
+        q = np.asarray(q, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SDREArgumentError(
+            f"q must be real joint angles; received {type(q).__name__} "
+            f"({exc})") from None
+    if q.ndim == 0 or q.shape[-1] != 5:
+        raise SDREDimensionError(
+            f"q must have the 5 open-tree joint angles "
+            f"{list(RRR2Model.joint_names)} along its last axis; received "
+            f"shape {q.shape}")
+    if not np.isfinite(q).all():
+        raise SDREArgumentError(
+            f"q must be finite; {int(np.sum(~np.isfinite(q)))} entries are "
+            f"NaN or inf")
+    return q
 
 
 def _floats(v):
@@ -358,7 +379,7 @@ class Elastic2RRR(ElasticJointPKM):
         (0.2435, 0.8823, 15.73)
         """
         c = self._c(params)
-        q = np.asarray(q, dtype=float)
+        q = _joint_array(q)
         t1, t3, t5 = q[..., 0], q[..., 2], q[..., 4]
         t13, t135 = t1 + t3, t1 + t3 + t5
         xp = c.a1 * np.cos(t1) + c.a3 * np.cos(t13) + c.b5 * np.cos(t135 + c.gamma)
@@ -410,6 +431,8 @@ class Elastic2RRR(ElasticJointPKM):
         ------
         AssemblyError
             If the pose is outside the workspace.
+        SDREDimensionError, SDREArgumentError
+            If `pose` does not have 3 entries, or has NaN or inf entries.
 
         Examples
         --------
@@ -421,12 +444,16 @@ class Elastic2RRR(ElasticJointPKM):
         True
         """
         c = self._c(params)
-        s13, s24 = (-1, 1) if branch is None else branch
-        if s13 not in (-1, 1) or s24 not in (-1, 1):
+        pair = (-1, 1) if branch is None else branch
+        if not (isinstance(pair, (tuple, list, np.ndarray)) and len(pair) == 2
+                and all(not isinstance(v, (bool, np.bool_)) and v in (-1, 1)
+                        for v in pair)):
             raise SDREArgumentError(
                 f"branch must be a pair of signs (+-1, +-1) for (theta3, "
                 f"theta4); received {branch!r}")
-        xp, yp, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+        s13, s24 = pair
+        xp, yp, th = _finite_vector(
+            pose, 3, "pose [x_P (m), y_P (m), theta135 (rad)]").tolist()
         Rx = xp - c.b5 * math.cos(th + c.gamma)
         Ry = yp - c.b5 * math.sin(th + c.gamma)
         Sx, Sy = Rx + c.a5 * math.cos(th), Ry + c.a5 * math.sin(th)
@@ -457,8 +484,13 @@ class Elastic2RRR(ElasticJointPKM):
         ------
         SingularConfigurationError
             At a kinematic singularity (``J_c`` ill-conditioned).
+        SDREDimensionError, SDREArgumentError
+            If `q` (5 entries) or `pose_rate` (3) has the wrong length or
+            NaN or inf entries.
         """
         q = self._check_q(q)
+        rate = _finite_vector(pose_rate, 3, "pose_rate [dx_P (m/s), dy_P "
+                              "(m/s), dtheta135 (rad/s)]")
         Jc = np.vstack([self.constraint_jacobian(q, params),
                         self.task_jacobian(q, params)])
         cond = np.linalg.cond(Jc, 1)
@@ -469,14 +501,14 @@ class Elastic2RRR(ElasticJointPKM):
                 f"{np.array2string(np.degrees(q), precision=4)} deg")
             err.cond, err.configuration = float(cond), q.copy()
             raise err
-        h = np.concatenate([np.zeros(2), np.asarray(pose_rate, float).reshape(3)])
+        h = np.concatenate([np.zeros(2), rate])
         return np.linalg.solve(Jc, h)
 
     # --- paper's initial configuration -------------------------------
     def initial_configuration(self, q_p=None, params=None):
         """Full configuration for actuated angles `q_p` (default the
         paper's 135°, 85°, -90°) on the reference assembly branch."""
-        qp = PAPER_INITIAL_QP if q_p is None else np.asarray(q_p, float)
+        qp = PAPER_INITIAL_QP if q_p is None else _finite_vector(q_p, 3, "q_p")
         return self.full_configuration(qp, params)
 
     def initial_state(self, preload="static", q_p=None, params=None):
@@ -498,7 +530,7 @@ class Elastic2RRR(ElasticJointPKM):
         >>> x0.shape, plant.state_labels[:3]
         ((12,), ['theta1', 'theta2', 'theta3'])
         """
-        qp = PAPER_INITIAL_QP if q_p is None else np.asarray(q_p, float)
+        qp = PAPER_INITIAL_QP if q_p is None else _finite_vector(q_p, 3, "q_p")
         if preload == "static":
             return self.static_equilibrium(qp, params)[0]
         if preload == "none":
@@ -571,8 +603,9 @@ def elastic_2rrr(params=None, *, q_p0=None, branch=1, gravity_sdc="paper",
     name : str
         System name.
     **kwargs
-        ``angle_min``, ``cond_max``, ``assembly_tol``, ``states``, ``inputs``,
-        ``outputs`` of :class:`~sdrectl.plants.ElasticJointPKM`.
+        ``angle_min``, ``cond_max``, ``assembly_tol``, ``newton_maxiter``,
+        ``states``, ``inputs``, ``outputs`` of
+        :class:`~sdrectl.plants.ElasticJointPKM` (validated there).
 
     Returns
     -------
@@ -595,6 +628,10 @@ def elastic_2rrr(params=None, *, q_p0=None, branch=1, gravity_sdc="paper",
     """
     model = RRR2Model()
     full = dict(RRR2_DEFAULTS)
+    if params is not None and not isinstance(params, dict):
+        raise SDREArgumentError(
+            f"params must be a dict of parameter values; received "
+            f"{type(params).__name__}")
     if params:
         bad = sorted(set(params) - set(RRR2_DEFAULTS))
         if bad:
@@ -603,9 +640,11 @@ def elastic_2rrr(params=None, *, q_p0=None, branch=1, gravity_sdc="paper",
                 f"{sorted(RRR2_DEFAULTS)}")
         full.update(params)
     model.validate(full)
-    if branch not in (1, -1):
+    if isinstance(branch, bool) or branch not in (1, -1):
         raise SDREArgumentError(f"branch must be +1 or -1; received {branch!r}")
-    qp = PAPER_INITIAL_QP if q_p0 is None else np.asarray(q_p0, float).reshape(3)
+    qp = PAPER_INITIAL_QP if q_p0 is None else _finite_vector(
+        q_p0, 3, "q_p0, the actuated angles [rad] of the reference "
+        "configuration,")
     qs = _closure_closed_form(qp, model.constants(full), float(branch))
     q0 = np.concatenate([qp, qs])
     return Elastic2RRR(model, q0, params=params, gravity_sdc=gravity_sdc,
