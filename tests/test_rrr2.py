@@ -5,6 +5,7 @@ paper (errata) and the kinematics.
 """
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -544,3 +545,105 @@ def test_model_error_scaling_is_an_input_gain_error(plant):
         np.testing.assert_allclose(b.A, a.A, rtol=1e-12, atol=1e-12 *
                                    np.abs(a.A).max())
         np.testing.assert_allclose(b.B, a.B / 0.9, rtol=1e-12)
+
+
+# ---------------------------------------------------------------------------
+# argument validation of the kinematics (issue 13)
+@pytest.mark.parametrize("call, error, match", [
+    (lambda p: p.inverse_kinematics([np.nan, 0.9, 0.2]), sdrectl.SDREArgumentError,
+     r"pose \[x_P \(m\), y_P \(m\), theta135 \(rad\)\] must be finite; "
+     r"entries \[0\] are \[nan\]"),
+    (lambda p: p.inverse_kinematics([0.25, np.inf, 0.2]), sdrectl.SDREArgumentError,
+     r"pose .* must be finite; entries \[1\] are \[inf\]"),
+    (lambda p: p.inverse_kinematics([0.25, 0.9]), sdrectl.SDREDimensionError,
+     r"pose \[x_P \(m\), y_P \(m\), theta135 \(rad\)\] must have 3 entries; "
+     r"received 2"),
+    (lambda p: p.inverse_kinematics("abc"), sdrectl.SDREArgumentError,
+     r"pose .* must be real numbers; received str"),
+    (lambda p: p.inverse_kinematics([0.25, 0.9, 0.2], branch=1),
+     sdrectl.SDREArgumentError, r"branch must be a pair of signs .* received 1"),
+    (lambda p: p.inverse_kinematics([0.25, 0.9, 0.2], branch=(True, 1)),
+     sdrectl.SDREArgumentError, r"branch must be a pair of signs"),
+    (lambda p: p.forward_kinematics([0.1, 0.2, 0.3, 0.4]), sdrectl.SDREDimensionError,
+     r"q must have the 5 open-tree joint angles \['theta1', .*\] along its last "
+     r"axis; received shape \(4,\)"),
+    (lambda p: p.forward_kinematics(np.zeros((2, 3))), sdrectl.SDREDimensionError,
+     r"along its last axis; received shape \(2, 3\)"),
+    (lambda p: p.forward_kinematics([0.1, np.nan, 0.3, 0.4, 0.5]),
+     sdrectl.SDREArgumentError, r"q must be finite; 1 entries are NaN or inf"),
+    (lambda p: p.forward_kinematics(["a"] * 5), sdrectl.SDREArgumentError,
+     r"q must be real joint angles"),
+    (lambda p: p.joint_velocity(p.initial_configuration()[:4], [0, 0, 0]),
+     sdrectl.SDREDimensionError,
+     r"q, the open-tree joint angles, must have 5 entries .*received 4"),
+    (lambda p: p.joint_velocity([np.nan, 1, -1, 1, -.5], [0, 0, 0]),
+     sdrectl.SDREArgumentError,
+     r"q, the open-tree joint angles, must be finite; entries \[0\]"),
+    (lambda p: p.joint_velocity(p.initial_configuration(), [0.1, 0.2]),
+     sdrectl.SDREDimensionError,
+     r"pose_rate \[dx_P \(m/s\), dy_P \(m/s\), dtheta135 \(rad/s\)\] must "
+     r"have 3 entries; received 2"),
+    (lambda p: p.joint_velocity(p.initial_configuration(), [0.1, np.nan, 0]),
+     sdrectl.SDREArgumentError, r"pose_rate .* must be finite; entries \[1\]"),
+    (lambda p: p.task_jacobian([0.1, 0.2, np.inf, 0.4, 0.5]),
+     sdrectl.SDREArgumentError, r"must be finite; entries \[2\] are \[inf\]"),
+    (lambda p: p.initial_state("none", q_p=[1.0, 2.0]), sdrectl.SDREDimensionError,
+     r"q_p must have 3 entries; received 2"),
+    (lambda p: p.initial_configuration(q_p=[np.nan, 1, 1]),
+     sdrectl.SDREArgumentError, r"q_p must be finite; entries \[0\]"),
+    (lambda p: p.task_pose([np.nan, 1.0, -1.0]), sdrectl.SDREArgumentError,
+     r"q_p must be finite; entries \[0\] are \[nan\]"),
+])
+def test_kinematics_reject_bad_arguments(plant, call, error, match):
+    with pytest.raises(error, match=match):
+        call(plant)
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(q_p0=[np.nan, 1.5, -1.6]), sdrectl.SDREArgumentError,
+     r"q_p0, the actuated angles \[rad\] of the reference configuration, "
+     r"must be finite; entries \[0\] are \[nan\]"),
+    (dict(q_p0=[2.3, 1.5]), sdrectl.SDREDimensionError,
+     r"q_p0, .* must have 3 entries; received 2"),
+    (dict(params=[("k1", 1.0)]), sdrectl.SDREArgumentError,
+     r"params must be a dict of parameter values; received list"),
+    (dict(branch=True), sdrectl.SDREArgumentError,
+     r"branch must be \+1 or -1; received True"),
+])
+def test_elastic_2rrr_rejects_bad_arguments(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        elastic_2rrr(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(rtol="abc"), r"rtol must be a positive finite number .*'abc' \(str\)"),
+    (dict(rtol=-1e-8), r"rtol must be a positive finite number .*-1e-08"),
+    (dict(atol=0.0), r"atol must be a positive finite number .*0\.0"),
+    (dict(atol=True), r"atol must be a positive finite number .*\(bool\)"),
+])
+def test_dae_simulate_rejects_bad_tolerances(plant, kwargs, match):
+    dae = plant.dae()
+    z0 = dae.state_from_plant(plant, plant.initial_state())
+    with pytest.raises(sdrectl.SDREArgumentError, match=match):
+        dae.simulate((0.0, 0.01), z0, **kwargs)
+
+
+def test_dae_iosystem_pickles_bit_identically(plant):
+    dae = plant.dae()
+    sys = dae.as_iosystem(joint_names=list(plant.model.joint_names))
+    back = pickle.loads(pickle.dumps(sys))
+    z0 = dae.state_from_plant(plant, plant.initial_state())
+    u = np.array([1.0, 2.0, -1.0])
+    np.testing.assert_array_equal(back.dynamics(0, z0, u), sys.dynamics(0, z0, u))
+    np.testing.assert_array_equal(back.output(0, z0, u), sys.output(0, z0, u))
+    assert back.output_labels == sys.output_labels
+
+
+def test_2rrr_pickle_round_trip_keeps_kinematics(plant):
+    back = pickle.loads(pickle.dumps(plant))
+    q = plant.initial_configuration()
+    np.testing.assert_array_equal(back.forward_kinematics(q),
+                                  plant.forward_kinematics(q))
+    pose = [0.3, 0.85, np.radians(20)]
+    np.testing.assert_array_equal(back.inverse_kinematics(pose),
+                                  plant.inverse_kinematics(pose))
