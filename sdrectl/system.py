@@ -13,6 +13,31 @@ built from the SDC matrices, so it works wherever python-control expects a
 nonlinear system (``interconnect``, ``input_output_response``,
 ``linearize``, ``find_eqpt``), and it also exposes the matrices themselves
 to the SDRE controllers in :mod:`sdrectl.controllers`.
+
+Bad values
+----------
+Every matrix a callable returns is checked: a wrong shape or a ragged
+sequence raises :class:`~sdrectl.SDREDimensionError`; complex, sparse,
+string or object values raise :class:`~sdrectl.SDREArgumentError` (nothing
+is cast silently); NaN or inf at a finite state raises
+:class:`~sdrectl.SDCEvaluationError`, which names the callable and carries
+the state (``.state``, ``.callable_name``).  It is an
+:class:`~sdrectl.SDCDomainError`, so the SDRE controllers apply their
+failure policy to it.  No NaN or inf leaves ``sdc``, ``dynamics``,
+``output`` or ``check_sdc``.
+
+Pickling and threads
+--------------------
+An :class:`SDRESystem` pickles whenever its callables do (module-level
+functions or picklable callable objects; lambdas need ``cloudpickle``), and
+a round trip gives bit-identical results.  The system keeps no state of its
+own between calls, so one instance may be shared between threads if its
+callables are thread-safe, with one caveat inherited from python-control:
+``dynamics(t, x, u, params)`` and ``output(...)`` store `params` on the
+system before evaluating it, so threads sharing a system must pass the same
+parameters (or none) there.  :meth:`SDRESystem.sdc`,
+:meth:`SDRESystem.check_sdc` and the controllers' evaluation take their
+parameters explicitly and do not have that restriction.
 """
 
 from collections import namedtuple

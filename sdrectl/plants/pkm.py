@@ -48,6 +48,28 @@ exact SDC ``g = G(q) q_p`` must divide by something.  The model supplies
 ``|q_p[j]| < angle_min`` for a column that is not identically zero.  With
 ``gravity_sdc='norm'`` the division-free-per-joint alternative
 ``G = g q_p^T / (q_p^T q_p)`` is used; it is singular only at ``q_p = 0``.
+
+Validation
+----------
+The options ``angle_min``, ``assembly_tol`` (finite, > 0), ``cond_max``
+(finite, >= 1) and ``newton_maxiter`` (int >= 1) are checked when the plant
+is built, and the reduced mass matrix ``N`` must be positive definite at
+the reference configuration (for every parameter set used), so a robot
+without masses is rejected with that reason instead of a singular-matrix
+error.  A NaN or inf joint angle or state is an
+:class:`~sdrectl.SDREArgumentError` naming the argument, never reported as
+a drive singularity.
+
+Pickling and threads
+--------------------
+Plants pickle (they hold the model, plain parameter dicts and arrays), and
+a round trip reproduces ``dynamics`` and ``sdc`` bit for bit.  Besides
+python-control's stored parameters (see :mod:`sdrectl.system`), a plant
+caches two things between calls: the constants of the last parameter set,
+replaced as one tuple so that concurrent calls with different parameter
+sets never mix one set's key with another's constants; and the Newton warm
+start and memo of the dependent joints (see :meth:`ElasticJointPKM` Notes
+for whether these may be shared between threads).
 """
 
 import numpy as np
