@@ -82,22 +82,25 @@ def _nonfinite_entries(a):
                      for ij in idx)
 
 
-def _as_state_vector(x, n, what="state `x`"):
-    """Return `x` as a finite float vector of length `n`, or raise."""
+def _finite_vector(v, size, what="state `x`", names=None,
+                   check_finite=True):
+    """`v` as a float vector of `size` entries (finite unless not
+    `check_finite`), or raise naming it as `what` and listing `names`."""
     try:
-        x = np.asarray(x, dtype=float).reshape(-1)
+        v = np.asarray(v, dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
         raise SDREArgumentError(
-            f"{what} must be a vector of {n} real numbers; received "
-            f"{type(x).__name__} ({exc})") from None
-    if x.shape != (n,):
+            f"{what} must be a vector of {size} real numbers; received "
+            f"{type(v).__name__} ({exc})") from None
+    if v.shape != (size,):
+        listed = "" if names is None else f" {list(names)}"
         raise SDREDimensionError(
-            f"{what} must have {n} entries; received {x.size}")
-    if not np.isfinite(x).all():
-        bad = np.flatnonzero(~np.isfinite(x)).tolist()
+            f"{what} must have {size} entries{listed}; received {v.size}")
+    if check_finite and not np.isfinite(v).all():
+        bad = np.flatnonzero(~np.isfinite(v)).tolist()
         raise SDREArgumentError(
-            f"{what} must be finite; entries {bad} are {x[bad].tolist()}")
-    return x
+            f"{what} must be finite; entries {bad} are {v[bad].tolist()}")
+    return v
 
 
 def _as_real_array(M, label):
@@ -362,7 +365,7 @@ class SDRESystem(ct.NonlinearIOSystem):
         >>> A.shape, B.shape, C.shape
         ((1, 1), (1, 1), (1, 1))
         """
-        x = _as_state_vector(x, self.nstates)
+        x = _finite_vector(x, self.nstates)
         return self._evaluate(x, self._merged(params))
 
     def check_sdc(self, x, params=None):
@@ -396,7 +399,7 @@ class SDRESystem(ct.NonlinearIOSystem):
         >>> sys.check_sdc([1.5])
         0.0
         """
-        x = _as_state_vector(x, self.nstates)
+        x = _finite_vector(x, self.nstates)
         params = self._merged(params)
         A = self._evaluate(x, params, need_C=False).A
         f = _as_real_array(self.sdc_f(x, params), f"{self.name}: f(x)")
@@ -410,22 +413,11 @@ class SDRESystem(ct.NonlinearIOSystem):
             _require_finite(A @ x - f, self.name, "A(x) x - f(x)", x))))
 
     # --- python-control callbacks -------------------------------------------
-    def _input_vector(self, u):
-        try:
-            u = np.asarray(u, dtype=float).reshape(-1)
-        except (TypeError, ValueError) as exc:
-            raise SDREArgumentError(
-                f"{self.name}: input `u` must be a vector of {self.ninputs} "
-                f"real numbers; received {type(u).__name__} ({exc})") from None
-        if u.shape != (self.ninputs,):
-            raise SDREDimensionError(
-                f"{self.name}: input `u` must have {self.ninputs} entries "
-                f"{self.input_labels}; received {u.size}")
-        return u
-
     def _update(self, t, x, u, params):
-        x = _as_state_vector(x, self.nstates)
-        u = self._input_vector(u)
+        x = _finite_vector(x, self.nstates)
+        # finiteness of u is checked below, only if dx is not finite
+        u = _finite_vector(u, self.ninputs, f"{self.name}: input `u`",
+                           self.input_labels, check_finite=False)
         A, B, _ = self._matrices(x, params, need_C=False)
         dx = A @ x + B @ u
         if not np.isfinite(dx).all():
@@ -433,12 +425,12 @@ class SDRESystem(ct.NonlinearIOSystem):
             # check on the hot path; find the culprit only on failure
             _require_finite(A, self.name, "A(x)", x)
             _require_finite(B, self.name, "B(x)", x)
-            _as_state_vector(u, self.ninputs, f"{self.name}: input `u`")
+            _finite_vector(u, self.ninputs, f"{self.name}: input `u`")
             _require_finite(dx, self.name, "A(x) x + B(x) u (overflow)", x)
         return dx
 
     def _output(self, t, x, u, params):
-        x = _as_state_vector(x, self.nstates)
+        x = _finite_vector(x, self.nstates)
         if self._C_fun is None and not self._overrides("sdc_C"):
             return x.copy()
         C = _checked(self.sdc_C(x, params), (self._ny, self.nstates),

@@ -559,7 +559,7 @@ def test_model_error_scaling_is_an_input_gain_error(plant):
      r"pose \[x_P \(m\), y_P \(m\), theta135 \(rad\)\] must have 3 entries; "
      r"received 2"),
     (lambda p: p.inverse_kinematics("abc"), sdrectl.SDREArgumentError,
-     r"pose .* must be real numbers; received str"),
+     r"pose .* must be a vector of 3 real numbers; received str"),
     (lambda p: p.inverse_kinematics([0.25, 0.9, 0.2], branch=1),
      sdrectl.SDREArgumentError, r"branch must be a pair of signs .* received 1"),
     (lambda p: p.inverse_kinematics([0.25, 0.9, 0.2], branch=(True, 1)),

@@ -76,7 +76,7 @@ import numpy as np
 
 from ..exceptions import (AssemblyError, SDCDomainError, SDREArgumentError,
                           SDREDimensionError, SingularConfigurationError)
-from ..system import SDRESystem
+from ..system import SDRESystem, _finite_vector
 
 __all__ = ["OpenTreeModel", "ElasticJointPKM"]
 
@@ -224,26 +224,6 @@ def _count_option(value, name, meaning=""):
             f"{name} must be an int >= 1{meaning}; received {value!r} "
             f"({type(value).__name__})")
     return int(value)
-
-
-def _finite_vector(v, size, what, names=None):
-    """`v` as a finite float vector of `size` entries, or raise naming it
-    (and listing the entries' `names`)."""
-    try:
-        v = np.asarray(v, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise SDREArgumentError(
-            f"{what} must be real numbers; received {type(v).__name__} "
-            f"({exc})") from None
-    if v.size != size:
-        listed = "" if names is None else f" {list(names)}"
-        raise SDREDimensionError(
-            f"{what} must have {size} entries{listed}; received {v.size}")
-    if not np.isfinite(v).all():
-        bad = np.flatnonzero(~np.isfinite(v)).tolist()
-        raise SDREArgumentError(
-            f"{what} must be finite; entries {bad} are {v[bad].tolist()}")
-    return v
 
 
 class _Consts:

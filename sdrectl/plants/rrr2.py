@@ -110,9 +110,10 @@ import numpy as np
 
 from ..exceptions import (AssemblyError, SDREArgumentError,
                           SDREDimensionError, SingularConfigurationError)
+from ..system import _finite_vector
 from . import _rrr2_generated as _gen
 from .dae import LagrangeDAE, PlanarBody, PlanarOpenTree, PlanarPoint
-from .pkm import ElasticJointPKM, OpenTreeModel, _finite_vector
+from .pkm import ElasticJointPKM, OpenTreeModel
 
 __all__ = ["RRR2_DEFAULTS", "RRR2_UNITS", "RRR2Model", "Elastic2RRR",
            "elastic_2rrr", "default_params", "scaled_params",
