@@ -26,8 +26,8 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     ".exceptions": ("SDREError", "SDREArgumentError", "SDREDimensionError",
-                    "RiccatiError", "SDCDomainError", "AssemblyError",
-                    "SingularConfigurationError"),
+                    "RiccatiError", "SDCDomainError", "SDCEvaluationError",
+                    "AssemblyError", "SingularConfigurationError"),
     ".system": ("SDC", "SDRESystem", "sdresys"),
     ".riccati": ("RiccatiSolution", "care", "dare"),
     ".diagnostics": ("DiagnosticsLog", "PointwiseDiagnostics"),
