@@ -47,7 +47,7 @@ import numpy as np
 import control as ct
 
 from .exceptions import SDCEvaluationError, SDREArgumentError
-from .system import SDRESystem
+from .system import SDRESystem, _finite_vector
 
 __all__ = ["discretize", "INTEGRATORS", "ZOHUpdate", "ZOHOutput"]
 
@@ -311,12 +311,10 @@ def discretize(plant, dt, method="rk4", substeps=1, name=None, *,
     sys.continuous = plant
     sys.integrator = (method, int(substeps))
     if check_state is not None:
-        x = np.asarray(check_state, dtype=float).reshape(-1)
-        if x.shape != (plant.nstates,) or not np.isfinite(x).all():
-            raise SDREArgumentError(
-                f"check_state must be a finite state of {plant.nstates} "
-                f"entries; received {np.array2string(x, precision=4)}")
+        x = _finite_vector(check_state, plant.nstates, "check_state",
+                           plant.state_labels)
         u = np.zeros(plant.ninputs) if check_input is None else \
-            np.asarray(check_input, dtype=float).reshape(-1)
+            _finite_vector(check_input, plant.ninputs, "check_input",
+                           plant.input_labels)
         update.check_step(x, u, dict(plant.params), strict=True)
     return sys

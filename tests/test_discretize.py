@@ -87,10 +87,17 @@ def test_dt_must_be_a_number(dt):
         discretize(decay(), dt)
 
 
-def test_bad_check_state():
-    with pytest.raises(sdrectl.SDREArgumentError,
-                       match=r"check_state must be a finite state of 1"):
-        discretize(decay(), 0.1, check_state=[np.nan])
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(check_state=[np.nan]), sdrectl.SDREArgumentError,
+     r"check_state must be finite; entries \[0\] are \[nan\]"),
+    (dict(check_state=[1.0, 2.0]), sdrectl.SDREDimensionError,
+     r"check_state must have 1 entries \['x'\]; received 2"),
+    (dict(check_state=[1.0], check_input=[1.0, 2.0]), sdrectl.SDREDimensionError,
+     r"check_input must have 1 entries \['u'\]; received 2"),
+])
+def test_bad_check_state(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        discretize(decay(), 0.1, **kwargs)
 
 
 # --- step-size (stability) check ----------------------------------------
