@@ -125,6 +125,10 @@ def _frozen_eigenvalues(plant, t, x, u, params):
     return np.linalg.eigvals(A)
 
 
+class _NonFiniteStage(Exception):
+    """An integrator stage state is not finite (internal signal)."""
+
+
 class ZOHUpdate:
     """Update function of :func:`discretize`: integrator steps over one
     sample with the input held (a picklable callable)."""
@@ -137,9 +141,12 @@ class ZOHUpdate:
         self.checked = False
 
     def _derivative(self, t, x, u, params):
-        dx = np.asarray(self.plant.updfcn(t, x, u, params),
-                        dtype=float).reshape(-1)
-        return dx
+        if not np.isfinite(x).all():
+            # an intermediate stage overflowed: report the step, not a bad
+            # state argument of the plant
+            raise _NonFiniteStage
+        return np.asarray(self.plant.updfcn(t, x, u, params),
+                          dtype=float).reshape(-1)
 
     def __call__(self, t, x, u, params):
         u = np.asarray(u, dtype=float)
@@ -147,8 +154,11 @@ class ZOHUpdate:
         if not self.checked:
             self.check_step(x, u, params, t)
         step, h, x0 = INTEGRATORS[self.method], self.h, x
-        for k in range(self.substeps):
-            x = step(self._derivative, t + k * h, x, h, u, params)
+        try:
+            for k in range(self.substeps):
+                x = step(self._derivative, t + k * h, x, h, u, params)
+        except _NonFiniteStage:
+            x = np.full_like(x0, np.nan)
         if not np.isfinite(x).all():
             raise SDCEvaluationError(
                 f"{self.plant.name}: {self.method} step of h = {h:g} s from "

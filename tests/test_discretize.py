@@ -198,6 +198,19 @@ def test_non_finite_step_raises():
     assert err.value.callable_name == "rk4 step"
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+def test_overflow_inside_a_step_of_an_sdc_plant_names_the_step():
+    # an intermediate RK4 stage overflows: not the plant's "bad state" error
+    plant = sdrectl.sdresys(lambda x, p: [[1.0]], lambda x, p: [[1.0]],
+                            states=1, inputs=1, name="quad")
+    d = discretize(plant, 1.0, check_state=[0.0])
+    with np.errstate(over="ignore", invalid="ignore"), pytest.raises(
+            sdrectl.SDCEvaluationError,
+            match=r"quad: rk4 step of h = 1 s from x = \[1\.e\+308\] .* "
+                  r"gave a non-finite state"):
+        d.dynamics(0, [1e308], [0.0])   # the last stage state overflows
+
+
 # --- pickling ------------------------------------------------------------
 def _decay_rhs(t, x, u, p):
     return -p["a"] * x + u
