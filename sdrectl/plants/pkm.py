@@ -68,8 +68,8 @@ python-control's stored parameters (see :mod:`sdrectl.system`), a plant
 caches two things between calls: the constants of the last parameter set,
 replaced as one tuple so that concurrent calls with different parameter
 sets never mix one set's key with another's constants; and the Newton warm
-start and memo of the dependent joints (see :meth:`ElasticJointPKM` Notes
-for whether these may be shared between threads).
+start and memo of the dependent joints, whose sharing between threads is
+described in the Notes of :class:`ElasticJointPKM`.
 """
 
 import numpy as np
