@@ -432,10 +432,13 @@ def _cmd_compare(args):
         entry = block["controllers"].get(best)
         if entry is None or entry["failed"]:
             continue
-        factors = entry["factor_vs_paper"]
-        print(f"{case}: {best}: the seven printed errors are "
+        factors = [f for f in entry["factor_vs_paper"] if f is not None]
+        exact = 7 - len(factors)
+        print(f"{case}: {best}: the printed errors are "
               f"{min(factors):.3g}x to {max(factors):.3g}x smaller than the "
-              f"paper's (factor = |paper| / |ours|); peak start-up torque "
+              f"paper's (factor = |paper| / |ours|)"
+              + (f", {exact} of them exactly zero" if exact else "")
+              + "; peak start-up torque "
               f"{entry['peak_startup_torque']:.1f} Nm (paper "
               f"{block['paper_printed']['peak_startup_torque']:g} Nm)")
     print(f"results in {os.path.abspath(args.out)}")

@@ -73,15 +73,16 @@ def test_recommended_controller_beats_every_printed_figure(case):
     printed = C._printed(case)
     ours = e["max_error_after_settling"] + e["final_error"]
     paper = printed["max_error_after_settling"] + printed["final_error"]
-    factors = [abs(p) / abs(o) for p, o in zip(paper, ours)]
-    assert min(factors) > 1.0, factors
+    factors = [abs(p) / max(abs(o), 1e-300) for p, o in zip(paper, ours)]
+    assert min(factors) > 9.0, factors      # 9.7x at worst (nominal, theta)
     assert e["peak_startup_torque"] <= printed["peak_startup_torque"]
     expected = EXPECTED[case]
     np.testing.assert_allclose(e["max_error_after_settling"],
                                expected["max_error_after_settling"],
                                rtol=1e-3, atol=1e-9)
-    np.testing.assert_allclose(e["final_error"], expected["final_error"],
-                               rtol=1e-2, atol=1e-9)
+    # with integral action and exact feedforward the final errors are at
+    # rounding level (1e-16 m, 1e-13 deg)
+    assert np.max(np.abs(e["final_error"])) < 1e-9
     assert e["peak_startup_torque"] == pytest.approx(
         expected["peak_startup_torque"], rel=1e-6)
 
@@ -89,10 +90,12 @@ def test_recommended_controller_beats_every_printed_figure(case):
 # Regression values of the recommended controller (sdrectl compare, 10 s);
 # regenerate with `sdrectl compare --out DIR` and copy from compare.json.
 EXPECTED = {
-    "nominal": {"max_error_after_settling": [0.0, 0.0, 0.0],
-                "final_error": [0.0, 0.0, 0.0],
-                "peak_startup_torque": 0.0},
-    "model-error": {"max_error_after_settling": [0.0, 0.0, 0.0],
-                    "final_error": [0.0, 0.0, 0.0],
-                    "peak_startup_torque": 0.0},
+    "nominal": {"max_error_after_settling": [3.004186014932131e-05,
+                                             -2.308230670400313e-05,
+                                             -0.00432217124403159],
+                "peak_startup_torque": 60.0},
+    "model-error": {"max_error_after_settling": [4.565606138823286e-05,
+                                                 -2.094392704699022e-05,
+                                                 -0.004262520257846682],
+                    "peak_startup_torque": 60.0},
 }

@@ -43,7 +43,6 @@ paper's, not per case and not on the printed errors.
 """
 
 import json
-import math
 import os
 import time
 from dataclasses import dataclass
@@ -364,15 +363,15 @@ def _printed(case):
 
 
 def _factors(entry, printed):
-    """``|paper| / |ours|`` for the seven printed errors (>1: ours smaller)."""
+    """``|paper| / |ours|`` for the seven printed errors (>1: ours smaller).
+
+    None where our error is exactly zero (no finite factor).
+    """
     if entry["failed"]:
         return None
     ours = entry["max_error_after_settling"] + entry["final_error"]
     paper = printed["max_error_after_settling"] + printed["final_error"]
-    return [abs(p) / abs(o) if o != 0 else math.inf
-            for p, o in zip(paper, ours)][:3] + \
-        [abs(p) / abs(o) if o != 0 else math.inf
-         for p, o in zip(paper[3:], ours[3:])]
+    return [abs(p) / abs(o) if o != 0 else None for p, o in zip(paper, ours)]
 
 
 def compare(cases=("nominal", "model-error"), out_dir="compare", *,
@@ -416,8 +415,14 @@ _COLUMNS = ("max e_x after settling [m]", "max e_y after settling [m]",
             "final e_θ [deg]", "peak start-up torque [Nm]")
 
 
+def _cell(v):
+    if v is None:
+        return "exact (0 error)"
+    return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+
 def _row(label, values):
-    cells = [f"{v:.3g}" if isinstance(v, float) else str(v) for v in values]
+    cells = [_cell(v) for v in values]
     return "| " + " | ".join([label] + cells) + " |"
 
 
@@ -500,4 +505,5 @@ def write_compare(document, runs, out_dir):
         atomic_write_text(os.path.join(stage, "compare.md"),
                           compare_markdown(document))
         atomic_write_json(os.path.join(stage, "compare.json"),
-                          json.loads(json.dumps(document, default=float)))
+                          json.loads(json.dumps(document, default=float)),
+                          allow_nan=False)
