@@ -481,11 +481,12 @@ def _error_figure(runs, case, path):
     for ax, label in zip(axes, labels):
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=8, loc="upper right")
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=2, fontsize=8)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(f"Tracking error of every controller: {get_case(case).title}",
                  fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     atomic_savefig(fig, path, dpi=200)
     plt.close(fig)
 
