@@ -367,7 +367,9 @@ def test_quick_reproduction_tracks_and_is_stabilizable(quick):
         assert st["held_at_every_step"] is True
         assert st["steps_checked"] == st["riccati_solves"] == 101
         assert st["controllable_dim_min"] == 12
-        assert st["level"] == "lean" and st["naive_rank_min"] is None
+        # the reproduction runs the full level: the naive Krylov rank,
+        # logged beside the staircase, calls the robot uncontrollable
+        assert st["level"] == "full" and st["naive_rank_max"] < 12
         # Margins of the balanced pair, far above the line; the elastic
         # modes leave the closed loop lightly damped at every step.
         assert st["min_stabilizability_ratio"] > 1e5
