@@ -158,6 +158,20 @@ class OpenTreeModel:
     def validate(self, params):
         """Raise :class:`~sdrectl.SDREArgumentError` for invalid values."""
 
+    def dependent_start(self, qp, c, branch):
+        """A deterministic starting guess for the dependent joints, or None.
+
+        Return ``q_s`` (``(m - n,)``) close to the closure solution at the
+        actuated angles `qp` on the assembly branch `branch` (the sign of
+        ``det J_s``), computed from `qp` alone (e.g. a closed-form inverse).
+        Newton's method then polishes it, so the dependent joints, and every
+        matrix built from them, are a function of `qp` only.  The default
+        ``None`` makes the plant warm-start Newton from its last solution,
+        which is faster to write but leaves a history dependence at rounding
+        level (see :class:`ElasticJointPKM`, Notes).
+        """
+        return None
+
 
 def _index(idx):
     """Slice if `idx` is contiguous (faster indexing), else an index array."""
@@ -268,12 +282,20 @@ class ElasticJointPKM(SDRESystem):
     Notes
     -----
     The dependent joints ``q_s`` are solved from ``psi(q_p, q_s) = 0`` by
-    Newton's method, warm-started from the last solution (plus the
-    first-order predictor ``S dq_p`` of Eq. 15) and iterated to full
-    precision (until the step is below ``1e-11`` rad or the residual is at
-    rounding level, then one more step), so the result does not depend on
-    the warm start beyond rounding.  The last solution is memoised: the same
-    ``q_p`` twice costs no iteration.  A solution whose ``sign(det J_s)``
+    Newton's method and iterated to full precision (until the step is below
+    ``1e-11`` rad or the residual is at rounding level, then one more step).
+    Newton starts from :meth:`OpenTreeModel.dependent_start` when the model
+    supplies it (the 2-RRR does, in closed form): ``q_s``, and so ``A(x)``,
+    ``B(x)`` and the dynamics, are then a function of ``q_p`` alone, bit for
+    bit, whatever was evaluated before.  Otherwise Newton is warm-started
+    from the last solution (plus the first-order predictor ``S dq_p`` of
+    Eq. 15), and the result depends on that history at rounding level
+    (about 1e-16 rad in ``q_s``).  The last solution is memoised: the same
+    ``q_p`` twice costs no iteration.  The warm-start state and the memo
+    are immutable tuples replaced in one assignment, so threads may share
+    a plant (or a controller's model); each thread then sees some earlier
+    solution as its warm start, which again only matters at rounding level
+    for a model without ``dependent_start``.  A solution whose ``sign(det J_s)``
     differs from that of `q0` (a branch jump) is re-solved from `q0`'s
     ``q_s``; if that fails too, :class:`~sdrectl.AssemblyError` is raised.
 
@@ -450,9 +472,11 @@ class ElasticJointPKM(SDRESystem):
         self._check_inertia(q0, c)
         self._q0 = q0.copy()
         self._branch = float(np.sign(det))
-        self._warm = q0[self._s_arr].copy()
-        self._warm_qp = q0[self._p_arr].copy()
-        self._warm_S = None
+        # One immutable tuple each, replaced (never mutated) in one
+        # assignment, so that threads sharing the plant never see half of an
+        # update: (q_s, q_p, S or None) and (key, q, J, constants).
+        self._warm_state = (q0[self._s_arr].copy(), q0[self._p_arr].copy(),
+                            None)
         self._qp_memo = None
 
     @property
@@ -503,13 +527,15 @@ class ElasticJointPKM(SDRESystem):
         return Jsi, det
 
     def _newton(self, qp, start, c):
-        """Newton iterations from `start`; return (q, psi, J) or (None, ...).
+        """Newton iterations from `start`; return ``(q, psi, J, converged)``.
 
         Iterates until the step is below ``_NEWTON_TOL`` rad or the residual
         is at rounding level, then takes one more step, so that the result
         is converged to rounding and does not depend on `start`.  Steps are
         limited to 0.5 rad.  ``psi`` and ``J`` are those of the last
-        iterate before the final (rounding-size) step.
+        iterate before the final (rounding-size) step.  If not
+        `converged`, ``q`` is the last iterate (for the error message).
+        Nothing is stored on the plant, so threads may share it.
         """
         if self._m - self._n == 2 and not isinstance(self._s, np.ndarray):
             return self._newton2(qp, start, c)
@@ -523,22 +549,20 @@ class ElasticJointPKM(SDRESystem):
             psi, J = closure(q, c)
             Jsi, det, cond = _inv_det(J[:, s])
             if not cond < 1e16:
-                self._fail_q = q
-                return None, psi, J
+                return q, psi, J, False
             delta = Jsi @ psi
             big = float(np.abs(delta).max())
             if big > 0.5:                       # damp wild steps
                 delta *= 0.5 / big
             q[s] -= delta
             if extra:
-                return q, psi, J
+                return q, psi, J, True
             # converged: step below tolerance, or residual at rounding level
             # (near a drive singularity the step itself is cond * eps noise)
             if big < self._NEWTON_TOL or \
                     float(np.abs(psi).max()) <= 8e-16 * float(np.abs(J).max()):
                 extra = True
-        self._fail_q = q
-        return None, psi, J
+        return q, psi, J, False
 
     def _newton2(self, qp, start, c):
         """:meth:`_newton` for two contiguous dependent joints, in Python
@@ -562,8 +586,8 @@ class ElasticJointPKM(SDRESystem):
             n1 = max(abs(a) + abs(cc), abs(b) + abs(d))
             ninf = max(abs(a) + abs(b), abs(cc) + abs(d))
             if not (det != 0.0 and n1 * ninf < 1e16 * abs(det)):
-                self._fail_q = np.array(ql)
-                return None, np.array(f[:2]), np.array(f[2:]).reshape(2, m)
+                return (np.array(ql), np.array(f[:2]),
+                        np.array(f[2:]).reshape(2, m), False)
             d0 = (d * p0 - b * p1) / det
             d1 = (a * p1 - cc * p0) / det
             big = max(abs(d0), abs(d1))
@@ -574,12 +598,12 @@ class ElasticJointPKM(SDRESystem):
             ql[i1] -= d1
             if extra:
                 return (np.array(ql), np.array(f[:2]),
-                        np.array(f[2:]).reshape(2, m))
+                        np.array(f[2:]).reshape(2, m), True)
             if big < tol or max(abs(p0), abs(p1)) <= \
                     8e-16 * max(map(abs, f[2:])):
                 extra = True
-        self._fail_q = np.array(ql)
-        return None, np.array(f[:2]), np.array(f[2:]).reshape(2, m)
+        return (np.array(ql), np.array(f[:2]), np.array(f[2:]).reshape(2, m),
+                False)
 
     def _sign_det(self, J):
         return float(np.sign(_inv_det(J[:, self._s])[1]))
@@ -590,21 +614,18 @@ class ElasticJointPKM(SDRESystem):
         memo = self._qp_memo
         if memo is not None and memo[3] is c and memo[0] == key:
             return memo[1], memo[2]
-        start = self._warm
-        if self._warm_S is not None:
-            # first-order predictor q_s + S dq_p (Eq. 15); only speeds up
-            # convergence, the converged result does not depend on it
-            dqp = qp - self._warm_qp
-            if float(np.abs(dqp).max()) < 0.1:
-                start = start + self._warm_S @ dqp
-        q, psi, J = self._newton(qp, start, c.model)
-        if q is None or self._sign_det(J) != self._branch:
+        start = self.model.dependent_start(qp, c.model, self._branch)
+        if start is None:
+            start = self._warm_start(qp)
+        q, psi, J, ok = self._newton(qp, start, c.model)
+        if not ok or self._sign_det(J) != self._branch:
             # failed, or jumped to the other assembly branch: restart from
             # the reference configuration
-            q2, psi2, J2 = self._newton(qp, self._q0[self._s_arr], c.model)
-            if q2 is not None and self._sign_det(J2) == self._branch:
+            q2, psi2, J2, ok2 = self._newton(qp, self._q0[self._s_arr],
+                                             c.model)
+            if ok2 and self._sign_det(J2) == self._branch:
                 q, psi, J = q2, psi2, J2
-            elif q is not None:
+            elif ok:
                 self._check_cond(J[:, self._s], q)
                 raise AssemblyError(
                     f"q_p = {np.array2string(np.asarray(qp), precision=6)}: "
@@ -614,7 +635,7 @@ class ElasticJointPKM(SDRESystem):
                     f"crossing a drive singularity")
             else:
                 # near a drive singularity Newton stalls: report that
-                self._check_cond(J2[:, self._s], self._fail_q)
+                self._check_cond(J2[:, self._s], q2)
                 res = float(np.max(np.abs(psi2)))
                 raise AssemblyError(
                     f"q_p = {np.array2string(np.asarray(qp), precision=6)} "
@@ -628,11 +649,22 @@ class ElasticJointPKM(SDRESystem):
                 f"q_p = {np.array2string(np.asarray(qp), precision=6)}: Newton "
                 f"converged to closure residual {res:.3e} > assembly_tol = "
                 f"{self.assembly_tol:.1e}")
-        self._warm = q[self._s_arr]
-        self._warm_qp = np.array(qp, dtype=float)
-        self._warm_S = None
+        self._warm_state = (q[self._s_arr], np.array(qp, dtype=float), None)
         self._qp_memo = (key, q, J, c)
         return q, J
+
+    def _warm_start(self, qp):
+        """Last solution plus the first-order predictor ``S dq_p`` (Eq. 15).
+
+        The predictor only speeds up convergence; the converged result
+        depends on it at rounding level only.
+        """
+        qs, qp_last, S = self._warm_state      # one read: thread-safe
+        if S is not None:
+            dqp = qp - qp_last
+            if float(np.abs(dqp).max()) < 0.1:
+                return qs + S @ dqp
+        return qs
 
     def _qp_from(self, x, what="x"):
         x = np.asarray(x, dtype=float).reshape(-1)
@@ -679,7 +711,7 @@ class ElasticJointPKM(SDRESystem):
         S = -(Jsi @ J[:, self._p])
         memo = self._qp_memo
         if memo is not None and memo[1] is q:
-            self._warm_S = S
+            self._warm_state = (q[self._s_arr], q[self._p_arr], S)
         if self._p_first:
             W = np.concatenate((self._eye_n, S))
         else:

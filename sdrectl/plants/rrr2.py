@@ -282,6 +282,18 @@ class RRR2Model(OpenTreeModel):
     def transmission(self, c):
         return c.k, c.d, c.ir
 
+    def dependent_start(self, qp, c, branch):
+        """Closed-form ``q_s`` (circle intersection), wrapped to [-pi, pi).
+
+        Makes the plant's dependent joints a function of ``q_p`` alone;
+        ``None`` where the closed form has no solution (Newton then reports
+        why).
+        """
+        try:
+            return _closure_closed_form(qp.tolist(), c, branch)
+        except (AssemblyError, SingularConfigurationError):
+            return None
+
     def mass_matrix(self, q, c):
         return np.array(_gen.mass_matrix(_floats(q), c.p)).reshape(5, 5)
 
