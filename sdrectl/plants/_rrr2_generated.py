@@ -9,7 +9,7 @@ from math import cos, sin
 CONST_NAMES = ('a1', 'a2', 'a3', 'a4', 'a5', 'b1', 'c5', 'kappa', 'm1', 'm2', 'm3', 'm4', 'm5', 'm3A', 'I1zz', 'I2zz', 'I3zz', 'I4zz', 'I5zz', 'I3zzA', 'g')
 
 def dynamics_terms(q, qd, p):
-    """Flat list: M (5x5), C (5x5), gravity split (5x3), Jdot (2x5), row-major."""
+    """Flat tuple: M (5x5), C (5x5), gravity split (5x3), Jdot (2x5), row-major."""
     th1, th2, th3, th4, th5 = q
     dth1, dth2, dth3, dth4, dth5 = qd
     (a1, a2, a3, a4, a5, b1, c5, kappa, m1, m2, m3, m4, m5, m3A, I1zz, I2zz, I3zz, I4zz, I5zz, I3zzA, g,) = p
@@ -68,7 +68,7 @@ def dynamics_terms(q, qd, p):
     x52 = a5*sin(x48)
     x53 = dth1*x51 + dth1*x52 + dth3*x51 + dth3*x52 + dth5*x52
     x54 = a4*sin(x46)
-    return [
+    return (
         I1zz + I3zzA + (1/4)*m1*x0 + m3*x0 + m3A*x0 + m5*x0 + x13 + x3 + x4*x5 + x8*x9,
         0.0,
         x16,
@@ -143,11 +143,11 @@ def dynamics_terms(q, qd, p):
         dth2*(a2*sin(th2) + x54) + dth4*x54,
         -x53,
         x36*x54,
-        -x34*x52]
+        -x34*x52,)
 
 
 def closure(q, p):
-    """Flat list: closure residual psi (2,), then its Jacobian J (2x5) row-major."""
+    """Flat tuple: closure residual psi (2,), then its Jacobian J (2x5) row-major."""
     th1, th2, th3, th4, th5 = q
     (a1, a2, a3, a4, a5, b1, c5, kappa, m1, m2, m3, m4, m5, m3A, I1zz, I2zz, I3zz, I4zz, I5zz, I3zzA, g,) = p
     x0 = a2*cos(th2)
@@ -164,7 +164,7 @@ def closure(q, p):
     x11 = a5*sin(x5)
     x12 = a3*sin(x4) + x11
     x13 = a1*sin(th1) + x12
-    return [
+    return (
         -b1 - x0 + x3 + x8,
         -x10 + x13 - x9,
         -x13,
@@ -176,11 +176,11 @@ def closure(q, p):
         -x0 - x2,
         x7,
         x3,
-        x6]
+        x6,)
 
 
 def mass_matrix(q, p):
-    """Flat list: mass matrix M (5x5), row-major."""
+    """Flat tuple: mass matrix M (5x5), row-major."""
     th1, th2, th3, th4, th5 = q
     (a1, a2, a3, a4, a5, b1, c5, kappa, m1, m2, m3, m4, m5, m3A, I1zz, I2zz, I3zz, I4zz, I5zz, I3zzA, g,) = p
     x0 = a1**2
@@ -201,7 +201,7 @@ def mass_matrix(q, p):
     x15 = a2*a4*m4*cos(th4)
     x16 = I4zz + (1/4)*a4**2*m4
     x17 = (1/2)*x15 + x16
-    return [
+    return (
         I1zz + I3zzA + (1/4)*m1*x0 + m3*x0 + m3A*x0 + m5*x0 + x10 + x2 + 2*x3 + 2*x6,
         0.0,
         x11,
@@ -226,7 +226,7 @@ def mass_matrix(q, p):
         0.0,
         x12,
         0.0,
-        x9]
+        x9,)
 
 
 def gravity_potential(q, p):
@@ -238,12 +238,12 @@ def gravity_potential(q, p):
     x2 = 2*x0
     x3 = th1 + th3
     x4 = a3*sin(x3)
-    return [
-        (1/2)*g*(m1*x0 + m2*x1 + m3*(x2 + x4) + m3A*x2 + m4*(a4*sin(th2 + th4) + 2*x1) + 2*m5*(c5*sin(kappa + th5 + x3) + x0 + x4))]
+    return (
+        (1/2)*g*(m1*x0 + m2*x1 + m3*(x2 + x4) + m3A*x2 + m4*(a4*sin(th2 + th4) + 2*x1) + 2*m5*(c5*sin(kappa + th5 + x3) + x0 + x4)),)
 
 
 def gravity_vector(q, p):
-    """Flat list: gravity vector dV/dq (5,)."""
+    """Flat tuple: gravity vector dV/dq (5,)."""
     th1, th2, th3, th4, th5 = q
     (a1, a2, a3, a4, a5, b1, c5, kappa, m1, m2, m3, m4, m5, m3A, I1zz, I2zz, I3zz, I4zz, I5zz, I3zzA, g,) = p
     x0 = a1*cos(th1)
@@ -256,9 +256,9 @@ def gravity_vector(q, p):
     x7 = (1/2)*g
     x8 = a2*cos(th2)
     x9 = a4*cos(th2 + th4)
-    return [
+    return (
         x7*(m1*x0 + m3*(x1 + x3) + m3A*x1 + x6*(x0 + x5)),
         x7*(m2*x8 + m4*(2*x8 + x9)),
         x7*(m3*x3 + x5*x6),
         m4*x7*x9,
-        g*m5*x4]
+        g*m5*x4,)

@@ -118,7 +118,7 @@ class OpenTreeModel:
         raise NotImplementedError
 
     def closure_flat(self, q, c):
-        """Closure as one flat list ``[psi..., J row-major...]``.
+        """Closure as one flat sequence ``[psi..., J row-major...]``.
 
         `q` may be a list of floats.  Override for speed (used by the Newton
         solver when there are two dependent joints); the default calls

@@ -219,7 +219,7 @@ def scaled_params(base=None, inertia=1.0, stiffness=1.0, damping=1.0,
 
 class _C:
     """Constants of one parameter set."""
-    __slots__ = ("p", "a1", "a2", "a3", "a4", "a5", "b1", "b5", "c5",
+    __slots__ = ("p", "geo", "a1", "a2", "a3", "a4", "a5", "b1", "b5", "c5",
                  "gamma", "kappa", "k", "d", "ir", "params")
 
 
@@ -260,6 +260,7 @@ class RRR2Model(OpenTreeModel):
         for k in ("a1", "a2", "a3", "a4", "a5", "b1", "b5", "c5", "gamma",
                   "kappa"):
             setattr(c, k, float(params[k]))
+        c.geo = (c.a1, c.a2, c.a3, c.a4, c.a5, c.b1)
         c.k = np.array([params[f"k{i}"] for i in (1, 2, 3)], dtype=float)
         c.d = np.array([params[f"d{i}"] for i in (1, 2, 3)], dtype=float)
         c.ir = np.array([params[f"Ir{i}"] * params[f"r{i}"] ** 2
@@ -324,6 +325,14 @@ def _joint_array(q):
     return q
 
 
+def _numba_available():
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def _floats(v):
     """Python floats for the generated code (much faster than numpy scalars)."""
     return v.tolist() if isinstance(v, np.ndarray) else [float(t) for t in v]
@@ -367,8 +376,48 @@ class Elastic2RRR(ElasticJointPKM):
     """The elastic-joint 2-RRR plant; create it with :func:`elastic_2rrr`.
 
     Adds the kinematics of Eqs. (35)-(40) and (92)-(103) to
-    :class:`~sdrectl.plants.ElasticJointPKM`.
+    :class:`~sdrectl.plants.ElasticJointPKM`, and a compiled evaluation of
+    ``A(x)``, ``B(x)`` (see `compiled`).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        As for :class:`~sdrectl.plants.ElasticJointPKM`.
+    compiled : bool or None, optional
+        Evaluate :meth:`sdc_matrices` (hence the dynamics) with the numba
+        kernel of :mod:`sdrectl.plants._rrr2_numba`: about 10 µs instead of
+        about 190 µs per state, equal to the Python path to ~1e-15
+        relative.  ``None`` (default) uses it if numba is installed.  The
+        first call on a machine compiles it (about 12 s of CPU), later
+        processes load it from numba's cache (about 0.4 s).  States the
+        kernel cannot evaluate (a drive singularity, the other branch, the
+        gravity SDC's excluded angles) go to the Python path, which raises
+        the documented error.
     """
+
+    def __init__(self, *args, compiled=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        if compiled is None:
+            compiled = _numba_available()
+        elif compiled and not _numba_available():
+            raise SDREArgumentError(
+                "compiled=True needs numba (pip install numba); received "
+                "compiled=True without it")
+        self.compiled = bool(compiled)
+
+    def sdc_matrices(self, x, params):
+        """``(A(x), B(x), C(x))``; compiled when :attr:`compiled` is set."""
+        if self.compiled:
+            c = self._consts(params)
+            A = c.A0.copy()
+            from . import _rrr2_numba
+            status = _rrr2_numba.sdc_rows(
+                np.ascontiguousarray(x, dtype=float), c.model.p, c.model.geo,
+                c.k, c.d, self._branch, self._NEWTON_TOL, self.newton_maxiter,
+                self.cond_max, self.angle_min, self.gravity_sdc == "norm", A)
+            if status == _rrr2_numba.OK:
+                return A, c.B.copy(), self._eye_x.copy()
+        return super().sdc_matrices(x, params)
 
     def _c(self, params):
         return self._consts(self._user_params(params)).model
@@ -618,7 +667,8 @@ def elastic_2rrr(params=None, *, q_p0=None, branch=1, gravity_sdc="paper",
     **kwargs
         ``angle_min``, ``cond_max``, ``assembly_tol``, ``newton_maxiter``,
         ``states``, ``inputs``, ``outputs`` of
-        :class:`~sdrectl.plants.ElasticJointPKM` (validated there).
+        :class:`~sdrectl.plants.ElasticJointPKM` (validated there), and
+        ``compiled`` of :class:`Elastic2RRR`.
 
     Returns
     -------
