@@ -86,6 +86,10 @@ SYMMETRY_RTOL = 1e-10
 #: Maximum number of Newton--Kleinman / Hewer iterations.
 NEWTON_MAX_ITER = 50
 
+#: Largest 2-norm condition number of ``R`` for which the continuous-time
+#: SLICOT path uses SB02MD (which needs ``R^{-1}``); above it, SB02OD.
+R_COND_SB02MD = 1e6
+
 _NEWTON_PATIENCE = 3
 _METHODS = ("auto", "slicot", "scipy", "newton")
 _EPS = np.finfo(float).eps
@@ -316,10 +320,29 @@ def _stability_text(eigenvalues, discrete):
 
 # ------------------------------------------------------------ direct solvers
 
+def _uses_sb02md(problem):
+    """SB02MD (Hamiltonian Schur method on ``G = B R^{-1} B'``) where it is
+    as accurate as SB02OD and about twice as fast: continuous time, no cross
+    weight, ``R`` well conditioned (the choice ``control.care`` makes)."""
+    return (not problem.discrete and not problem.S.any()
+            and np.linalg.cond(problem.R) <= R_COND_SB02MD)
+
+
 def _solve_slicot(problem):
     if slycot is None:
         raise _SolverFailed("slycot is not installed")
     n, m = problem.B.shape
+    if _uses_sb02md(problem):
+        G = problem.B @ np.linalg.solve(problem.R, problem.B.T)
+        try:
+            # sb02md overwrites A and Q when they are already in Fortran
+            # order (any 1x1 matrix is): pass copies
+            return slycot.sb02md(n, np.asfortranarray(problem.A).copy("F"),
+                                 0.5 * (G + G.T),
+                                 problem.Q.copy("F"), "C", scal="G")[0]
+        except Exception as exc:
+            raise _SolverFailed(f"SLICOT sb02md failed: {_one_line(exc)}") \
+                from None
     dico = "D" if problem.discrete else "C"
     L = problem.S if problem.S.any() else None
     try:
@@ -370,6 +393,78 @@ def _newton_step(problem, candidate):
     W = Q - SK - SK.T + K.T @ R @ K
     X = _solve_lyapunov(A - B @ K, 0.5 * (W + W.T), problem.discrete)
     return _gain_and_residual(problem, X)
+
+
+def _schur(Acl, want_vectors=True):
+    """Real Schur form ``Acl = U T U'`` and the eigenvalues (LAPACK dgees)."""
+    T, _, wr, wi, U, _, info = scipy.linalg.lapack.dgees(
+        _no_sorting, Acl, compute_v=int(want_vectors))
+    if info != 0:
+        raise _SolverFailed(f"LAPACK dgees failed (info = {info})")
+    return T, U, wr + 1j * wi if wi.any() else wr.astype(complex)
+
+
+def _no_sorting(wr, wi):  # pragma: no cover - dgees calls it only if sorting
+    return 0
+
+
+def _kleinman_step(problem, candidate, T, U):
+    """One Newton--Kleinman step, reusing the Schur form of ``A - B K``.
+
+    Solves ``Acl'X + X Acl + W = 0`` as ``T'Y + Y T = -U'WU`` (LAPACK
+    dtrsyl, Bartels--Stewart), ``X = U Y U'``.
+    """
+    K, R, S = candidate.K, problem.R, problem.S
+    SK = S @ K
+    W = problem.Q - SK - SK.T + K.T @ R @ K
+    Y, scale, info = scipy.linalg.lapack.dtrsyl(T, T, U.T @ W @ U,
+                                                trana="T")
+    if info < 0:
+        raise _SolverFailed(f"LAPACK dtrsyl failed (info = {info})")
+    return _gain_and_residual(problem, U @ (Y * (-1.0 / scale)) @ U.T)
+
+
+def _kleinman(problem, X0, rtol):
+    """Newton--Kleinman from X0 (continuous time, the fast path).
+
+    Each iterate's closed loop is Schur-factorised once: the factors solve
+    the next Lyapunov equation and the eigenvalues verify the iterate, so a
+    warm start that needs one step costs two dgees and one dtrsyl.  Returns
+    ``(candidate, eigenvalues, iterations)`` of the best iterate, or raises
+    :class:`_NotStabilizing` if X0's gain does not stabilize.
+    """
+    current = _gain_and_residual(problem, X0)
+    done = current.residual <= rtol
+    T, U, eigenvalues = _schur(problem.A - problem.B @ current.K,
+                               want_vectors=not done)
+    if not _is_stable(eigenvalues, False):
+        raise _NotStabilizing(eigenvalues)
+    best = (current, eigenvalues)
+    iterations = stalled = 0
+    while (best[0].residual > rtol and iterations < NEWTON_MAX_ITER
+           and stalled < _NEWTON_PATIENCE):
+        current = _kleinman_step(problem, current, T, U)
+        iterations += 1
+        if not np.isfinite(current.residual):
+            break
+        done = current.residual <= rtol
+        T, U, eigenvalues = _schur(problem.A - problem.B @ current.K,
+                                   want_vectors=not done)
+        if current.residual < best[0].residual:
+            best, stalled = (current, eigenvalues), 0
+        else:
+            stalled += 1
+        if not _is_stable(eigenvalues, False):
+            break       # rounding lost stability: no use iterating from here
+    return best[0], best[1], iterations
+
+
+class _NotStabilizing(Exception):
+    """Internal: the initial gain of a Newton iteration does not stabilize."""
+
+    def __init__(self, eigenvalues):
+        super().__init__("not stabilizing")
+        self.eigenvalues = eigenvalues
 
 
 def _newton(problem, start, rtol):
@@ -446,24 +541,41 @@ def _raise(problem, error, earlier=()):
     raise error
 
 
-def _start_newton(problem, X0, rtol, solver_name):
-    """Newton from X0: return (solution or None, error)."""
+def _not_stabilizing_start(problem, eigenvalues, solver_name):
+    return RiccatiError(
+        f"Newton iteration needs a stabilizing initial X0, but "
+        f"{_stability_text(eigenvalues, problem.discrete)} for the gain "
+        f"of X0 (cause: not_stabilizing)", cause="not_stabilizing",
+        details={"eigenvalues": eigenvalues, "solver": solver_name})
+
+
+def _run_newton(problem, X0, rtol, solver_name):
+    """Newton (continuous: Kleinman on Schur factors; discrete: Hewer)
+    from X0: return (candidate, eigenvalues of its closed loop,
+    iterations); raise _NotStabilizing or _SolverFailed."""
+    if not problem.discrete:
+        return _kleinman(problem, X0, rtol)
     start = _gain_and_residual(problem, X0)
     eigenvalues = _closed_loop_eigenvalues(problem, start.K)
     if not _is_stable(eigenvalues, problem.discrete):
-        return None, RiccatiError(
-            f"Newton iteration needs a stabilizing initial X0, but "
-            f"{_stability_text(eigenvalues, problem.discrete)} for the gain "
-            f"of X0 (cause: not_stabilizing)", cause="not_stabilizing",
-            details={"eigenvalues": eigenvalues, "solver": solver_name})
+        raise _NotStabilizing(eigenvalues)
+    refined, iterations = _newton(problem, start, rtol)
+    return refined, _closed_loop_eigenvalues(problem, refined.K), iterations
+
+
+def _start_newton(problem, X0, rtol, solver_name):
+    """Newton from X0: return (solution or None, error)."""
     try:
-        refined, iterations = _newton(problem, start, rtol)
+        refined, eigenvalues, iterations = _run_newton(problem, X0, rtol,
+                                                       solver_name)
+    except _NotStabilizing as exc:
+        return None, _not_stabilizing_start(problem, exc.eigenvalues,
+                                            solver_name)
     except _SolverFailed as exc:
         return None, RiccatiError(f"newton failed: {exc} "
                                   f"(cause: solver_failed)",
                                   cause="solver_failed",
                                   details={"solver": solver_name})
-    eigenvalues = _closed_loop_eigenvalues(problem, refined.K)
     error = _verification_error(problem, refined, eigenvalues, rtol,
                                 solver_name)
     if error is None:

@@ -228,19 +228,53 @@ def test_unreachable_rtol_raises_residual_with_figure(solver, method):
     assert info.value.details["rtol"] == 1e-30
 
 
-def test_solver_exception_becomes_solver_failed(monkeypatch):
+@pytest.mark.parametrize("routine, S", [
+    ("sb02md", None),                   # well-conditioned R, no cross term
+    ("sb02od", [[0.1], [0.0]]),         # a cross weight needs sb02od
+])
+def test_solver_exception_becomes_solver_failed(monkeypatch, routine, S):
     def broken(*args, **kwargs):
         raise ValueError("simulated SLICOT breakdown")
 
-    monkeypatch.setattr(riccati.slycot, "sb02od", broken)
+    monkeypatch.setattr(riccati.slycot, routine, broken)
     A, B = DOUBLE_INTEGRATOR
     with pytest.raises(RiccatiError,
-                       match="sb02od failed: simulated SLICOT") as info:
-        care(A, B, np.eye(2), 1.0, method="slicot")
+                       match=f"{routine} failed: simulated SLICOT") as info:
+        care(A, B, np.eye(2), 1.0, method="slicot", S=S)
     assert info.value.cause == "solver_failed"
-    sol = care(A, B, np.eye(2), 1.0)
+    sol = care(A, B, np.eye(2), 1.0, S=S)
     assert sol.method == "scipy"
     assert "simulated SLICOT breakdown" in sol.attempts[0]
+
+
+@pytest.mark.parametrize("r_small, routine", [
+    (1.0, "sb02md"), (1e-3, "sb02md"), (1e-8, "sb02od")])
+def test_slicot_routine_follows_conditioning_of_R(monkeypatch, r_small,
+                                                  routine):
+    called = []
+    for name in ("sb02md", "sb02od"):
+        original = getattr(riccati.slycot, name)
+
+        def spy(*args, _original=original, _name=name, **kwargs):
+            called.append(_name)
+            return _original(*args, **kwargs)
+        monkeypatch.setattr(riccati.slycot, name, spy)
+    A, B = random_system(4, 2, 0)
+    R = np.diag([1.0, r_small])
+    sol = care(A, B, np.eye(4), R, method="slicot")
+    assert called == [routine]
+    assert sol.residual <= 1e-8
+    reference = care(A, B, np.eye(4), R, method="scipy")
+    assert np.allclose(sol.X, reference.X, rtol=1e-6)
+
+
+def test_sb02md_leaves_its_inputs_alone():
+    # sb02md writes its result over A and Q when they are Fortran-ordered,
+    # as every 1x1 matrix is
+    A, Q = np.array([[1.0]]), np.array([[1.0]])
+    sol = care(A, [[1.0]], Q, 1.0, method="slicot")
+    assert A[0, 0] == 1.0 and Q[0, 0] == 1.0
+    assert sol.X[0, 0] == pytest.approx(1 + np.sqrt(2), rel=1e-14)
 
 
 def test_inaccurate_direct_solvers_are_refined_by_newton(monkeypatch):
