@@ -36,10 +36,16 @@ Solver strategy (``method``)
 ``'auto'``
     If ``X0`` is given, Newton--Kleinman (continuous) / Hewer (discrete)
     iterations warm-started from ``X0`` are tried first; a warm start that is
-    not stabilizing, or that does not converge, is silently abandoned.  Then
-    SLICOT ``SB02OD`` (generalized Schur method on the extended pencil, which
-    does not invert ``R`` and so copes with an ill-conditioned ``R``) through
-    slycot.  If slycot is missing, raises, or its residual exceeds ``rtol``,
+    not stabilizing, or that does not converge, is abandoned and the reason
+    recorded in ``attempts``.  Then SLICOT through slycot: in continuous
+    time without cross weight and with ``cond(R) <=``
+    :data:`R_COND_SB02MD`, ``SB02MD`` (Schur method on the Hamiltonian
+    matrix, with ``G = B R^{-1} B'``, as ``control.care`` does); otherwise
+    ``SB02OD`` (generalized Schur method on the extended pencil, which does
+    not invert ``R`` and so copes with an ill-conditioned ``R``).  On the
+    2-RRR's replayed run SB02OD failed ("roundoff changed complex
+    eigenvalues") on 21 of 1001 states, SB02MD on none.  If slycot is
+    missing, raises, or its residual exceeds ``rtol``,
     SciPy's ``solve_continuous_are`` / ``solve_discrete_are`` is tried.  If
     the residual is still above ``rtol``, the best stabilizing candidate is
     refined by Newton iterations.  ``RiccatiSolution.method`` names the path
@@ -53,15 +59,28 @@ Solver strategy (``method``)
     which is stabilizing only if ``A`` itself is stable).  A non-stabilizing
     ``X0`` raises ``RiccatiError(cause='not_stabilizing')``.
 
+In continuous time each Newton--Kleinman step solves its Lyapunov equation
+on the real Schur form of the closed loop (LAPACK ``dgees``, then
+``dtrsyl``); the same Schur form gives the eigenvalues that verify the
+iterate, so a warm start one step from the answer costs two Schur forms
+and one triangular Sylvester solve.  In discrete time Hewer's iteration
+solves a Stein equation with SLICOT ``SB03MD``.
+
 The iterations stop as soon as the residual is at most ``rtol`` (so a warm
 start that already satisfies the tolerance is returned after 0 iterations),
 when the residual has not improved for three consecutive iterations, or after
 :data:`NEWTON_MAX_ITER` iterations.
 
 All routines are deterministic: identical inputs give bit-identical outputs
-(for a fixed BLAS/LAPACK build and thread count).
+(for a fixed BLAS/LAPACK build and thread count).  With ``X0`` the input
+includes ``X0``: a warm-started answer depends on it at rounding level
+(see :class:`WarmRiccati`).
+
+``validated=True`` skips the symmetry and definiteness checks of ``Q`` and
+``R`` for weights that were validated once (:func:`validate_weights`).
 """
 
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -73,8 +92,8 @@ from .diagnostics import stabilizability
 from .exceptions import RiccatiError, SDREArgumentError, SDREDimensionError
 
 __all__ = ["RiccatiSolution", "care", "dare", "validate_weights",
-           "riccati_residual", "HAVE_SLYCOT", "SYMMETRY_RTOL",
-           "NEWTON_MAX_ITER"]
+           "riccati_residual", "WarmRiccati", "HAVE_SLYCOT", "SYMMETRY_RTOL",
+           "NEWTON_MAX_ITER", "R_COND_SB02MD"]
 
 #: True if slycot (SLICOT) could be imported.
 HAVE_SLYCOT = slycot is not None
@@ -228,7 +247,7 @@ def validate_weights(Q, R, n, m, *, names=("Q", "R")):
     return Q, R
 
 
-def _validate_problem(A, B, Q, R, S, discrete):
+def _validate_problem(A, B, Q, R, S, discrete, validated=False):
     A = _as_real_matrix(A, "A")
     if A.shape[0] != A.shape[1] or A.shape[0] == 0:
         raise SDREDimensionError(
@@ -240,7 +259,15 @@ def _validate_problem(A, B, Q, R, S, discrete):
             f"B must be {n} x m with m >= 1 (rows = number of states of A), "
             f"got shape {B.shape}")
     m = B.shape[1]
-    Q, R = validate_weights(Q, R, n, m)
+    if validated:
+        # the caller vouches for symmetry and definiteness (the output of
+        # validate_weights): check only what a wrong caller would break
+        Q = _as_real_matrix(Q, "Q")
+        R = _as_real_matrix(R, "R")
+        _check_shape(Q, (n, n), "Q", "n x n state weight")
+        _check_shape(R, (m, m), "R", "m x m input weight")
+    else:
+        Q, R = validate_weights(Q, R, n, m)
     if S is None:
         S = np.zeros((n, m))
     else:
@@ -655,15 +682,16 @@ def _solve_auto(problem, X0, rtol):
     _raise(problem, error, attempts[:-1])
 
 
-def _solve(A, B, Q, R, S, method, X0, rtol, discrete):
-    problem = _validate_problem(A, B, Q, R, S, discrete)
+def _solve(A, B, Q, R, S, method, X0, rtol, discrete, validated=False):
+    problem = _validate_problem(A, B, Q, R, S, discrete, validated)
     X0 = _validate_options(method, rtol, X0, problem.A.shape[0])
     if method == "auto":
         return _solve_auto(problem, X0, float(rtol))
     return _solve_forced(problem, method, X0, float(rtol))
 
 
-def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
+def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None,
+         validated=False):
     """Stabilizing solution of the continuous-time algebraic Riccati equation.
 
     Solves ``A'X + XA - (XB + S) R^{-1} (B'X + S') + Q = 0`` for the
@@ -690,6 +718,11 @@ def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
         Largest accepted relative residual.  Default ``1e-8``.
     S : array_like, shape (n, m), optional
         Cross weight of the cost ``x'Qx + 2x'Su + u'Ru``.  Default zero.
+    validated : bool, optional
+        ``Q`` and ``R`` are already validated (for instance returned by
+        :func:`validate_weights` once for constant weights): only their
+        shapes and finiteness are checked, not symmetry and definiteness
+        (saves about 100 µs per call at n = 12).  Default ``False``.
 
     Returns
     -------
@@ -737,10 +770,12 @@ def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
     >>> sol2.method, sol2.iterations
     ('newton', 2)
     """
-    return _solve(A, B, Q, R, S, method, X0, rtol, discrete=False)
+    return _solve(A, B, Q, R, S, method, X0, rtol, discrete=False,
+                  validated=validated)
 
 
-def dare(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
+def dare(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None,
+         validated=False):
     """Stabilizing solution of the discrete-time algebraic Riccati equation.
 
     Solves ``A'XA - X - (A'XB + S)(R + B'XB)^{-1}(B'XA + S') + Q = 0`` for
@@ -767,6 +802,8 @@ def dare(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
         Largest accepted relative residual.  Default ``1e-8``.
     S : array_like, shape (n, m), optional
         Cross weight of the cost ``x'Qx + 2x'Su + u'Ru``.  Default zero.
+    validated : bool, optional
+        As for :func:`care`.
 
     Returns
     -------
@@ -797,4 +834,101 @@ def dare(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
     >>> sol.residual < 1e-12
     True
     """
-    return _solve(A, B, Q, R, S, method, X0, rtol, discrete=True)
+    return _solve(A, B, Q, R, S, method, X0, rtol, discrete=True,
+                  validated=validated)
+
+
+class WarmRiccati:
+    """Verified Riccati solves of a sequence of nearby problems.
+
+    Each :meth:`solve` is ``care`` (or ``dare``) with ``method='auto'``,
+    warm-started from the previous solution: for continuous time that is
+    Newton--Kleinman on Schur factors, typically one Lyapunov solve and two
+    real Schur forms per call (about 4x faster than SB02MD at n = 12), each
+    iterate verified by its residual and the eigenvalues of its closed
+    loop.  If the warm start fails (its gain no longer stabilizes, or the
+    iteration stalls above ``rtol``), the SLICOT path solves the problem
+    from scratch; that fallback is counted in :attr:`fallbacks` and its
+    reason kept in the solution's ``attempts``.
+
+    Parameters
+    ----------
+    discrete : bool, optional
+        Solve the discrete-time equation (:func:`dare`).  Default ``False``.
+    rtol : float, optional
+        Largest accepted relative residual.  Default ``1e-8``.
+
+    Attributes
+    ----------
+    calls : int
+        Number of :meth:`solve` calls that returned a solution.
+    methods : dict
+        Count of every ``RiccatiSolution.method`` returned.
+    fallbacks : int
+        Solutions that needed more than their first solver (non-empty
+        ``attempts``: a warm start that failed, or a direct solver that
+        failed before another succeeded).
+
+    Notes
+    -----
+    Determinism: within one process the same sequence of problems gives
+    bit-identical solutions.  A warm-started solution depends on the
+    previous one at rounding level only: it satisfies the same equation to
+    ``rtol``, and on the 2-RRR replay its relative distance to the cold
+    SLICOT solution stays below about 1e-10 (see
+    ``benchmarks/bench_update.py``).  Callers that need outputs that are a
+    function of the inputs alone must cache by input (the SDRE controller
+    does) or call :func:`care` without ``X0``.
+
+    One object serves one sequence: threads that share it see each other's
+    warm starts (safe, but history-dependent as above); the counters are
+    guarded by a lock.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sdrectl.riccati import WarmRiccati
+    >>> solver = WarmRiccati()
+    >>> A, B = np.array([[0., 1.], [0., 0.]]), np.array([[0.], [1.]])
+    >>> solver.solve(A, B, np.eye(2), np.eye(1)).method
+    'slicot'
+    >>> sol = solver.solve(A + 0.01, B, np.eye(2), np.eye(1))
+    >>> sol.method, sol.residual <= 1e-8
+    ('newton', True)
+    >>> solver.calls, solver.fallbacks
+    (2, 0)
+    """
+
+    def __init__(self, *, discrete=False, rtol=1e-8):
+        _validate_options("auto", rtol, None, 0)
+        self.discrete = bool(discrete)
+        self.rtol = float(rtol)
+        self._lock = threading.Lock()
+        self.reset()
+
+    def reset(self):
+        """Forget the warm start and zero the counters."""
+        with self._lock:
+            self._X = None
+            self.calls = 0
+            self.fallbacks = 0
+            self.methods = {}
+
+    def solve(self, A, B, Q, R, *, S=None, validated=False):
+        """Verified solution warm-started from the previous one.
+
+        Parameters and result as for :func:`care` (``method='auto'``); the
+        warm start is used only if it has the shape of this problem.
+        """
+        X0 = self._X                        # one read: threads may share
+        if X0 is not None and X0.shape != np.shape(A):
+            X0 = None
+        sol = _solve(A, B, Q, R, S, "auto", X0, self.rtol, self.discrete,
+                     validated)
+        self._X = sol.X
+        with self._lock:
+            self.calls += 1
+            self.methods[sol.method] = self.methods.get(sol.method, 0) + 1
+            if sol.attempts:
+                self.fallbacks += 1
+        return sol
