@@ -5,6 +5,7 @@ and this module imports neither, so the two never import each other in a
 circle.  Everything here is private to sdrectl.
 """
 
+import importlib.util
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +16,10 @@ try:
     import slycot
 except ImportError:  # pragma: no cover - exercised only without slycot
     slycot = None
+
+#: numba is installed (found, not imported: importing it costs ~0.5 s, so
+#: the compiled kernels import it only when they are first used).
+HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
 
 @dataclass(frozen=True)
@@ -69,8 +74,9 @@ def _as_real_matrix(value, name):
     return array
 
 
-def _gain_and_residual(problem, X):
-    """Symmetrise ``X``; return it with its gain and relative residual."""
+def _gain_and_residual(problem, X, with_matrix=False):
+    """Symmetrise ``X``; return it with its gain and relative residual
+    (and, if `with_matrix`, the residual matrix as well)."""
     A, B, Q, R, S = problem.A, problem.B, problem.Q, problem.R, problem.S
     X = 0.5 * (X + X.T)
     if problem.discrete:
@@ -92,7 +98,8 @@ def _gain_and_residual(problem, X):
                  + np.linalg.norm(coupling))
     absolute = np.linalg.norm(res)
     residual = absolute / scale if scale > 0 else absolute
-    return _Candidate(X, K, float(residual))
+    candidate = _Candidate(X, K, float(residual))
+    return (candidate, res) if with_matrix else candidate
 
 
 def _closed_loop_eigenvalues(problem, K):

@@ -86,8 +86,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from ._linalg import (_as_real_matrix, _closed_loop_eigenvalues,
-                      _gain_and_residual, _Problem, slycot)
+from ._linalg import (HAVE_NUMBA, _as_real_matrix, _Candidate,
+                      _closed_loop_eigenvalues, _gain_and_residual, _Problem,
+                      slycot)
 from .diagnostics import stabilizability
 from .exceptions import RiccatiError, SDREArgumentError, SDREDimensionError
 
@@ -108,6 +109,12 @@ NEWTON_MAX_ITER = 50
 #: Largest 2-norm condition number of ``R`` for which the continuous-time
 #: SLICOT path uses SB02MD (which needs ``R^{-1}``); above it, SB02OD.
 R_COND_SB02MD = 1e6
+
+#: Run the continuous-time Newton--Kleinman algebra (gain, residual,
+#: Lyapunov right-hand side) in numba kernels, LAPACK dgees/dtrsyl still
+#: through SciPy.  Default: if numba is installed.  Results agree with the
+#: numpy path to rounding (~1e-15 relative), not bit for bit.
+COMPILED = HAVE_NUMBA
 
 _NEWTON_PATIENCE = 3
 _METHODS = ("auto", "slicot", "scipy", "newton")
@@ -435,55 +442,120 @@ def _no_sorting(wr, wi):  # pragma: no cover - dgees calls it only if sorting
     return 0
 
 
-def _kleinman_step(problem, candidate, T, U):
-    """One Newton--Kleinman step, reusing the Schur form of ``A - B K``.
+class _NumpyAlgebra:
+    """The algebra of a continuous-time Newton step, numpy."""
 
-    Solves ``Acl'X + X Acl + W = 0`` as ``T'Y + Y T = -U'WU`` (LAPACK
-    dtrsyl, Bartels--Stewart), ``X = U Y U'``.
-    """
-    K, R, S = candidate.K, problem.R, problem.S
-    SK = S @ K
-    W = problem.Q - SK - SK.T + K.T @ R @ K
-    Y, scale, info = scipy.linalg.lapack.dtrsyl(T, T, U.T @ W @ U,
-                                                trana="T")
+    @staticmethod
+    def candidate(problem, X):
+        """``(candidate, residual matrix)`` of ``X``."""
+        return _gain_and_residual(problem, X, with_matrix=True)
+
+    @staticmethod
+    def closed_loop(problem, K):
+        return problem.A - problem.B @ K
+
+    @staticmethod
+    def to_schur(U, M):
+        return U.T @ M @ U
+
+    @staticmethod
+    def correct(X, U, Y, factor):
+        return X + U @ (Y * factor) @ U.T
+
+
+class _CompiledAlgebra:
+    """The same algebra in numba kernels (about 10x less overhead)."""
+
+    @staticmethod
+    def candidate(problem, X):
+        from . import _numba_kernels as nk
+        X, K, residual, res = nk.care_gain_and_residual(
+            problem.A, problem.B, problem.Q, problem.R, problem.S,
+            np.ascontiguousarray(X))
+        return _Candidate(X, K, float(residual)), res
+
+    @staticmethod
+    def closed_loop(problem, K):
+        from . import _numba_kernels as nk
+        return nk.closed_loop(problem.A, problem.B, K)
+
+    @staticmethod
+    def to_schur(U, M):
+        from . import _numba_kernels as nk
+        return nk.to_schur(np.ascontiguousarray(U), M)
+
+    @staticmethod
+    def correct(X, U, Y, factor):
+        from . import _numba_kernels as nk
+        return nk.correct(X, np.ascontiguousarray(U),
+                          np.ascontiguousarray(Y), factor)
+
+
+def _algebra():
+    return _CompiledAlgebra if COMPILED and HAVE_NUMBA else _NumpyAlgebra
+
+
+def _newton_correction(candidate, res, T, U, algebra):
+    """``X + D`` with ``Acl'D + D Acl = -Res(X)`` on the Schur form
+    ``Acl = U T U'`` (LAPACK dtrsyl, Bartels--Stewart)."""
+    Y, scale, info = scipy.linalg.lapack.dtrsyl(
+        T, T, algebra.to_schur(U, res), trana="T")
     if info < 0:
         raise _SolverFailed(f"LAPACK dtrsyl failed (info = {info})")
-    return _gain_and_residual(problem, U @ (Y * (-1.0 / scale)) @ U.T)
+    return algebra.correct(candidate.X, U, Y, -1.0 / scale)
 
 
-def _kleinman(problem, X0, rtol):
-    """Newton--Kleinman from X0 (continuous time, the fast path).
+def _kleinman(problem, X0, rtol, target=None):
+    """Newton's method from X0 in continuous time (the fast path).
 
-    Each iterate's closed loop is Schur-factorised once: the factors solve
-    the next Lyapunov equation and the eigenvalues verify the iterate, so a
-    warm start that needs one step costs two dgees and one dtrsyl.  Returns
-    ``(candidate, eigenvalues, iterations)`` of the best iterate, or raises
+    Each step solves ``Acl'D + D Acl = -Res(X)`` for the correction ``D``
+    on a real Schur form of a closed loop (dgees, then dtrsyl).  With
+    ``Acl`` of the current iterate this is Newton--Kleinman; the Schur form
+    is kept (a chord step, one dtrsyl and no dgees) while it still divides
+    the residual by at least :data:`_CHORD_GAIN`, which near a warm start
+    it does.  The iterate returned is verified by the eigenvalues of its
+    own closed loop.  Stops at residual ``<= target`` (default `rtol`),
+    on stalling, or after :data:`NEWTON_MAX_ITER` steps.  Returns
+    ``(candidate, eigenvalues, iterations)`` of the best iterate; raises
     :class:`_NotStabilizing` if X0's gain does not stabilize.
     """
-    current = _gain_and_residual(problem, X0)
-    done = current.residual <= rtol
-    T, U, eigenvalues = _schur(problem.A - problem.B @ current.K,
-                               want_vectors=not done)
+    target = rtol if target is None else min(target, rtol)
+    algebra = _algebra()
+    current, res = algebra.candidate(problem, X0)
+    T, U, eigenvalues = _schur(algebra.closed_loop(problem, current.K),
+                               want_vectors=current.residual > target)
     if not _is_stable(eigenvalues, False):
         raise _NotStabilizing(eigenvalues)
-    best = (current, eigenvalues)
+    best, best_res, best_eigs = current, res, eigenvalues
     iterations = stalled = 0
-    while (best[0].residual > rtol and iterations < NEWTON_MAX_ITER
+    fresh = True            # T, U belong to the current iterate
+    while (best.residual > target and iterations < NEWTON_MAX_ITER
            and stalled < _NEWTON_PATIENCE):
-        current = _kleinman_step(problem, current, T, U)
+        if U is None:
+            T, U, _ = _schur(algebra.closed_loop(problem, current.K))
+            fresh = True
+        new, new_res = algebra.candidate(
+            problem, _newton_correction(current, res, T, U, algebra))
         iterations += 1
-        if not np.isfinite(current.residual):
+        if not np.isfinite(new.residual):
             break
-        done = current.residual <= rtol
-        T, U, eigenvalues = _schur(problem.A - problem.B @ current.K,
-                                   want_vectors=not done)
-        if current.residual < best[0].residual:
-            best, stalled = (current, eigenvalues), 0
+        if new.residual < best.residual:
+            best, best_res, best_eigs, stalled = new, new_res, None, 0
         else:
             stalled += 1
-        if not _is_stable(eigenvalues, False):
-            break       # rounding lost stability: no use iterating from here
-    return best[0], best[1], iterations
+        if not new.residual * _CHORD_GAIN <= current.residual and not fresh:
+            U = None        # the chord stopped paying: refresh the Schur form
+        current, res = new, new_res
+        fresh = False
+    if best_eigs is None:
+        best_eigs = _schur(algebra.closed_loop(problem, best.K),
+                           want_vectors=False)[2]
+    return best, best_eigs, iterations
+
+
+#: A chord step (reusing the Schur form) is kept while it divides the
+#: residual by at least this factor.
+_CHORD_GAIN = 100.0
 
 
 class _NotStabilizing(Exception):
@@ -576,12 +648,12 @@ def _not_stabilizing_start(problem, eigenvalues, solver_name):
         details={"eigenvalues": eigenvalues, "solver": solver_name})
 
 
-def _run_newton(problem, X0, rtol, solver_name):
+def _run_newton(problem, X0, rtol, solver_name, target=None):
     """Newton (continuous: Kleinman on Schur factors; discrete: Hewer)
     from X0: return (candidate, eigenvalues of its closed loop,
     iterations); raise _NotStabilizing or _SolverFailed."""
     if not problem.discrete:
-        return _kleinman(problem, X0, rtol)
+        return _kleinman(problem, X0, rtol, target)
     start = _gain_and_residual(problem, X0)
     eigenvalues = _closed_loop_eigenvalues(problem, start.K)
     if not _is_stable(eigenvalues, problem.discrete):
@@ -590,11 +662,11 @@ def _run_newton(problem, X0, rtol, solver_name):
     return refined, _closed_loop_eigenvalues(problem, refined.K), iterations
 
 
-def _start_newton(problem, X0, rtol, solver_name):
+def _start_newton(problem, X0, rtol, solver_name, target=None):
     """Newton from X0: return (solution or None, error)."""
     try:
         refined, eigenvalues, iterations = _run_newton(problem, X0, rtol,
-                                                       solver_name)
+                                                       solver_name, target)
     except _NotStabilizing as exc:
         return None, _not_stabilizing_start(problem, exc.eigenvalues,
                                             solver_name)
@@ -644,11 +716,11 @@ def _solve_forced(problem, method, X0, rtol):
     return _solution(problem, candidate, eigenvalues, method, 0, [])
 
 
-def _solve_auto(problem, X0, rtol):
+def _solve_auto(problem, X0, rtol, target=None):
     attempts = []
     error = None
     if X0 is not None:
-        result, error = _start_newton(problem, X0, rtol, "newton")
+        result, error = _start_newton(problem, X0, rtol, "newton", target)
         if result is not None:
             candidate, eigenvalues, iterations = result
             return _solution(problem, candidate, eigenvalues, "newton",
@@ -682,11 +754,12 @@ def _solve_auto(problem, X0, rtol):
     _raise(problem, error, attempts[:-1])
 
 
-def _solve(A, B, Q, R, S, method, X0, rtol, discrete, validated=False):
+def _solve(A, B, Q, R, S, method, X0, rtol, discrete, validated=False,
+           target=None):
     problem = _validate_problem(A, B, Q, R, S, discrete, validated)
     X0 = _validate_options(method, rtol, X0, problem.A.shape[0])
     if method == "auto":
-        return _solve_auto(problem, X0, float(rtol))
+        return _solve_auto(problem, X0, float(rtol), target)
     return _solve_forced(problem, method, X0, float(rtol))
 
 
@@ -857,6 +930,13 @@ class WarmRiccati:
         Solve the discrete-time equation (:func:`dare`).  Default ``False``.
     rtol : float, optional
         Largest accepted relative residual.  Default ``1e-8``.
+    polish : float, optional
+        Residual the warm-started Newton iteration aims at (continuous
+        time; it stops earlier only if it stalls, and the answer is
+        accepted if its residual is at most `rtol`).  Default ``1e-12``: a
+        residual of ``rtol`` leaves ``X`` up to ``cond * rtol`` away from
+        the exact solution, about 4e-6 relative on the 2-RRR; polishing
+        costs one more cheap step and keeps it near 1e-10.
 
     Attributes
     ----------
@@ -899,10 +979,14 @@ class WarmRiccati:
     (2, 0)
     """
 
-    def __init__(self, *, discrete=False, rtol=1e-8):
+    def __init__(self, *, discrete=False, rtol=1e-8, polish=1e-12):
         _validate_options("auto", rtol, None, 0)
+        if not (isinstance(polish, (int, float, np.floating)) and polish > 0):
+            raise SDREArgumentError(
+                f"polish must be a positive number; received {polish!r}")
         self.discrete = bool(discrete)
         self.rtol = float(rtol)
+        self.polish = float(polish)
         self._lock = threading.Lock()
         self.reset()
 
@@ -924,7 +1008,7 @@ class WarmRiccati:
         if X0 is not None and X0.shape != np.shape(A):
             X0 = None
         sol = _solve(A, B, Q, R, S, "auto", X0, self.rtol, self.discrete,
-                     validated)
+                     validated, self.polish)
         self._X = sol.X
         with self._lock:
             self.calls += 1

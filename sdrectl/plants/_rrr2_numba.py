@@ -25,56 +25,13 @@ import math
 import numpy as np
 import numba
 
+from .._numba_kernels import mm as _mm, solve_small as _solve_small
 from . import _rrr2_generated as _gen
 
 OK, NEWTON_FAILED, WRONG_BRANCH, SINGULAR, GRAVITY_DOMAIN = range(5)
 
 _closure = numba.njit(cache=True)(_gen.closure)
 _dynamics_terms = numba.njit(cache=True)(_gen.dynamics_terms)
-
-
-@numba.njit(cache=True)
-def _mm(a, b):
-    """Small matrix product in plain loops (numba's ``@`` goes through BLAS
-    glue that costs seconds of compile time per signature)."""
-    out = np.zeros((a.shape[0], b.shape[1]))
-    for i in range(a.shape[0]):
-        for k in range(a.shape[1]):
-            aik = a[i, k]
-            for j in range(b.shape[1]):
-                out[i, j] += aik * b[k, j]
-    return out
-
-
-@numba.njit(cache=True)
-def _solve_small(N, rhs):
-    """``N^{-1} rhs`` by Gaussian elimination with partial pivoting."""
-    n = N.shape[0]
-    a = N.copy()
-    b = rhs.copy()
-    for col in range(n):
-        piv = col
-        for r in range(col + 1, n):
-            if abs(a[r, col]) > abs(a[piv, col]):
-                piv = r
-        if piv != col:
-            for j in range(n):
-                a[col, j], a[piv, j] = a[piv, j], a[col, j]
-            for j in range(b.shape[1]):
-                b[col, j], b[piv, j] = b[piv, j], b[col, j]
-        for r in range(col + 1, n):
-            f = a[r, col] / a[col, col]
-            for j in range(col, n):
-                a[r, j] -= f * a[col, j]
-            for j in range(b.shape[1]):
-                b[r, j] -= f * b[col, j]
-    for col in range(n - 1, -1, -1):
-        for j in range(b.shape[1]):
-            acc = b[col, j]
-            for r in range(col + 1, n):
-                acc -= a[col, r] * b[r, j]
-            b[col, j] = acc / a[col, col]
-    return b
 
 
 @numba.njit(cache=True)

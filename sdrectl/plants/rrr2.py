@@ -108,6 +108,7 @@ import math
 
 import numpy as np
 
+from .._linalg import HAVE_NUMBA
 from ..exceptions import (AssemblyError, SDREArgumentError,
                           SDREDimensionError, SingularConfigurationError)
 from ..system import _finite_vector
@@ -325,14 +326,6 @@ def _joint_array(q):
     return q
 
 
-def _numba_available():
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 def _floats(v):
     """Python floats for the generated code (much faster than numpy scalars)."""
     return v.tolist() if isinstance(v, np.ndarray) else [float(t) for t in v]
@@ -398,8 +391,8 @@ class Elastic2RRR(ElasticJointPKM):
     def __init__(self, *args, compiled=None, **kwargs):
         super().__init__(*args, **kwargs)
         if compiled is None:
-            compiled = _numba_available()
-        elif compiled and not _numba_available():
+            compiled = HAVE_NUMBA
+        elif compiled and not HAVE_NUMBA:
             raise SDREArgumentError(
                 "compiled=True needs numba (pip install numba); received "
                 "compiled=True without it")
