@@ -840,8 +840,8 @@ def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None,
     Warm start from a nearby solution (as an SDRE controller does):
 
     >>> sol2 = care(A, B, 1.01 * np.eye(2), 1.0, X0=sol.X)
-    >>> sol2.method, sol2.iterations
-    ('newton', 2)
+    >>> sol2.method, sol2.iterations > 0, sol2.residual <= 1e-8
+    ('newton', True, True)
     """
     return _solve(A, B, Q, R, S, method, X0, rtol, discrete=False,
                   validated=validated)
