@@ -526,31 +526,35 @@ def _kleinman(problem, X0, rtol, target=None):
                                want_vectors=current.residual > target)
     if not _is_stable(eigenvalues, False):
         raise _NotStabilizing(eigenvalues)
-    best, best_res, best_eigs = current, res, eigenvalues
+    verified = (current, eigenvalues)   # best iterate known to stabilize
     iterations = stalled = 0
-    fresh = True            # T, U belong to the current iterate
-    while (best.residual > target and iterations < NEWTON_MAX_ITER
+    fresh = True            # T, U are the Schur form of current's loop
+    while (current.residual > target and iterations < NEWTON_MAX_ITER
            and stalled < _NEWTON_PATIENCE):
-        if U is None:
-            T, U, _ = _schur(algebra.closed_loop(problem, current.K))
-            fresh = True
         new, new_res = algebra.candidate(
             problem, _newton_correction(current, res, T, U, algebra))
         iterations += 1
+        if not fresh and not new.residual * _CHORD_GAIN <= current.residual:
+            # the chord stopped paying (or went astray): a Newton step
+            # from the current iterate instead, on its own Schur form
+            T, U, eigenvalues = _schur(algebra.closed_loop(problem,
+                                                           current.K))
+            if not _is_stable(eigenvalues, False):
+                break
+            if current.residual < verified[0].residual:
+                verified = (current, eigenvalues)
+            fresh = True
+            continue
         if not np.isfinite(new.residual):
             break
-        if new.residual < best.residual:
-            best, best_res, best_eigs, stalled = new, new_res, None, 0
-        else:
-            stalled += 1
-        if not new.residual * _CHORD_GAIN <= current.residual and not fresh:
-            U = None        # the chord stopped paying: refresh the Schur form
-        current, res = new, new_res
-        fresh = False
-    if best_eigs is None:
-        best_eigs = _schur(algebra.closed_loop(problem, best.K),
-                           want_vectors=False)[2]
-    return best, best_eigs, iterations
+        stalled = stalled + 1 if new.residual >= current.residual else 0
+        current, res, fresh = new, new_res, False
+    if current is not verified[0] and current.residual < verified[0].residual:
+        eigenvalues = _schur(algebra.closed_loop(problem, current.K),
+                             want_vectors=False)[2]
+        if _is_stable(eigenvalues, False):
+            verified = (current, eigenvalues)
+    return verified[0], verified[1], iterations
 
 
 #: A chord step (reusing the Schur form) is kept while it divides the

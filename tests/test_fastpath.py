@@ -1,0 +1,269 @@
+"""Correctness of the fast per-step path: warm Riccati, compiled SDC, threads.
+
+Nothing here times anything; the speed is shown by benchmarks/.
+"""
+
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+from sdrectl import riccati
+from sdrectl._linalg import HAVE_NUMBA
+from sdrectl.exceptions import RiccatiError, SDREArgumentError
+from sdrectl.plants import elastic_2rrr
+from sdrectl.riccati import WarmRiccati, care
+
+from rrr2_states import trajectory_states
+
+
+def paper_states(plant, count):
+    """States in order along the paper's path (a replay, as in a run)."""
+    out = []
+    for s in np.linspace(0.0, 1.0, count):
+        pose = [0.25 + 0.3 * s, 0.90 - 0.3 * s, np.radians(15 + 15 * s)]
+        qp = plant.inverse_kinematics(pose)[:3]
+        rate = 0.3 * np.sin(np.pi * s)
+        out.append(np.concatenate([qp, [rate, -rate, 0.5 * rate],
+                                   qp + 1e-3, [rate, -rate, 0.5 * rate]]))
+    return out
+
+ALGEBRAS = ["numpy"] + (["numba"] if HAVE_NUMBA else [])
+needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="numba missing")
+
+
+@pytest.fixture(params=ALGEBRAS)
+def algebra(request, monkeypatch):
+    """Run a test with the numpy and with the compiled Newton algebra."""
+    monkeypatch.setattr(riccati, "COMPILED", request.param == "numba")
+    return request.param
+
+
+def drifting_problems(n, m, steps, seed):
+    """A random SDC-like sequence: A(t) drifts slowly, as along a run."""
+    rng = np.random.default_rng([n, m, seed])
+    A0 = rng.standard_normal((n, n)) / np.sqrt(n)
+    A1 = rng.standard_normal((n, n)) / np.sqrt(n)
+    B = rng.standard_normal((n, m))
+    Q = np.diag(rng.uniform(0.1, 10.0, n))
+    R = np.diag(rng.uniform(0.5, 2.0, m))
+    return [(A0 + 0.3 * np.sin(0.05 * k) * A1, B, Q, R)
+            for k in range(steps)]
+
+
+def relative(X, Y):
+    return np.linalg.norm(X - Y) / np.linalg.norm(Y)
+
+
+@pytest.mark.parametrize("n, m, seed", [(4, 1, 0), (6, 2, 1), (12, 3, 2),
+                                        (20, 4, 3)])
+def test_warm_solver_agrees_with_care_on_random_sequences(algebra, n, m,
+                                                          seed):
+    solver = WarmRiccati()
+    for A, B, Q, R in drifting_problems(n, m, 25, seed):
+        sol = solver.solve(A, B, Q, R)
+        reference = care(A, B, Q, R)
+        assert relative(sol.X, reference.X) < 1e-8
+        assert relative(sol.K, reference.K) < 1e-8
+        assert sol.residual <= 1e-8
+        assert np.max(sol.eigenvalues.real) < 0
+    assert solver.methods.get("newton", 0) == 24     # all but the first
+    assert solver.fallbacks == 0
+
+
+@pytest.fixture(scope="module")
+def replayed_problems():
+    """Frozen problems along the paper's trajectory (joint-space weights)."""
+    from sdrectl.paper import cases
+    plant = elastic_2rrr(compiled=False)
+    Q, R = cases.weights("nominal")
+    H = np.zeros((6, 12))
+    H[:, :6] = np.eye(6)
+    Qx = H.T @ Q @ H
+    return [(*plant.sdc_matrices(x, plant.params)[:2], Qx, R)
+            for x in paper_states(plant, 100)]
+
+
+def test_warm_solver_agrees_with_care_on_replayed_problems(algebra,
+                                                           replayed_problems):
+    solver = WarmRiccati()
+    for A, B, Qx, R in replayed_problems:
+        sol = solver.solve(A, B, Qx, R, validated=True)
+        assert relative(sol.X, care(A, B, Qx, R).X) < 1e-8
+    assert solver.fallbacks == 0
+
+
+def test_numba_and_numpy_newton_agree(monkeypatch, replayed_problems):
+    if not HAVE_NUMBA:
+        pytest.skip("numba missing")
+    results = {}
+    for flag in (False, True):
+        monkeypatch.setattr(riccati, "COMPILED", flag)
+        solver = WarmRiccati()
+        results[flag] = [solver.solve(A, B, Q, R).X
+                         for A, B, Q, R in replayed_problems]
+    for X_numpy, X_numba in zip(results[False], results[True]):
+        assert relative(X_numba, X_numpy) < 1e-12
+
+
+def test_fallback_when_the_warm_start_does_not_stabilize(algebra):
+    A, B, Q, R = drifting_problems(6, 2, 1, 7)[0]
+    solver = WarmRiccati()
+    solver.solve(A, B, Q, R)
+    # the previous solution's gain cannot stabilize a much more unstable A
+    sol = solver.solve(A + 3.0 * np.eye(6), B, Q, R)
+    assert sol.method == "slicot"
+    assert "newton from X0" in sol.attempts[0]
+    assert "not_stabilizing" in sol.attempts[0]
+    assert solver.fallbacks == 1
+    assert solver.methods == {"slicot": 2}
+
+
+def test_fallback_when_the_newton_step_breaks(algebra, monkeypatch):
+    problems = drifting_problems(5, 2, 2, 3)
+    solver = WarmRiccati()
+    solver.solve(*problems[0])
+
+    def broken(*args, **kwargs):
+        raise riccati._SolverFailed("simulated dtrsyl breakdown")
+    monkeypatch.setattr(riccati, "_newton_correction", broken)
+    sol = solver.solve(*problems[1])
+    assert sol.method == "slicot"
+    assert "simulated dtrsyl breakdown" in sol.attempts[0]
+    assert solver.fallbacks == 1
+    assert relative(sol.X, care(*problems[1]).X) < 1e-10
+
+
+def test_a_stalled_warm_start_is_not_accepted(algebra, monkeypatch):
+    problems = drifting_problems(5, 2, 2, 4)
+    solver = WarmRiccati()
+    solver.solve(*problems[0])
+    monkeypatch.setattr(riccati, "NEWTON_MAX_ITER", 0)  # cannot improve
+    sol = solver.solve(*problems[1])
+    assert sol.method == "slicot"
+    assert "cause: residual" in sol.attempts[0]
+
+
+def test_warm_solver_counts_reset_and_shape_change():
+    solver = WarmRiccati()
+    A, B, Q, R = drifting_problems(4, 1, 1, 0)[0]
+    solver.solve(A, B, Q, R)
+    A6, B6, Q6, R6 = drifting_problems(6, 2, 1, 0)[0]
+    sol = solver.solve(A6, B6, Q6, R6)        # old X0 has the wrong shape
+    assert sol.method == "slicot" and solver.calls == 2
+    solver.reset()
+    assert (solver.calls, solver.fallbacks, solver.methods) == (0, 0, {})
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"rtol": -1.0}, "rtol must be a positive finite number"),
+    ({"polish": 0.0}, "polish must be a positive number"),
+    ({"polish": "tight"}, "polish must be a positive number"),
+])
+def test_warm_solver_rejects_bad_options(kwargs, match):
+    with pytest.raises(SDREArgumentError, match=match):
+        WarmRiccati(**kwargs)
+
+
+def test_validated_weights_skip_only_the_expensive_checks():
+    A, B, Q, R = drifting_problems(4, 1, 1, 0)[0]
+    asymmetric = Q.copy()
+    asymmetric[0, 1] += 1.0
+    with pytest.raises(SDREArgumentError, match="Q must be symmetric"):
+        care(A, B, asymmetric, R)
+    care(A, B, 0.5 * (asymmetric + asymmetric.T), R, validated=True)
+    with pytest.raises(Exception, match=r"Q must be 4x4"):
+        care(A, B, np.eye(3), R, validated=True)
+    with pytest.raises(SDREArgumentError, match="R contains NaN"):
+        care(A, B, Q, [[np.nan]], validated=True)
+
+
+def test_unsolvable_problem_still_raises_with_the_warm_start():
+    A = np.diag([1.0, 2.0])
+    B = np.array([[1.0], [0.0]])              # mode 2 unreachable, unstable
+    solver = WarmRiccati()
+    with pytest.raises(RiccatiError, match="not stabilizable"):
+        solver.solve(A, B, np.eye(2), np.eye(1))
+
+
+# ----------------------------------------------------------- compiled SDC
+
+@needs_numba
+@pytest.mark.parametrize("gravity_sdc", ["paper", "norm"])
+def test_numba_and_python_sdc_agree_on_random_states(gravity_sdc):
+    fast = elastic_2rrr(compiled=True, gravity_sdc=gravity_sdc)
+    slow = elastic_2rrr(compiled=False, gravity_sdc=gravity_sdc)
+    for x in trajectory_states(slow, 40, seed=5):
+        A_fast = fast.sdc(x).A
+        A_slow = slow.sdc(x).A
+        assert np.max(np.abs(A_fast - A_slow)) <= \
+            1e-13 * np.max(np.abs(A_slow))
+        assert np.array_equal(fast.sdc(x).B, slow.sdc(x).B)
+
+
+@needs_numba
+@pytest.mark.parametrize("q_p, error", [
+    ([0.3, 1.2, 0.0], "divides column 3"),        # gravity SDC undefined
+    ([3.0, 0.1, -1.5], "cannot be assembled"),     # outside the workspace
+])
+def test_compiled_sdc_hands_bad_states_to_the_python_errors(q_p, error):
+    from sdrectl.exceptions import AssemblyError, SDCDomainError
+    fast = elastic_2rrr(compiled=True)
+    x = np.concatenate([q_p, np.zeros(9)])
+    with pytest.raises((AssemblyError, SDCDomainError), match=error):
+        fast.sdc(x)
+
+
+def test_compiled_needs_numba(monkeypatch):
+    from sdrectl.plants import rrr2
+    monkeypatch.setattr(rrr2, "HAVE_NUMBA", False)
+    assert elastic_2rrr().compiled is False
+    with pytest.raises(SDREArgumentError, match="compiled=True needs numba"):
+        elastic_2rrr(compiled=True)
+
+
+# ------------------------------------------------- dependent joints, threads
+
+@pytest.mark.parametrize("compiled", [False] + ([True] if HAVE_NUMBA else []))
+def test_sdc_is_a_function_of_the_state_only(compiled):
+    states = paper_states(elastic_2rrr(compiled=False), 12)
+    reference = [elastic_2rrr(compiled=compiled).sdc(x).A for x in states]
+    with_history = elastic_2rrr(compiled=compiled)
+    for x in states[::-1] + states:
+        with_history.sdc(x + 1e-3)            # other states in between
+    for x, A in zip(states, reference):
+        assert np.array_equal(with_history.sdc(x).A, A)
+
+
+def test_threads_sharing_one_plant_get_the_fresh_answers():
+    # today's main raised "ValueError: matmul" here (a warm start set to
+    # None between another thread's check and its use) and differed from
+    # a fresh plant at 1e-12
+    plant = elastic_2rrr(compiled=False)
+    states = paper_states(plant, 16)
+    expected = [elastic_2rrr(compiled=False).sdc(x).A for x in states]
+    failures = []
+
+    def work(offset):
+        for _ in range(40):
+            for k in range(offset, len(states), 4):
+                try:
+                    A = plant.sdc(states[k]).A
+                except Exception as exc:        # noqa: BLE001 - recorded
+                    failures.append(repr(exc))
+                    continue
+                if not np.array_equal(A, expected[k]):
+                    failures.append(f"state {k} differs")
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert failures == []
