@@ -8,8 +8,11 @@ and, at n <= 24, no speed.  Importing this module compiles nothing
 
 import math
 
+import llvmlite.binding
 import numpy as np
 import numba
+from numba import types
+from numba.extending import get_cython_function_address
 
 @numba.njit(cache=True)
 def mm(a, b):
@@ -87,13 +90,113 @@ def closed_loop(A, B, K):
     return A - mm(B, K)
 
 
-@numba.njit(cache=True)
-def to_schur(U, M):
-    """``U' M U``."""
-    return mm(U.T.copy(), mm(M, U))
+# LAPACK through SciPy's cython_lapack (the library SciPy itself uses),
+# Fortran style: every argument a pointer.  The functions are registered
+# with LLVM under fixed names and called as external symbols, not through
+# ctypes pointers, so that numba can cache the kernels that call them.
+def _external(name, nargs):
+    symbol = f"sdrectl_lapack_{name}"
+    llvmlite.binding.add_symbol(symbol, get_cython_function_address(
+        "scipy.linalg.cython_lapack", name))
+    return types.ExternalFunction(symbol, types.void(*([_PTR] * nargs)))
+
+
+_PTR = types.CPointer(types.uint8)
+_dgees = _external("dgees", 15)
+_dtrsyl = _external("dtrsyl", 13)
 
 
 @numba.njit(cache=True)
-def correct(X, U, Y, factor):
-    """``X + factor * U Y U'``."""
-    return X + mm(U, mm(Y, U.T.copy())) * factor
+def _ptr(a):
+    """A pointer to the first element of ``a``, as LAPACK wants it."""
+    return a.view(np.uint8).ctypes
+
+
+@numba.njit(cache=True)
+def schur(A, want_vectors):
+    """Real Schur form ``A = U T U'``: ``(T, U, wr, wi, info)`` (dgees)."""
+    n = A.shape[0]
+    a = A.T.copy()                      # C order of A' = Fortran order of A
+    chars = np.array([ord("V"), ord("N"), ord("T")], dtype=np.uint8)
+    ints = np.array([n, n, 0, n, 8 * n, 0], dtype=np.int32)
+    wr = np.empty(n)
+    wi = np.empty(n)
+    vs = np.empty((n, n))
+    work = np.empty(8 * n)
+    bwork = np.zeros(n, dtype=np.int32)
+    jobvs = _ptr(chars[0:]) if want_vectors else _ptr(chars[1:])
+    _dgees(jobvs, _ptr(chars[1:]), _ptr(ints), _ptr(ints[0:]),
+           _ptr(a), _ptr(ints[1:]), _ptr(ints[2:]),
+           _ptr(wr), _ptr(wi), _ptr(vs),
+           _ptr(ints[3:]), _ptr(work), _ptr(ints[4:]),
+           _ptr(bwork), _ptr(ints[5:]))
+    return a.T.copy(), vs.T.copy(), wr, wi, ints[5]
+
+
+@numba.njit(cache=True)
+def lyapunov_on_schur(T, C):
+    """``Y`` with ``T'Y + Y T = C`` (dtrsyl); ``(Y, info)``."""
+    n = T.shape[0]
+    t = T.T.copy()
+    y = C.T.copy()
+    chars = np.array([ord("V"), ord("N"), ord("T")], dtype=np.uint8)
+    ints = np.array([1, n, n, 0], dtype=np.int32)  # isgn, n, ld, info
+    scale = np.zeros(1)
+    _dtrsyl(_ptr(chars[2:]), _ptr(chars[1:]),
+            _ptr(ints[0:]), _ptr(ints[1:]), _ptr(ints[1:]),
+            _ptr(t), _ptr(ints[2:]), _ptr(t),
+            _ptr(ints[2:]), _ptr(y), _ptr(ints[2:]),
+            _ptr(scale), _ptr(ints[3:]))
+    return y.T / scale[0], ints[3]
+
+
+OK, NOT_STABILIZING, LAPACK_FAILED = range(3)
+
+
+@numba.njit(cache=True)
+def warm_care(A, B, Q, R, S, X0, target, max_iter, chord_gain, patience):
+    """Newton from ``X0`` for the CARE: the algorithm of
+    ``sdrectl.riccati._kleinman`` in one compiled call.
+
+    Returns ``(status, X, K, residual, wr, wi, iterations)`` of the best
+    iterate whose closed loop ``A - B K`` was verified stable (eigenvalues
+    ``wr + i wi``).
+    """
+    X, K, r, res = care_gain_and_residual(A, B, Q, R, S, X0)
+    T, U, wr, wi, info = schur(closed_loop(A, B, K), r > target)
+    if info != 0:
+        return LAPACK_FAILED, X, K, r, wr, wi, 0
+    if wr.max() >= 0.0:
+        return NOT_STABILIZING, X, K, r, wr, wi, 0
+    vX, vK, vr, vwr, vwi = X, K, r, wr, wi
+    current_verified = True
+    iterations = 0
+    stalled = 0
+    fresh = True
+    while r > target and iterations < max_iter and stalled < patience:
+        Y, info = lyapunov_on_schur(T, mm(U.T.copy(), mm(res, U)))
+        if info < 0:
+            break
+        Xn, Kn, rn, resn = care_gain_and_residual(
+            A, B, Q, R, S, X - mm(U, mm(Y, U.T.copy())))
+        iterations += 1
+        if not fresh and not rn * chord_gain <= r:
+            T, U, wr, wi, info = schur(closed_loop(A, B, K), True)
+            if info != 0 or wr.max() >= 0.0:
+                break
+            if not current_verified and r < vr:
+                vX, vK, vr, vwr, vwi = X, K, r, wr, wi
+            current_verified = True
+            fresh = True
+            continue
+        if not np.isfinite(rn):
+            break
+        stalled = stalled + 1 if rn >= r else 0
+        X, K, r, res = Xn, Kn, rn, resn
+        current_verified = False
+        fresh = False
+    if not current_verified and r < vr:
+        _, _, wr, wi, info = schur(closed_loop(A, B, K), False)
+        if info == 0 and wr.max() < 0.0:
+            vX, vK, vr, vwr, vwi = X, K, r, wr, wi
+    return OK, vX, vK, vr, vwr, vwi, iterations

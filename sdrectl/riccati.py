@@ -110,10 +110,12 @@ NEWTON_MAX_ITER = 50
 #: SLICOT path uses SB02MD (which needs ``R^{-1}``); above it, SB02OD.
 R_COND_SB02MD = 1e6
 
-#: Run the continuous-time Newton--Kleinman algebra (gain, residual,
-#: Lyapunov right-hand side) in numba kernels, LAPACK dgees/dtrsyl still
-#: through SciPy.  Default: if numba is installed.  Results agree with the
-#: numpy path to rounding (~1e-15 relative), not bit for bit.
+#: Run the continuous-time warm-started Newton iteration as one numba
+#: kernel (:mod:`sdrectl._numba_kernels`, calling the LAPACK that SciPy
+#: ships).  Default: if numba is installed.  The first use on a machine
+#: compiles it (about 15 s of CPU), later processes load numba's cache
+#: (about 0.4 s).  Results agree with the numpy path to rounding, not bit
+#: for bit.  Set to False for the numpy path.
 COMPILED = HAVE_NUMBA
 
 _NEWTON_PATIENCE = 3
@@ -442,67 +444,38 @@ def _no_sorting(wr, wi):  # pragma: no cover - dgees calls it only if sorting
     return 0
 
 
-class _NumpyAlgebra:
-    """The algebra of a continuous-time Newton step, numpy."""
-
-    @staticmethod
-    def candidate(problem, X):
-        """``(candidate, residual matrix)`` of ``X``."""
-        return _gain_and_residual(problem, X, with_matrix=True)
-
-    @staticmethod
-    def closed_loop(problem, K):
-        return problem.A - problem.B @ K
-
-    @staticmethod
-    def to_schur(U, M):
-        return U.T @ M @ U
-
-    @staticmethod
-    def correct(X, U, Y, factor):
-        return X + U @ (Y * factor) @ U.T
+def _candidate_and_residual_matrix(problem, X):
+    return _gain_and_residual(problem, X, with_matrix=True)
 
 
-class _CompiledAlgebra:
-    """The same algebra in numba kernels (about 10x less overhead)."""
-
-    @staticmethod
-    def candidate(problem, X):
-        from . import _numba_kernels as nk
-        X, K, residual, res = nk.care_gain_and_residual(
-            problem.A, problem.B, problem.Q, problem.R, problem.S,
-            np.ascontiguousarray(X))
-        return _Candidate(X, K, float(residual)), res
-
-    @staticmethod
-    def closed_loop(problem, K):
-        from . import _numba_kernels as nk
-        return nk.closed_loop(problem.A, problem.B, K)
-
-    @staticmethod
-    def to_schur(U, M):
-        from . import _numba_kernels as nk
-        return nk.to_schur(np.ascontiguousarray(U), M)
-
-    @staticmethod
-    def correct(X, U, Y, factor):
-        from . import _numba_kernels as nk
-        return nk.correct(X, np.ascontiguousarray(U),
-                          np.ascontiguousarray(Y), factor)
+def _closed_loop(problem, K):
+    return problem.A - problem.B @ K
 
 
-def _algebra():
-    return _CompiledAlgebra if COMPILED and HAVE_NUMBA else _NumpyAlgebra
+def _kleinman_compiled(problem, X0, target):
+    """:func:`_kleinman` as one numba kernel (LAPACK dgees/dtrsyl called
+    from compiled code); same algorithm, results equal to rounding."""
+    from . import _numba_kernels as nk
+    status, X, K, residual, wr, wi, iterations = nk.warm_care(
+        problem.A, problem.B, problem.Q, problem.R, problem.S,
+        np.ascontiguousarray(X0), target, NEWTON_MAX_ITER, _CHORD_GAIN,
+        _NEWTON_PATIENCE)
+    eigenvalues = wr + 1j * wi
+    if status == nk.NOT_STABILIZING:
+        raise _NotStabilizing(eigenvalues)
+    if status == nk.LAPACK_FAILED:
+        raise _SolverFailed("LAPACK dgees failed in the compiled Newton step")
+    return _Candidate(X, K, float(residual)), eigenvalues, int(iterations)
 
 
-def _newton_correction(candidate, res, T, U, algebra):
+def _newton_correction(candidate, res, T, U):
     """``X + D`` with ``Acl'D + D Acl = -Res(X)`` on the Schur form
     ``Acl = U T U'`` (LAPACK dtrsyl, Bartels--Stewart)."""
-    Y, scale, info = scipy.linalg.lapack.dtrsyl(
-        T, T, algebra.to_schur(U, res), trana="T")
+    Y, scale, info = scipy.linalg.lapack.dtrsyl(T, T, U.T @ res @ U,
+                                                trana="T")
     if info < 0:
         raise _SolverFailed(f"LAPACK dtrsyl failed (info = {info})")
-    return algebra.correct(candidate.X, U, Y, -1.0 / scale)
+    return candidate.X + U @ (Y * (-1.0 / scale)) @ U.T
 
 
 def _kleinman(problem, X0, rtol, target=None):
@@ -520,9 +493,10 @@ def _kleinman(problem, X0, rtol, target=None):
     :class:`_NotStabilizing` if X0's gain does not stabilize.
     """
     target = rtol if target is None else min(target, rtol)
-    algebra = _algebra()
-    current, res = algebra.candidate(problem, X0)
-    T, U, eigenvalues = _schur(algebra.closed_loop(problem, current.K),
+    if COMPILED and HAVE_NUMBA:
+        return _kleinman_compiled(problem, X0, target)
+    current, res = _candidate_and_residual_matrix(problem, X0)
+    T, U, eigenvalues = _schur(_closed_loop(problem, current.K),
                                want_vectors=current.residual > target)
     if not _is_stable(eigenvalues, False):
         raise _NotStabilizing(eigenvalues)
@@ -531,13 +505,13 @@ def _kleinman(problem, X0, rtol, target=None):
     fresh = True            # T, U are the Schur form of current's loop
     while (current.residual > target and iterations < NEWTON_MAX_ITER
            and stalled < _NEWTON_PATIENCE):
-        new, new_res = algebra.candidate(
-            problem, _newton_correction(current, res, T, U, algebra))
+        new, new_res = _candidate_and_residual_matrix(
+            problem, _newton_correction(current, res, T, U))
         iterations += 1
         if not fresh and not new.residual * _CHORD_GAIN <= current.residual:
             # the chord stopped paying (or went astray): a Newton step
             # from the current iterate instead, on its own Schur form
-            T, U, eigenvalues = _schur(algebra.closed_loop(problem,
+            T, U, eigenvalues = _schur(_closed_loop(problem,
                                                            current.K))
             if not _is_stable(eigenvalues, False):
                 break
@@ -550,7 +524,7 @@ def _kleinman(problem, X0, rtol, target=None):
         stalled = stalled + 1 if new.residual >= current.residual else 0
         current, res, fresh = new, new_res, False
     if current is not verified[0] and current.residual < verified[0].residual:
-        eigenvalues = _schur(algebra.closed_loop(problem, current.K),
+        eigenvalues = _schur(_closed_loop(problem, current.K),
                              want_vectors=False)[2]
         if _is_stable(eigenvalues, False):
             verified = (current, eigenvalues)

@@ -125,12 +125,22 @@ def test_fallback_when_the_newton_step_breaks(algebra, monkeypatch):
     solver = WarmRiccati()
     solver.solve(*problems[0])
 
-    def broken(*args, **kwargs):
-        raise riccati._SolverFailed("simulated dtrsyl breakdown")
-    monkeypatch.setattr(riccati, "_newton_correction", broken)
+    if algebra == "numpy":
+        def broken(*args, **kwargs):
+            raise riccati._SolverFailed("simulated dtrsyl breakdown")
+        monkeypatch.setattr(riccati, "_newton_correction", broken)
+        message = "simulated dtrsyl breakdown"
+    else:
+        from sdrectl import _numba_kernels as nk
+
+        def broken(A, B, Q, R, S, X0, *args):
+            return (nk.LAPACK_FAILED, X0, B.T.copy(), 1.0,
+                    np.zeros(len(A)), np.zeros(len(A)), 0)
+        monkeypatch.setattr(nk, "warm_care", broken)
+        message = "LAPACK dgees failed in the compiled Newton step"
     sol = solver.solve(*problems[1])
     assert sol.method == "slicot"
-    assert "simulated dtrsyl breakdown" in sol.attempts[0]
+    assert message in sol.attempts[0]
     assert solver.fallbacks == 1
     assert relative(sol.X, care(*problems[1]).X) < 1e-10
 
