@@ -6,6 +6,7 @@ circle.  Everything here is private to sdrectl.
 """
 
 import importlib.util
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +21,11 @@ except ImportError:  # pragma: no cover - exercised only without slycot
 #: numba is installed (found, not imported: importing it costs ~0.5 s, so
 #: the compiled kernels import it only when they are first used).
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
+
+#: Default of the compiled fast paths (the 2-RRR's SDC, the warm Riccati
+#: solve): on if numba is installed, unless the environment variable
+#: ``SDRECTL_COMPILED=0`` turns them off (to skip the one-time compilation).
+COMPILED_DEFAULT = HAVE_NUMBA and os.environ.get("SDRECTL_COMPILED") != "0"
 
 
 @dataclass(frozen=True)

@@ -86,7 +86,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from ._linalg import (HAVE_NUMBA, _as_real_matrix, _Candidate,
+from ._linalg import (COMPILED_DEFAULT, HAVE_NUMBA, _as_real_matrix, _Candidate,
                       _closed_loop_eigenvalues, _gain_and_residual, _Problem,
                       slycot)
 from .diagnostics import stabilizability
@@ -115,8 +115,8 @@ R_COND_SB02MD = 1e6
 #: ships).  Default: if numba is installed.  The first use on a machine
 #: compiles it (about 15 s of CPU), later processes load numba's cache
 #: (about 0.4 s).  Results agree with the numpy path to rounding, not bit
-#: for bit.  Set to False for the numpy path.
-COMPILED = HAVE_NUMBA
+#: for bit.  Set to False (or ``SDRECTL_COMPILED=0``) for the numpy path.
+COMPILED = COMPILED_DEFAULT
 
 _NEWTON_PATIENCE = 3
 _METHODS = ("auto", "slicot", "scipy", "newton")

@@ -228,6 +228,7 @@ def test_compiled_sdc_hands_bad_states_to_the_python_errors(q_p, error):
 def test_compiled_needs_numba(monkeypatch):
     from sdrectl.plants import rrr2
     monkeypatch.setattr(rrr2, "HAVE_NUMBA", False)
+    monkeypatch.setattr(rrr2, "COMPILED_DEFAULT", False)
     assert elastic_2rrr().compiled is False
     with pytest.raises(SDREArgumentError, match="compiled=True needs numba"):
         elastic_2rrr(compiled=True)
@@ -237,6 +238,7 @@ def test_compiled_needs_numba(monkeypatch):
 
 @pytest.mark.parametrize("compiled", [False] + ([True] if HAVE_NUMBA else []))
 def test_sdc_is_a_function_of_the_state_only(compiled):
+    # today's main differed at 1e-12 after other states (Newton warm start)
     states = paper_states(elastic_2rrr(compiled=False), 12)
     reference = [elastic_2rrr(compiled=compiled).sdc(x).A for x in states]
     with_history = elastic_2rrr(compiled=compiled)
@@ -277,3 +279,17 @@ def test_threads_sharing_one_plant_get_the_fresh_answers():
     finally:
         sys.setswitchinterval(interval)
     assert failures == []
+
+
+@needs_numba
+def test_precompile_and_the_environment_switch(monkeypatch):
+    import subprocess
+    from sdrectl.plants import _rrr2_numba
+    _rrr2_numba.precompile()
+    code = ("from sdrectl.plants import elastic_2rrr; "
+            "from sdrectl import riccati; "
+            "print(elastic_2rrr().compiled, riccati.COMPILED)")
+    env = dict(__import__("os").environ, SDRECTL_COMPILED="0")
+    out = subprocess.run([sys.executable, "-c", code], env=env,
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]

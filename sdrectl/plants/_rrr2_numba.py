@@ -205,3 +205,15 @@ def sdc_rows(x, p, geo, k, d, branch, newton_tol, maxiter, cond_max,
     _dynamics_into(q, qd, p, terms)
     return _sdc_rows_kernel(x, W, Jsi, terms, k, d, angle_min, norm_gravity,
                             A)
+
+
+def precompile():
+    """Compile (or load from numba's cache) the kernels now.
+
+    A program about to start worker processes calls this once first, so
+    that the workers load the cache instead of each compiling the kernels
+    (about 12 s of CPU per process on a fresh machine).
+    """
+    from .rrr2 import elastic_2rrr
+    plant = elastic_2rrr(compiled=True)
+    plant.sdc(plant.initial_state())

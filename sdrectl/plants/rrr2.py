@@ -108,7 +108,7 @@ import math
 
 import numpy as np
 
-from .._linalg import HAVE_NUMBA
+from .._linalg import COMPILED_DEFAULT, HAVE_NUMBA
 from ..exceptions import (AssemblyError, SDREArgumentError,
                           SDREDimensionError, SingularConfigurationError)
 from ..system import _finite_vector
@@ -380,9 +380,11 @@ class Elastic2RRR(ElasticJointPKM):
         Evaluate :meth:`sdc_matrices` (hence the dynamics) with the numba
         kernel of :mod:`sdrectl.plants._rrr2_numba`: about 10 µs instead of
         about 190 µs per state, equal to the Python path to ~1e-15
-        relative.  ``None`` (default) uses it if numba is installed.  The
+        relative.  ``None`` (default) uses it if numba is installed and
+        the environment variable ``SDRECTL_COMPILED`` is not ``0``.  The
         first call on a machine compiles it (about 12 s of CPU), later
-        processes load it from numba's cache (about 0.4 s).  States the
+        processes load it from numba's cache (about 0.4 s); see
+        :func:`sdrectl.plants._rrr2_numba.precompile`.  States the
         kernel cannot evaluate (a drive singularity, the other branch, the
         gravity SDC's excluded angles) go to the Python path, which raises
         the documented error.
@@ -391,7 +393,7 @@ class Elastic2RRR(ElasticJointPKM):
     def __init__(self, *args, compiled=None, **kwargs):
         super().__init__(*args, **kwargs)
         if compiled is None:
-            compiled = HAVE_NUMBA
+            compiled = COMPILED_DEFAULT
         elif compiled and not HAVE_NUMBA:
             raise SDREArgumentError(
                 "compiled=True needs numba (pip install numba); received "
