@@ -86,6 +86,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from . import config
 from ._linalg import (COMPILED_DEFAULT, HAVE_NUMBA, _as_real_matrix, _Candidate,
                       _closed_loop_eigenvalues, _gain_and_residual, _Problem,
                       slycot)
@@ -734,6 +735,7 @@ def _solve_auto(problem, X0, rtol, target=None):
 
 def _solve(A, B, Q, R, S, method, X0, rtol, discrete, validated=False,
            target=None):
+    rtol = config._get("riccati", "rtol", rtol)
     problem = _validate_problem(A, B, Q, R, S, discrete, validated)
     X0 = _validate_options(method, rtol, X0, problem.A.shape[0])
     if method == "auto":
@@ -741,7 +743,7 @@ def _solve(A, B, Q, R, S, method, X0, rtol, discrete, validated=False,
     return _solve_forced(problem, method, X0, float(rtol))
 
 
-def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None,
+def care(A, B, Q, R, *, method="auto", X0=None, rtol=None, S=None,
          validated=False):
     """Stabilizing solution of the continuous-time algebraic Riccati equation.
 
@@ -766,7 +768,9 @@ def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None,
         the previous SDRE time step).  ``A - B R^{-1}(B'X0 + S')`` must be
         Hurwitz for the warm start to be used.
     rtol : float, optional
-        Largest accepted relative residual.  Default ``1e-8``.
+        Largest accepted relative residual.  Default
+        ``sdrectl.config.defaults['riccati.rtol']`` (``1e-8``), read at
+        call time.
     S : array_like, shape (n, m), optional
         Cross weight of the cost ``x'Qx + 2x'Su + u'Ru``.  Default zero.
     validated : bool, optional
@@ -825,7 +829,7 @@ def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None,
                   validated=validated)
 
 
-def dare(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None,
+def dare(A, B, Q, R, *, method="auto", X0=None, rtol=None, S=None,
          validated=False):
     """Stabilizing solution of the discrete-time algebraic Riccati equation.
 
@@ -850,7 +854,9 @@ def dare(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None,
         Initial guess for Hewer's iteration; ``A - B K(X0)`` must be Schur
         stable for the warm start to be used.
     rtol : float, optional
-        Largest accepted relative residual.  Default ``1e-8``.
+        Largest accepted relative residual.  Default
+        ``sdrectl.config.defaults['riccati.rtol']`` (``1e-8``), read at
+        call time.
     S : array_like, shape (n, m), optional
         Cross weight of the cost ``x'Qx + 2x'Su + u'Ru``.  Default zero.
     validated : bool, optional
@@ -907,7 +913,9 @@ class WarmRiccati:
     discrete : bool, optional
         Solve the discrete-time equation (:func:`dare`).  Default ``False``.
     rtol : float, optional
-        Largest accepted relative residual.  Default ``1e-8``.
+        Largest accepted relative residual.  Default
+        ``sdrectl.config.defaults['riccati.rtol']`` (``1e-8``), read when the
+        object is made.
     polish : float, optional
         Residual the warm-started Newton iteration aims at (continuous
         time; it stops earlier only if it stalls, and the answer is
@@ -957,7 +965,8 @@ class WarmRiccati:
     (2, 0)
     """
 
-    def __init__(self, *, discrete=False, rtol=1e-8, polish=1e-12):
+    def __init__(self, *, discrete=False, rtol=None, polish=1e-12):
+        rtol = config._get("riccati", "rtol", rtol)
         _validate_options("auto", rtol, None, 0)
         if not (isinstance(polish, (int, float, np.floating)) and polish > 0):
             raise SDREArgumentError(

@@ -80,9 +80,6 @@ def test_failed_set_changes_nothing():
     assert config.defaults["diagnostics.level"] == "lean"
 
 
-@pytest.mark.xfail(strict=True, reason="sdrectl.riccati does not read "
-                   "config.defaults['riccati.rtol'] yet (its owner wires "
-                   "rtol=None -> the registry); remove this mark then")
 def test_care_reads_its_rtol_default():
     import numpy as np
     from sdrectl import care
