@@ -181,6 +181,9 @@ def warm_care(A, B, Q, R, S, X0, target, max_iter, chord_gain, patience):
             A, B, Q, R, S, X - mm(U, mm(Y, U.T.copy())))
         iterations += 1
         if not fresh and not rn * chord_gain <= r:
+            if rn < r:
+                X, K, r, res = Xn, Kn, rn, resn
+                current_verified = False
             T, U, wr, wi, info = schur(closed_loop(A, B, K), True)
             if info != 0 or wr.max() >= 0.0:
                 break

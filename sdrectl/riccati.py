@@ -510,10 +510,11 @@ def _kleinman(problem, X0, rtol, target=None):
             problem, _newton_correction(current, res, T, U))
         iterations += 1
         if not fresh and not new.residual * _CHORD_GAIN <= current.residual:
-            # the chord stopped paying (or went astray): a Newton step
-            # from the current iterate instead, on its own Schur form
-            T, U, eigenvalues = _schur(_closed_loop(problem,
-                                                           current.K))
+            # the chord stopped paying: keep its step if it helped at all,
+            # then go on with Newton steps on the iterate's own Schur form
+            if new.residual < current.residual:
+                current, res = new, new_res
+            T, U, eigenvalues = _schur(_closed_loop(problem, current.K))
             if not _is_stable(eigenvalues, False):
                 break
             if current.residual < verified[0].residual:
