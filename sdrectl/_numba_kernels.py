@@ -203,3 +203,14 @@ def warm_care(A, B, Q, R, S, X0, target, max_iter, chord_gain, patience):
         if info == 0 and wr.max() < 0.0:
             vX, vK, vr, vwr, vwi = X, K, r, wr, wi
     return OK, vX, vK, vr, vwr, vwi, iterations
+
+
+def precompile():
+    """Compile (or load from numba's cache) :func:`warm_care` now, e.g. in
+    a parent process before it starts workers (see
+    :func:`sdrectl.plants._rrr2_numba.precompile`)."""
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    B = np.array([[0.0], [1.0]])
+    X = np.array([[1.8, 1.0], [1.0, 1.8]])
+    warm_care(A, B, np.eye(2), np.eye(1), np.zeros((2, 1)), X, 1e-12, 50,
+              100.0, 3)

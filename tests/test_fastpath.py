@@ -284,8 +284,10 @@ def test_threads_sharing_one_plant_get_the_fresh_answers():
 @needs_numba
 def test_precompile_and_the_environment_switch(monkeypatch):
     import subprocess
+    from sdrectl import _numba_kernels
     from sdrectl.plants import _rrr2_numba
     _rrr2_numba.precompile()
+    _numba_kernels.precompile()
     code = ("from sdrectl.plants import elastic_2rrr; "
             "from sdrectl import riccati; "
             "print(elastic_2rrr().compiled, riccati.COMPILED)")
