@@ -16,9 +16,9 @@ Contenders:
   weights, and ``validated=True``) and ``WarmRiccati.solve`` (warm-started
   Newton--Kleinman from the previous state, verified);
 * the tracker's reference gain ``G`` of Eqs. (51)-(52) (one linear solve);
-* the pointwise diagnostics as the controller calls them today;
+* the pointwise diagnostics at their default level;
 * updates: naive; "fast" = compiled SDC + ``WarmRiccati`` + gain ``G``;
-  "fast + diagnostics" adds today's diagnostics.
+  "fast + diagnostics" adds the default-level diagnostics.
 
 It then reports the accuracy of the fast update against the verified cold
 solve (``care``, SLICOT) over the whole replay: the largest relative error
@@ -43,7 +43,6 @@ import control as ct                                        # noqa: E402
 
 from sdrectl.diagnostics import pointwise_diagnostics       # noqa: E402
 from sdrectl.paper import cases, loop                       # noqa: E402
-from sdrectl.plants import elastic_2rrr                     # noqa: E402
 from sdrectl.riccati import WarmRiccati, care               # noqa: E402
 
 
@@ -122,7 +121,7 @@ def contenders(slow, fast, Q, R, H):
                                            validated=True),
         "reference gain G (Eqs. 51-52)":
             lambda x: reference_gain(A_(), B_(), R, frozen["K"], Hx, Q),
-        "pointwise diagnostics (today's default)":
+        "pointwise diagnostics (default level)":
             lambda x: pointwise_diagnostics(
                 A_(), B_(), Qx, R=R, X=frozen["X"],
                 cl_eigs=frozen["eigs"], residual=frozen["res"]),
@@ -130,7 +129,7 @@ def contenders(slow, fast, Q, R, H):
     updates = {
         "naive update: Python SDC + ct.lqr": naive,
         "fast update: compiled SDC + WarmRiccati + G": fast_update,
-        "fast update + today's diagnostics": fast_update_diagnostics,
+        "fast update + default diagnostics": fast_update_diagnostics,
     }
     return pieces, updates, frozen, (warm, warm_full), Qx
 
