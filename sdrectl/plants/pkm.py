@@ -295,9 +295,10 @@ class ElasticJointPKM(SDRESystem):
     are immutable tuples replaced in one assignment, so threads may share
     a plant (or a controller's model); each thread then sees some earlier
     solution as its warm start, which again only matters at rounding level
-    for a model without ``dependent_start``.  A solution whose ``sign(det J_s)``
-    differs from that of `q0` (a branch jump) is re-solved from `q0`'s
-    ``q_s``; if that fails too, :class:`~sdrectl.AssemblyError` is raised.
+    for a model without ``dependent_start``.  A solution whose
+    ``sign(det J_s)`` differs from that of `q0` (a branch jump) is re-solved
+    from `q0`'s ``q_s``; if that fails too, :class:`~sdrectl.AssemblyError`
+    is raised.
 
     Parameters passed through python-control (``params=`` of
     :func:`control.input_output_response`, or an interconnection's
