@@ -36,10 +36,16 @@ Solver strategy (``method``)
 ``'auto'``
     If ``X0`` is given, Newton--Kleinman (continuous) / Hewer (discrete)
     iterations warm-started from ``X0`` are tried first; a warm start that is
-    not stabilizing, or that does not converge, is silently abandoned.  Then
-    SLICOT ``SB02OD`` (generalized Schur method on the extended pencil, which
-    does not invert ``R`` and so copes with an ill-conditioned ``R``) through
-    slycot.  If slycot is missing, raises, or its residual exceeds ``rtol``,
+    not stabilizing, or that does not converge, is abandoned and the reason
+    recorded in ``attempts``.  Then SLICOT through slycot: in continuous
+    time without cross weight and with ``cond(R) <=``
+    :data:`R_COND_SB02MD`, ``SB02MD`` (Schur method on the Hamiltonian
+    matrix, with ``G = B R^{-1} B'``, as ``control.care`` does); otherwise
+    ``SB02OD`` (generalized Schur method on the extended pencil, which does
+    not invert ``R`` and so copes with an ill-conditioned ``R``).  On the
+    2-RRR's replayed run SB02OD failed ("roundoff changed complex
+    eigenvalues") on 21 of 1001 states, SB02MD on none.  If slycot is
+    missing, raises, or its residual exceeds ``rtol``,
     SciPy's ``solve_continuous_are`` / ``solve_discrete_are`` is tried.  If
     the residual is still above ``rtol``, the best stabilizing candidate is
     refined by Newton iterations.  ``RiccatiSolution.method`` names the path
@@ -53,28 +59,43 @@ Solver strategy (``method``)
     which is stabilizing only if ``A`` itself is stable).  A non-stabilizing
     ``X0`` raises ``RiccatiError(cause='not_stabilizing')``.
 
+In continuous time each Newton--Kleinman step solves its Lyapunov equation
+on the real Schur form of the closed loop (LAPACK ``dgees``, then
+``dtrsyl``); the same Schur form gives the eigenvalues that verify the
+iterate, so a warm start one step from the answer costs two Schur forms
+and one triangular Sylvester solve.  In discrete time Hewer's iteration
+solves a Stein equation with SLICOT ``SB03MD``.
+
 The iterations stop as soon as the residual is at most ``rtol`` (so a warm
 start that already satisfies the tolerance is returned after 0 iterations),
 when the residual has not improved for three consecutive iterations, or after
 :data:`NEWTON_MAX_ITER` iterations.
 
 All routines are deterministic: identical inputs give bit-identical outputs
-(for a fixed BLAS/LAPACK build and thread count).
+(for a fixed BLAS/LAPACK build and thread count).  With ``X0`` the input
+includes ``X0``: a warm-started answer depends on it at rounding level
+(see :class:`WarmRiccati`).
+
+``validated=True`` skips the symmetry and definiteness checks of ``Q`` and
+``R`` for weights that were validated once (:func:`validate_weights`).
 """
 
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
 
-from ._linalg import (_as_real_matrix, _closed_loop_eigenvalues,
-                      _gain_and_residual, _Problem, slycot)
+from . import config
+from ._linalg import (COMPILED_DEFAULT, HAVE_NUMBA, _as_real_matrix, _Candidate,
+                      _closed_loop_eigenvalues, _gain_and_residual, _Problem,
+                      slycot)
 from .diagnostics import stabilizability
 from .exceptions import RiccatiError, SDREArgumentError, SDREDimensionError
 
 __all__ = ["RiccatiSolution", "care", "dare", "validate_weights",
-           "riccati_residual", "HAVE_SLYCOT", "SYMMETRY_RTOL",
-           "NEWTON_MAX_ITER"]
+           "riccati_residual", "WarmRiccati", "HAVE_SLYCOT", "SYMMETRY_RTOL",
+           "NEWTON_MAX_ITER", "R_COND_SB02MD"]
 
 #: True if slycot (SLICOT) could be imported.
 HAVE_SLYCOT = slycot is not None
@@ -85,6 +106,18 @@ SYMMETRY_RTOL = 1e-10
 
 #: Maximum number of Newton--Kleinman / Hewer iterations.
 NEWTON_MAX_ITER = 50
+
+#: Largest 2-norm condition number of ``R`` for which the continuous-time
+#: SLICOT path uses SB02MD (which needs ``R^{-1}``); above it, SB02OD.
+R_COND_SB02MD = 1e6
+
+#: Run the continuous-time warm-started Newton iteration as one numba
+#: kernel (:mod:`sdrectl._numba_kernels`, calling the LAPACK that SciPy
+#: ships).  Default: if numba is installed.  The first use on a machine
+#: compiles it (about 15 s of CPU), later processes load numba's cache
+#: (about 0.4 s).  Results agree with the numpy path to rounding, not bit
+#: for bit.  Set to False (or ``SDRECTL_COMPILED=0``) for the numpy path.
+COMPILED = COMPILED_DEFAULT
 
 _NEWTON_PATIENCE = 3
 _METHODS = ("auto", "slicot", "scipy", "newton")
@@ -224,7 +257,7 @@ def validate_weights(Q, R, n, m, *, names=("Q", "R")):
     return Q, R
 
 
-def _validate_problem(A, B, Q, R, S, discrete):
+def _validate_problem(A, B, Q, R, S, discrete, validated=False):
     A = _as_real_matrix(A, "A")
     if A.shape[0] != A.shape[1] or A.shape[0] == 0:
         raise SDREDimensionError(
@@ -236,7 +269,15 @@ def _validate_problem(A, B, Q, R, S, discrete):
             f"B must be {n} x m with m >= 1 (rows = number of states of A), "
             f"got shape {B.shape}")
     m = B.shape[1]
-    Q, R = validate_weights(Q, R, n, m)
+    if validated:
+        # the caller vouches for symmetry and definiteness (the output of
+        # validate_weights): check only what a wrong caller would break
+        Q = _as_real_matrix(Q, "Q")
+        R = _as_real_matrix(R, "R")
+        _check_shape(Q, (n, n), "Q", "n x n state weight")
+        _check_shape(R, (m, m), "R", "m x m input weight")
+    else:
+        Q, R = validate_weights(Q, R, n, m)
     if S is None:
         S = np.zeros((n, m))
     else:
@@ -316,10 +357,29 @@ def _stability_text(eigenvalues, discrete):
 
 # ------------------------------------------------------------ direct solvers
 
+def _uses_sb02md(problem):
+    """SB02MD (Hamiltonian Schur method on ``G = B R^{-1} B'``) where it is
+    as accurate as SB02OD and about twice as fast: continuous time, no cross
+    weight, ``R`` well conditioned (the choice ``control.care`` makes)."""
+    return (not problem.discrete and not problem.S.any()
+            and np.linalg.cond(problem.R) <= R_COND_SB02MD)
+
+
 def _solve_slicot(problem):
     if slycot is None:
         raise _SolverFailed("slycot is not installed")
     n, m = problem.B.shape
+    if _uses_sb02md(problem):
+        G = problem.B @ np.linalg.solve(problem.R, problem.B.T)
+        try:
+            # sb02md overwrites A and Q when they are already in Fortran
+            # order (any 1x1 matrix is): pass copies
+            return slycot.sb02md(n, np.asfortranarray(problem.A).copy("F"),
+                                 0.5 * (G + G.T),
+                                 problem.Q.copy("F"), "C", scal="G")[0]
+        except Exception as exc:
+            raise _SolverFailed(f"SLICOT sb02md failed: {_one_line(exc)}") \
+                from None
     dico = "D" if problem.discrete else "C"
     L = problem.S if problem.S.any() else None
     try:
@@ -370,6 +430,120 @@ def _newton_step(problem, candidate):
     W = Q - SK - SK.T + K.T @ R @ K
     X = _solve_lyapunov(A - B @ K, 0.5 * (W + W.T), problem.discrete)
     return _gain_and_residual(problem, X)
+
+
+def _schur(Acl, want_vectors=True):
+    """Real Schur form ``Acl = U T U'`` and the eigenvalues (LAPACK dgees)."""
+    T, _, wr, wi, U, _, info = scipy.linalg.lapack.dgees(
+        _no_sorting, Acl, compute_v=int(want_vectors))
+    if info != 0:
+        raise _SolverFailed(f"LAPACK dgees failed (info = {info})")
+    return T, U, wr + 1j * wi if wi.any() else wr.astype(complex)
+
+
+def _no_sorting(wr, wi):  # pragma: no cover - dgees calls it only if sorting
+    return 0
+
+
+def _candidate_and_residual_matrix(problem, X):
+    return _gain_and_residual(problem, X, with_matrix=True)
+
+
+def _closed_loop(problem, K):
+    return problem.A - problem.B @ K
+
+
+def _kleinman_compiled(problem, X0, target):
+    """:func:`_kleinman` as one numba kernel (LAPACK dgees/dtrsyl called
+    from compiled code); same algorithm, results equal to rounding."""
+    from . import _numba_kernels as nk
+    status, X, K, residual, wr, wi, iterations = nk.warm_care(
+        problem.A, problem.B, problem.Q, problem.R, problem.S,
+        np.ascontiguousarray(X0), target, NEWTON_MAX_ITER, _CHORD_GAIN,
+        _NEWTON_PATIENCE)
+    eigenvalues = wr + 1j * wi
+    if status == nk.NOT_STABILIZING:
+        raise _NotStabilizing(eigenvalues)
+    if status == nk.LAPACK_FAILED:
+        raise _SolverFailed("LAPACK dgees failed in the compiled Newton step")
+    return _Candidate(X, K, float(residual)), eigenvalues, int(iterations)
+
+
+def _newton_correction(candidate, res, T, U):
+    """``X + D`` with ``Acl'D + D Acl = -Res(X)`` on the Schur form
+    ``Acl = U T U'`` (LAPACK dtrsyl, Bartels--Stewart)."""
+    Y, scale, info = scipy.linalg.lapack.dtrsyl(T, T, U.T @ res @ U,
+                                                trana="T")
+    if info < 0:
+        raise _SolverFailed(f"LAPACK dtrsyl failed (info = {info})")
+    return candidate.X + U @ (Y * (-1.0 / scale)) @ U.T
+
+
+def _kleinman(problem, X0, rtol, target=None):
+    """Newton's method from X0 in continuous time (the fast path).
+
+    Each step solves ``Acl'D + D Acl = -Res(X)`` for the correction ``D``
+    on a real Schur form of a closed loop (dgees, then dtrsyl).  With
+    ``Acl`` of the current iterate this is Newton--Kleinman; the Schur form
+    is kept (a chord step, one dtrsyl and no dgees) while it still divides
+    the residual by at least :data:`_CHORD_GAIN`, which near a warm start
+    it does.  The iterate returned is verified by the eigenvalues of its
+    own closed loop.  Stops at residual ``<= target`` (default `rtol`),
+    on stalling, or after :data:`NEWTON_MAX_ITER` steps.  Returns
+    ``(candidate, eigenvalues, iterations)`` of the best iterate; raises
+    :class:`_NotStabilizing` if X0's gain does not stabilize.
+    """
+    target = rtol if target is None else min(target, rtol)
+    if COMPILED and HAVE_NUMBA:
+        return _kleinman_compiled(problem, X0, target)
+    current, res = _candidate_and_residual_matrix(problem, X0)
+    T, U, eigenvalues = _schur(_closed_loop(problem, current.K),
+                               want_vectors=current.residual > target)
+    if not _is_stable(eigenvalues, False):
+        raise _NotStabilizing(eigenvalues)
+    verified = (current, eigenvalues)   # best iterate known to stabilize
+    iterations = stalled = 0
+    fresh = True            # T, U are the Schur form of current's loop
+    while (current.residual > target and iterations < NEWTON_MAX_ITER
+           and stalled < _NEWTON_PATIENCE):
+        new, new_res = _candidate_and_residual_matrix(
+            problem, _newton_correction(current, res, T, U))
+        iterations += 1
+        if not fresh and not new.residual * _CHORD_GAIN <= current.residual:
+            # the chord stopped paying: keep its step if it helped at all,
+            # then go on with Newton steps on the iterate's own Schur form
+            if new.residual < current.residual:
+                current, res = new, new_res
+            T, U, eigenvalues = _schur(_closed_loop(problem, current.K))
+            if not _is_stable(eigenvalues, False):
+                break
+            if current.residual < verified[0].residual:
+                verified = (current, eigenvalues)
+            fresh = True
+            continue
+        if not np.isfinite(new.residual):
+            break
+        stalled = stalled + 1 if new.residual >= current.residual else 0
+        current, res, fresh = new, new_res, False
+    if current is not verified[0] and current.residual < verified[0].residual:
+        eigenvalues = _schur(_closed_loop(problem, current.K),
+                             want_vectors=False)[2]
+        if _is_stable(eigenvalues, False):
+            verified = (current, eigenvalues)
+    return verified[0], verified[1], iterations
+
+
+#: A chord step (reusing the Schur form) is kept while it divides the
+#: residual by at least this factor.
+_CHORD_GAIN = 100.0
+
+
+class _NotStabilizing(Exception):
+    """Internal: the initial gain of a Newton iteration does not stabilize."""
+
+    def __init__(self, eigenvalues):
+        super().__init__("not stabilizing")
+        self.eigenvalues = eigenvalues
 
 
 def _newton(problem, start, rtol):
@@ -446,24 +620,41 @@ def _raise(problem, error, earlier=()):
     raise error
 
 
-def _start_newton(problem, X0, rtol, solver_name):
-    """Newton from X0: return (solution or None, error)."""
+def _not_stabilizing_start(problem, eigenvalues, solver_name):
+    return RiccatiError(
+        f"Newton iteration needs a stabilizing initial X0, but "
+        f"{_stability_text(eigenvalues, problem.discrete)} for the gain "
+        f"of X0 (cause: not_stabilizing)", cause="not_stabilizing",
+        details={"eigenvalues": eigenvalues, "solver": solver_name})
+
+
+def _run_newton(problem, X0, rtol, solver_name, target=None):
+    """Newton (continuous: Kleinman on Schur factors; discrete: Hewer)
+    from X0: return (candidate, eigenvalues of its closed loop,
+    iterations); raise _NotStabilizing or _SolverFailed."""
+    if not problem.discrete:
+        return _kleinman(problem, X0, rtol, target)
     start = _gain_and_residual(problem, X0)
     eigenvalues = _closed_loop_eigenvalues(problem, start.K)
     if not _is_stable(eigenvalues, problem.discrete):
-        return None, RiccatiError(
-            f"Newton iteration needs a stabilizing initial X0, but "
-            f"{_stability_text(eigenvalues, problem.discrete)} for the gain "
-            f"of X0 (cause: not_stabilizing)", cause="not_stabilizing",
-            details={"eigenvalues": eigenvalues, "solver": solver_name})
+        raise _NotStabilizing(eigenvalues)
+    refined, iterations = _newton(problem, start, rtol)
+    return refined, _closed_loop_eigenvalues(problem, refined.K), iterations
+
+
+def _start_newton(problem, X0, rtol, solver_name, target=None):
+    """Newton from X0: return (solution or None, error)."""
     try:
-        refined, iterations = _newton(problem, start, rtol)
+        refined, eigenvalues, iterations = _run_newton(problem, X0, rtol,
+                                                       solver_name, target)
+    except _NotStabilizing as exc:
+        return None, _not_stabilizing_start(problem, exc.eigenvalues,
+                                            solver_name)
     except _SolverFailed as exc:
         return None, RiccatiError(f"newton failed: {exc} "
                                   f"(cause: solver_failed)",
                                   cause="solver_failed",
                                   details={"solver": solver_name})
-    eigenvalues = _closed_loop_eigenvalues(problem, refined.K)
     error = _verification_error(problem, refined, eigenvalues, rtol,
                                 solver_name)
     if error is None:
@@ -505,11 +696,11 @@ def _solve_forced(problem, method, X0, rtol):
     return _solution(problem, candidate, eigenvalues, method, 0, [])
 
 
-def _solve_auto(problem, X0, rtol):
+def _solve_auto(problem, X0, rtol, target=None):
     attempts = []
     error = None
     if X0 is not None:
-        result, error = _start_newton(problem, X0, rtol, "newton")
+        result, error = _start_newton(problem, X0, rtol, "newton", target)
         if result is not None:
             candidate, eigenvalues, iterations = result
             return _solution(problem, candidate, eigenvalues, "newton",
@@ -543,15 +734,18 @@ def _solve_auto(problem, X0, rtol):
     _raise(problem, error, attempts[:-1])
 
 
-def _solve(A, B, Q, R, S, method, X0, rtol, discrete):
-    problem = _validate_problem(A, B, Q, R, S, discrete)
+def _solve(A, B, Q, R, S, method, X0, rtol, discrete, validated=False,
+           target=None):
+    rtol = config._get("riccati", "rtol", rtol)
+    problem = _validate_problem(A, B, Q, R, S, discrete, validated)
     X0 = _validate_options(method, rtol, X0, problem.A.shape[0])
     if method == "auto":
-        return _solve_auto(problem, X0, float(rtol))
+        return _solve_auto(problem, X0, float(rtol), target)
     return _solve_forced(problem, method, X0, float(rtol))
 
 
-def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
+def care(A, B, Q, R, *, method="auto", X0=None, rtol=None, S=None,
+         validated=False):
     """Stabilizing solution of the continuous-time algebraic Riccati equation.
 
     Solves ``A'X + XA - (XB + S) R^{-1} (B'X + S') + Q = 0`` for the
@@ -575,9 +769,16 @@ def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
         the previous SDRE time step).  ``A - B R^{-1}(B'X0 + S')`` must be
         Hurwitz for the warm start to be used.
     rtol : float, optional
-        Largest accepted relative residual.  Default ``1e-8``.
+        Largest accepted relative residual.  Default
+        ``sdrectl.config.defaults['riccati.rtol']`` (``1e-8``), read at
+        call time.
     S : array_like, shape (n, m), optional
         Cross weight of the cost ``x'Qx + 2x'Su + u'Ru``.  Default zero.
+    validated : bool, optional
+        ``Q`` and ``R`` are already validated (for instance returned by
+        :func:`validate_weights` once for constant weights): only their
+        shapes and finiteness are checked, not symmetry and definiteness
+        (saves about 100 µs per call at n = 12).  Default ``False``.
 
     Returns
     -------
@@ -622,13 +823,15 @@ def care(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
     Warm start from a nearby solution (as an SDRE controller does):
 
     >>> sol2 = care(A, B, 1.01 * np.eye(2), 1.0, X0=sol.X)
-    >>> sol2.method, sol2.iterations
-    ('newton', 2)
+    >>> sol2.method, sol2.iterations > 0, sol2.residual <= 1e-8
+    ('newton', True, True)
     """
-    return _solve(A, B, Q, R, S, method, X0, rtol, discrete=False)
+    return _solve(A, B, Q, R, S, method, X0, rtol, discrete=False,
+                  validated=validated)
 
 
-def dare(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
+def dare(A, B, Q, R, *, method="auto", X0=None, rtol=None, S=None,
+         validated=False):
     """Stabilizing solution of the discrete-time algebraic Riccati equation.
 
     Solves ``A'XA - X - (A'XB + S)(R + B'XB)^{-1}(B'XA + S') + Q = 0`` for
@@ -652,9 +855,13 @@ def dare(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
         Initial guess for Hewer's iteration; ``A - B K(X0)`` must be Schur
         stable for the warm start to be used.
     rtol : float, optional
-        Largest accepted relative residual.  Default ``1e-8``.
+        Largest accepted relative residual.  Default
+        ``sdrectl.config.defaults['riccati.rtol']`` (``1e-8``), read at
+        call time.
     S : array_like, shape (n, m), optional
         Cross weight of the cost ``x'Qx + 2x'Su + u'Ru``.  Default zero.
+    validated : bool, optional
+        As for :func:`care`.
 
     Returns
     -------
@@ -685,4 +892,115 @@ def dare(A, B, Q, R, *, method="auto", X0=None, rtol=1e-8, S=None):
     >>> sol.residual < 1e-12
     True
     """
-    return _solve(A, B, Q, R, S, method, X0, rtol, discrete=True)
+    return _solve(A, B, Q, R, S, method, X0, rtol, discrete=True,
+                  validated=validated)
+
+
+class WarmRiccati:
+    """Verified Riccati solves of a sequence of nearby problems.
+
+    Each :meth:`solve` is ``care`` (or ``dare``) with ``method='auto'``,
+    warm-started from the previous solution: for continuous time that is
+    Newton--Kleinman on Schur factors, typically one Lyapunov solve and two
+    real Schur forms per call (about 4x faster than SB02MD at n = 12), each
+    iterate verified by its residual and the eigenvalues of its closed
+    loop.  If the warm start fails (its gain no longer stabilizes, or the
+    iteration stalls above ``rtol``), the SLICOT path solves the problem
+    from scratch; that fallback is counted in :attr:`fallbacks` and its
+    reason kept in the solution's ``attempts``.
+
+    Parameters
+    ----------
+    discrete : bool, optional
+        Solve the discrete-time equation (:func:`dare`).  Default ``False``.
+    rtol : float, optional
+        Largest accepted relative residual.  Default
+        ``sdrectl.config.defaults['riccati.rtol']`` (``1e-8``), read when the
+        object is made.
+    polish : float, optional
+        Residual the warm-started Newton iteration aims at (continuous
+        time; it stops earlier only if it stalls, and the answer is
+        accepted if its residual is at most `rtol`).  Default ``1e-12``: a
+        residual of ``rtol`` leaves ``X`` up to ``cond * rtol`` away from
+        the exact solution, about 4e-6 relative on the 2-RRR; polishing
+        costs one more cheap step and keeps it near 1e-10.
+
+    Attributes
+    ----------
+    calls : int
+        Number of :meth:`solve` calls that returned a solution.
+    methods : dict
+        Count of every ``RiccatiSolution.method`` returned.
+    fallbacks : int
+        Solutions that needed more than their first solver (non-empty
+        ``attempts``: a warm start that failed, or a direct solver that
+        failed before another succeeded).
+
+    Notes
+    -----
+    Determinism: within one process the same sequence of problems gives
+    bit-identical solutions.  A warm-started solution depends on the
+    previous one at rounding level only: it satisfies the same equation to
+    ``rtol``, and on the 2-RRR replay its relative distance to the cold
+    SLICOT solution stays below about 1e-10 (see
+    ``benchmarks/bench_update.py``).  Callers that need outputs that are a
+    function of the inputs alone must cache by input (the SDRE controller
+    does) or call :func:`care` without ``X0``.
+
+    One object serves one sequence: threads that share it see each other's
+    warm starts (safe, but history-dependent as above); the counters are
+    guarded by a lock.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sdrectl.riccati import WarmRiccati
+    >>> solver = WarmRiccati()
+    >>> A, B = np.array([[0., 1.], [0., 0.]]), np.array([[0.], [1.]])
+    >>> solver.solve(A, B, np.eye(2), np.eye(1)).method
+    'slicot'
+    >>> sol = solver.solve(A + 0.01, B, np.eye(2), np.eye(1))
+    >>> sol.method, sol.residual <= 1e-8
+    ('newton', True)
+    >>> solver.calls, solver.fallbacks
+    (2, 0)
+    """
+
+    def __init__(self, *, discrete=False, rtol=None, polish=1e-12):
+        rtol = config._get("riccati", "rtol", rtol)
+        _validate_options("auto", rtol, None, 0)
+        if not (isinstance(polish, (int, float, np.floating)) and polish > 0):
+            raise SDREArgumentError(
+                f"polish must be a positive number; received {polish!r}")
+        self.discrete = bool(discrete)
+        self.rtol = float(rtol)
+        self.polish = float(polish)
+        self._lock = threading.Lock()
+        self.reset()
+
+    def reset(self):
+        """Forget the warm start and zero the counters."""
+        with self._lock:
+            self._X = None
+            self.calls = 0
+            self.fallbacks = 0
+            self.methods = {}
+
+    def solve(self, A, B, Q, R, *, S=None, validated=False):
+        """Verified solution warm-started from the previous one.
+
+        Parameters and result as for :func:`care` (``method='auto'``); the
+        warm start is used only if it has the shape of this problem.
+        """
+        X0 = self._X                        # one read: threads may share
+        if X0 is not None and X0.shape != np.shape(A):
+            X0 = None
+        sol = _solve(A, B, Q, R, S, "auto", X0, self.rtol, self.discrete,
+                     validated, self.polish)
+        self._X = sol.X
+        with self._lock:
+            self.calls += 1
+            self.methods[sol.method] = self.methods.get(sol.method, 0) + 1
+            if sol.attempts:
+                self.fallbacks += 1
+        return sol
