@@ -174,7 +174,8 @@ def reference_gain(A, B, R, X, K, HtQ, discrete):
 
 def frozen_law(A, B, H, Q, R, *, integral=None, pattern="trajgen",
                design="continuous", dt=0.0, discrete_model=False,
-               method="auto", rtol=1e-8, X0=None):
+               method="auto", rtol=1e-8, X0=None, validated=False,
+               solver=None):
     """Solve the frozen problem at one state and return its :class:`FrozenLaw`.
 
     Parameters
@@ -197,6 +198,12 @@ def frozen_law(A, B, H, Q, R, *, integral=None, pattern="trajgen",
         The model is itself discrete-time (``x[k+1] = A x + B u``).
     method, rtol, X0 : optional
         Passed to :func:`sdrectl.care` / :func:`sdrectl.dare`.
+    validated : bool, optional
+        ``Q`` and ``R`` were validated once (constant weights), so the
+        solver need not check them again (:func:`sdrectl.care`).
+    solver : sdrectl.riccati.WarmRiccati, optional
+        A warm-started solver to use instead of a cold ``care``/``dare``
+        (its ``discrete`` must match the design).
 
     Returns
     -------
@@ -235,8 +242,12 @@ def frozen_law(A, B, H, Q, R, *, integral=None, pattern="trajgen",
     else:
         Ha, W = H, Wy
     W = 0.5 * (W + W.T)
-    solver = dare if discrete else care
-    sol = solver(A, B, W, R, method=method, rtol=rtol, X0=X0)
+    if solver is not None:
+        sol = solver.solve(A, B, W, R, validated=validated)
+    else:
+        solve = dare if discrete else care
+        sol = solve(A, B, W, R, method=method, rtol=rtol, X0=X0,
+                    validated=validated)
     G = None
     if pattern == "refgain":
         # the reference enters only the output rows: z_a = [z; 0]

@@ -102,6 +102,8 @@ class LogSummary(dict):
         ("solves", "Riccati solves", "{}"),
         ("unchecked_solves", "solves without diagnostics", "{}"),
         ("lightly_damped", "records with damping below damping_tol", "{}"),
+        ("fallbacks", "solves that fell back to another Riccati solver",
+         "{}"),
         ("unaccepted_solves", "solves outside the view (passes, stages)",
          "{}"),
     )
@@ -540,7 +542,9 @@ class ControllerLog(DiagnosticsLog):
 
     def summary(self):
         """As :meth:`DiagnosticsLog.summary`, over the accepted time points,
-        plus ``solves`` (all Riccati solves), ``unchecked_solves`` and
+        plus ``solves`` (all Riccati solves), ``unchecked_solves``,
+        ``fallbacks`` (solves whose Riccati layer abandoned a solver before
+        the one that succeeded) and
         ``unaccepted_solves`` (solves no accepted time point used: the cost
         of fixed-point passes at half-propagated inputs and of integrator
         stages)."""
@@ -548,6 +552,8 @@ class ControllerLog(DiagnosticsLog):
         out["solves"] = self.solves
         out["unchecked_solves"] = self.unchecked_solves
         accepted = set(self.accepted_indices())
+        out["fallbacks"] = sum(1 for r in self.raw._rows
+                               if r.get("fallback"))
         out["unaccepted_solves"] = sum(
             1 for i, r in enumerate(self.raw._rows)
             if i not in accepted and r.get("action") == "solved")

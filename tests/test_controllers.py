@@ -942,3 +942,21 @@ def test_one_block_shared_by_threads():
     for th in threads:
         th.join()
     assert not errors
+
+
+def test_warm_started_solves_agree_with_cold_ones_and_count_fallbacks():
+    import pickle
+    plant = pendulum()
+    cold = sdre_regulator(plant, np.eye(2), 1.0)
+    warm = sdre_regulator(plant, np.eye(2), 1.0, warm_start=True)
+    for k in range(1, 30):
+        x = [0.05 * k, -0.02 * k]
+        np.testing.assert_allclose(warm.control(x), cold.control(x),
+                                   rtol=1e-8)
+    methods = set(warm.log.raw.method.tolist())
+    assert any("newton" in m for m in methods), methods
+    assert warm.log.summary()["fallbacks"] == int(
+        np.sum(warm.log.raw.fallback))
+    clone = pickle.loads(pickle.dumps(warm))
+    np.testing.assert_allclose(clone.control([0.3, 0.1]),
+                               cold.control([0.3, 0.1]), rtol=1e-8)
