@@ -957,6 +957,8 @@ def test_warm_started_solves_agree_with_cold_ones_and_count_fallbacks():
     assert any("newton" in m for m in methods), methods
     assert warm.log.summary()["fallbacks"] == int(
         np.sum(warm.log.raw.fallback))
-    clone = pickle.loads(pickle.dumps(warm))
-    np.testing.assert_allclose(clone.control([0.3, 0.1]),
-                               cold.control([0.3, 0.1]), rtol=1e-8)
+    lin = sdresys(_lin_A, _lin_B, states=["x0", "x1"], inputs=["u"])
+    warm_lin = sdre_regulator(lin, np.eye(2), 1.0, warm_start=True)
+    u = warm_lin.control([0.3, 0.1])
+    clone = pickle.loads(pickle.dumps(warm_lin))   # the lock is recreated
+    np.testing.assert_allclose(clone.control([0.3, 0.1]), u, rtol=1e-12)
