@@ -56,6 +56,7 @@ from .._workers import run_tasks
 from ..controllers import sdre_tracker
 from ..discretize import discretize
 from ..exceptions import SDREArgumentError, SDREError
+from ..plants.rrr2 import precompile_for_workers
 from ..plants.trajectory import feedforward_block
 from .cases import PAPER_RESULTS, get_case, get_reading, weights
 from .loop import (DEFAULT_T_FINAL, PAPER_DT, SimulationResult, build_loop,
@@ -345,6 +346,7 @@ def compare_case(case, controllers=CONTROLLERS, *, t_final=DEFAULT_T_FINAL,
         if progress is not None:
             progress(index, len(tasks), tasks[index], result[1])
 
+    precompile_for_workers(jobs, len(tasks))
     results = run_tasks(_task, tasks, jobs, on_result=report, label=_label)
     entries, runs = {}, {}
     for k, name in enumerate(controllers):

@@ -113,6 +113,8 @@ def run_simulations(tasks, jobs=1):
     :class:`SimulationResult` objects in task order.  The first failure
     stops the other workers and is raised here.
     """
+    from ..plants.rrr2 import precompile_for_workers
+    precompile_for_workers(jobs, len(tasks))
     return run_tasks(_simulate_task, tasks, jobs,
                      label=lambda task: task["label"])
 

@@ -217,3 +217,4 @@ def precompile():
     from .rrr2 import elastic_2rrr
     plant = elastic_2rrr(compiled=True)
     plant.sdc(plant.initial_state())
+

@@ -743,3 +743,17 @@ def initial_pose_readings(params=None):
     out["orientation = angle of RP"] = (*(R + b5 * e(t135 + g)),
                                        math.degrees(t135 + g))
     return out
+
+
+def precompile_for_workers(jobs, ntasks):
+    """Compile the 2-RRR's numba kernels here if workers are about to start.
+
+    So that worker processes load numba's cache instead of each compiling
+    the kernels (about 12 s of CPU per process on a fresh machine).  Does
+    nothing when the compiled path is off (numba missing or
+    ``SDRECTL_COMPILED=0``) or when the work runs in this process anyway.
+    """
+    from .._linalg import COMPILED_DEFAULT
+    if COMPILED_DEFAULT and jobs > 1 and ntasks > 1:
+        from ._rrr2_numba import precompile
+        precompile()
