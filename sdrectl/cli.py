@@ -281,6 +281,42 @@ def build_parser():
                     "under a load of 10; plan for 10 to 30 min.")
     st.populate = _study_arguments
 
+    rob = sub.add_parser(
+        "robustness", help="Monte Carlo sweep over model errors, on this "
+                           "machine or a Dask cluster",
+        description="Run the paper's loop for --n samples of the model-error "
+                    "family (model inertia, stiffness and damping factors and "
+                    "initial errors, uniform within --spread) and write "
+                    "runs.csv, summary.md and PNG plots into --out.  The "
+                    "finished runs are kept in --out/checkpoint.json as they "
+                    "come: after an interruption, --resume finishes the "
+                    "sweep.")
+    rob.add_argument("--case", default="model-error",
+                     choices=("nominal", "model-error"),
+                     help="weights and centre of the model factors "
+                          "(default: model-error, factors 0.9)")
+    rob.add_argument("--n", type=_positive_int, default=200,
+                     help="number of samples (default: 200)")
+    rob.add_argument("--spread", type=float, default=0.1,
+                     help="relative half-width of the factors (default: 0.1)")
+    rob.add_argument("--seed", type=int, default=0,
+                     help="seed of the sweep (default: 0)")
+    rob.add_argument("--t-final", type=_positive_float, default=10.0,
+                     metavar="SECONDS", help="horizon (default: 10)")
+    rob.add_argument("--out", default="robustness", metavar="DIR",
+                     help="output directory (default: ./robustness)")
+    rob.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                     help="Dask scheduler, e.g. tcp://host:8786 (default: a "
+                          "local pool)")
+    rob.add_argument("--workers", type=_positive_int, default=None,
+                     help="local worker processes (default: one per core)")
+    rob.add_argument("--resume", action="store_true",
+                     help="finish the interrupted sweep in --out")
+    rob.add_argument("--no-plots", action="store_true",
+                     help="skip the PNG plots")
+    rob.add_argument("--quiet", action="store_true",
+                     help="no progress bar")
+
     cmp_ = sub.add_parser(
         "compare", help="beyond the paper: run its cases with better "
                         "controllers and tabulate them against it",
@@ -525,6 +561,34 @@ def _cmd_study(args):
     return 0
 
 
+def _cmd_robustness(args):
+    from .paper import robustness
+    try:
+        family = robustness.ModelErrorFamily(
+            case=args.case, spread=args.spread, t_final=args.t_final)
+        problem = _writable_dir(args.out)
+        if problem:
+            return _fail(problem)
+        table, _ = robustness.run_robustness(
+            family, args.n, args.seed, args.out, client=args.scheduler,
+            workers=args.workers, resume=args.resume,
+            progress=not args.quiet, plots=not args.no_plots)
+    except (_Interrupted, KeyboardInterrupt) as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"sdrectl: interrupted by {signal.Signals(signum).name}; the "
+              f"finished runs are kept in {args.out!r}: add --resume to "
+              f"finish the sweep", file=sys.stderr, flush=True)
+        return 128 + int(signum)
+    except robustness.USER_ERRORS as exc:
+        return _fail(exc)
+    except robustness.SweepError as exc:      # lost the scheduler
+        print(f"sdrectl: {exc}", file=sys.stderr, flush=True)
+        return 1
+    print(f"{int(table.ok.sum())} of {len(table)} runs succeeded; results in "
+          f"{os.path.abspath(args.out)}")
+    return 0
+
+
 def _step_hint(args):
     dt, substeps = getattr(args, "dt", None), getattr(args, "substeps", 1)
     if dt is None or dt / substeps <= _PAPER_DT * (1 + 1e-9):
@@ -604,7 +668,7 @@ def main(argv=None):
         log_warnings()
         handlers = {"reproduce": _cmd_reproduce, "diagnose": _cmd_diagnose,
                     "compare": _cmd_compare,
-                    "study": _cmd_study}
+                    "study": _cmd_study, "robustness": _cmd_robustness}
         return handlers[args.command](args)
     except (_Interrupted, KeyboardInterrupt) as exc:
         signum = getattr(exc, "signum", signal.SIGINT)

@@ -535,7 +535,31 @@ def _progress_bar(progress, total, initial):
                 disable=not progress, dynamic_ncols=True)
 
 
-_LOST_SCHEDULER = (OSError, TimeoutError)
+def _collect(rows, todo, build, reduce, client, store, bar, total):
+    """Run `todo`, adding each row to `rows` and to the checkpoint.
+
+    Whatever ends the loop -- the last row, Ctrl-C, a lost scheduler -- the
+    rows finished so far are written to the checkpoint before it returns.
+    """
+    status = "interrupted"
+    try:
+        stream = (_serial_rows(todo, build, reduce) if client is None
+                  else _dask_rows(client, todo, build, reduce))
+        for row in stream:
+            if row["sample_id"] in rows:
+                continue            # a retried run reported twice
+            rows[row["sample_id"]] = row
+            bar.update(1)
+            store.save(rows.values(), "running")
+        status = "complete"
+    except (OSError, TimeoutError) as exc:
+        raise SweepError(
+            f"lost the Dask scheduler after {len(rows)} of {total} runs "
+            f"({_one_line(exc)}); the finished rows are kept in the "
+            f"checkpoint: resume to finish") from exc
+    finally:
+        bar.close()
+        store.save(rows.values(), status, force=True)
 
 
 def montecarlo(build, samples, *, reduce, n=None, seed=0, client=None,
@@ -618,37 +642,13 @@ def montecarlo(build, samples, *, reduce, n=None, seed=0, client=None,
     done = store.load(resume, drawn)
     todo = [s for s in drawn if s["sample_id"] not in done]
     rows = dict(done)
-    status = "complete"
-    bar = None
-    try:
-        if todo:
-            with _executor(client, workers, connect_timeout) as dask_client:
-                bar = _progress_bar(progress, len(drawn), len(done))
-                stream = (_serial_rows(todo, build, reduce)
-                          if dask_client is None else
-                          _dask_rows(dask_client, todo, build, reduce))
-                for row in stream:
-                    if row["sample_id"] in rows:
-                        continue        # a retried run reported twice
-                    rows[row["sample_id"]] = row
-                    bar.update(1)
-                    store.save(rows.values(), "running")
-    except KeyboardInterrupt:
-        status = "interrupted"
-        raise
-    except _LOST_SCHEDULER as exc:
-        status = "interrupted"
-        raise SweepError(
-            f"lost the Dask scheduler after {len(rows)} of {len(drawn)} "
-            f"runs ({_one_line(exc)}); the finished rows are kept in the "
-            f"checkpoint; resume to finish") from exc
-    except BaseException:
-        status = "interrupted"
-        raise
-    finally:
-        if bar is not None:
-            bar.close()
-        store.save(rows.values(), status, force=True)
+    if todo:
+        with _executor(client, workers, connect_timeout) as dask_client:
+            _collect(rows, todo, build, reduce, dask_client, store,
+                     _progress_bar(progress, len(drawn), len(done)),
+                     len(drawn))
+    else:
+        store.save(rows.values(), "complete", force=True)
     return _table(rows.values(), sample_keys)
 
 
@@ -681,7 +681,8 @@ def pendulum_trial(sample, t_final=2.0, dt=0.01):
     plant = discretize(_pendulum(1.0, "plant"), dt)
     ctrl = sdre_regulator(_pendulum(float(sample["gain"]), "model"),
                           np.diag([10.0, 1.0]), [[1.0]], dt=dt,
-                          on_failure="raise", name="ctrl")
+                          on_failure="raise", diagnostics=False,
+                          name="ctrl")
     system = ct.interconnect([plant, ctrl], outputs=["theta", "tau"])
     timepts = np.arange(int(round(t_final / dt)) + 1) * dt
     return Trial(system, timepts, X0=[float(sample["theta0"]), 0.0],

@@ -31,6 +31,7 @@ The controller is a parameter of the sweep (:data:`CONTROLLERS`, default
 :data:`DEFAULT_CONTROLLER`).
 """
 
+import json
 import math
 import os
 from dataclasses import asdict, dataclass
@@ -42,6 +43,8 @@ import control as ct
 from .._io import atomic_path, atomic_savefig, atomic_write_text
 from ..controllers import sdre_tracker
 from ..exceptions import SDREArgumentError
+from ..montecarlo import (CheckpointError, SchedulerUnreachableError,
+                          SweepError, Trial, montecarlo)
 from ..plants import scaled_params, elastic_2rrr
 from .cases import DEFAULT_READING, get_case, get_reading, weights
 from .loop import (DEFAULT_T_FINAL, PAPER_DT, build_loop, initial_state,
@@ -52,7 +55,8 @@ from .reference import MOTION_PERIOD, reference_pose
 __all__ = ["ModelErrorFamily", "CONTROLLERS", "DEFAULT_CONTROLLER",
            "FACTOR_NAMES", "METRICS", "sample_family", "build_trial",
            "reduce_run", "run_sample_history", "run_robustness",
-           "write_outputs", "summary_markdown", "save_plots"]
+           "write_outputs", "summary_markdown", "save_plots", "USER_ERRORS",
+           "SweepError"]
 
 CONTROLLERS = {"sdre_tracker": sdre_tracker}
 """Controller factories by name: ``f(model, Q, R, H=..., reference_names=...,
@@ -60,6 +64,11 @@ dt=..., on_failure=..., diagnostics=..., name=...)``, module-level so that a
 sweep's recipe pickles."""
 
 DEFAULT_CONTROLLER = "sdre_tracker"
+
+USER_ERRORS = (SDREArgumentError, CheckpointError, SchedulerUnreachableError,
+               ImportError)
+"""What ``sdrectl robustness`` reports as a one-line error (exit status 2):
+bad settings, a checkpoint of another sweep, no scheduler, no Dask/pandas."""
 
 FACTOR_NAMES = ("inertia", "stiffness", "damping")
 """Sampled factors on the controller's model."""
@@ -214,7 +223,6 @@ def build_trial(family, sample):
     -------
     sdrectl.montecarlo.Trial
     """
-    from ..montecarlo import Trial
     case, reading = get_case(family.case), get_reading(family.reading)
     loop = build_loop(case, reading, dt=family.dt, diagnostics=False)
     model = _model(loop.plant, sample)
@@ -233,7 +241,7 @@ def build_trial(family, sample):
     x0 = _initial_state(loop.plant, reading, sample)
     return Trial(system, timepts, X0=x0,
                  context={"plant": loop.plant, "tracker": tracker,
-                          "family": family})
+                          "model": model, "family": family})
 
 
 def _histories(trial, response):
@@ -325,18 +333,33 @@ def run_robustness(family=None, n=200, seed=0, out_dir="robustness", *,
     paths : dict
         What was written, by kind.
     """
-    from ..montecarlo import montecarlo
     family = ModelErrorFamily() if family is None else family
     os.makedirs(out_dir, exist_ok=True)
+    checkpoint = os.path.join(out_dir, CHECKPOINT_NAME)
+    if not resume and os.path.exists(checkpoint):
+        raise CheckpointError(
+            f"{os.fspath(out_dir)!r} already holds a sweep "
+            f"({_progress_of(checkpoint)}); add --resume (resume=True) to "
+            f"finish it, or choose another output directory")
     table = montecarlo(
         partial(build_trial, family), partial(sample_family, family), n=n,
         seed=seed, reduce=reduce_run, client=client, workers=workers,
-        checkpoint=os.path.join(out_dir, CHECKPOINT_NAME), resume=resume,
+        checkpoint=checkpoint, resume=resume,
         settings=family.as_dict(), progress=progress,
         checkpoint_interval=checkpoint_interval,
         connect_timeout=connect_timeout)
     paths = write_outputs(table, family, out_dir, seed=seed, plots=plots)
     return table, paths
+
+
+def _progress_of(checkpoint):
+    try:
+        with open(checkpoint, encoding="utf-8") as fh:
+            document = json.load(fh)
+        return (f"{len(document['rows'])} of {document['identity']['n']} "
+                f"runs")
+    except (OSError, ValueError, KeyError, TypeError):
+        return "unreadable checkpoint"
 
 
 def write_outputs(table, family, out_dir, *, seed=None, plots=True):

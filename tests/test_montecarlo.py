@@ -1,0 +1,435 @@
+"""Tests of the Monte Carlo sweep (sdrectl.montecarlo) and the robustness family.
+
+The cluster tests use a real ``distributed.LocalCluster`` with two worker
+processes, started and closed here.  The engine's properties are tested on
+the module's inverted-pendulum example (a few ms per run); the robot's
+family (sdrectl.paper.robustness) on short horizons.
+"""
+
+import json
+import logging
+import os
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from functools import partial
+
+import numpy as np
+import pandas as pd
+import pytest
+
+distributed = pytest.importorskip("distributed")
+
+import sdrectl  # noqa: E402
+from sdrectl.cli import main  # noqa: E402
+from sdrectl.exceptions import SDREArgumentError  # noqa: E402
+from sdrectl.montecarlo import (BLAS_ENVIRONMENT, CheckpointError,  # noqa: E402
+                                SchedulerUnreachableError, draw_samples,
+                                montecarlo, pendulum_outputs,
+                                pendulum_sampler, pendulum_trial)
+from sdrectl.paper.loop import simulate  # noqa: E402
+from sdrectl.paper.metrics import tracking_errors  # noqa: E402
+from sdrectl.paper.robustness import (ModelErrorFamily, build_trial,  # noqa: E402
+                                      reduce_run, run_robustness,
+                                      sample_family)
+
+N = 16
+SEED = 11
+BUILD = partial(pendulum_trial, t_final=2.0)
+SWEEP = dict(n=N, seed=SEED, reduce=pendulum_outputs, progress=False)
+RUN_COLUMNS = ("wall_time", "worker")     # what differs between two runs
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(sdrectl.__file__)))
+
+
+def _results(table):
+    """The table without its timing and worker columns."""
+    return table.drop(columns=list(RUN_COLUMNS))
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True,
+            dashboard_address=None, env=dict(BLAS_ENVIRONMENT),
+            silence_logs=logging.ERROR) as cl:
+        yield cl
+
+
+@pytest.fixture
+def client(cluster):
+    with distributed.Client(cluster.scheduler_address) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def local_table():
+    """The 16-sample sweep on the default local pool (2 worker processes)."""
+    return montecarlo(BUILD, pendulum_sampler, workers=2, **SWEEP)
+
+
+# --- the same table whatever ran it ---------------------------------------
+
+def test_local_and_cluster_tables_are_bit_identical(local_table, cluster):
+    remote = montecarlo(BUILD, pendulum_sampler,
+                        client=cluster.scheduler_address, **SWEEP)
+    assert local_table["ok"].all() and len(local_table) == N
+    assert local_table.sample_id.tolist() == list(range(N))
+    pd.testing.assert_frame_equal(_results(local_table), _results(remote),
+                                  check_exact=True)
+    assert remote.worker.str.startswith("tcp://").all()
+    assert remote.worker.nunique() == 2
+
+
+def test_in_process_run_matches_and_samples_do_not_depend_on_n(local_table):
+    serial = montecarlo(BUILD, pendulum_sampler, n=3, seed=SEED,
+                        reduce=pendulum_outputs, workers=0, progress=False)
+    pd.testing.assert_frame_equal(_results(serial),
+                                  _results(local_table.head(3)),
+                                  check_exact=True)
+
+
+def test_table_columns_and_values(local_table):
+    assert list(local_table.columns) == [
+        "sample_id", "seed", "gain", "theta0", "final_abs_theta",
+        "peak_torque", "nsolves", "ok", "failure_type", "failure_message",
+        "wall_time", "worker"]
+    assert (local_table.failure_type == "").all()
+    assert (local_table.nsolves == 201).all()          # one solve per step
+    assert (local_table.final_abs_theta < local_table.theta0.abs()).all()
+    assert local_table.seed.nunique() == N
+
+
+def test_a_table_of_samples_and_another_seed():
+    samples = [{"gain": 1.0, "theta0": 0.2}, {"gain": 1.2, "theta0": -0.1}]
+    table = montecarlo(partial(pendulum_trial, t_final=0.2), samples,
+                       reduce=pendulum_outputs, workers=0, progress=False)
+    assert table.gain.tolist() == [1.0, 1.2]
+    other = draw_samples(pendulum_sampler, n=2, seed=SEED + 1)
+    assert other != draw_samples(pendulum_sampler, n=2, seed=SEED)
+
+
+def test_workers_run_blas_single_threaded(client):
+    montecarlo(partial(pendulum_trial, t_final=0.05), pendulum_sampler, n=2,
+               reduce=pendulum_outputs, client=client, progress=False)
+    env = client.run(lambda: os.environ.get("OPENBLAS_NUM_THREADS"))
+    assert set(env.values()) == {"1"}
+    plugins = client.run(lambda dask_worker: sorted(dask_worker.plugins))
+    assert all("sdrectl-single-threaded-blas" in p for p in plugins.values())
+
+
+# --- faults ---------------------------------------------------------------
+
+def test_a_sample_that_raises_becomes_a_failed_row(client):
+    # gain 0: the controller's model has no input, the upright pendulum is
+    # not stabilizable, and the tracker raises (on_failure='raise').
+    samples = [{"gain": 1.0, "theta0": 0.3}, {"gain": 0.0, "theta0": 0.3},
+               {"gain": 0.8, "theta0": -0.3}]
+    table = montecarlo(partial(pendulum_trial, t_final=0.2), samples,
+                       reduce=pendulum_outputs, client=client,
+                       progress=False)
+    assert table.ok.tolist() == [True, False, True]
+    bad = table.iloc[1]
+    assert bad.failure_type == "RiccatiError"
+    assert "stabiliz" in bad.failure_message
+    assert "\n" not in bad.failure_message
+    assert np.isnan(bad.final_abs_theta) and np.isnan(bad.peak_torque)
+    assert np.isfinite(table.final_abs_theta[[0, 2]]).all()
+
+
+def _bad_outputs(trial, response):
+    return {"trajectory": np.asarray(response.outputs)}
+
+
+def test_a_reduction_that_returns_an_array_is_a_failed_row():
+    table = montecarlo(partial(pendulum_trial, t_final=0.05),
+                       pendulum_sampler, n=1, reduce=_bad_outputs, workers=0,
+                       progress=False)
+    assert not table.ok[0]
+    assert "must be scalars" in table.failure_message[0]
+
+
+def _kill_a_busy_worker(client, killed):
+    """Kill (SIGKILL) a worker process while it is running a sample."""
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        busy = [w for w, tasks in client.processing().items() if tasks]
+        if busy and any(client.processing().values()):
+            time.sleep(0.05)                # let it get into the run
+            pids = client.run(os.getpid, workers=busy[:1])
+            for address, pid in pids.items():
+                os.kill(pid, signal.SIGKILL)
+                killed.append(address)
+            return
+        time.sleep(0.05)
+
+
+@pytest.mark.slow
+def test_a_killed_worker_loses_no_row_and_duplicates_none(local_table,
+                                                          cluster, client):
+    killed = []
+    killer = threading.Thread(target=_kill_a_busy_worker,
+                              args=(client, killed))
+    killer.start()
+    table = montecarlo(BUILD, pendulum_sampler, client=client, **SWEEP)
+    killer.join()
+    assert killed, "no worker was killed"
+    assert table.sample_id.tolist() == list(range(N))
+    assert table.ok.all()
+    pd.testing.assert_frame_equal(_results(table), _results(local_table),
+                                  check_exact=True)
+    client.wait_for_workers(2, timeout=60)      # the nanny restarted it
+
+
+_DRIVER = textwrap.dedent("""
+    import sys
+    from functools import partial
+    from sdrectl.montecarlo import (montecarlo, pendulum_outputs,
+                                    pendulum_sampler, pendulum_trial)
+    if __name__ == "__main__":
+        address, path, n, seed = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+        montecarlo(partial(pendulum_trial, t_final=2.0), pendulum_sampler,
+                   n=n, seed=seed, reduce=pendulum_outputs, client=address,
+                   checkpoint=path, checkpoint_interval=0, progress=False)
+""")
+
+
+def _rows_in(path):
+    try:
+        with open(path) as fh:
+            return json.load(fh)
+    except (OSError, ValueError):
+        return None
+
+
+@pytest.mark.slow
+def test_an_interrupted_sweep_resumes(local_table, cluster, client,
+                                      tmp_path):
+    script = tmp_path / "driver.py"
+    script.write_text(_DRIVER)
+    checkpoint = tmp_path / "checkpoint.json"
+    env = dict(os.environ, PYTHONPATH=REPO)
+    proc = subprocess.Popen(
+        [sys.executable, str(script), cluster.scheduler_address,
+         str(checkpoint), str(N), str(SEED)], env=env,
+        stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        doc = _rows_in(checkpoint)
+        if doc and len(doc["rows"]) >= 3:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)                  # Ctrl-C
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0 and "KeyboardInterrupt" in err
+    partial_doc = _rows_in(checkpoint)
+    assert partial_doc["status"] == "interrupted"
+    finished = pd.DataFrame(partial_doc["rows"])
+    assert 3 <= len(finished) < N
+
+    table = montecarlo(BUILD, pendulum_sampler, client=client,
+                       checkpoint=checkpoint, resume=True, **SWEEP)
+    assert table.sample_id.tolist() == list(range(N))
+    pd.testing.assert_frame_equal(_results(table), _results(local_table),
+                                  check_exact=True)
+    kept = table.set_index("sample_id").loc[finished.sample_id]
+    # The finished rows were not redone: same worker and wall time.
+    assert kept.worker.tolist() == finished.worker.tolist()
+    assert kept.wall_time.tolist() == finished.wall_time.tolist()
+    assert _rows_in(checkpoint)["status"] == "complete"
+
+
+def test_resume_refuses_another_sweeps_checkpoint(tmp_path):
+    path = tmp_path / "c.json"
+    small = partial(pendulum_trial, t_final=0.05)
+    kw = dict(n=2, reduce=pendulum_outputs, workers=0, progress=False,
+              checkpoint=path)
+    montecarlo(small, pendulum_sampler, seed=1, **kw)
+    with pytest.raises(CheckpointError, match="already exists; pass resume"):
+        montecarlo(small, pendulum_sampler, seed=1, **kw)
+    with pytest.raises(CheckpointError, match="seed was 1, now 2"):
+        montecarlo(small, pendulum_sampler, seed=2, resume=True, **kw)
+    done = montecarlo(small, pendulum_sampler, seed=1, resume=True, **kw)
+    assert len(done) == 2
+    path.write_text("{}")
+    with pytest.raises(CheckpointError, match="not a sweep checkpoint"):
+        montecarlo(small, pendulum_sampler, seed=1, resume=True, **kw)
+
+
+def test_an_unreachable_scheduler_is_a_clear_error():
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    with pytest.raises(SchedulerUnreachableError,
+                       match=f"no Dask scheduler answered at '{address}' "
+                             f"within 1 s"):
+        montecarlo(BUILD, pendulum_sampler, client=address,
+                   connect_timeout=1, **SWEEP)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(n=0), "n must be a positive integer; received 0"),
+    (dict(n=-3), "n must be a positive integer; received -3"),
+    (dict(n=2.5), "n must be a positive integer; received 2.5"),
+    (dict(n=None), "n .the number of samples. is required"),
+    (dict(n=2, seed=-1), "seed must be a non-negative integer"),
+    (dict(n=2, workers=-1), "workers must be a non-negative integer"),
+    (dict(n=2, workers=1, client="tcp://127.0.0.1:1"),
+     "cannot be combined with client="),
+])
+def test_bad_sweep_arguments(kwargs, message):
+    with pytest.raises(SDREArgumentError, match=message):
+        montecarlo(BUILD, pendulum_sampler, reduce=pendulum_outputs,
+                   progress=False, **kwargs)
+
+
+@pytest.mark.parametrize("samples, message", [
+    (lambda rng: [1.0], "a sample must be a dict of scalars"),
+    (lambda rng: {"ok": 1.0}, r"reserved column names \['ok'\]"),
+    (lambda rng: {"x": np.zeros(2)}, "must be scalars"),
+    ([{"gain": 1.0}], r"n \(5\) exceeds the number of samples"),
+])
+def test_bad_samples(samples, message):
+    with pytest.raises(SDREArgumentError, match=message):
+        draw_samples(samples, n=5)
+
+
+# --- the robot's model-error family ---------------------------------------
+
+def test_spread_zero_is_the_papers_model_error_case():
+    family = ModelErrorFamily(spread=0.0, t_final=0.1)
+    sample = {"sample_id": 0, "seed": 0,
+              **sample_family(family, np.random.default_rng(3))}
+    trial = build_trial(family, sample)
+    row = reduce_run(trial, trial.run())
+    run = simulate("model-error", t_final=0.1)
+    e = tracking_errors(run.pose, run.pose_ref)
+    assert row["peak_torque"] == np.max(np.abs(run.u))
+    assert row["final_error_x"] == abs(e[0, -1])
+    assert row["final_error_orientation_deg"] == abs(e[2, -1])
+    assert row["nsolves"] == run.nsolves
+    assert row["min_stabilizability_margin"] == \
+        run.log.summary()["min_stabilizability_margin"]
+
+
+def test_the_model_factors_reach_the_controllers_model():
+    family = ModelErrorFamily(spread=0.1, t_final=0.01)
+    sample = {"sample_id": 0, "seed": 0, "inertia": 0.85, "stiffness": 1.05,
+              "damping": 0.95, "initial_error1": 1.1, "initial_error2": 0.9,
+              "initial_error3": 1.0}
+    trial = build_trial(family, sample)
+    model = trial.context["tracker"].model
+    plant = trial.context["plant"]
+    assert model.params["k1"] == plant.params["k1"] * 1.05
+    assert model.params["m5"] == plant.params["m5"] * 0.85
+    assert model.params["d2"] == plant.params["d2"] * 0.95
+    paper = simulate("model-error", t_final=0.01).x[:3, 0]
+    ref = trial.X0[:3]
+    assert ref[2] == paper[2] and ref[0] != paper[0]
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(spread=-0.1), r"spread must be a number in \[0, 1\) \(the factors "
+                        r"stay positive\); received -0.1"),
+    (dict(spread=1.0), r"spread must be a number in \[0, 1\)"),
+    (dict(case="bogus"), "unknown case 'bogus'"),
+    (dict(controller="pid"), "unknown controller 'pid'"),
+    (dict(t_final=0.015), "must be a multiple of dt"),
+    (dict(t_final=0), "t_final must be a positive number"),
+])
+def test_bad_family(kwargs, message):
+    with pytest.raises(SDREArgumentError, match=message):
+        ModelErrorFamily(**kwargs)
+
+
+@pytest.mark.slow
+def test_robustness_outputs(cluster, tmp_path):
+    family = ModelErrorFamily(spread=0.2, t_final=0.1)
+    table, paths = run_robustness(family, n=4, seed=2, out_dir=tmp_path,
+                                  client=cluster.scheduler_address,
+                                  progress=False)
+    assert sorted(paths) == ["ecdf", "parquet", "scatter", "summary",
+                             "table", "worst_run"]
+    for p in paths.values():
+        assert os.path.getsize(p) > 0
+    assert len(table) == 4 and table.ok.all()
+    csv = pd.read_csv(paths["table"])
+    assert np.array_equal(csv.final_position_error,
+                          table.final_position_error)
+    pd.testing.assert_frame_equal(pd.read_parquet(paths["parquet"]), table,
+                                  check_dtype=False)
+    text = open(paths["summary"]).read()
+    assert "**4 of 4 runs succeeded (100.0 %).**" in text
+    assert "it reproduces its row: True" in text
+    assert not [f for f in os.listdir(tmp_path) if f.startswith(".")]
+
+
+# --- the command line -------------------------------------------------------
+
+@pytest.mark.parametrize("argv, message", [
+    (["--n", "0"], "argument --n: expected a positive integer, got '0'"),
+    (["--workers", "0"], "argument --workers: expected a positive integer"),
+    (["--case", "bogus"], "argument --case: invalid choice: 'bogus'"),
+])
+def test_cli_bad_arguments_exit_2(argv, message, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main(["robustness", "--out", str(tmp_path)] + argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--spread", "-0.1"], "spread must be a number in [0, 1) (the factors "
+                           "stay positive); received -0.1"),
+    (["--t-final", "0.015"], "t_final (0.015 s) must be a multiple of dt"),
+])
+def test_cli_bad_settings_one_line_exit_2(argv, message, capsys, tmp_path):
+    assert main(["robustness", "--out", str(tmp_path)] + argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("sdrectl: error: ") and err.count("\n") == 1
+    assert message in err
+
+
+def test_cli_unreachable_scheduler(capsys, tmp_path):
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    status = main(["robustness", "--scheduler", address, "--out",
+                   str(tmp_path / "r"), "--t-final", "0.01", "--n", "1"])
+    assert status == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith(f"sdrectl: error: no Dask scheduler answered at "
+                          f"'{address}'")
+
+
+def test_cli_out_is_a_file(capsys, tmp_path):
+    target = tmp_path / "file"
+    target.write_text("x")
+    assert main(["robustness", "--out", str(target), "--n", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"sdrectl: error: output path {str(target)!r} exists and "
+                   f"is not a directory\n")
+
+
+def test_cli_sweep_then_resume(cluster, capsys, tmp_path):
+    out = str(tmp_path / "r")
+    argv = ["robustness", "--n", "2", "--t-final", "0.02", "--seed", "4",
+            "--out", out, "--scheduler", cluster.scheduler_address,
+            "--quiet", "--no-plots"]
+    assert main(argv) == 0
+    first = pd.read_csv(os.path.join(out, "runs.csv"))
+    assert "2 of 2 runs succeeded" in capsys.readouterr().out
+    assert main(argv) == 2
+    assert "already holds a sweep (2 of 2 runs); add --resume" in \
+        capsys.readouterr().err
+    assert main(argv + ["--resume"]) == 0
+    again = pd.read_csv(os.path.join(out, "runs.csv"))
+    pd.testing.assert_frame_equal(first, again)      # nothing was rerun
+    assert main(argv[:-2] + ["--resume", "--seed", "5"]) == 2
+    assert "seed was 4, now 5" in capsys.readouterr().err
