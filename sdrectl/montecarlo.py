@@ -102,7 +102,7 @@ BLAS_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
 """Environment of every worker: single-threaded BLAS (module docstring)."""
 
 RESERVED_COLUMNS = ("sample_id", "seed", "ok", "failure_type",
-                    "failure_message", "wall_time", "worker")
+                    "failure_message", "wall_time", "cpu_time", "worker")
 """Columns the sweep adds to every row; samples and outputs may not use them."""
 
 _CHECKPOINT_FORMAT = "sdrectl-montecarlo/1"
@@ -281,7 +281,8 @@ def run_sample(sample, build, reduce):
 
     Returns the sample's row: the sample, the outputs of `reduce`, ``ok``,
     ``failure_type`` and ``failure_message`` (empty when ``ok``),
-    ``wall_time`` (s) and ``worker``.  A run that raises gives a row with
+    ``wall_time`` and ``cpu_time`` (s; the run's thread CPU time: a wall
+    time well above it says the machine was busy) and ``worker``.  A run that raises gives a row with
     ``ok`` False and no outputs.
 
     Examples
@@ -293,7 +294,7 @@ def run_sample(sample, build, reduce):
     >>> row['ok'], row['failure_type'], row['failure_message']
     (False, 'ArithmeticError', 'singular')
     """
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.thread_time()
     try:
         trial = build(dict(sample))
         outputs = _check_names(reduce(trial, trial.run()), "outputs")
@@ -304,13 +305,13 @@ def run_sample(sample, build, reduce):
     return {**sample, **outputs, "ok": not failure[0],
             "failure_type": failure[0], "failure_message": failure[1],
             "wall_time": time.perf_counter() - start,
-            "worker": _worker_name()}
+            "cpu_time": time.thread_time() - cpu, "worker": _worker_name()}
 
 
 def _failed_row(sample, exc):
     return {**sample, "ok": False, "failure_type": type(exc).__name__,
             "failure_message": _one_line(exc), "wall_time": math.nan,
-            "worker": ""}
+            "cpu_time": math.nan, "worker": ""}
 
 
 # --- the table -------------------------------------------------------------
@@ -319,7 +320,8 @@ def _columns(rows, sample_keys):
     """Column order: id, seed, sample, outputs (first seen), bookkeeping."""
     head = ["sample_id", "seed"] + [k for k in sample_keys
                                     if k not in ("sample_id", "seed")]
-    tail = ["ok", "failure_type", "failure_message", "wall_time", "worker"]
+    tail = ["ok", "failure_type", "failure_message", "wall_time", "cpu_time",
+            "worker"]
     outputs = []
     seen = set(head) | set(tail)
     for row in rows:
@@ -522,15 +524,14 @@ def _dask_rows(client, todo, build, reduce):
                     raise exc
                 yield _failed_row(sample_of[future.key], exc)
             else:
-                raise SweepError(
-                    f"lost the Dask scheduler (a run came back "
-                    f"{future.status!r})")
+                raise ConnectionError(
+                    f"a run came back {future.status!r}")
     finally:
         client.cancel(futures)
 
 
 def _progress_bar(progress, total, initial):
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
     return tqdm(total=total, initial=initial, unit="run", desc="runs",
                 disable=not progress, dynamic_ncols=True)
 
@@ -613,8 +614,8 @@ def montecarlo(build, samples, *, reduce, n=None, seed=0, client=None,
         One row per sample, sorted by ``sample_id``: ``sample_id``,
         ``seed``, the sample's values, the outputs of `reduce` (NaN in
         failed rows), ``ok``, ``failure_type``, ``failure_message``,
-        ``wall_time`` (s) and ``worker`` (the Dask worker's address, or
-        ``host:pid``).
+        ``wall_time`` and ``cpu_time`` (s) and ``worker`` (the Dask
+        worker's address, or ``host:pid``).
 
     Raises
     ------

@@ -41,7 +41,7 @@ N = 16
 SEED = 11
 BUILD = partial(pendulum_trial, t_final=2.0)
 SWEEP = dict(n=N, seed=SEED, reduce=pendulum_outputs, progress=False)
-RUN_COLUMNS = ("wall_time", "worker")     # what differs between two runs
+RUN_COLUMNS = ("wall_time", "cpu_time", "worker")     # what differs between two runs
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(sdrectl.__file__)))
 
 
@@ -102,7 +102,7 @@ def test_table_columns_and_values(local_table):
     assert list(local_table.columns) == [
         "sample_id", "seed", "gain", "theta0", "final_abs_theta",
         "peak_torque", "nsolves", "ok", "failure_type", "failure_message",
-        "wall_time", "worker"]
+        "wall_time", "cpu_time", "worker"]
     assert (local_table.failure_type == "").all()
     assert (local_table.nsolves == 201).all()          # one solve per step
     assert (local_table.final_abs_theta < local_table.theta0.abs()).all()

@@ -396,7 +396,8 @@ def _fmt(value):
 def _table_md(header, rows):
     lines = ["| " + " | ".join(header) + " |",
              "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    lines += ["| " + " | ".join(cell.replace("|", "\\|") for cell in row)
+              + " |" for row in rows]
     return lines
 
 
