@@ -80,7 +80,7 @@ def main(argv=None):
         start = time.perf_counter()
         clusters[k] = LocalCluster(
             n_workers=k, threads_per_worker=1, processes=True,
-            dashboard_address=None, env=dict(BLAS_ENVIRONMENT),
+            dashboard_address=":0", env=dict(BLAS_ENVIRONMENT),
             silence_logs=logging.ERROR)
         startup[k] = time.perf_counter() - start
     try:

@@ -470,9 +470,11 @@ def _executor(client, workers, connect_timeout):
         from distributed import Client, LocalCluster
         if workers is None:
             workers = os.cpu_count() or 1
+        # dashboard ':0': a free port; None still binds the scheduler's HTTP
+        # routes to 8787, which another cluster on the machine may hold.
         cluster = LocalCluster(
             n_workers=int(workers), threads_per_worker=1, processes=True,
-            dashboard_address=None, env=dict(BLAS_ENVIRONMENT),
+            dashboard_address=":0", env=dict(BLAS_ENVIRONMENT),
             silence_logs=logging.ERROR)
         own = Client(cluster)
     try:

@@ -60,7 +60,7 @@ def _free_port():
 def cluster():
     with distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True,
-            dashboard_address=None, env=dict(BLAS_ENVIRONMENT),
+            dashboard_address=":0", env=dict(BLAS_ENVIRONMENT),
             silence_logs=logging.ERROR) as cl:
         yield cl
 
@@ -433,3 +433,11 @@ def test_cli_sweep_then_resume(cluster, capsys, tmp_path):
     pd.testing.assert_frame_equal(first, again)      # nothing was rerun
     assert main(argv[:-2] + ["--resume", "--seed", "5"]) == 2
     assert "seed was 4, now 5" in capsys.readouterr().err
+    # The robot's runs on the cluster are bit for bit those of this process.
+    family = ModelErrorFamily(t_final=0.02)
+    here = montecarlo(partial(build_trial, family),
+                      partial(sample_family, family), n=2, seed=4,
+                      reduce=reduce_run, workers=0, progress=False)
+    there = pd.read_parquet(os.path.join(out, "runs.parquet"))
+    pd.testing.assert_frame_equal(_results(here), _results(there),
+                                  check_exact=True, check_dtype=False)

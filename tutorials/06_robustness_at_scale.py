@@ -183,7 +183,7 @@ bool(again.equals(table))
 from distributed import LocalCluster
 
 with LocalCluster(n_workers=2, threads_per_worker=1,
-                  dashboard_address=None) as cluster:
+                  dashboard_address=":0") as cluster:
     remote = montecarlo(partial(build_trial, family),
                         partial(sample_family, family), n=3, seed=0,
                         reduce=reduce_run, client=cluster.scheduler_address,
