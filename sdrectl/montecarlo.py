@@ -381,6 +381,9 @@ class _Checkpoint:
         by_id = {s["sample_id"]: s for s in samples}
         for row in document["rows"]:
             sample = by_id.get(row["sample_id"])
+            if sample is None and row["sample_id"] >= len(samples):
+                done[row["sample_id"]] = row    # a larger sweep's row: kept
+                continue
             if sample is None or any(row.get(k) != v
                                      for k, v in sample.items()):
                 raise CheckpointError(
@@ -389,14 +392,14 @@ class _Checkpoint:
             done[row["sample_id"]] = row
         return done
 
-    def save(self, rows, status, force=False):
+    def save(self, rows, status, n, force=False):
         now = time.monotonic()
         if not force and now - self._last < self.interval:
             return
         rows = sorted(rows, key=lambda r: r["sample_id"])
         atomic_write_json(self.path, {
             "format": _CHECKPOINT_FORMAT, "identity": self.identity,
-            "status": status, "rows": rows}, indent=None)
+            "n": n, "status": status, "rows": rows}, indent=None)
         self._last = time.monotonic()
 
 
@@ -404,7 +407,7 @@ class _NoCheckpoint:
     def load(self, resume, samples):
         return {}
 
-    def save(self, rows, status, force=False):
+    def save(self, rows, status, n, force=False):
         pass
 
 
@@ -553,16 +556,17 @@ def _collect(rows, todo, build, reduce, client, store, bar, total):
                 continue            # a retried run reported twice
             rows[row["sample_id"]] = row
             bar.update(1)
-            store.save(rows.values(), "running")
+            store.save(rows.values(), "running", total)
         status = "complete"
     except (OSError, TimeoutError) as exc:
         raise SweepError(
-            f"lost the Dask scheduler after {len(rows)} of {total} runs "
+            f"lost the Dask scheduler after "
+            f"{sum(i < total for i in rows)} of {total} runs "
             f"({_one_line(exc)}); the finished rows are kept in the "
             f"checkpoint: resume to finish") from exc
     finally:
         bar.close()
-        store.save(rows.values(), status, force=True)
+        store.save(rows.values(), status, total, force=True)
 
 
 def montecarlo(build, samples, *, reduce, n=None, seed=0, client=None,
@@ -598,8 +602,9 @@ def montecarlo(build, samples, *, reduce, n=None, seed=0, client=None,
         JSON file of the finished rows (written atomically).
     resume : bool, optional
         Finish the sweep in `checkpoint`: rows already there are kept, not
-        rerun.  The checkpoint must come from the same sweep (same `n`,
-        `seed`, `settings` and samples).
+        rerun.  The checkpoint must come from the same sweep (same `seed`,
+        `settings` and samples); a larger `n` extends it, a smaller one
+        returns its first `n` rows (the checkpoint keeps them all).
     settings : dict, optional
         JSON-ready description of `build` and `reduce` (case, horizon,
         controller, ...): stored in the checkpoint, and checked on resume.
@@ -638,7 +643,10 @@ def montecarlo(build, samples, *, reduce, n=None, seed=0, client=None,
     workers = _check_workers(workers)
     drawn = draw_samples(samples, n, seed)
     sample_keys = list(drawn[0])
-    identity = {"n": len(drawn), "seed": int(seed),
+    # Sample i depends on (seed, i) only, so n is not part of the identity:
+    # resuming with a larger n extends a sweep, with a smaller one reads
+    # the first n rows of it.
+    identity = {"seed": int(seed),
                 "settings": json.loads(json.dumps(settings))}
     store = (_NoCheckpoint() if checkpoint is None
              else _Checkpoint(checkpoint, identity, checkpoint_interval))
@@ -648,11 +656,13 @@ def montecarlo(build, samples, *, reduce, n=None, seed=0, client=None,
     if todo:
         with _executor(client, workers, connect_timeout) as dask_client:
             _collect(rows, todo, build, reduce, dask_client, store,
-                     _progress_bar(progress, len(drawn), len(done)),
+                     _progress_bar(progress, len(drawn),
+                                   len(drawn) - len(todo)),
                      len(drawn))
     else:
-        store.save(rows.values(), "complete", force=True)
-    return _table(rows.values(), sample_keys)
+        store.save(rows.values(), "complete", len(drawn), force=True)
+    return _table([r for r in rows.values() if r["sample_id"] < len(drawn)],
+                  sample_keys)
 
 
 # --- a small example: the inverted pendulum ------------------------------

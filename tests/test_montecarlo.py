@@ -190,6 +190,39 @@ def test_a_killed_worker_loses_no_row_and_duplicates_none(local_table,
     client.wait_for_workers(2, timeout=60)      # the nanny restarted it
 
 
+@pytest.mark.slow
+def test_a_sample_that_kills_its_worker_becomes_a_failed_row(cluster,
+                                                             client):
+    def build(sample):          # defined here: cloudpickle ships it by value
+        if sample["sample_id"] == 1:
+            os._exit(3)         # the worker process dies
+        return pendulum_trial(sample, t_final=0.1)
+
+    scheduler = cluster.scheduler           # in this process
+    allowed, scheduler.allowed_failures = scheduler.allowed_failures, 0
+    try:
+        table = montecarlo(build, pendulum_sampler, n=3, seed=SEED,
+                           reduce=pendulum_outputs, client=client,
+                           progress=False)
+    finally:
+        scheduler.allowed_failures = allowed
+    assert table.ok.tolist() == [True, False, True]
+    assert table.failure_type[1] == "KilledWorker"
+    assert "died" in table.failure_message[1] or \
+        "KilledWorker" in table.failure_message[1] or \
+        "worker" in table.failure_message[1]
+    client.wait_for_workers(2, timeout=60)
+
+
+def test_cli_help(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["robustness", "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    for option in ("--scheduler", "--resume", "--spread", "--workers"):
+        assert option in out
+
+
 _DRIVER = textwrap.dedent("""
     import sys
     from functools import partial
@@ -260,9 +293,18 @@ def test_resume_refuses_another_sweeps_checkpoint(tmp_path):
         montecarlo(small, pendulum_sampler, seed=2, resume=True, **kw)
     done = montecarlo(small, pendulum_sampler, seed=1, resume=True, **kw)
     assert len(done) == 2
+    # A larger n extends the sweep (the first rows are kept), a smaller one
+    # reads its first rows; the checkpoint keeps every row.
+    kw.pop("n")
+    more = montecarlo(small, pendulum_sampler, seed=1, n=3, resume=True, **kw)
+    pd.testing.assert_frame_equal(more.head(2), done)
+    fewer = montecarlo(small, pendulum_sampler, seed=1, n=1, resume=True,
+                       **kw)
+    pd.testing.assert_frame_equal(fewer, done.head(1))
+    assert len(json.loads(path.read_text())["rows"]) == 3
     path.write_text("{}")
     with pytest.raises(CheckpointError, match="not a sweep checkpoint"):
-        montecarlo(small, pendulum_sampler, seed=1, resume=True, **kw)
+        montecarlo(small, pendulum_sampler, seed=1, n=2, resume=True, **kw)
 
 
 def test_an_unreachable_scheduler_is_a_clear_error():

@@ -356,8 +356,7 @@ def _progress_of(checkpoint):
     try:
         with open(checkpoint, encoding="utf-8") as fh:
             document = json.load(fh)
-        return (f"{len(document['rows'])} of {document['identity']['n']} "
-                f"runs")
+        return f"{len(document['rows'])} of {document['n']} runs"
     except (OSError, ValueError, KeyError, TypeError):
         return "unreadable checkpoint"
 
