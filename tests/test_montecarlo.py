@@ -194,23 +194,24 @@ def test_a_killed_worker_loses_no_row_and_duplicates_none(local_table,
 def test_a_sample_that_kills_its_worker_becomes_a_failed_row(cluster,
                                                              client):
     def build(sample):          # defined here: cloudpickle ships it by value
-        if sample["sample_id"] == 1:
+        if sample["theta0"] > 0.5:
             os._exit(3)         # the worker process dies
         return pendulum_trial(sample, t_final=0.1)
 
+    # One sample, alone on the cluster, and no retry: the scheduler gives up
+    # at the first death (other tasks assigned to a dying worker would
+    # count it too; the default retries them, see the test above).
     scheduler = cluster.scheduler           # in this process
     allowed, scheduler.allowed_failures = scheduler.allowed_failures, 0
     try:
-        table = montecarlo(build, pendulum_sampler, n=3, seed=SEED,
+        table = montecarlo(build, [{"gain": 1.0, "theta0": 0.9}],
                            reduce=pendulum_outputs, client=client,
                            progress=False)
     finally:
         scheduler.allowed_failures = allowed
-    assert table.ok.tolist() == [True, False, True]
-    assert table.failure_type[1] == "KilledWorker"
-    assert "died" in table.failure_message[1] or \
-        "KilledWorker" in table.failure_message[1] or \
-        "worker" in table.failure_message[1]
+    assert table.ok.tolist() == [False]
+    assert table.failure_type[0] == "KilledWorker"
+    assert "workers died" in table.failure_message[0]
     client.wait_for_workers(2, timeout=60)
 
 
