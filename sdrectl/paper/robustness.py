@@ -224,6 +224,9 @@ def build_trial(family, sample):
     sdrectl.montecarlo.Trial
     """
     case, reading = get_case(family.case), get_reading(family.reading)
+    # build_loop's tracker has one model factor (the case's); the family has
+    # three, so the tracker is built anew on the sampled model and joined to
+    # build_loop's plant and reference by signal name.
     loop = build_loop(case, reading, dt=family.dt, diagnostics=False)
     model = _model(loop.plant, sample)
     H, names, _ = tracked_output(reading, model)
@@ -513,9 +516,7 @@ def plot_ecdf(table, path):
         ax.set_xlabel(xlabel)
         ax.set_ylabel("fraction of runs")
         ax.grid(True, alpha=0.3)
-        if xlabel.startswith("torque"):
-            ax.set_xscale("linear")
-        else:
+        if not xlabel.startswith("torque"):
             ax.set_xscale("log")
         ax.legend(fontsize=8, loc="lower right")
     fig.suptitle(f"{int(ok.sum())} successful runs of {len(table)}",
@@ -534,8 +535,6 @@ def plot_scatter(table, path, metric="final_position_error"):
             ax.scatter(table.loc[ok, factor], table.loc[ok, metric], s=10,
                        alpha=0.7, label="runs")
         if (~ok).any():
-            ax.scatter(table.loc[~ok, factor],
-                       np.full(int((~ok).sum()), np.nan), marker="x")
             for x in table.loc[~ok, factor]:
                 ax.axvline(x, color="C3", lw=0.8, alpha=0.6)
         ax.set_xlabel(f"model {factor} factor (plant = 1)")
