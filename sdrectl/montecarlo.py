@@ -532,7 +532,8 @@ def _dask_rows(client, todo, build, reduce):
                 raise ConnectionError(
                     f"a run came back {future.status!r}")
     finally:
-        client.cancel(futures)
+        if client.status == "running":     # not with the scheduler gone
+            client.cancel(futures)
 
 
 def _progress_bar(progress, total, initial):
