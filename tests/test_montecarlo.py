@@ -25,6 +25,7 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 import sdrectl  # noqa: E402
+from sdrectl._io import LOCK_FILE  # noqa: E402
 from sdrectl.cli import main  # noqa: E402
 from sdrectl.exceptions import SDREArgumentError  # noqa: E402
 from sdrectl.montecarlo import (BLAS_ENVIRONMENT, CheckpointError,  # noqa: E402
@@ -411,7 +412,8 @@ def test_robustness_outputs(cluster, tmp_path):
     text = open(paths["summary"]).read()
     assert "**4 of 4 runs succeeded (100.0 %).**" in text
     assert "it reproduces its row: True" in text
-    assert not [f for f in os.listdir(tmp_path) if f.startswith(".")]
+    assert not [f for f in os.listdir(tmp_path)         # no temporary files
+                if f.startswith(".") and f != LOCK_FILE]
 
 
 # --- the command line -------------------------------------------------------
@@ -458,6 +460,25 @@ def test_cli_out_is_a_file(capsys, tmp_path):
     err = capsys.readouterr().err
     assert err == (f"sdrectl: error: output path {str(target)!r} exists and "
                    f"is not a directory\n")
+
+
+def test_cli_directory_of_a_running_sweep(capsys, tmp_path):
+    holder = subprocess.Popen(
+        [sys.executable, "-c",
+         "import sys, time; from sdrectl._io import locked_directory\n"
+         "with locked_directory(sys.argv[1]):\n"
+         "    print('locked', flush=True); time.sleep(60)", str(tmp_path)],
+        env=dict(os.environ, PYTHONPATH=REPO), stdout=subprocess.PIPE,
+        text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        assert main(["robustness", "--out", str(tmp_path), "--n", "1"]) == 2
+    finally:
+        holder.kill()
+        holder.wait()
+    err = capsys.readouterr().err
+    assert err.startswith("sdrectl: error: another sdrectl run (pid ")
+    assert err.count("\n") == 1
 
 
 def test_cli_sweep_then_resume(cluster, capsys, tmp_path):

@@ -40,7 +40,8 @@ from functools import partial
 import numpy as np
 import control as ct
 
-from .._io import atomic_path, atomic_savefig, atomic_write_text
+from .._io import (DirectoryBusyError, atomic_path, atomic_savefig,
+                   atomic_write_text, locked_directory)
 from ..controllers import sdre_tracker
 from ..exceptions import SDREArgumentError
 from ..montecarlo import (CheckpointError, SchedulerUnreachableError,
@@ -66,9 +67,10 @@ sweep's recipe pickles."""
 DEFAULT_CONTROLLER = "sdre_tracker"
 
 USER_ERRORS = (SDREArgumentError, CheckpointError, SchedulerUnreachableError,
-               ImportError)
+               DirectoryBusyError, ImportError)
 """What ``sdrectl robustness`` reports as a one-line error (exit status 2):
-bad settings, a checkpoint of another sweep, no scheduler, no Dask/pandas."""
+bad settings, a checkpoint of another sweep, no scheduler, an output
+directory another run is writing to, no Dask/pandas."""
 
 FACTOR_NAMES = ("inertia", "stiffness", "damping")
 """Sampled factors on the controller's model."""
@@ -323,8 +325,8 @@ def run_robustness(family=None, n=200, seed=0, out_dir="robustness", *,
     n, seed : int
         Number of samples and seed of the sweep.
     out_dir : str
-        Output directory (created).  ``checkpoint.json`` there keeps the
-        finished rows while the sweep runs.
+        Output directory (created, and locked while the sweep runs).
+        ``checkpoint.json`` there keeps the finished rows as they come.
     client, workers, resume, progress, checkpoint_interval, connect_timeout
         As for :func:`sdrectl.montecarlo.montecarlo`.
     plots : bool
@@ -339,19 +341,20 @@ def run_robustness(family=None, n=200, seed=0, out_dir="robustness", *,
     family = ModelErrorFamily() if family is None else family
     os.makedirs(out_dir, exist_ok=True)
     checkpoint = os.path.join(out_dir, CHECKPOINT_NAME)
-    if not resume and os.path.exists(checkpoint):
-        raise CheckpointError(
-            f"{os.fspath(out_dir)!r} already holds a sweep "
-            f"({_progress_of(checkpoint)}); add --resume (resume=True) to "
-            f"finish it, or choose another output directory")
-    table = montecarlo(
-        partial(build_trial, family), partial(sample_family, family), n=n,
-        seed=seed, reduce=reduce_run, client=client, workers=workers,
-        checkpoint=checkpoint, resume=resume,
-        settings=family.as_dict(), progress=progress,
-        checkpoint_interval=checkpoint_interval,
-        connect_timeout=connect_timeout)
-    paths = write_outputs(table, family, out_dir, seed=seed, plots=plots)
+    with locked_directory(out_dir):         # one sweep per directory
+        if not resume and os.path.exists(checkpoint):
+            raise CheckpointError(
+                f"{os.fspath(out_dir)!r} already holds a sweep "
+                f"({_progress_of(checkpoint)}); add --resume (resume=True) "
+                f"to finish it, or choose another output directory")
+        table = montecarlo(
+            partial(build_trial, family), partial(sample_family, family),
+            n=n, seed=seed, reduce=reduce_run, client=client,
+            workers=workers, checkpoint=checkpoint, resume=resume,
+            settings=family.as_dict(), progress=progress,
+            checkpoint_interval=checkpoint_interval,
+            connect_timeout=connect_timeout)
+        paths = write_outputs(table, family, out_dir, seed=seed, plots=plots)
     return table, paths
 
 
