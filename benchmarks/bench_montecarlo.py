@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Throughput of Monte Carlo sweeps: runs per second against workers, and the cluster's overhead per run.
+"""Monte Carlo sweeps: runs per second against workers; cost per run of Dask.
 
 Measured side by side in one process, in interleaved repeats (medians):
 
@@ -32,7 +32,6 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import logging  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402

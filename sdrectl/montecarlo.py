@@ -1,4 +1,4 @@
-"""Monte Carlo sweeps of closed loops: one machine by default, a Dask cluster when given one.
+"""Monte Carlo sweeps of closed loops, on this machine or a Dask cluster.
 
 A sweep has three pieces, in the shape of Drake's ``MonteCarloSimulation``:
 
@@ -103,7 +103,8 @@ BLAS_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
 
 RESERVED_COLUMNS = ("sample_id", "seed", "ok", "failure_type",
                     "failure_message", "wall_time", "cpu_time", "worker")
-"""Columns the sweep adds to every row; samples and outputs may not use them."""
+"""Columns the sweep adds to every row (samples and outputs may not use
+them)."""
 
 _CHECKPOINT_FORMAT = "sdrectl-montecarlo/1"
 
@@ -158,7 +159,7 @@ class Trial:
 # --- samples ---------------------------------------------------------------
 
 def sample_rng(seed, sample_id):
-    """The random generator of one sample: a function of the seed and the id only.
+    """The random generator of one sample: a function of seed and id only.
 
     Examples
     --------
@@ -282,8 +283,8 @@ def run_sample(sample, build, reduce):
     Returns the sample's row: the sample, the outputs of `reduce`, ``ok``,
     ``failure_type`` and ``failure_message`` (empty when ``ok``),
     ``wall_time`` and ``cpu_time`` (s; the run's thread CPU time: a wall
-    time well above it says the machine was busy) and ``worker``.  A run that raises gives a row with
-    ``ok`` False and no outputs.
+    time well above it says the machine was busy) and ``worker``.  A run
+    that raises gives a row with ``ok`` False and no outputs.
 
     Examples
     --------
@@ -414,7 +415,7 @@ class _NoCheckpoint:
 # --- executors -------------------------------------------------------------
 
 class _SingleThreadedBLAS(_WorkerPlugin):
-    """Dask worker plugin: BLAS single-threaded in every worker (see module)."""
+    """Dask worker plugin: single-threaded BLAS in every worker (module)."""
 
     name = "sdrectl-single-threaded-blas"
 
@@ -490,7 +491,8 @@ def _executor(client, workers, connect_timeout):
 
 
 def _register_blas_plugin(client):
-    client.register_plugin(_SingleThreadedBLAS(), name=_SingleThreadedBLAS.name)
+    client.register_plugin(_SingleThreadedBLAS(),
+                           name=_SingleThreadedBLAS.name)
 
 
 def _check_workers(workers):
@@ -573,7 +575,7 @@ def _collect(rows, todo, build, reduce, client, store, bar, total):
 def montecarlo(build, samples, *, reduce, n=None, seed=0, client=None,
                workers=None, checkpoint=None, resume=False, settings=None,
                progress=True, checkpoint_interval=5.0, connect_timeout=5.0):
-    """Run a Monte Carlo sweep: one closed-loop run per sample, one row per run.
+    """Run a Monte Carlo sweep: one closed-loop run, and one row, per sample.
 
     Parameters
     ----------
@@ -676,7 +678,7 @@ def pendulum_sampler(rng):
 
 def _pendulum(gain, name):
     from .system import sdresys
-    # theta'' = sin(theta) - 0.1 theta' + gain u; sin(theta) = sinc(theta) theta
+    # theta'' = sin(theta) - 0.1 theta' + gain u, sin(theta) = sinc theta
     return sdresys(
         lambda x, p: [[0.0, 1.0], [np.sinc(x[0] / np.pi), -0.1]],
         lambda x, p: [[0.0], [gain]], states=["theta", "omega"],

@@ -1,4 +1,4 @@
-"""Tests of the Monte Carlo sweep (sdrectl.montecarlo) and the robustness family.
+"""Tests of the Monte Carlo sweep (sdrectl.montecarlo) and the robot's family.
 
 The cluster tests use a real ``distributed.LocalCluster`` with two worker
 processes, started and closed here.  The engine's properties are tested on
@@ -28,21 +28,20 @@ import sdrectl  # noqa: E402
 from sdrectl._io import LOCK_FILE  # noqa: E402
 from sdrectl.cli import main  # noqa: E402
 from sdrectl.exceptions import SDREArgumentError  # noqa: E402
-from sdrectl.montecarlo import (BLAS_ENVIRONMENT, CheckpointError,  # noqa: E402
-                                SchedulerUnreachableError, draw_samples,
-                                montecarlo, pendulum_outputs,
-                                pendulum_sampler, pendulum_trial)
+from sdrectl.montecarlo import (  # noqa: E402
+    BLAS_ENVIRONMENT, CheckpointError, SchedulerUnreachableError,
+    draw_samples, montecarlo, pendulum_outputs, pendulum_sampler,
+    pendulum_trial)
 from sdrectl.paper.loop import simulate  # noqa: E402
 from sdrectl.paper.metrics import tracking_errors  # noqa: E402
-from sdrectl.paper.robustness import (ModelErrorFamily, build_trial,  # noqa: E402
-                                      reduce_run, run_robustness,
-                                      sample_family)
+from sdrectl.paper.robustness import (  # noqa: E402
+    ModelErrorFamily, build_trial, reduce_run, run_robustness, sample_family)
 
 N = 16
 SEED = 11
 BUILD = partial(pendulum_trial, t_final=2.0)
 SWEEP = dict(n=N, seed=SEED, reduce=pendulum_outputs, progress=False)
-RUN_COLUMNS = ("wall_time", "cpu_time", "worker")     # what differs between two runs
+RUN_COLUMNS = ("wall_time", "cpu_time", "worker")  # what two runs differ in
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(sdrectl.__file__)))
 
 
@@ -231,7 +230,8 @@ _DRIVER = textwrap.dedent("""
     from sdrectl.montecarlo import (montecarlo, pendulum_outputs,
                                     pendulum_sampler, pendulum_trial)
     if __name__ == "__main__":
-        address, path, n, seed = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+        address, path = sys.argv[1], sys.argv[2]
+        n, seed = int(sys.argv[3]), int(sys.argv[4])
         montecarlo(partial(pendulum_trial, t_final=2.0), pendulum_sampler,
                    n=n, seed=seed, reduce=pendulum_outputs, client=address,
                    checkpoint=path, checkpoint_interval=0, progress=False)

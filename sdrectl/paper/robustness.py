@@ -31,6 +31,7 @@ The controller is a parameter of the sweep (:data:`CONTROLLERS`, default
 :data:`DEFAULT_CONTROLLER`).
 """
 
+import importlib.util
 import json
 import math
 import os
@@ -82,7 +83,8 @@ METRICS = {
     # name: (unit, description)
     "max_error_x": ("m", "max |e_x| after the settling window start"),
     "max_error_y": ("m", "max |e_y| after the settling window start"),
-    "max_error_orientation_deg": ("deg", "max |e_θ135| after the window start"),
+    "max_error_orientation_deg": ("deg", "max |e_θ135| after the window "
+                                         "start"),
     "max_position_error": ("m", "max |(e_x, e_y)| after the window start"),
     "final_error_x": ("m", "|e_x| at the end"),
     "final_error_y": ("m", "|e_y| at the end"),
@@ -180,7 +182,8 @@ def sample_family(family, rng):
     --------
     >>> import numpy as np
     >>> from sdrectl.paper.robustness import ModelErrorFamily, sample_family
-    >>> s = sample_family(ModelErrorFamily(spread=0.1), np.random.default_rng(0))
+    >>> rng = np.random.default_rng(0)
+    >>> s = sample_family(ModelErrorFamily(spread=0.1), rng)
     >>> sorted(s)[:3], all(0.8 <= s[k] <= 1.0 for k in ('inertia', 'damping'))
     (['damping', 'inertia', 'initial_error1'], True)
     >>> sample_family(ModelErrorFamily(spread=0.0), np.random.default_rng(0))
@@ -368,15 +371,11 @@ def _progress_of(checkpoint):
 
 
 def write_outputs(table, family, out_dir, *, seed=None, plots=True):
-    """Write ``runs.csv`` (+ ``runs.parquet``), ``summary.md`` and the plots."""
+    """Write ``runs.csv`` (and ``runs.parquet``), ``summary.md``, the plots."""
     paths = {"table": os.path.join(out_dir, TABLE_NAME)}
     with atomic_path(paths["table"]) as tmp:
         table.to_csv(tmp, index=False)
-    try:
-        import pyarrow  # noqa: F401
-    except ImportError:
-        pass
-    else:
+    if importlib.util.find_spec("pyarrow") is not None:   # pandas' Parquet
         paths["parquet"] = os.path.join(out_dir, "runs.parquet")
         with atomic_path(paths["parquet"]) as tmp:
             table.to_parquet(tmp, index=False)
