@@ -462,6 +462,35 @@ def test_cli_out_is_a_file(capsys, tmp_path):
                    f"is not a directory\n")
 
 
+@pytest.mark.slow
+def test_cli_sigterm_keeps_the_finished_runs_and_resume_finishes(
+        cluster, capsys, tmp_path):
+    out = str(tmp_path / "r")
+    argv = ["robustness", "--n", "6", "--t-final", "0.3", "--out", out,
+            "--scheduler", cluster.scheduler_address, "--quiet",
+            "--no-plots"]
+    proc = subprocess.Popen([sys.executable, "-m", "sdrectl.cli", *argv],
+                            env=dict(os.environ, PYTHONPATH=REPO),
+                            stderr=subprocess.PIPE, text=True)
+    checkpoint = os.path.join(out, "checkpoint.json")
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        doc = _rows_in(checkpoint)
+        if doc and doc["rows"]:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143
+    assert "interrupted by SIGTERM; the finished runs are kept" in err
+    doc = _rows_in(checkpoint)
+    assert doc["status"] == "interrupted" and 1 <= len(doc["rows"]) < 6
+    assert main(argv + ["--resume"]) == 0
+    assert "6 of 6 runs succeeded" in capsys.readouterr().out
+    table = pd.read_parquet(os.path.join(out, "runs.parquet"))
+    assert table.sample_id.tolist() == list(range(6))
+
+
 def test_cli_directory_of_a_running_sweep(capsys, tmp_path):
     holder = subprocess.Popen(
         [sys.executable, "-c",
