@@ -295,6 +295,11 @@ def build_parser():
                      choices=("nominal", "model-error"),
                      help="weights and centre of the model factors "
                           "(default: model-error, factors 0.9)")
+    rob.add_argument("--controller", default="sdre_tracker",
+                     help="the controller under test: 'sdre_tracker' (the "
+                          "paper's, default) or a controller of `sdrectl "
+                          "compare`, e.g. "
+                          "sdre-trajgen-integral-sampled-sat (recommended)")
     rob.add_argument("--n", type=_positive_int, default=200,
                      help="number of samples (default: 200)")
     rob.add_argument("--spread", type=float, default=0.1,
@@ -565,7 +570,8 @@ def _cmd_robustness(args):
     from .paper import robustness
     try:
         family = robustness.ModelErrorFamily(
-            case=args.case, spread=args.spread, t_final=args.t_final)
+            case=args.case, spread=args.spread, t_final=args.t_final,
+            controller=args.controller)
         problem = _writable_dir(args.out)
         if problem:
             return _fail(problem)

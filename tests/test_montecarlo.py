@@ -534,3 +534,21 @@ def test_cli_sweep_then_resume(cluster, capsys, tmp_path):
     there = pd.read_parquet(os.path.join(out, "runs.parquet"))
     pd.testing.assert_frame_equal(_results(here), _results(there),
                                   check_exact=True, check_dtype=False)
+
+
+def test_a_compare_controller_runs_on_the_sampled_model():
+    from sdrectl.paper.compare import RECOMMENDED
+    family = ModelErrorFamily(spread=0.1, t_final=0.05,
+                              controller=RECOMMENDED)
+    sample = {"sample_id": 0, "seed": 0, "inertia": 0.85, "stiffness": 1.05,
+              "damping": 0.95, "initial_error1": 1.0, "initial_error2": 1.0,
+              "initial_error3": 1.0}
+    trial = build_trial(family, sample)
+    ctrl = trial.context["tracker"]
+    assert ctrl.pattern == "trajgen" and ctrl.model.params["m5"] == \
+        trial.context["plant"].params["m5"] * 0.85
+    row = reduce_run(trial, trial.run())
+    assert row["peak_torque"] <= 60.0 + 1e-12 and row["nsolves"] == 6
+    with pytest.raises(SDREArgumentError, match="dt must be 0.01 s"):
+        build_trial(ModelErrorFamily(spread=0.1, t_final=0.04, dt=0.02,
+                                     controller=RECOMMENDED), sample)

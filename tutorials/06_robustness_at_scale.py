@@ -41,6 +41,7 @@ import pandas as pd
 from IPython.display import Image, Markdown, display
 
 from sdrectl.montecarlo import montecarlo
+from sdrectl.paper.compare import RECOMMENDED
 from sdrectl.paper.robustness import (ModelErrorFamily, build_trial,
                                       reduce_run, run_robustness,
                                       sample_family)
@@ -57,10 +58,15 @@ out_dir = tempfile.mkdtemp(prefix="robustness-")
 # model (inertias, stiffnesses, dampings), centred on the case's own factor
 # (0.9 for the model-error case) and `spread` wide on either side, and three
 # on the initial error of each driven joint, in units of the paper's initial
-# error.  With `spread = 0` every sample *is* the paper's model-error case.
+# error.  The controller under test is the one `sdrectl compare`
+# recommends (trajectory feedforward from the *sampled* model, SDRE with
+# integral action, sampled-data design, saturation; tutorial 05).  With the
+# paper's tracker (`controller='sdre_tracker'`) and `spread = 0` every sample
+# *is* the paper's model-error case.
 
 # %%
-family = ModelErrorFamily(case="model-error", spread=0.1, t_final=T_FINAL)
+family = ModelErrorFamily(case="model-error", spread=0.1, t_final=T_FINAL,
+                          controller=RECOMMENDED)
 rng = np.random.default_rng(0)
 pd.DataFrame([sample_family(family, rng) for _ in range(3)])
 
@@ -124,12 +130,22 @@ display(Image(paths["ecdf"]))
 
 # %% [markdown]
 # The final position error against each model factor: which parameter error
-# matters.  Without integral action the SDRE tracker settles where gravity
-# and the model's idea of it balance, so the inertia factor (the masses) is
-# the one to watch.
+# matters.  The recommended tracker integrates the joint-angle errors, so a
+# wrong model changes its transient but not where it settles.  For contrast,
+# a smaller sweep of the paper's tracker, which has no integral action and
+# settles where gravity and the model's idea of it balance: there the inertia
+# factor (the masses) sets the final error.
 
 # %%
 display(Image(paths["scatter"]))
+paper_family = ModelErrorFamily(case="model-error", spread=0.1,
+                                t_final=T_FINAL, controller="sdre_tracker")
+paper_table, paper_paths = run_robustness(paper_family, n=max(N // 4, 4),
+                                          seed=0, out_dir=out_dir + "-paper")
+print("final position error, 95th percentile: recommended "
+      f"{table.final_position_error.quantile(0.95):.2e} m, paper's tracker "
+      f"{paper_table.final_position_error.quantile(0.95):.2e} m")
+display(Image(paper_paths["scatter"]))
 
 # %% [markdown]
 # The worst run, simulated again here for its time history (the runs are

@@ -184,6 +184,7 @@ def _controller_blocks(name, spec, case, model, sim_plant, xd0):
             model, Q, R, H=H, feedfwd_pattern="trajgen", dt=PAPER_DT,
             integral_action=_ACTUATED_ANGLES if spec["integral"] else None,
             design=spec["design"], name="controller",
+            on_failure=spec.get("on_failure", "raise"),
             u_limits=None if u_max is None else (-u_max, u_max),
             outputs=None if u_max is None else [f"{s}_cmd" for s in names])
         return [ctrl] + ([] if u_max is None else [_saturation(u_max, names)])
@@ -213,8 +214,21 @@ def _spec(name, overrides=None):
 
 
 def build_compare_loop(name, case="nominal", t_final=DEFAULT_T_FINAL,
-                       overrides=None):
+                       overrides=None, model=None):
     """The closed loop of controller `name` on one case of the paper.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`SPECS`.
+    case : str
+    t_final : float
+        Horizon of the feedforward, s.
+    overrides : dict, optional
+        Changes to the controller's spec (weights, limits, ``on_failure``).
+    model : Elastic2RRR, optional
+        The controller's model (and the model the feedforward inverts);
+        default the case's (:func:`sdrectl.paper.loop.make_model`).
 
     Returns
     -------
@@ -225,6 +239,10 @@ def build_compare_loop(name, case="nominal", t_final=DEFAULT_T_FINAL,
     case = get_case(case)
     spec = _spec(name, overrides)
     if spec["kind"] == "paper":
+        if model is not None:
+            raise SDREArgumentError(
+                "the 'paper' loop builds its own model; use the robustness "
+                "family's 'sdre_tracker' for a sampled one")
         loop = build_loop(case)
         outputs = list(loop.plant.state_labels) + list(loop.plant.input_labels)
         system = ct.interconnect(
@@ -232,7 +250,7 @@ def build_compare_loop(name, case="nominal", t_final=DEFAULT_T_FINAL,
             name=f"compare_paper_{case.name}")
         return system, loop.plant, loop.tracker
     plant = make_plant()
-    model = make_model(case)
+    model = make_model(case) if model is None else model
     sim_plant = discretize(plant, PAPER_DT, method="rk4", name="plant")
     t = np.arange(int(round(t_final / PAPER_DT)) + 1) * PAPER_DT
     ff, xd = _feedforward(model, t)

@@ -49,7 +49,7 @@ from ..montecarlo import (CheckpointError, SchedulerUnreachableError,
                           SweepError, Trial, montecarlo)
 from ..plants import scaled_params, elastic_2rrr
 from .cases import DEFAULT_READING, get_case, get_reading, weights
-from .loop import (DEFAULT_T_FINAL, PAPER_DT, build_loop, initial_state,
+from .loop import (DEFAULT_T_FINAL, PAPER_DT, build_loop, make_plant, initial_state,
                    tracked_output)
 from .metrics import tracking_errors
 from .reference import MOTION_PERIOD, reference_pose
@@ -66,6 +66,21 @@ dt=..., on_failure=..., diagnostics=..., name=...)``, module-level so that a
 sweep's recipe pickles."""
 
 DEFAULT_CONTROLLER = "sdre_tracker"
+"""The paper's tracker (Eqs. 50-52), so that ``spread=0`` is the paper's
+case; the recommended controller of ``sdrectl compare`` is
+:data:`sdrectl.paper.compare.RECOMMENDED`."""
+
+
+def loop_controllers():
+    """Controllers whose whole loop comes from :mod:`.compare` (feedforward,
+    saturation): every SDRE spec of ``sdrectl compare``."""
+    from .compare import SPECS
+    return tuple(n for n, spec in SPECS.items() if spec["kind"] == "sdre")
+
+
+def controller_names():
+    """Every controller a sweep accepts."""
+    return tuple(CONTROLLERS) + loop_controllers()
 
 USER_ERRORS = (SDREArgumentError, CheckpointError, SchedulerUnreachableError,
                DirectoryBusyError, ImportError)
@@ -146,10 +161,10 @@ class ModelErrorFamily:
             raise SDREArgumentError(
                 f"spread must be a number in [0, 1) (the factors stay "
                 f"positive); received {spread!r}")
-        if self.controller not in CONTROLLERS:
+        if self.controller not in controller_names():
             raise SDREArgumentError(
                 f"unknown controller {self.controller!r}; choose one of "
-                f"{sorted(CONTROLLERS)}")
+                f"{sorted(controller_names())}")
         for name in ("t_final", "dt"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)
@@ -229,6 +244,8 @@ def build_trial(family, sample):
     sdrectl.montecarlo.Trial
     """
     case, reading = get_case(family.case), get_reading(family.reading)
+    if family.controller in loop_controllers():
+        return _compare_trial(family, sample, case, reading)
     # build_loop's tracker has one model factor (the case's); the family has
     # three, so the tracker is built anew on the sampled model and joined to
     # build_loop's plant and reference by signal name.
@@ -250,6 +267,30 @@ def build_trial(family, sample):
     return Trial(system, timepts, X0=x0,
                  context={"plant": loop.plant, "tracker": tracker,
                           "model": model, "family": family})
+
+
+def _compare_trial(family, sample, case, reading):
+    """A sample's loop with a controller of ``sdrectl compare``: the
+    feedforward inverts the *sampled* model, which the controller uses."""
+    from .compare import build_compare_loop
+    if family.dt != PAPER_DT or reading.name != DEFAULT_READING:
+        raise SDREArgumentError(
+            f"controller {family.controller!r} runs the paper's loop of "
+            f"`sdrectl compare`: dt must be {PAPER_DT} s and the reading "
+            f"{DEFAULT_READING!r}; received dt={family.dt!r}, reading "
+            f"{reading.name!r}")
+    plant = make_plant(reading)
+    model = _model(plant, sample)
+    system, plant, ctrl = build_compare_loop(
+        family.controller, case, family.t_final,
+        overrides={"on_failure": family.on_failure}, model=model)
+    nsteps = int(round(family.t_final / family.dt))
+    timepts = np.arange(nsteps + 1) * float(family.dt)
+    x0 = _initial_state(plant, reading, sample)
+    X0 = np.concatenate([x0, np.zeros(system.nstates - x0.size)])
+    return Trial(system, timepts, X0=X0,
+                 context={"plant": plant, "tracker": ctrl, "model": model,
+                          "family": family})
 
 
 def _histories(trial, response):
