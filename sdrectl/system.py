@@ -46,6 +46,7 @@ import numpy as np
 import control as ct
 from scipy import sparse
 
+from . import _pickling  # noqa: F401  (interconnected loops pickle)
 from .exceptions import (SDCEvaluationError, SDREArgumentError,
                          SDREDimensionError)
 

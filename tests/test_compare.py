@@ -99,3 +99,17 @@ EXPECTED = {
                                                  -0.004262520257846682],
                     "peak_startup_torque": 60.0},
 }
+
+
+@pytest.mark.parametrize("name", ["paper", C.RECOMMENDED])
+def test_whole_loops_pickle_and_give_bit_identical_results(name):
+    import pickle
+    import control as ct
+    system, plant, _ = C.build_compare_loop(name, "model-error", t_final=0.1)
+    clone = pickle.loads(pickle.dumps(system))
+    x0 = sdrectl.paper.loop.initial_state(plant)
+    X0 = np.concatenate([x0, np.zeros(system.nstates - x0.size)])
+    t = np.arange(6) * 0.01
+    a = ct.input_output_response(system, t, X0=X0).outputs
+    b = ct.input_output_response(clone, t, X0=X0).outputs
+    assert a.tobytes() == b.tobytes()

@@ -229,18 +229,24 @@ class Loop:
     substeps: int
 
 
+class _ReportingUpdate:
+    """An update function that reports ``t`` first (picklable, unlike a
+    closure, when `callback` is)."""
+
+    def __init__(self, updfcn, callback):
+        self.updfcn, self.callback = updfcn, callback
+
+    def __call__(self, t, x, u, params):
+        self.callback(t)
+        return self.updfcn(t, x, u, params)
+
+
 def _with_progress(sys, callback):
     """Copy of `sys` whose update function reports ``t`` to `callback`."""
-    updfcn = sys.updfcn
-
-    def update(t, x, u, params):
-        callback(t)
-        return updfcn(t, x, u, params)
-
-    wrapped = ct.nlsys(update, sys.outfcn, inputs=sys.input_labels,
-                       outputs=sys.output_labels, states=sys.state_labels,
-                       params=sys.params, dt=sys.dt, name=sys.name)
-    return wrapped
+    return ct.nlsys(_ReportingUpdate(sys.updfcn, callback), sys.outfcn,
+                    inputs=sys.input_labels, outputs=sys.output_labels,
+                    states=sys.state_labels, params=sys.params, dt=sys.dt,
+                    name=sys.name)
 
 
 def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
