@@ -19,3 +19,8 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
+
+# The tutorials' jupytext scripts (tutorials/NN_*.py) are the notebooks'
+# sources, not modules: --doctest-modules would import them and run the
+# notebooks a second time.  nbmake runs the .ipynb files.
+collect_ignore_glob = ["tutorials/*.py"]
