@@ -1,5 +1,13 @@
 """Reproduction of the paper's Section 4: the elastic 2-RRR tracking SDRE loop.
 
+The paper is S. Kılıçaslan, "Tracking control of elastic joint parallel
+robots via state-dependent Riccati equation", *Turkish Journal of Electrical
+Engineering & Computer Sciences* 23 (2015) 522–538, doi:10.3906/elk-1301-170
+(https://doi.org/10.3906/elk-1301-170).  Equation numbers in sdrectl's
+docstrings are the paper's; where the printed equations are wrong or
+incomplete, sdrectl follows the documentation's *Errata* page
+(``docs/errata.md``).
+
 Modules
 -------
 reference
