@@ -229,7 +229,7 @@ def test_mdot_minus_2c_skew_symmetric(plant):
 
 
 # ---------------------------------------------------------------------------
-# 6. initial state and pose (READING-NOTES 5)
+# 6. initial state and pose (docs/errata.md, E5)
 def test_paper_initial_configuration(plant):
     q = plant.initial_configuration()
     np.testing.assert_allclose(np.degrees(q[:3]), [135, 85, -90], atol=1e-12)

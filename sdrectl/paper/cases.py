@@ -3,8 +3,8 @@
 A *case* (:class:`Case`) is what the paper states: the weights, and whether
 the controller's model has the robot's inertia and elastic parameters 10 %
 smaller than the plant's (Section 4).  A *reading* (:class:`Reading`) is one
-way of filling in what the paper leaves open (READING-NOTES items 4, 5 and
-7):
+way of filling in what the paper leaves open (docs/errata.md, O1–O3 and
+E5):
 
 * ``space``: the tracked output ``y = H(x) x`` of the 6×6 weight ``Q``:
   ``'joint'`` — actuated joint angles and rates ``[q_p, q̇_p]``, with the
@@ -22,7 +22,7 @@ way of filling in what the paper leaves open (READING-NOTES items 4, 5 and
 * ``start``: ``'printed-angles'`` (θ1, θ2, θ3 = 135°, 85°, −90° as printed)
   or ``'printed-pose'`` (the configuration whose pose is the printed
   initial pose (0.2501 m, 0.8729 m, 13.54°); the printed angles give
-  (0.2435 m, 0.8823 m, 15.73°) instead, READING-NOTES item 5).
+  (0.2435 m, 0.8823 m, 15.73°) instead; docs/errata.md, E5).
 
 Examples
 --------
@@ -164,7 +164,7 @@ CASES = {
         q_position=5e4, model_scale=0.9, figures=(7, 8, 9, 10, 11)),
 }
 
-# The paper's printed results (Section 4; READING-NOTES item 9).  Errors are
+# The paper's printed results (Section 4; docs/errata.md, R).  Errors are
 # e = z - y (Eq. (47)); the printed signs are kept.  Orientation in degrees.
 PAPER_RESULTS = {
     "nominal": {

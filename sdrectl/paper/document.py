@@ -138,12 +138,12 @@ def write_document(study, path):
         "test on the non-stable modes of (A(x), B(x)) "
         "(`sdrectl.diagnostics`); the naive `matrix_rank` of "
         "[B AB … A¹¹B] is logged beside it and is wrong here "
-        "(READING-NOTES item 8).",
+        "([errata](errata.md), N1).",
         "",
     ]
     lines += _default_section(study)
     lines += ["## Interpretation study", "",
-              "Readings (READING-NOTES items 4, 5, 7): tracked output in "
+              "Readings ([errata](errata.md), O1–O3 and E5): tracked output in "
               "joint space ([q_p, q̇_p], reference by inverse kinematics and "
               "Eq. (38)) or task space ([pose, pose rate], H(x) the exact SDC "
               "factorisation closest to the output Jacobian); angles in rad "

@@ -2,8 +2,8 @@
 
 The paper prints, for each case, the maximum tracking errors after settling,
 the final errors (both signed, ``e = z − y``) and the order of the start-up
-torque.  :func:`comparison_rows` puts each of our figures beside the printed
-one with the ratio ``r = ours / paper``.  A figure *agrees* with the paper
+torque (docs/errata.md, R).  :func:`comparison_rows` puts each of our
+figures beside the printed one with the ratio ``r = ours / paper``.  A figure *agrees* with the paper
 within a factor of 2 only if it has the paper's sign and ``1/2 <= r <= 2``:
 a final error of +5.85e-4 m against a printed −4.83e-4 m is a miss, not a
 match.  :func:`factor_off` turns a ratio into the factor by which we are

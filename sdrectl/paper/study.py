@@ -1,8 +1,8 @@
 """The interpretation study: every reading of the paper's open choices, scored.
 
 The paper leaves open what the six tracked outputs are, the units of Q, the
-platform inertia I5zz and whether the springs start preloaded (READING-NOTES
-items 4, 5, 7; :mod:`sdrectl.paper.cases`).  :func:`run_study` simulates
+platform inertia I5zz and whether the springs start preloaded (docs/errata.md,
+O1–O3 and E5; :mod:`sdrectl.paper.cases`).  :func:`run_study` simulates
 both cases under each reading (with the companion run that defines the
 settling window), compares every printed figure with ours and scores the
 reading by the geometric mean, over both cases and all seven printed

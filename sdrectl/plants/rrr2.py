@@ -49,7 +49,8 @@ k and d times 0.9; lengths, angles, gear ratios and g unchanged.
 Errata and choices
 ------------------
 Every difference from the printed paper, each checked by a test in
-``tests/test_rrr2.py``:
+``tests/test_rrr2.py`` (``docs/errata.md`` collects them, with the
+controller's, as E1-E5 and O1-O5):
 
 1. **M (Eqs. 59-67)** is derived here from the Lagrangian
    (``tools/derive_rrr2.py``, sympy); the printed entries agree with it.
@@ -713,7 +714,8 @@ def initial_pose_readings(params=None):
     """Pose of the paper's initial configuration under alternative readings.
 
     Returns a dict ``reading -> (x_P, y_P, θ135 [deg])`` used to document
-    erratum 6 (none reproduces the printed (0.2501, 0.8729, 13.54°)).
+    item 6 of the module's errata (``docs/errata.md``, E5): none reproduces
+    the printed (0.2501, 0.8729, 13.54°).
     """
     p = dict(RRR2_DEFAULTS)
     if params:
