@@ -4,6 +4,8 @@
   paper's Section 2, built from any :class:`OpenTreeModel`;
 * :func:`elastic_2rrr` -- the 2-RRR manipulator of Section 4
   (:class:`Elastic2RRR`), with the paper's parameters :data:`RRR2_DEFAULTS`;
+* :func:`elastic_fourbar` -- a four-bar linkage with one elastic joint
+  (:class:`FourBarModel`), the worked example of the modelling guide;
 * :mod:`sdrectl.plants.dae` -- an independent Lagrange-multiplier model used
   to validate the SDC plant;
 * :mod:`sdrectl.plants.trajectory` -- feedforward (desired state and motor
@@ -12,6 +14,8 @@
 
 from .pkm import ElasticJointPKM, OpenTreeModel
 from .dae import LagrangeDAE, PlanarBody, PlanarOpenTree, PlanarPoint
+from .fourbar import (FOURBAR_DEFAULTS, FOURBAR_UNITS, FourBarModel,
+                      elastic_fourbar, fourbar_configuration, fourbar_dae)
 from .rrr2 import (PAPER_INITIAL_QP, PAPER_PRINTED_POSE, RRR2_DEFAULTS,
                    RRR2_UNITS, Elastic2RRR, RRR2Model, default_params,
                    elastic_2rrr, initial_pose_readings, rrr2_dae,
@@ -25,4 +29,6 @@ __all__ = ["ElasticJointPKM", "OpenTreeModel", "LagrangeDAE", "PlanarBody",
            "default_params", "scaled_params", "PAPER_INITIAL_QP",
            "PAPER_PRINTED_POSE", "initial_pose_readings", "link_torque",
            "link_torque_rates", "pkm_feedforward", "feedforward_block",
-           "FD_STEP"]
+           "FD_STEP", "FourBarModel", "elastic_fourbar",
+           "fourbar_configuration", "fourbar_dae", "FOURBAR_DEFAULTS",
+           "FOURBAR_UNITS"]
