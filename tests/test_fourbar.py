@@ -189,9 +189,10 @@ def test_sdre_tracker_moves_the_crank(parallelogram):
     """The paper's sample-and-hold loop (RK4 plant, tracker at the same dt)."""
     target, dt = -math.pi / 3, 0.01
     ctrl = sdrectl.sdre_tracker(parallelogram, Q=[[1e3]], R=[[1.0]],
-                                H=[[1.0, 0.0, 0.0, 0.0]], dt=dt)
+                                H=[[1.0, 0.0, 0.0, 0.0]], dt=dt,
+                                reference_names=["theta1_ref"])
     loop = ct.interconnect([sdrectl.discretize(parallelogram, dt), ctrl],
-                           inputs=["z[0]"], outputs=["theta1", "tau1"])
+                           inputs=["theta1_ref"], outputs=["theta1", "tau1"])
     x0 = parallelogram.static_equilibrium([-math.pi / 2])[0]
     t = np.arange(0, 301) * dt
     resp = ct.input_output_response(loop, t, np.full(t.size, target), x0)
