@@ -70,3 +70,80 @@ def test_no_reference_to_notes_outside_the_repository():
                  if p.exists() and re.search(r"READING[-_ ]NOTES|\.\./shared",
                                              p.read_text(encoding="utf-8"))]
     assert offenders == [], "cite docs/errata.md instead"
+
+
+# ------------------------------------------------------------ API reference
+API = ROOT / "docs" / "api"
+
+
+def documented_entries():
+    """``(module, name)`` of every autosummary entry of docs/api/*.rst."""
+    entries, module, in_summary = [], None, False
+    for rst in sorted(API.glob("*.rst")):
+        for line in rst.read_text(encoding="utf-8").splitlines():
+            if line.startswith(".. currentmodule::"):
+                module, in_summary = line.split("::")[1].strip(), False
+            elif line.startswith(".. autosummary::"):
+                in_summary = True
+            elif in_summary and line.startswith("   ") and not line.strip().startswith(":"):
+                if line.strip():
+                    entries.append((module, line.strip()))
+            elif line.strip() and not line.startswith(" "):
+                in_summary = False
+    return entries
+
+
+def public_modules():
+    import importlib
+    import pkgutil
+    import sdrectl
+    names = [m.name for m in pkgutil.walk_packages(sdrectl.__path__, "sdrectl.")
+             if not any(part.startswith("_") for part in m.name.split("."))]
+    return [importlib.import_module(n) for n in names]
+
+
+def undocumented_names():
+    import importlib
+    documented = {}
+    for module, name in documented_entries():
+        obj = getattr(importlib.import_module(module), name)
+        documented.setdefault(name, []).append(obj)
+    missing = []
+    for mod in public_modules():
+        for name in getattr(mod, "__all__", []):
+            obj = getattr(mod, name)
+            if not any(o is obj for o in documented.get(name, [])):
+                missing.append(f"{mod.__name__}.{name}")
+    return missing
+
+
+def test_api_reference_lists_every_public_name():
+    assert undocumented_names() == [], \
+        "add these names to an autosummary list in docs/api/*.rst"
+
+
+def test_a_missing_api_entry_is_detected(monkeypatch):
+    entries = [e for e in documented_entries() if e[1] != "pbh_margins"]
+    monkeypatch.setattr(sys.modules[__name__], "documented_entries", lambda: entries)
+    assert "sdrectl.diagnostics.pbh_margins" in undocumented_names()
+
+
+def test_api_entries_resolve():
+    import importlib
+    entries = documented_entries()
+    assert len(entries) > 100
+    for module, name in entries:
+        assert hasattr(importlib.import_module(module), name), f"{module}.{name}"
+
+
+# ------------------------------------------------------------ the site
+@pytest.mark.slow
+def test_sphinx_builds_without_warnings(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html",
+         str(ROOT / "docs"), str(tmp_path / "html")],
+        cwd=ROOT, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-5000:]
+    for page in ("index", "getting_started", "user_guide", "reproduction", "errata",
+                 "modelling", "changelog", "api/index", "tutorials/04_diagnostics_you_can_trust"):
+        assert (tmp_path / "html" / f"{page}.html").exists(), page
