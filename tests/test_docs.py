@@ -147,3 +147,10 @@ def test_sphinx_builds_without_warnings(tmp_path):
     for page in ("index", "getting_started", "user_guide", "reproduction", "errata",
                  "modelling", "changelog", "api/index", "tutorials/04_diagnostics_you_can_trust"):
         assert (tmp_path / "html" / f"{page}.html").exists(), page
+
+
+def test_test_extra_installs_what_the_docs_build_needs():
+    tomllib = pytest.importorskip("tomllib", reason="Python 3.11+ reads TOML")
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))[
+        "project"]["optional-dependencies"]
+    assert set(extras["docs"]) <= set(extras["test"])

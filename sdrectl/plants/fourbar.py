@@ -65,9 +65,11 @@ True
 """
 
 import math
+from typing import Any, Mapping
 
 import numpy as np
 
+from .._typing import FloatArray, Params
 from ..exceptions import AssemblyError, SDREArgumentError
 from .dae import LagrangeDAE, PlanarBody, PlanarOpenTree, PlanarPoint
 from .pkm import ElasticJointPKM, OpenTreeModel
@@ -75,7 +77,7 @@ from .pkm import ElasticJointPKM, OpenTreeModel
 __all__ = ["FOURBAR_DEFAULTS", "FOURBAR_UNITS", "FourBarModel",
            "elastic_fourbar", "fourbar_configuration", "fourbar_dae"]
 
-FOURBAR_DEFAULTS = {
+FOURBAR_DEFAULTS: dict[str, float] = {
     "a1": 0.3, "a2": 0.3, "a3": 0.5, "b": 0.5,
     "m1": 1.0, "m2": 1.0, "m3": 2.0,
     "I1": 1.0 * 0.3 ** 2 / 12, "I2": 1.0 * 0.3 ** 2 / 12, "I3": 2.0 * 0.5 ** 2 / 12,
@@ -84,7 +86,7 @@ FOURBAR_DEFAULTS = {
 }
 """Default parameters: a parallelogram of uniform bars (plain floats)."""
 
-FOURBAR_UNITS = {
+FOURBAR_UNITS: dict[str, str] = {
     "a1": "m, crank length O1A", "a2": "m, rocker length O2B",
     "a3": "m, coupler length AB", "b": "m, ground length O1O2",
     "m1": "kg, crank mass", "m2": "kg, rocker mass", "m3": "kg, coupler mass",
@@ -100,11 +102,11 @@ FOURBAR_UNITS = {
 _POSITIVE = ("a1", "a2", "a3", "b", "Ir", "r")
 
 
-def _e(a):
+def _e(a: float) -> FloatArray:
     return np.array([math.cos(a), math.sin(a)])
 
 
-def _de(a):
+def _de(a: float) -> FloatArray:
     """Derivative of ``e(a)`` with respect to ``a``."""
     return np.array([-math.sin(a), math.cos(a)])
 
@@ -112,7 +114,7 @@ def _de(a):
 class _Constants:
     """Parameters as attributes, computed once per parameter set."""
 
-    def __init__(self, params):
+    def __init__(self, params: Mapping[str, float]) -> None:
         for key, value in params.items():
             setattr(self, key, float(value))
 
@@ -132,7 +134,7 @@ class FourBarModel(OpenTreeModel):
     param_defaults = FOURBAR_DEFAULTS
     param_units = FOURBAR_UNITS
 
-    def validate(self, params):
+    def validate(self, params: Mapping[str, Any]) -> None:
         for key, value in params.items():
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
                     or not math.isfinite(value):
@@ -145,10 +147,10 @@ class FourBarModel(OpenTreeModel):
                     f"parameter {key!r} ({FOURBAR_UNITS[key]}) must be {need}; "
                     f"received {value!r}")
 
-    def constants(self, params):
+    def constants(self, params: Mapping[str, float]) -> Any:
         return _Constants(params)
 
-    def closure(self, q, c):
+    def closure(self, q: FloatArray, c: Any) -> tuple[FloatArray, FloatArray]:
         t1, t2, t3 = q
         psi = c.a1 * _e(t1) + c.a3 * _e(t1 + t3) - np.array([c.b, 0.0]) - c.a2 * _e(t2)
         J = np.column_stack([c.a1 * _de(t1) + c.a3 * _de(t1 + t3),
@@ -156,7 +158,8 @@ class FourBarModel(OpenTreeModel):
                              c.a3 * _de(t1 + t3)])
         return psi, J
 
-    def dynamics_terms(self, q, qd, c):
+    def dynamics_terms(self, q: FloatArray, qd: FloatArray, c: Any
+                       ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         t1, t2, t3 = q
         w1, w2, w3 = qd
         t13 = t1 + t3
@@ -182,17 +185,18 @@ class FourBarModel(OpenTreeModel):
         # one actuated joint: the whole gravity vector is one SDC column
         return M, C, gravity[:, None], Jdot
 
-    def transmission(self, c):
+    def transmission(self, c: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
         return np.array([c.k]), np.array([c.d]), np.array([c.Ir * c.r ** 2])
 
-    def potential_energy(self, q, c):
+    def potential_energy(self, q: FloatArray, c: Any) -> float:
         t1, t2, t3 = q
         return c.g * ((c.m1 / 2 + c.m3) * c.a1 * math.sin(t1)
                       + c.m2 * c.a2 / 2 * math.sin(t2)
                       + c.m3 * c.a3 / 2 * math.sin(t1 + t3))
 
 
-def fourbar_configuration(theta1, params=None, branch=1):
+def fourbar_configuration(theta1: float, params: Params = None, branch: int = 1
+                          ) -> FloatArray:
     """Assembled open-tree configuration ``[θ1, θ2, θ3]`` for a crank angle.
 
     B is the intersection of the circle of radius ``a3`` about A and the
@@ -234,8 +238,9 @@ def fourbar_configuration(theta1, params=None, branch=1):
     return np.array([t1, t2, t13 - t1])
 
 
-def elastic_fourbar(params=None, *, theta1=-math.pi / 2, branch=1, name="fourbar",
-                    **kwargs):
+def elastic_fourbar(params: Params = None, *, theta1: float = -math.pi / 2,
+                    branch: int = 1, name: str = "fourbar", **kwargs: Any
+                    ) -> ElasticJointPKM:
     """The elastic four-bar as an SDC plant (an :class:`ElasticJointPKM`).
 
     Parameters
@@ -262,7 +267,8 @@ def elastic_fourbar(params=None, *, theta1=-math.pi / 2, branch=1, name="fourbar
     return ElasticJointPKM(FourBarModel(), q0, params=params, name=name, **kwargs)
 
 
-def fourbar_dae(params=None, baumgarte=(0.0, 0.0)):
+def fourbar_dae(params: Params = None, baumgarte: tuple[float, float] = (0.0, 0.0)
+                ) -> LagrangeDAE:
     """The four-bar as an independent :class:`~sdrectl.plants.LagrangeDAE`.
 
     Built from the geometry only, as planar rigid bodies on revolute joints

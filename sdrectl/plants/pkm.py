@@ -103,11 +103,11 @@ class OpenTreeModel:
         mass matrix is singular); optional.
     """
 
-    joint_names = ()
-    actuated = ()
-    param_defaults = {}
-    param_units = {}
-    inertia_params = ()
+    joint_names: tuple[str, ...] = ()
+    actuated: tuple[int, ...] = ()
+    param_defaults: dict[str, float] = {}
+    param_units: dict[str, str] = {}
+    inertia_params: tuple[str, ...] = ()
 
     def constants(self, params):
         """Precompute whatever the other methods need from `params`."""
