@@ -34,9 +34,11 @@ True
 """
 
 from dataclasses import asdict, dataclass, replace
+from typing import Any, Optional, Union
 
 import numpy as np
 
+from .._typing import FloatArray
 from ..exceptions import SDREArgumentError
 
 __all__ = ["Case", "Reading", "CASES", "READINGS", "DEFAULT_READING",
@@ -76,9 +78,9 @@ class Case:
     q_rate: float = 1.0
     r: float = 1.0
     model_scale: float = 1.0
-    figures: tuple = ()
+    figures: tuple[int, ...] = ()
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, Any]:
         """The case as a JSON-ready ``dict``."""
         return asdict(self)
 
@@ -111,11 +113,11 @@ class Reading:
     rate_reference: str = "derivative"
     initial: str = "rest"
     start: str = "printed-angles"
-    I5zz: float = None
+    I5zz: Optional[float] = None
     q_scale: float = 1.0
     description: str = ""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for attr, allowed in (("space", ("joint", "task")),
                               ("angle_unit", ("rad", "deg")),
                               ("rate_reference", ("derivative", "zero")),
@@ -126,7 +128,7 @@ class Reading:
                     f"Reading.{attr} must be one of {allowed}; received "
                     f"{getattr(self, attr)!r}")
 
-    def output_scale(self):
+    def output_scale(self) -> FloatArray:
         """Factor on each of the six tracked outputs (degrees on angles).
 
         Examples
@@ -141,14 +143,14 @@ class Reading:
             scale[angular] = DEG
         return scale
 
-    def with_(self, **changes):
+    def with_(self, **changes: Any) -> "Reading":
         """Copy with some fields changed (and a derived name if none given)."""
         if "name" not in changes:
             tag = ",".join(f"{k}={v}" for k, v in changes.items())
             changes["name"] = f"{self.name}[{tag}]"
         return replace(self, **changes)
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, Any]:
         """The reading as a JSON-ready ``dict``."""
         return asdict(self)
 
@@ -213,7 +215,7 @@ STUDY_VARIANTS = (
 STUDY_READINGS = tuple(READINGS)
 
 
-def get_case(name):
+def get_case(name: Union[str, Case]) -> Case:
     """Look a case up by name, with a clear error on an unknown one.
 
     Examples
@@ -231,7 +233,7 @@ def get_case(name):
             f"unknown case {name!r}; choose one of {sorted(CASES)}") from None
 
 
-def get_reading(name=None):
+def get_reading(name: Union[str, Reading, None] = None) -> Reading:
     """Look a reading up by name (default :data:`DEFAULT_READING`)."""
     if isinstance(name, Reading):
         return name
@@ -244,7 +246,7 @@ def get_reading(name=None):
             f"{sorted(READINGS)}") from None
 
 
-def weights(case):
+def weights(case: Union[str, Case]) -> tuple[FloatArray, FloatArray]:
     """``Q = diag(q_position I3, q_rate I3)`` and ``R = r I3`` of a case.
 
     Examples
