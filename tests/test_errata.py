@@ -40,3 +40,17 @@ def test_e1_corrected_torque_is_the_trackers():
     z0 = joint_reference(loop.model, 0.0)
     u = loop.tracker.control(x0, z0)
     assert u == pytest.approx(initial_torques()[0], rel=1e-8)
+
+
+def test_n1_naive_rank_calls_the_controllable_robot_uncontrollable():
+    import sdrectl.diagnostics as dg
+    plant = make_plant()
+    A, B, _ = plant.sdc(initial_state(plant))
+    sv = np.linalg.svd(ct.ctrb(A, B), compute_uv=False)
+    assert np.log10(sv.max() / sv.min()) > 18            # "some nineteen decades"
+    assert dg.naive_controllability_rank(A, B) == 6
+    assert dg.controllability_staircase(A, B) == 12
+    stabilizable, margin = dg.stabilizability(A, B)
+    assert stabilizable and margin > 1e6 * dg.PBH_MARGIN_TOL     # balanced pair
+    raw = dg.stabilizability(A, B, balance=False)[1]
+    assert dg.PBH_MARGIN_TOL < raw < 1e-3 * margin                # raw: units decide

@@ -165,8 +165,6 @@ def plot_log(log, resp, title):
     ax[0].plot(log.t, log.x[:, 0], ".", ms=2, label="frozen state x[0] of each solve")
     ax[0].plot(t, resp.outputs[0], "k", lw=1, label=angle_label(resp))
     ax[0].set(xlabel="time t [s]", ylabel="angle [rad]", title=title)
-    ax[1].semilogy(log.t, log.pbh_controllability_margin, ".", ms=2,
-                   label="PBH controllability margin, all modes")
     ax[1].semilogy(log.t, log.stabilizability_margin, ".", ms=2,
                    label="stabilizability margin, non-stable modes")
     ax[1].semilogy(log.t, log.min_damping, ".", ms=2, label="closed-loop min damping")
@@ -178,6 +176,8 @@ plot_log(log, resp, "where the controller solved")
 
 # %% [markdown]
 # The margins are relative distances to losing the property (notebook 04).
+# The log holds the checks of the default level `'lean'`; level `'full'`
+# (`sdrectl.config`) adds the naive rank and the PBH margin of every mode.
 # The stabilizability margin only looks at modes that are not asymptotically
 # stable; it is infinite (not drawn) while the frozen pendulum is stable, and
 # appears near the upright position, where $A(x)$ has an eigenvalue at 0.

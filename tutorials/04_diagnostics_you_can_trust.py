@@ -56,7 +56,9 @@ from sdrectl.plants import elastic_2rrr
 #   by orthogonal reduction (SLICOT `AB01ND`), backward stable;
 # * `pbh_margins(A, B)`: for each eigenvalue $\lambda$,
 #   $\sigma_{\min}([A-\lambda I,\ B]) / \|[A,\ B]\|_2$, the relative distance
-#   to making that mode uncontrollable;
+#   to making that mode uncontrollable, evaluated on the *normalised,
+#   balanced* pair (`balance=True`, the default: a diagonal similarity that
+#   takes the units out of the margin; `balance=False` gives the raw one);
 # * `stabilizability(A, B)`: the smallest PBH margin over the modes that are
 #   not asymptotically stable, compared with `PBH_MARGIN_TOL`.
 #
@@ -138,7 +140,7 @@ plt.tight_layout(); plt.show()
 # $\sigma_{\max}\cdot n\cdot\varepsilon$ as rounding noise, so it throws away
 # the six directions carried by the slow rigid-body modes, which are perfectly
 # real.  The staircase never forms powers of $A$; the PBH test asks each mode
-# separately, relative to $\|[A, B]\|$.  Both say: controllable.
+# separately, on the balanced pair.  Both say: controllable.
 
 # %%
 blocks = [B]
@@ -153,12 +155,15 @@ print("||A^k B|| / ||B|| for k = 0, 3, 6, 9, 11:",
 #
 # The tracker logs these figures at every solve.  The paper's nominal case
 # (reproduction API in `sdrectl.paper`; notebook 03) — each record is one
-# Riccati solve, one per 10 ms sample:
+# Riccati solve, one per 10 ms sample.  At its default level `'lean'` the log
+# skips the naive rank and the PBH test of the stable modes; the defaults
+# registry `sdrectl.config` switches this run to `'full'`, for the comparison:
 
 # %%
 from sdrectl.paper.loop import simulate
 
-run = simulate("nominal", t_final=1.0 if QUICK else 5.0)
+with sdrectl.config.defaults({"diagnostics.level": "full"}):
+    run = simulate("nominal", t_final=1.0 if QUICK else 5.0)
 log = run.log
 print(log)
 
@@ -184,15 +189,14 @@ print("naive rank over the run:", sorted(set(log.naive_rank.tolist())),
 
 # %% [markdown]
 # The naive rank calls the robot uncontrollable at every sample; the sound
-# tests say controllable at every sample too, but not by a wide margin: the
-# smallest stabilizability margin is only about 27 times `PBH_MARGIN_TOL`
-# (the ratio printed above; the smallest PBH controllability margin is of
-# the same order).  That is enough to trust the verdict, not enough to ignore
-# it: a different weighting or pose can bring it closer.  The dips
-# of the stabilizability margin are samples where a lightly damped elastic
-# mode of the frozen $A(x)$ has $\mathrm{Re}\,\lambda \ge 0$ and joins the modes
-# that must be controllable; its margin is smaller.  Small margins are normal here:
-# they are relative to $\|[A, B]\|$, which the stiff joints make large.
+# tests say controllable at every sample, with margins far above the
+# threshold: the smallest stabilizability margin is about 0.05, some
+# $5\cdot10^6$ times `PBH_MARGIN_TOL` (the ratio printed above).  That figure
+# needs the balancing.  The stiff joints make the rows of $[A, B]$ differ by
+# orders of magnitude, and the raw margins (`balance=False`, or
+# `sdrectl.config.defaults['diagnostics.balance'] = False`) of the same run
+# are only about $3\cdot10^{-7}$, 27 times the threshold: a verdict that
+# depends on the units of the state.
 #
 # ## 4. Approaching a drive singularity
 #
@@ -265,8 +269,8 @@ plt.legend(fontsize=8); plt.tight_layout(); plt.show()
 
 # %% [markdown]
 # The condition number of $J_s$ grows like $\varepsilon^{-1/2}$ and the
-# stabilizability margin shrinks like $\varepsilon^{1/2}$ (the slopes above);
-# the gain grows with them.  The staircase still reports 12 and the Riccati residual stays
+# stabilizability margin shrinks faster, about like $\varepsilon^{0.7}$ (the
+# slopes above); the gain grows with them.  The staircase still reports 12 and the Riccati residual stays
 # tiny: a solver that "succeeds" is not enough.  The margin is the figure to
 # watch; below `PBH_MARGIN_TOL` the frozen pair counts as not stabilizable and
 # the pointwise check fails.
