@@ -55,6 +55,7 @@ The registry is per process: worker processes started with ``spawn`` (as
 import math
 import numbers
 from contextlib import contextmanager
+from typing import Any
 
 import numpy as np
 
@@ -160,7 +161,7 @@ defaults = _Defaults()
 """The settings, ``{'module.option': value}`` (see the module docstring)."""
 
 
-def set_defaults(module, **keywords):
+def set_defaults(module: str, **keywords: Any) -> None:
     """Set defaults of one module: ``set_defaults('diagnostics', level='full')``.
 
     Parameters
@@ -205,7 +206,7 @@ def set_defaults(module, **keywords):
     dict.update(defaults, checked)
 
 
-def reset_defaults():
+def reset_defaults() -> None:
     """Restore every setting to its package default."""
     dict.clear(defaults)
     dict.update(defaults, {key: entry[0] for key, entry in _ENTRIES.items()})
