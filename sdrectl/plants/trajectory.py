@@ -84,10 +84,12 @@ whose outputs ``xd[i]``, ``ud[i]`` are the inputs of python-control's
 """
 
 import numbers
+from typing import Any, Optional, Union
 
 import numpy as np
 import control as ct
 
+from .._typing import ArrayLike, FloatArray, Params
 from ..exceptions import SDREArgumentError, SDREDimensionError
 from .pkm import ElasticJointPKM
 
@@ -195,7 +197,8 @@ def _link_torque_columns(plant, q, dq, ddq, params, d):
     return out
 
 
-def link_torque(plant, qp, dqp, ddqp, params=None):
+def link_torque(plant: ElasticJointPKM, qp: ArrayLike, dqp: ArrayLike, ddqp: ArrayLike,
+                params: Params = None) -> FloatArray:
     """Torque the transmissions must apply to the links, Eq. (22).
 
     ``τ_L = N q̈_p + (V - D) q̇_p + W^T g``: the inverse dynamics of the
@@ -242,7 +245,7 @@ def link_torque(plant, qp, dqp, ddqp, params=None):
         cols.append(a)
     p = _merged_params(plant, params)
     d = _transmission(plant, p)[1]
-    tau = _link_torque_columns(plant, *cols, params, d)
+    tau = _link_torque_columns(plant, cols[0], cols[1], cols[2], params, d)
     return tau[:, 0] if one else tau
 
 
@@ -272,8 +275,11 @@ def _torque_and_rates(plant, derivs, params, d, step):
     return F[0], dtau, ddtau
 
 
-def link_torque_rates(plant, t, qp, dqp, ddqp, dddqp, ddddqp=None,
-                      params=None, fd_step=FD_STEP):
+def link_torque_rates(plant: ElasticJointPKM, t: ArrayLike, qp: ArrayLike, dqp: ArrayLike,
+                      ddqp: ArrayLike, dddqp: ArrayLike,
+                      ddddqp: Optional[ArrayLike] = None, params: Params = None,
+                      fd_step: float = FD_STEP
+                      ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``τ_L`` and its total time derivatives along a reference.
 
     The derivatives are five-point central differences (step `fd_step`) of
@@ -441,9 +447,13 @@ def _check_sampling(sampling):
             f"sampling must be one of {_SAMPLING}; received {sampling!r}")
 
 
-def pkm_feedforward(plant, t, qp, dqp, ddqp, dddqp, ddddqp=None,
-                    params=None, *, sampling="point", right_limits=None,
-                    fd_step=FD_STEP, derivative=False):
+def pkm_feedforward(plant: ElasticJointPKM, t: ArrayLike, qp: ArrayLike, dqp: ArrayLike,
+                    ddqp: ArrayLike, dddqp: ArrayLike,
+                    ddddqp: Optional[ArrayLike] = None, params: Params = None, *,
+                    sampling: str = "point",
+                    right_limits: Optional[tuple[ArrayLike, ArrayLike]] = None,
+                    fd_step: float = FD_STEP, derivative: bool = False
+                    ) -> tuple[FloatArray, ...]:
     r"""Desired state and motor torque for a link-side reference.
 
     Turns ``q_p(t)`` with its derivatives into ``x_d = [q_p, q̇_p, φ, φ̇]``
@@ -625,9 +635,12 @@ def _labels(labels, name, count):
         f"of {count} names; received {labels!r}")
 
 
-def feedforward_block(t, xd, ud, *, dxd=None, dt=0, xd_labels="xd[{i}]",
-                      ud_labels="ud[{i}]", ud_kind="linear",
-                      name="trajgen"):
+def feedforward_block(t: ArrayLike, xd: ArrayLike, ud: ArrayLike, *,
+                      dxd: Optional[ArrayLike] = None, dt: float = 0,
+                      xd_labels: Union[str, list[str]] = "xd[{i}]",
+                      ud_labels: Union[str, list[str]] = "ud[{i}]",
+                      ud_kind: str = "linear", name: str = "trajgen"
+                      ) -> ct.NonlinearIOSystem:
     """Precomputed ``x_d, u_d`` as a static python-control block.
 
     Parameters
