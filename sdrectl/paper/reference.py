@@ -28,12 +28,15 @@ for a tracker of the form ``u = u_d - K(x)(x - x_d)``.
 """
 
 import numbers
+from typing import Optional, Sequence
 
 import numpy as np
 from numpy.polynomial import chebyshev
 import control as ct
 
+from .._typing import ArrayLike, FloatArray, Params
 from ..exceptions import SDREArgumentError, SDREDimensionError
+from ..plants.pkm import ElasticJointPKM
 from ..plants.trajectory import FD_STEP, pkm_feedforward
 
 __all__ = ["MOTION_PERIOD", "START_POSE", "POSE_CHANGE", "profile",
@@ -60,7 +63,8 @@ def _check_period(T):
     return float(T)
 
 
-def profile(t, T=MOTION_PERIOD):
+def profile(t: ArrayLike, T: float = MOTION_PERIOD
+            ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Normalised cycloidal profile ``s(t)`` and its first two derivatives.
 
     ``s`` rises from 0 at ``t <= 0`` to 1 at ``t >= T`` with zero velocity
@@ -97,7 +101,7 @@ def profile(t, T=MOTION_PERIOD):
     return s, ds, dds
 
 
-def reference_pose(t, T=MOTION_PERIOD):
+def reference_pose(t: ArrayLike, T: float = MOTION_PERIOD) -> FloatArray:
     """Reference pose ``z(t) = (x_P^r, y_P^r, θ135^r)``, Eqs. (104)–(107).
 
     Parameters
@@ -126,7 +130,7 @@ def reference_pose(t, T=MOTION_PERIOD):
         POSE_CHANGE.reshape((3,) + (1,) * s.ndim) * s
 
 
-def reference_rate(t, T=MOTION_PERIOD):
+def reference_rate(t: ArrayLike, T: float = MOTION_PERIOD) -> FloatArray:
     """Time derivative of :func:`reference_pose`: m/s, m/s, rad/s.
 
     Examples
@@ -139,7 +143,7 @@ def reference_rate(t, T=MOTION_PERIOD):
     return POSE_CHANGE.reshape((3,) + (1,) * ds.ndim) * ds + 0.0  # no -0.0
 
 
-def reference_acceleration(t, T=MOTION_PERIOD):
+def reference_acceleration(t: ArrayLike, T: float = MOTION_PERIOD) -> FloatArray:
     """Second time derivative of :func:`reference_pose`: m/s², m/s², rad/s².
 
     Examples
@@ -152,7 +156,7 @@ def reference_acceleration(t, T=MOTION_PERIOD):
     return POSE_CHANGE.reshape((3,) + (1,) * dds.ndim) * dds + 0.0
 
 
-def task_reference(t, T=MOTION_PERIOD):
+def task_reference(t: float, T: float = MOTION_PERIOD) -> FloatArray:
     """Task-space reference ``[pose, pose rate]`` (6,) at one time ``t``.
 
     Examples
@@ -165,7 +169,8 @@ def task_reference(t, T=MOTION_PERIOD):
                            reference_rate(float(t), T)])
 
 
-def joint_reference(plant, t, T=MOTION_PERIOD, q_guess=None):
+def joint_reference(plant: ElasticJointPKM, t: float, T: float = MOTION_PERIOD,
+                    q_guess: Optional[ArrayLike] = None) -> FloatArray:
     """Joint-space reference ``[q_p^r, q̇_p^r]`` (6,) at one time ``t``.
 
     The pose is mapped by the plant's inverse kinematics (the assembly
@@ -197,7 +202,8 @@ def joint_reference(plant, t, T=MOTION_PERIOD, q_guess=None):
     return np.concatenate([q[:3], dq[:3]])
 
 
-def profile_derivatives(t, T=MOTION_PERIOD, side="left"):
+def profile_derivatives(t: ArrayLike, T: float = MOTION_PERIOD, side: str = "left"
+                        ) -> FloatArray:
     """``s(t)`` and its first four time derivatives, one-sided at the kinks.
 
     The cycloidal profile is C² but not C³: its jerk
@@ -282,8 +288,10 @@ def _path_series(plant, params, points=IK_SERIES_POINTS):
     return coef[:keep]
 
 
-def paper_joint_trajectory(plant, t, T=MOTION_PERIOD, params=None,
-                           side="left"):
+def paper_joint_trajectory(plant: ElasticJointPKM, t: ArrayLike,
+                           T: float = MOTION_PERIOD, params: Params = None,
+                           side: str = "left"
+                           ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """Joint-space reference of Eqs. (104)–(107) and its derivatives.
 
     The three pose coordinates share the profile ``s(t)``, so
@@ -361,8 +369,10 @@ def paper_joint_trajectory(plant, t, T=MOTION_PERIOD, params=None,
     return g, dq + 0.0, ddq + 0.0, dddq + 0.0, ddddq + 0.0
 
 
-def paper_feedforward(plant, t, T=MOTION_PERIOD, params=None, *,
-                      sampling="point", fd_step=FD_STEP, derivative=False):
+def paper_feedforward(plant: ElasticJointPKM, t: ArrayLike, T: float = MOTION_PERIOD,
+                      params: Params = None, *, sampling: str = "point",
+                      fd_step: float = FD_STEP, derivative: bool = False
+                      ) -> tuple[FloatArray, ...]:
     """Desired state and torque along the paper's reference (Eqs. 104–107).
 
     :func:`paper_joint_trajectory` fed to
@@ -442,8 +452,10 @@ def paper_feedforward(plant, t, T=MOTION_PERIOD, params=None, *,
                            fd_step=fd_step, derivative=derivative)
 
 
-def reference_block(names, space="task", plant=None, T=MOTION_PERIOD,
-                    scale=None, dt=0, name="reference"):
+def reference_block(names: Sequence[str], space: str = "task",
+                    plant: Optional[ElasticJointPKM] = None, T: float = MOTION_PERIOD,
+                    scale: Optional[ArrayLike] = None, dt: float = 0,
+                    name: str = "reference") -> ct.NonlinearIOSystem:
     """The reference as a python-control block (no inputs, no states).
 
     Parameters

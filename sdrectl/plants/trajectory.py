@@ -84,7 +84,7 @@ whose outputs ``xd[i]``, ``ud[i]`` are the inputs of python-control's
 """
 
 import numbers
-from typing import Any, Optional, Union
+from typing import Optional, Sequence, Union
 
 import numpy as np
 import control as ct
@@ -451,7 +451,7 @@ def pkm_feedforward(plant: ElasticJointPKM, t: ArrayLike, qp: ArrayLike, dqp: Ar
                     ddqp: ArrayLike, dddqp: ArrayLike,
                     ddddqp: Optional[ArrayLike] = None, params: Params = None, *,
                     sampling: str = "point",
-                    right_limits: Optional[tuple[ArrayLike, ArrayLike]] = None,
+                    right_limits: Optional[Sequence[ArrayLike]] = None,
                     fd_step: float = FD_STEP, derivative: bool = False
                     ) -> tuple[FloatArray, ...]:
     r"""Desired state and motor torque for a link-side reference.
