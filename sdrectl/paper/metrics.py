@@ -23,9 +23,15 @@ Conventions
 * **Deflections**: ``q_p − φ`` (Fig. 5), largest magnitude per joint.
 """
 
+from typing import TYPE_CHECKING, Any, Optional
+
 import numpy as np
 
+from .._typing import ArrayLike, FloatArray
 from ..exceptions import SDREArgumentError
+
+if TYPE_CHECKING:                       # loop imports this module
+    from .loop import SimulationResult
 
 __all__ = ["tracking_errors", "signed_extreme", "settling_time",
            "compute_metrics", "COORDINATES", "WINDOW_STARTS"]
@@ -37,7 +43,7 @@ WINDOW_STARTS = (0.5, 1.0, 2.0, 5.0)
 """Fixed window starts (s) reported next to the settling-time window."""
 
 
-def tracking_errors(pose, pose_ref):
+def tracking_errors(pose: ArrayLike, pose_ref: ArrayLike) -> FloatArray:
     """Tracking error ``e = z - y`` with the orientation in degrees.
 
     Parameters
@@ -69,7 +75,7 @@ def tracking_errors(pose, pose_ref):
     return e
 
 
-def signed_extreme(values):
+def signed_extreme(values: ArrayLike) -> tuple[float, int]:
     """Signed value of largest magnitude along the last axis, and its index.
 
     Examples
@@ -85,7 +91,7 @@ def signed_extreme(values):
     return float(values[i]), i
 
 
-def settling_time(t, transient, band=0.02):
+def settling_time(t: ArrayLike, transient: ArrayLike, band: float = 0.02) -> float:
     """Last time any row of ``|transient|`` exceeds `band` × its initial size.
 
     Parameters
@@ -218,7 +224,9 @@ def _stabilizability(log, nsolves, nsteps):
     }
 
 
-def compute_metrics(run, companion=None, band=0.02):
+def compute_metrics(run: "SimulationResult",
+                    companion: Optional["SimulationResult"] = None,
+                    band: float = 0.02) -> dict[str, Any]:
     """All figures of merit of one run (see the module docstring).
 
     Parameters
