@@ -5,12 +5,13 @@ accepted as anything NumPy converts (``ArrayLike``) and returned as float
 arrays (``FloatArray``); parameters are python-control's plain dicts.
 """
 
-from typing import Any, Callable, Mapping, Optional, Union
+from typing import Any, Callable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["ArrayLike", "FloatArray", "Params", "MatrixFunction", "Weight"]
+__all__ = ["ArrayLike", "FloatArray", "Params", "MatrixFunction", "Weight",
+           "Signals"]
 
 #: A float array returned by sdrectl.
 FloatArray = NDArray[np.float64]
@@ -23,3 +24,7 @@ MatrixFunction = Callable[[FloatArray, Mapping[str, Any]], ArrayLike]
 
 #: A weight: a matrix, a scalar for a 1 x 1 weight, or ``W(x, params)``.
 Weight = Union[ArrayLike, MatrixFunction]
+
+#: Signal names as python-control takes them: a count, a format string such
+#: as ``'x[{i}]'``, a list of names, or None for the default.
+Signals = Union[int, str, Sequence[str], None]

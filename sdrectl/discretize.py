@@ -43,8 +43,12 @@ import logging
 import numbers
 import warnings
 
+from typing import Any, Optional
+
 import numpy as np
 import control as ct
+
+from ._typing import ArrayLike, FloatArray
 
 from .exceptions import SDCEvaluationError, SDREArgumentError
 from .system import SDRESystem, _finite_vector
@@ -133,7 +137,8 @@ class ZOHUpdate:
     """Update function of :func:`discretize`: integrator steps over one
     sample with the input held (a picklable callable)."""
 
-    def __init__(self, plant, method, substeps, h):
+    def __init__(self, plant: ct.NonlinearIOSystem, method: str, substeps: int,
+                 h: float) -> None:
         self.plant = plant
         self.method = method
         self.substeps = int(substeps)
@@ -148,7 +153,8 @@ class ZOHUpdate:
         return np.asarray(self.plant.updfcn(t, x, u, params),
                           dtype=float).reshape(-1)
 
-    def __call__(self, t, x, u, params):
+    def __call__(self, t: float, x: ArrayLike, u: ArrayLike,
+                 params: Optional[dict[str, Any]]) -> FloatArray:
         u = np.asarray(u, dtype=float)
         x = np.asarray(x, dtype=float)
         if not self.checked:
@@ -170,7 +176,8 @@ class ZOHUpdate:
                 system=self.plant.name)
         return x
 
-    def check_step(self, x, u, params, t=0.0, strict=False):
+    def check_step(self, x: ArrayLike, u: ArrayLike, params: Optional[dict[str, Any]],
+                   t: float = 0.0, strict: bool = False) -> Optional[float]:
         """Warn if the step is outside the integrator's stability region at
         state `x`; return the largest stable step (or None if unknown).
 
@@ -211,7 +218,7 @@ class ZOHUpdate:
         warnings.warn(msg, RuntimeWarning, stacklevel=3)
         return h_max
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (f"ZOHUpdate({self.plant.name!r}, {self.method!r}, "
                 f"substeps={self.substeps}, h={self.h:g})")
 
@@ -219,20 +226,23 @@ class ZOHUpdate:
 class ZOHOutput:
     """Output function of :func:`discretize`: the plant's output map."""
 
-    def __init__(self, plant):
+    def __init__(self, plant: ct.NonlinearIOSystem) -> None:
         self.plant = plant
 
-    def __call__(self, t, x, u, params):
+    def __call__(self, t: float, x: ArrayLike, u: ArrayLike,
+                 params: Optional[dict[str, Any]]) -> FloatArray:
         if self.plant.outfcn is None:        # python-control: outputs = states
             return np.array(x, dtype=float)
         return self.plant.outfcn(t, x, u, params)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"ZOHOutput({self.plant.name!r})"
 
 
-def discretize(plant, dt, method="rk4", substeps=1, name=None, *,
-               check_state=None, check_input=None):
+def discretize(plant: ct.NonlinearIOSystem, dt: float, method: str = "rk4",
+               substeps: int = 1, name: Optional[str] = None, *,
+               check_state: Optional[ArrayLike] = None,
+               check_input: Optional[ArrayLike] = None) -> ct.NonlinearIOSystem:
     """Zero-order-hold discretization of a continuous-time I/O system.
 
     The input is held constant over each sample interval of length `dt`,

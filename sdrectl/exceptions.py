@@ -9,8 +9,12 @@ subclass :class:`ArithmeticError`.  All of them also subclass
 package raises on purpose.
 """
 
+from typing import Any, Mapping, Optional
+
 import numpy as np
 import control as ct
+
+from ._typing import ArrayLike
 
 __all__ = [
     "SDREError",
@@ -48,7 +52,8 @@ class RiccatiError(SDREError, ArithmeticError):
         Figures that support the diagnosis (residual, eigenvalues, ...).
     """
 
-    def __init__(self, message, cause="solver_failed", details=None):
+    def __init__(self, message: str, cause: str = "solver_failed",
+                 details: Optional[Mapping[str, Any]] = None) -> None:
         super().__init__(message)
         self.cause = cause
         self.details = {} if details is None else dict(details)
@@ -83,13 +88,15 @@ class SDCEvaluationError(SDCDomainError):
         Name of the system, if known.
     """
 
-    def __init__(self, message, state=None, callable_name=None, system=None):
+    def __init__(self, message: str, state: Optional[ArrayLike] = None,
+                 callable_name: Optional[str] = None,
+                 system: Optional[str] = None) -> None:
         super().__init__(message)
         self.state = None if state is None else np.array(state, dtype=float)
         self.callable_name = callable_name
         self.system = system
 
-    def __reduce__(self):
+    def __reduce__(self) -> Any:
         # picklable with its attributes (Exception pickles args only)
         return (type(self), (str(self), self.state, self.callable_name,
                              self.system))

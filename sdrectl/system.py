@@ -41,12 +41,14 @@ parameters explicitly and do not have that restriction.
 """
 
 from collections import namedtuple
+from typing import Any, Optional, Sequence, Union, cast
 
 import numpy as np
 import control as ct
 from scipy import sparse
 
 from . import _pickling  # noqa: F401  (interconnected loops pickle)
+from ._typing import ArrayLike, FloatArray, MatrixFunction, Params, Signals
 from .exceptions import (SDCEvaluationError, SDREArgumentError,
                          SDREDimensionError)
 
@@ -222,22 +224,30 @@ class SDRESystem(ct.NonlinearIOSystem):
     0.0
     """
 
-    def __init__(self, A=None, B=None, C=None, f=None, *, params=None,
-                 states=None, inputs=None, outputs=None, dt=0, name=None,
-                 **kwargs):
+    def __init__(self, A: Optional[MatrixFunction] = None,
+                 B: Optional[MatrixFunction] = None,
+                 C: Optional[MatrixFunction] = None,
+                 f: Optional[MatrixFunction] = None, *, params: Params = None,
+                 states: Signals = None, inputs: Signals = None,
+                 outputs: Signals = None, dt: Union[float, bool, None] = 0,
+                 name: Optional[str] = None, **kwargs: Any) -> None:
         for label, fun in (("A", A), ("B", B), ("C", C), ("f", f)):
             if fun is not None and not callable(fun):
                 raise SDREArgumentError(
                     f"`{label}` must be a callable ({label}(x, params)); "
                     f"received {type(fun).__name__}")
-        self._A_fun, self._B_fun, self._C_fun, self._f_fun = A, B, C, f
+        # Any: the checks below guarantee a callable wherever one is called
+        self._A_fun: Any = A
+        self._B_fun: Any = B
+        self._C_fun: Any = C
+        self._f_fun: Any = f
         n = _count(states, "states")
         _count(inputs, "inputs")          # raises when inputs are missing
         if isinstance(states, (int, np.integer)):
             states = [f"x[{i}]" for i in range(n)]
         if C is None and not self._overrides("sdc_C"):
             if outputs is None:
-                outputs = list(states)    # same names: connect by name
+                outputs = list(cast(Sequence[str], states))  # connect by name
             elif _count(outputs, "outputs") != n:
                 raise SDREDimensionError(
                     f"without C(x) the outputs are the {n} states; "
@@ -265,15 +275,15 @@ class SDRESystem(ct.NonlinearIOSystem):
         return getattr(type(self), method) is not getattr(SDRESystem, method)
 
     # --- SDC matrices: override these in subclasses ----------------------
-    def sdc_A(self, x, params):
+    def sdc_A(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
         """SDC system matrix ``A(x)``, shape ``(nstates, nstates)``."""
         return self._A_fun(x, params)
 
-    def sdc_B(self, x, params):
+    def sdc_B(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
         """SDC input matrix ``B(x)``, shape ``(nstates, ninputs)``."""
         return self._B_fun(x, params)
 
-    def sdc_C(self, x, params):
+    def sdc_C(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
         """SDC output matrix ``C(x)``, shape ``(noutputs, nstates)``.
 
         The default is the identity (the outputs are the states).
@@ -282,7 +292,7 @@ class SDRESystem(ct.NonlinearIOSystem):
             return np.eye(self.nstates)
         return self._C_fun(x, params)
 
-    def sdc_f(self, x, params):
+    def sdc_f(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
         """True drift ``f(x)``; the SDC form must satisfy ``A(x) x = f(x)``."""
         if self._f_fun is None:
             raise SDREArgumentError(
@@ -290,7 +300,7 @@ class SDRESystem(ct.NonlinearIOSystem):
                 "system with `f=` or override `sdc_f`")
         return self._f_fun(x, params)
 
-    def sdc_matrices(self, x, params):
+    def sdc_matrices(self, x: FloatArray, params: dict[str, Any]) -> Any:
         """Evaluate ``(A, B, C)`` together.
 
         Override this when the three matrices share work (for a robot, the
@@ -331,7 +341,7 @@ class SDRESystem(ct.NonlinearIOSystem):
             _require_finite(C, self.name, "C(x)", x)
         return SDC(A, B, C)
 
-    def sdc(self, x, params=None):
+    def sdc(self, x: ArrayLike, params: Params = None) -> "SDC":
         """SDC matrices at the state `x`.
 
         Parameters
@@ -369,7 +379,7 @@ class SDRESystem(ct.NonlinearIOSystem):
         x = _finite_vector(x, self.nstates)
         return self._evaluate(x, self._merged(params))
 
-    def check_sdc(self, x, params=None):
+    def check_sdc(self, x: ArrayLike, params: Params = None) -> float:
         """Largest deviation ``max |A(x) x - f(x)|`` of the SDC from the drift.
 
         Parameters
@@ -438,7 +448,7 @@ class SDRESystem(ct.NonlinearIOSystem):
                      f"{self.name}: C(x)")
         return _require_finite(C @ x, self.name, "C(x)", x)
 
-    def __str__(self):
+    def __str__(self) -> str:
         kind = "discrete-time" if ct.isdtime(self, strict=True) else \
             "continuous-time"
         rhs = "x[k+1] = A(x) x + B(x) u" if kind == "discrete-time" else \
@@ -450,7 +460,8 @@ class SDRESystem(ct.NonlinearIOSystem):
         return out
 
 
-def sdresys(A, B, C=None, *, f=None, **kwargs):
+def sdresys(A: MatrixFunction, B: MatrixFunction, C: Optional[MatrixFunction] = None,
+            *, f: Optional[MatrixFunction] = None, **kwargs: Any) -> SDRESystem:
     """Create an :class:`SDRESystem`, in the style of :func:`control.nlsys`.
 
     Parameters
