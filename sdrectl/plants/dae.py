@@ -39,10 +39,13 @@ Eqs. (15)-(34).  Use it to validate a plant, or as a plant of its own
 State of the DAE system: ``z = [q (m), qdot (m), phi (n), phidot (n)]``.
 """
 
+from typing import Any, Callable, Optional, Sequence, Union
+
 import numpy as np
 import control as ct
 from scipy.integrate import solve_ivp
 
+from .._typing import ArrayLike, FloatArray
 from ..exceptions import SDREArgumentError, SDREDimensionError
 
 __all__ = ["PlanarPoint", "PlanarBody", "PlanarOpenTree", "LagrangeDAE"]
@@ -67,7 +70,9 @@ class PlanarPoint:
         Number of joints ``m`` of the tree.
     """
 
-    def __init__(self, base, segments, n_joints):
+    def __init__(self, base: ArrayLike,
+                 segments: Sequence[tuple[float, Sequence[int], float]],
+                 n_joints: int) -> None:
         self.base = np.asarray(base, dtype=float).reshape(2)
         self.length = np.array([s[0] for s in segments], dtype=float)
         self.sel = np.zeros((len(segments), n_joints))
@@ -75,7 +80,7 @@ class PlanarPoint:
             self.sel[k, list(s[1])] = 1.0
         self.offset = np.array([s[2] for s in segments], dtype=float)
 
-    def __sub__(self, other):
+    def __sub__(self, other: "PlanarPoint") -> "PlanarPoint":
         out = PlanarPoint.__new__(PlanarPoint)
         out.base = self.base - other.base
         out.length = np.concatenate([self.length, -other.length])
@@ -83,12 +88,13 @@ class PlanarPoint:
         out.offset = np.concatenate([self.offset, other.offset])
         return out
 
-    def position(self, q):
+    def position(self, q: FloatArray) -> FloatArray:
         a = self.sel @ q + self.offset
         return self.base + np.array([self.length @ np.cos(a),
                                      self.length @ np.sin(a)])
 
-    def kinematics(self, q, qd):
+    def kinematics(self, q: FloatArray, qd: FloatArray
+                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Position (2,), Jacobian (2, m) and velocity-product accel (2,)."""
         a = self.sel @ q + self.offset
         ca, sa = np.cos(a), np.sin(a)
@@ -106,7 +112,8 @@ class PlanarBody:
     mass [kg m^2], centre of mass (:class:`PlanarPoint`) and the joints whose
     angles sum to its absolute orientation."""
 
-    def __init__(self, mass, inertia, com, joints, n_joints, name=""):
+    def __init__(self, mass: float, inertia: float, com: PlanarPoint,
+                 joints: Sequence[int], n_joints: int, name: str = "") -> None:
         self.mass = float(mass)
         self.inertia = float(inertia)
         self.com = com
@@ -129,13 +136,15 @@ class PlanarOpenTree:
         Gravitational acceleration [m/s^2], acting along -y.
     """
 
-    def __init__(self, bodies, closures, n_joints, gravity):
+    def __init__(self, bodies: Sequence[PlanarBody], closures: Sequence[PlanarPoint],
+                 n_joints: int, gravity: float) -> None:
         self.bodies = list(bodies)
         self.closures = list(closures)
         self.m = int(n_joints)
         self.gravity = float(gravity)
 
-    def dynamics(self, q, qd):
+    def dynamics(self, q: FloatArray, qd: FloatArray
+                 ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Return ``M (m, m)``, velocity-product ``c (m,)``, gravity ``g (m,)``."""
         m = self.m
         M = np.zeros((m, m))
@@ -148,12 +157,13 @@ class PlanarOpenTree:
             g += b.mass * self.gravity * Jv[1]
         return M, c, g
 
-    def potential(self, q):
+    def potential(self, q: FloatArray) -> float:
         """Gravitational potential energy [J] (zero at y = 0)."""
         return sum(b.mass * self.gravity * b.com.position(q)[1]
                    for b in self.bodies)
 
-    def constraint(self, q, qd=None):
+    def constraint(self, q: FloatArray, qd: Optional[FloatArray] = None
+                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Residual ``psi (k,)``, Jacobian ``J (k, m)`` and ``Jdot qdot (k,)``."""
         qd = np.zeros(self.m) if qd is None else qd
         out = [c.kinematics(q, qd) for c in self.closures]
@@ -194,8 +204,9 @@ class LagrangeDAE:
     True
     """
 
-    def __init__(self, tree, actuated, stiffness, damping, rotor_inertia,
-                 baumgarte=(0.0, 0.0)):
+    def __init__(self, tree: PlanarOpenTree, actuated: Sequence[int],
+                 stiffness: ArrayLike, damping: ArrayLike, rotor_inertia: ArrayLike,
+                 baumgarte: tuple[float, float] = (0.0, 0.0)) -> None:
         self.tree = tree
         self.m = tree.m
         self.p = np.asarray(actuated, dtype=int)
@@ -206,10 +217,11 @@ class LagrangeDAE:
         self.baumgarte = tuple(float(v) for v in baumgarte)
 
     @property
-    def nstates(self):
+    def nstates(self) -> int:
         return 2 * self.m + 2 * self.n
 
-    def split(self, z):
+    def split(self, z: ArrayLike
+              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Split ``z`` into ``(q, qd, phi, phid)``."""
         z = np.asarray(z, dtype=float).reshape(-1)
         if z.size != self.nstates:
@@ -220,7 +232,9 @@ class LagrangeDAE:
         m, n = self.m, self.n
         return z[:m], z[m:2 * m], z[2 * m:2 * m + n], z[2 * m + n:]
 
-    def accelerations(self, q, qd, phi, phid, u):
+    def accelerations(self, q: ArrayLike, qd: ArrayLike, phi: FloatArray,
+                      phid: FloatArray, u: ArrayLike
+                      ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Solve Eqs. (7)-(8) for ``(qdd (m,), phidd (n,), lam)``."""
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd, dtype=float)
@@ -244,13 +258,13 @@ class LagrangeDAE:
         phidd = (u + damper + spring) / self.ir   # Eq. (8)
         return qdd, phidd, lam
 
-    def rhs(self, t, z, u):
+    def rhs(self, t: float, z: ArrayLike, u: ArrayLike) -> FloatArray:
         """Time derivative of the DAE state ``z``."""
         q, qd, phi, phid = self.split(z)
         qdd, phidd, _ = self.accelerations(q, qd, phi, phid, u)
         return np.concatenate([qd, qdd, phid, phidd])
 
-    def energy(self, z):
+    def energy(self, z: ArrayLike) -> float:
         """Total mechanical energy [J]: links + rotors + springs + gravity."""
         q, qd, phi, phid = self.split(z)
         M, _, _ = self.tree.dynamics(q, qd)
@@ -258,11 +272,11 @@ class LagrangeDAE:
         return float(0.5 * qd @ M @ qd + 0.5 * np.sum(self.ir * phid ** 2)
                      + 0.5 * np.sum(self.k * dq ** 2) + self.tree.potential(q))
 
-    def constraint_residual(self, q):
+    def constraint_residual(self, q: ArrayLike) -> FloatArray:
         """Loop-closure residual ``psi(q)``."""
         return self.tree.constraint(np.asarray(q, dtype=float))[0]
 
-    def state_from_plant(self, plant, x):
+    def state_from_plant(self, plant: Any, x: ArrayLike) -> FloatArray:
         """DAE state ``z`` matching the reduced state ``x`` of an
         :class:`~sdrectl.plants.ElasticJointPKM` (``q_s`` and ``qdot_s``
         from the plant's closure solution)."""
@@ -272,8 +286,10 @@ class LagrangeDAE:
         qd = plant.full_velocity(x)
         return np.concatenate([q, qd, x[2 * n:3 * n], x[3 * n:]])
 
-    def simulate(self, t_span, z0, u=None, t_eval=None, rtol=1e-10,
-                 atol=1e-12, method="DOP853"):
+    def simulate(self, t_span: tuple[float, float], z0: ArrayLike,
+                 u: Union[None, ArrayLike, Callable[[float], ArrayLike]] = None,
+                 t_eval: Optional[ArrayLike] = None, rtol: float = 1e-10,
+                 atol: float = 1e-12, method: str = "DOP853") -> Any:
         """Integrate with :func:`scipy.integrate.solve_ivp`.
 
         `u` is ``None`` (zero torque), an array (constant) or a callable
@@ -298,7 +314,9 @@ class LagrangeDAE:
                          np.asarray(z0, dtype=float), method=method,
                          t_eval=t_eval, rtol=rtol, atol=atol)
 
-    def as_iosystem(self, joint_names=None, input_names=None, name="dae"):
+    def as_iosystem(self, joint_names: Optional[list[str]] = None,
+                    input_names: Optional[list[str]] = None,
+                    name: str = "dae") -> ct.NonlinearIOSystem:
         """The DAE as a :class:`control.NonlinearIOSystem`.
 
         States ``z``; inputs the ``n`` torques; outputs
