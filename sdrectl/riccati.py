@@ -82,11 +82,13 @@ includes ``X0``: a warm-started answer depends on it at rounding level
 
 import threading
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 import scipy.linalg
 
 from . import config
+from ._typing import ArrayLike, FloatArray
 from ._linalg import (COMPILED_DEFAULT, HAVE_NUMBA, _as_real_matrix, _Candidate,
                       _closed_loop_eigenvalues, _gain_and_residual, _Problem,
                       slycot)
@@ -98,7 +100,7 @@ __all__ = ["RiccatiSolution", "care", "dare", "validate_weights",
            "NEWTON_MAX_ITER", "R_COND_SB02MD"]
 
 #: True if slycot (SLICOT) could be imported.
-HAVE_SLYCOT = slycot is not None
+HAVE_SLYCOT: bool = slycot is not None
 
 #: Relative tolerance for symmetry (``||Q - Q'||_F <= SYMMETRY_RTOL ||Q||_F``)
 #: and for semidefiniteness (``min eig(Q) >= -SYMMETRY_RTOL * max |eig(Q)|``).
@@ -154,7 +156,7 @@ class RiccatiSolution:
     eigenvalues: np.ndarray
     method: str
     iterations: int
-    attempts: tuple = field(default=())
+    attempts: tuple[str, ...] = field(default=())
 
 
 class _SolverFailed(Exception):
@@ -203,7 +205,9 @@ def _check_positive_definite(M, name):
             f"(need smallest > {M.shape[0]}*eps*largest)")
 
 
-def validate_weights(Q, R, n, m, *, names=("Q", "R")):
+def validate_weights(Q: ArrayLike, R: ArrayLike, n: int, m: int, *,
+                     names: tuple[str, str] = ("Q", "R")
+                     ) -> tuple[FloatArray, FloatArray]:
     """Check LQ weights and return them as symmetric float arrays.
 
     Parameters
@@ -303,7 +307,9 @@ def _validate_options(method, rtol, X0, n):
 
 # ------------------------------------------------------ residual & stability
 
-def riccati_residual(A, B, Q, R, X, *, S=None, discrete=False):
+def riccati_residual(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike,
+                     X: ArrayLike, *, S: Optional[ArrayLike] = None,
+                     discrete: bool = False) -> float:
     """Relative residual of a candidate Riccati solution.
 
     Parameters
@@ -697,7 +703,7 @@ def _solve_forced(problem, method, X0, rtol):
 
 
 def _solve_auto(problem, X0, rtol, target=None):
-    attempts = []
+    attempts: list[str] = []
     error = None
     if X0 is not None:
         result, error = _start_newton(problem, X0, rtol, "newton", target)
@@ -744,8 +750,10 @@ def _solve(A, B, Q, R, S, method, X0, rtol, discrete, validated=False,
     return _solve_forced(problem, method, X0, float(rtol))
 
 
-def care(A, B, Q, R, *, method="auto", X0=None, rtol=None, S=None,
-         validated=False):
+def care(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, *,
+         method: str = "auto", X0: Optional[ArrayLike] = None,
+         rtol: Optional[float] = None, S: Optional[ArrayLike] = None,
+         validated: bool = False) -> "RiccatiSolution":
     """Stabilizing solution of the continuous-time algebraic Riccati equation.
 
     Solves ``A'X + XA - (XB + S) R^{-1} (B'X + S') + Q = 0`` for the
@@ -830,8 +838,10 @@ def care(A, B, Q, R, *, method="auto", X0=None, rtol=None, S=None,
                   validated=validated)
 
 
-def dare(A, B, Q, R, *, method="auto", X0=None, rtol=None, S=None,
-         validated=False):
+def dare(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, *,
+         method: str = "auto", X0: Optional[ArrayLike] = None,
+         rtol: Optional[float] = None, S: Optional[ArrayLike] = None,
+         validated: bool = False) -> "RiccatiSolution":
     """Stabilizing solution of the discrete-time algebraic Riccati equation.
 
     Solves ``A'XA - X - (A'XB + S)(R + B'XB)^{-1}(B'XA + S') + Q = 0`` for
@@ -966,7 +976,8 @@ class WarmRiccati:
     (2, 0)
     """
 
-    def __init__(self, *, discrete=False, rtol=None, polish=1e-12):
+    def __init__(self, *, discrete: bool = False, rtol: Optional[float] = None,
+                 polish: float = 1e-12) -> None:
         rtol = config._get("riccati", "rtol", rtol)
         _validate_options("auto", rtol, None, 0)
         if not (isinstance(polish, (int, float, np.floating)) and polish > 0):
@@ -978,15 +989,17 @@ class WarmRiccati:
         self._lock = threading.Lock()
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the warm start and zero the counters."""
         with self._lock:
             self._X = None
             self.calls = 0
             self.fallbacks = 0
-            self.methods = {}
+            self.methods: dict[str, int] = {}
 
-    def solve(self, A, B, Q, R, *, S=None, validated=False):
+    def solve(self, A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, *,
+              S: Optional[ArrayLike] = None, validated: bool = False
+              ) -> "RiccatiSolution":
         """Verified solution warm-started from the previous one.
 
         Parameters and result as for :func:`care` (``method='auto'``); the
