@@ -72,11 +72,14 @@ start and memo of the dependent joints, whose sharing between threads is
 described in the Notes of :class:`ElasticJointPKM`.
 """
 
+from typing import Any, Mapping, Optional
+
 import numpy as np
 
 from ..exceptions import (AssemblyError, SDCDomainError, SDREArgumentError,
                           SDREDimensionError, SingularConfigurationError)
-from ..system import SDRESystem, _finite_vector
+from .._typing import ArrayLike, FloatArray, Params, Signals
+from ..system import SDC, SDRESystem, _finite_vector
 
 __all__ = ["OpenTreeModel", "ElasticJointPKM"]
 
@@ -109,15 +112,15 @@ class OpenTreeModel:
     param_units: dict[str, str] = {}
     inertia_params: tuple[str, ...] = ()
 
-    def constants(self, params):
+    def constants(self, params: Mapping[str, float]) -> Any:
         """Precompute whatever the other methods need from `params`."""
         raise NotImplementedError
 
-    def closure(self, q, c):
+    def closure(self, q: FloatArray, c: Any) -> tuple[FloatArray, FloatArray]:
         """Closure residual ``psi (m-n,)`` and Jacobian ``J (m-n, m)``."""
         raise NotImplementedError
 
-    def closure_flat(self, q, c):
+    def closure_flat(self, q: ArrayLike, c: Any) -> list[float]:
         """Closure as one flat sequence ``[psi..., J row-major...]``.
 
         `q` may be a list of floats.  Override for speed (used by the Newton
@@ -128,7 +131,8 @@ class OpenTreeModel:
         return list(np.asarray(psi, float).ravel()) + \
             list(np.asarray(J, float).ravel())
 
-    def dynamics_terms(self, q, qd, c):
+    def dynamics_terms(self, q: FloatArray, qd: FloatArray, c: Any
+                       ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """``(M (m, m), C (m, m), Gsplit (m, n), Jdot (m-n, m))``.
 
         ``C`` is an SDC Coriolis matrix (``C qd`` equals the Coriolis and
@@ -138,27 +142,28 @@ class OpenTreeModel:
         """
         raise NotImplementedError
 
-    def transmission(self, c):
+    def transmission(self, c: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Diagonals ``(k, d, Ir)`` of ``K``, ``D`` and ``I^r`` (Eq. 13,
         rotor inertia times gear ratio squared), each ``(n,)``."""
         raise NotImplementedError
 
-    def mass_matrix(self, q, c):
+    def mass_matrix(self, q: FloatArray, c: Any) -> FloatArray:
         """Open-tree mass matrix ``M(q)``."""
         return self.dynamics_terms(q, np.zeros_like(q), c)[0]
 
-    def gravity_vector(self, q, c):
+    def gravity_vector(self, q: FloatArray, c: Any) -> FloatArray:
         """Gravity vector ``dV/dq``."""
         return self.dynamics_terms(q, np.zeros_like(q), c)[2].sum(axis=1)
 
-    def potential_energy(self, q, c):
+    def potential_energy(self, q: FloatArray, c: Any) -> float:
         """Gravitational potential energy [J]."""
         raise NotImplementedError
 
-    def validate(self, params):
+    def validate(self, params: Mapping[str, Any]) -> None:
         """Raise :class:`~sdrectl.SDREArgumentError` for invalid values."""
 
-    def dependent_start(self, qp, c, branch):
+    def dependent_start(self, qp: FloatArray, c: Any, branch: float
+                        ) -> Optional[FloatArray]:
         """A deterministic starting guess for the dependent joints, or None.
 
         Return ``q_s`` (``(m - n,)``) close to the closure solution at the
@@ -328,10 +333,12 @@ class ElasticJointPKM(SDRESystem):
 
     _NEWTON_TOL = 1e-11
 
-    def __init__(self, model, q0, params=None, *, gravity_sdc="paper",
-                 angle_min=1e-6, cond_max=1e4, assembly_tol=1e-9,
-                 states=None, inputs=None, outputs=None, name=None,
-                 newton_maxiter=50):
+    def __init__(self, model: OpenTreeModel, q0: ArrayLike, params: Params = None, *,
+                 gravity_sdc: str = "paper", angle_min: float = 1e-6,
+                 cond_max: float = 1e4, assembly_tol: float = 1e-9,
+                 states: Signals = None, inputs: Signals = None,
+                 outputs: Signals = None, name: Optional[str] = None,
+                 newton_maxiter: int = 50) -> None:
         self.model = model
         self._m = len(model.joint_names)
         self._n = len(model.actuated)
@@ -449,7 +456,7 @@ class ElasticJointPKM(SDRESystem):
 
     # ------------------------------------------------------------------
     # closure
-    def set_reference_configuration(self, q0, params=None):
+    def set_reference_configuration(self, q0: ArrayLike, params: Params = None) -> None:
         """Set the assembled configuration that fixes the assembly branch.
 
         Raises
@@ -481,7 +488,7 @@ class ElasticJointPKM(SDRESystem):
         self._qp_memo = None
 
     @property
-    def reference_configuration(self):
+    def reference_configuration(self) -> FloatArray:
         """Configuration fixing the assembly branch (copy)."""
         return self._q0.copy()
 
@@ -682,7 +689,7 @@ class ElasticJointPKM(SDRESystem):
         return _finite_vector(qp, n, "q_p" if what == "q_p" else
                               f"{what}: the actuated joint angles q_p")
 
-    def dependent_joints(self, q_p, params=None):
+    def dependent_joints(self, q_p: ArrayLike, params: Params = None) -> FloatArray:
         """Dependent joint angles ``q_s`` [rad] closing the loops at `q_p`.
 
         `q_p` may also be a full state ``x``.  Raises
@@ -693,13 +700,13 @@ class ElasticJointPKM(SDRESystem):
         q, _ = self._assemble(self._qp_from(q_p, "q_p"), c)
         return q[self._s_arr].copy()
 
-    def full_configuration(self, x, params=None):
+    def full_configuration(self, x: ArrayLike, params: Params = None) -> FloatArray:
         """All ``m`` open-tree joint angles ``q`` [rad] at state (or ``q_p``) `x`."""
         c = self._consts(self._user_params(params))
         q, _ = self._assemble(self._qp_from(x), c)
         return q.copy()
 
-    def velocity_map(self, q, params=None):
+    def velocity_map(self, q: ArrayLike, params: Params = None) -> FloatArray:
         """``W = [I; -J_s^{-1} J_p]`` (Eq. 15) at full configuration `q`,
         so that ``qdot = W qdot_p``."""
         c = self._consts(self._user_params(params))
@@ -721,7 +728,7 @@ class ElasticJointPKM(SDRESystem):
             W[self._s] = S
         return W, Jsi
 
-    def full_velocity(self, x, params=None):
+    def full_velocity(self, x: ArrayLike, params: Params = None) -> FloatArray:
         """All ``m`` joint rates ``qdot = W qdot_p`` [rad/s] (Eq. 15)."""
         x = self._state(x)
         c = self._consts(self._user_params(params))
@@ -729,13 +736,13 @@ class ElasticJointPKM(SDRESystem):
         W, _ = self._W(J, q)
         return W @ x[self._n:2 * self._n]
 
-    def constraint_residual(self, q, params=None):
+    def constraint_residual(self, q: ArrayLike, params: Params = None) -> FloatArray:
         """Closure residual ``psi(q)`` (Eq. 4) of a full configuration."""
         c = self._consts(self._user_params(params))
         return np.asarray(self.model.closure(self._check_q(q), c.model)[0],
                           dtype=float).copy()
 
-    def drive_condition(self, q, params=None):
+    def drive_condition(self, q: ArrayLike, params: Params = None) -> float:
         """1-norm condition number of ``J_s`` at full configuration `q`."""
         c = self._consts(self._user_params(params))
         J = self.model.closure(self._check_q(q), c.model)[1]
@@ -787,7 +794,7 @@ class ElasticJointPKM(SDRESystem):
             return Gs / np.where(Gs.any(axis=0), qp, 1.0)
         return Gs / qp
 
-    def sdc_matrices(self, x, params):
+    def sdc_matrices(self, x: FloatArray, params: dict[str, Any]) -> Any:
         """``(A(x), B(x), C(x))`` of Eqs. (31)-(34), evaluated jointly.
 
         ``A`` rows ``n:2n`` are ``-N^{-1} [E, V, -K, -D]`` (Eqs. 28-29),
@@ -803,15 +810,15 @@ class ElasticJointPKM(SDRESystem):
         A[n:2 * n] = np.linalg.solve(N, np.concatenate((-E, -V, c.KD), axis=1))
         return A, c.B.copy(), self._eye_x.copy()
 
-    def sdc_A(self, x, params):
+    def sdc_A(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
         """SDC system matrix ``A(x)`` (Eq. 33)."""
         return self.sdc_matrices(x, params)[0]
 
-    def sdc_B(self, x, params):
+    def sdc_B(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
         """SDC input matrix ``B(x)`` (Eq. 34); constant for this model."""
         return self._consts(params).B.copy()
 
-    def sdc_f(self, x, params):
+    def sdc_f(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
         """True drift ``f(x)`` (uses the gravity vector, no division)."""
         c = self._consts(params)
         n = self._n
@@ -824,7 +831,7 @@ class ElasticJointPKM(SDRESystem):
         return np.concatenate([dqp, np.linalg.solve(N, rhs), dphi,
                                (damper + spring) / c.ir])
 
-    def reduced_dynamics(self, x, params=None):
+    def reduced_dynamics(self, x: ArrayLike, params: Params = None) -> dict[str, Any]:
         """The matrices of Eqs. (15)-(25) at state `x`, as a dict.
 
         Keys ``q, qd, W, Wdot, M, C, N, V, E, gravity_torque``.
@@ -838,12 +845,12 @@ class ElasticJointPKM(SDRESystem):
         return dict(q=q, qd=qd, W=W, Wdot=Wd, M=M, C=C, N=N, V=V, E=E,
                     gravity_torque=W.T @ Gs.sum(axis=1))
 
-    def sdc(self, x, params=None):
+    def sdc(self, x: ArrayLike, params: Params = None) -> SDC:
         """SDC matrices ``(A, B, C)`` at `x` (unknown param keys raise)."""
         self._check_keys(params)
         return super().sdc(x, params)
 
-    def check_sdc(self, x, params=None):
+    def check_sdc(self, x: ArrayLike, params: Params = None) -> float:
         """``max |A(x) x - f(x)|`` (unknown param keys raise)."""
         self._check_keys(params)
         return super().check_sdc(x, params)
@@ -857,7 +864,7 @@ class ElasticJointPKM(SDRESystem):
 
     # ------------------------------------------------------------------
     # physics helpers
-    def energy(self, x, params=None):
+    def energy(self, x: ArrayLike, params: Params = None) -> float:
         """Total mechanical energy [J] at state `x`.
 
         ``E = 1/2 qdot^T M qdot + 1/2 phidot^T I^r phidot
@@ -875,13 +882,13 @@ class ElasticJointPKM(SDRESystem):
                      + 0.5 * np.sum(c.k * defl ** 2)
                      + self.model.potential_energy(q, c.model))
 
-    def deflections(self, x):
+    def deflections(self, x: ArrayLike) -> FloatArray:
         """Transmission deflections ``q_p - phi`` [rad] (Fig. 5)."""
         x = self._state(x)
         n = self._n
         return x[:n] - x[2 * n:3 * n]
 
-    def gravity_torques(self, q_p, params=None):
+    def gravity_torques(self, q_p: ArrayLike, params: Params = None) -> FloatArray:
         """Actuated-joint torques [Nm] that hold the robot against gravity,
         ``tau_g = W^T g(q)`` (from Eq. 22 at rest)."""
         c = self._consts(self._user_params(params))
@@ -889,7 +896,8 @@ class ElasticJointPKM(SDRESystem):
         W, _ = self._W(J, q)
         return W.T @ self.model.gravity_vector(q, c.model)
 
-    def static_equilibrium(self, q_p, params=None):
+    def static_equilibrium(self, q_p: ArrayLike, params: Params = None
+                           ) -> tuple[FloatArray, FloatArray]:
         """Rest state holding the links at `q_p`, and its holding torque.
 
         At rest Eqs. (22) and (8) give ``K (phi - q_p) = W^T g = u``, so the
