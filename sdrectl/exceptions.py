@@ -107,4 +107,11 @@ class AssemblyError(SDREError, ValueError):
 
 
 class SingularConfigurationError(SDREError, ArithmeticError):
-    """A mechanism is at (or too close to) a drive or kinematic singularity."""
+    """A mechanism is at (or too close to) a drive or kinematic singularity.
+
+    The plants that raise it set ``cond`` (the condition number found) and
+    ``configuration`` (the joint angles) on the instance.
+    """
+
+    cond: float
+    configuration: Any

@@ -106,10 +106,12 @@ controller's, as E1-E5 and O1-O5):
 """
 
 import math
+from typing import Any, Mapping, Optional
 
 import numpy as np
 
 from .._linalg import COMPILED_DEFAULT, HAVE_NUMBA
+from .._typing import ArrayLike, FloatArray, Params
 from ..exceptions import (AssemblyError, SDREArgumentError,
                           SDREDimensionError, SingularConfigurationError)
 from ..system import _finite_vector
@@ -166,7 +168,7 @@ _NONNEG = ("b5", "c5", "m1", "m2", "m3", "m4", "m5", "m3A", "I1zz", "I2zz",
            "I3zz", "I4zz", "I5zz", "I3zzA", "d1", "d2", "d3")
 
 
-def default_params():
+def default_params() -> dict[str, float]:
     """A fresh copy of the paper's parameters, :data:`RRR2_DEFAULTS`.
 
     Examples
@@ -179,8 +181,8 @@ def default_params():
     return dict(RRR2_DEFAULTS)
 
 
-def scaled_params(base=None, inertia=1.0, stiffness=1.0, damping=1.0,
-                  rotors=True):
+def scaled_params(base: Params = None, inertia: float = 1.0, stiffness: float = 1.0,
+                  damping: float = 1.0, rotors: bool = True) -> dict[str, float]:
     """Parameters with inertias, stiffnesses and dampings scaled.
 
     The paper's model-error case uses ``inertia=stiffness=damping=0.9``:
@@ -235,7 +237,7 @@ class RRR2Model(OpenTreeModel):
     param_units = RRR2_UNITS
     inertia_params = _INERTIA_KEYS
 
-    def validate(self, params):
+    def validate(self, params: Mapping[str, Any]) -> None:
         for k, v in params.items():
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating,
                                                          np.integer)):
@@ -256,8 +258,8 @@ class RRR2Model(OpenTreeModel):
                     f"parameter {k!r} ({RRR2_UNITS[k]}) must be >= 0; "
                     f"received {params[k]!r}")
 
-    def constants(self, params):
-        c = _C()
+    def constants(self, params: Mapping[str, float]) -> Any:
+        c: Any = _C()
         c.p = tuple(float(params[k]) for k in _gen.CONST_NAMES)
         for k in ("a1", "a2", "a3", "a4", "a5", "b1", "b5", "c5", "gamma",
                   "kappa"):
@@ -270,22 +272,24 @@ class RRR2Model(OpenTreeModel):
         c.params = dict(params)
         return c
 
-    def closure(self, q, c):
+    def closure(self, q: FloatArray, c: Any) -> tuple[FloatArray, FloatArray]:
         a = np.array(_gen.closure(_floats(q), c.p))
         return a[:2], a[2:].reshape(2, 5)
 
-    def closure_flat(self, q, c):
+    def closure_flat(self, q: ArrayLike, c: Any) -> list[float]:
         return _gen.closure(_floats(q), c.p)
 
-    def dynamics_terms(self, q, qd, c):
+    def dynamics_terms(self, q: FloatArray, qd: FloatArray, c: Any
+                       ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         a = np.array(_gen.dynamics_terms(_floats(q), _floats(qd), c.p))
         return (a[:25].reshape(5, 5), a[25:50].reshape(5, 5),
                 a[50:65].reshape(5, 3), a[65:].reshape(2, 5))
 
-    def transmission(self, c):
+    def transmission(self, c: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
         return c.k, c.d, c.ir
 
-    def dependent_start(self, qp, c, branch):
+    def dependent_start(self, qp: FloatArray, c: Any, branch: float
+                        ) -> Optional[FloatArray]:
         """Closed-form ``q_s`` (circle intersection), wrapped to [-pi, pi).
 
         Makes the plant's dependent joints a function of ``q_p`` alone;
@@ -297,13 +301,13 @@ class RRR2Model(OpenTreeModel):
         except (AssemblyError, SingularConfigurationError):
             return None
 
-    def mass_matrix(self, q, c):
+    def mass_matrix(self, q: FloatArray, c: Any) -> FloatArray:
         return np.array(_gen.mass_matrix(_floats(q), c.p)).reshape(5, 5)
 
-    def gravity_vector(self, q, c):
+    def gravity_vector(self, q: FloatArray, c: Any) -> FloatArray:
         return np.array(_gen.gravity_vector(_floats(q), c.p))
 
-    def potential_energy(self, q, c):
+    def potential_energy(self, q: FloatArray, c: Any) -> float:
         return float(_gen.gravity_potential(_floats(q), c.p)[0])
 
 
@@ -391,7 +395,7 @@ class Elastic2RRR(ElasticJointPKM):
         the documented error.
     """
 
-    def __init__(self, *args, compiled=None, **kwargs):
+    def __init__(self, *args: Any, compiled: Optional[bool] = None, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         if compiled is None:
             compiled = COMPILED_DEFAULT
@@ -401,7 +405,7 @@ class Elastic2RRR(ElasticJointPKM):
                 "compiled=True without it")
         self.compiled = bool(compiled)
 
-    def sdc_matrices(self, x, params):
+    def sdc_matrices(self, x: FloatArray, params: dict[str, Any]) -> Any:
         """``(A(x), B(x), C(x))``; compiled when :attr:`compiled` is set."""
         if self.compiled:
             c = self._consts(params)
@@ -419,7 +423,7 @@ class Elastic2RRR(ElasticJointPKM):
         return self._consts(self._user_params(params)).model
 
     # --- kinematics ---------------------------------------------------
-    def forward_kinematics(self, q, params=None):
+    def forward_kinematics(self, q: ArrayLike, params: Params = None) -> FloatArray:
         """Pose ``(x_P [m], y_P [m], θ135 [rad])`` of Eqs. (92)-(94).
 
         `q` is ``(..., 5)`` (vectorised over leading axes).
@@ -444,11 +448,11 @@ class Elastic2RRR(ElasticJointPKM):
         yp = c.a1 * np.sin(t1) + c.a3 * np.sin(t13) + c.b5 * np.sin(t135 + c.gamma)
         return np.stack([xp, yp, t135], axis=-1)
 
-    def task_pose(self, x, params=None):
+    def task_pose(self, x: ArrayLike, params: Params = None) -> FloatArray:
         """Pose ``[x_P, y_P, θ135]`` at state (or ``q_p``) `x`."""
         return self.forward_kinematics(self.full_configuration(x, params), params)
 
-    def task_jacobian(self, q, params=None):
+    def task_jacobian(self, q: ArrayLike, params: Params = None) -> FloatArray:
         """Manipulator Jacobian ``J_m (3, 5)`` of Eqs. (95)-(103)."""
         c = self._c(params)
         t1, t3, t5 = self._check_q(q)[[0, 2, 4]].tolist()
@@ -464,16 +468,17 @@ class Elastic2RRR(ElasticJointPKM):
 
     J_m = task_jacobian
 
-    def task_rate(self, x, params=None):
+    def task_rate(self, x: ArrayLike, params: Params = None) -> FloatArray:
         """Pose rate ``L̇ = J_m q̇`` (Eq. 36) at state `x`."""
         q = self.full_configuration(x, params)
         return self.task_jacobian(q, params) @ self.full_velocity(x, params)
 
-    def constraint_jacobian(self, q, params=None):
+    def constraint_jacobian(self, q: ArrayLike, params: Params = None) -> FloatArray:
         """Constraint Jacobian ``J (2, 5)`` of Eqs. (82)-(91)."""
         return self.model.closure(self._check_q(q), self._c(params))[1]
 
-    def inverse_kinematics(self, pose, branch=None, params=None):
+    def inverse_kinematics(self, pose: ArrayLike, branch: Optional[tuple[int, int]] = None,
+                           params: Params = None) -> FloatArray:
         """All five joint angles [rad] placing the platform at `pose`.
 
         Parameters
@@ -535,7 +540,8 @@ class Elastic2RRR(ElasticJointPKM):
         t5 = float(_wrap(th - t1 - t3))
         return np.array([t1, t2, t3, t4, t5])
 
-    def joint_velocity(self, q, pose_rate, params=None):
+    def joint_velocity(self, q: ArrayLike, pose_rate: ArrayLike, params: Params = None
+                       ) -> FloatArray:
         """Joint rates ``q̇ = J_c^{-1} [0; L̇]`` of Eqs. (38)-(40).
 
         Raises
@@ -563,13 +569,15 @@ class Elastic2RRR(ElasticJointPKM):
         return np.linalg.solve(Jc, h)
 
     # --- paper's initial configuration -------------------------------
-    def initial_configuration(self, q_p=None, params=None):
+    def initial_configuration(self, q_p: Optional[ArrayLike] = None,
+                              params: Params = None) -> FloatArray:
         """Full configuration for actuated angles `q_p` (default the
         paper's 135°, 85°, -90°) on the reference assembly branch."""
         qp = PAPER_INITIAL_QP if q_p is None else _finite_vector(q_p, 3, "q_p")
         return self.full_configuration(qp, params)
 
-    def initial_state(self, preload="static", q_p=None, params=None):
+    def initial_state(self, preload: str = "static", q_p: Optional[ArrayLike] = None,
+                      params: Params = None) -> FloatArray:
         """Rest state at `q_p` (default the paper's initial angles).
 
         Parameters
@@ -600,13 +608,15 @@ class Elastic2RRR(ElasticJointPKM):
             f"preload must be 'static' or 'none'; received {preload!r}")
 
     # --- independent reference formulation ---------------------------
-    def dae(self, params=None, baumgarte=(0.0, 0.0)):
+    def dae(self, params: Params = None, baumgarte: tuple[float, float] = (0.0, 0.0)
+            ) -> LagrangeDAE:
         """Independent Lagrange-multiplier model (:mod:`sdrectl.plants.dae`)
         with the same parameters, built from the geometry only."""
         return rrr2_dae(self._user_params(params), baumgarte=baumgarte)
 
 
-def rrr2_dae(params=None, baumgarte=(0.0, 0.0)):
+def rrr2_dae(params: Params = None, baumgarte: tuple[float, float] = (0.0, 0.0)
+             ) -> LagrangeDAE:
     """The 2-RRR as a :class:`~sdrectl.plants.dae.LagrangeDAE`.
 
     Built from the geometry of Fig. 1 as planar rigid bodies (projected
@@ -641,8 +651,9 @@ def rrr2_dae(params=None, baumgarte=(0.0, 0.0)):
     return LagrangeDAE(tree, [0, 1, 2], k, d, ir, baumgarte=baumgarte)
 
 
-def elastic_2rrr(params=None, *, q_p0=None, branch=1, gravity_sdc="paper",
-                 name="rrr2", **kwargs):
+def elastic_2rrr(params: Params = None, *, q_p0: Optional[ArrayLike] = None,
+                 branch: int = 1, gravity_sdc: str = "paper", name: str = "rrr2",
+                 **kwargs: Any) -> "Elastic2RRR":
     """The paper's elastic-joint 2-RRR manipulator as an SDC plant.
 
     Parameters
@@ -710,7 +721,7 @@ def elastic_2rrr(params=None, *, q_p0=None, branch=1, gravity_sdc="paper",
                        name=name, **kwargs)
 
 
-def initial_pose_readings(params=None):
+def initial_pose_readings(params: Params = None) -> dict[str, Any]:
     """Pose of the paper's initial configuration under alternative readings.
 
     Returns a dict ``reading -> (x_P, y_P, θ135 [deg])`` used to document
