@@ -6,7 +6,7 @@ state, solves a Riccati equation for that pair and applies the resulting
 :mod:`sdrectl.controllers` adds the cache, the failure policy and the log.
 
 Patterns (named as in :func:`control.create_statefbk_iosystem`)
---------------------------------------------------------------
+---------------------------------------------------------------
 ``'refgain'`` (the paper's tracker, Eqs. 50–52)
     ``u = -K x + G z``: ``P`` solves the Riccati equation with the state
     weight ``H^T Q H`` (Eq. 50), ``s = -[(A - BK)^T]^{-1} H^T Q z`` (Eq. 51,
@@ -42,6 +42,7 @@ Designs
     sample time (the matrix exponential of ``[[A, B], [0, 0]] dt``) and the
     discrete Riccati equation is solved for it: the gain is then optimal
     for the sampled-data loop at that state.
+
 A discrete-time model is always designed with the discrete equation.
 """
 

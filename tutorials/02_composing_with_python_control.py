@@ -179,23 +179,27 @@ plot_log(log, resp, "where the controller solved")
 # The log holds the checks of the default level `'lean'`; level `'full'`
 # (`sdrectl.config`) adds the naive rank and the PBH margin of every mode.
 # The stabilizability margin only looks at modes that are not asymptotically
-# stable; it is infinite (not drawn) while the frozen pendulum is stable, and
-# appears near the upright position, where $A(x)$ has an eigenvalue at 0.
+# stable: it is infinite (not drawn) while the frozen pendulum is
+# asymptotically stable, and finite only where a frozen mode is not, as at
+# the upright position itself, where $A(x)$ has an eigenvalue at 0.
 
 # %% [markdown]
-# **A trap.** Many solves happened at states near $\theta = 0$ while the
-# pendulum was at $\pi/2$ or $\pi$.  python-control resolves static blocks by
-# fixed-point (Jacobi) iteration, starting with every internal signal at zero.
-# With a summing junction between plant and tracker, the tracker is called
-# once with a half-propagated input, $x = 0 + \text{noise}$: a state the plant
-# never visited.  Each costs a Riccati solve and a log record.  (Without noise
-# the half-propagated input is exactly $0$, which the solution cache absorbs.)
+# **A trap.** python-control resolves static blocks by fixed-point (Jacobi)
+# iteration, starting with every internal signal at zero.  With a summing
+# junction between plant and tracker, the tracker is called once with a
+# half-propagated input, $x = 0 + \text{noise}$: a state the plant never
+# visited.  Each such call costs a Riccati solve.  `ctrl.log` keeps one record
+# per accepted time point (the converged evaluation), so these solves do not
+# show there; `ctrl.log.raw` has every solve.  (Without noise the
+# half-propagated input is exactly $0$, which the solution cache absorbs.)
 
 # %%
+raw = ctrl.log.raw.sorted()
 # the noise the sensors added at each solve's time (inputs are interpolated linearly)
-noise_at = np.column_stack([np.interp(log.t, t, n) for n in noise])
-phantom = np.all(np.abs(log.x - noise_at) < 1e-9, axis=1)   # x = 0 + noise exactly
-print(f"{phantom.sum()} of {len(log)} solves ({phantom.mean():.0%}) were at phantom states")
+noise_at = np.column_stack([np.interp(raw.t, t, n) for n in noise])
+phantom = np.all(np.abs(raw.x - noise_at) < 1e-9, axis=1)   # x = 0 + noise exactly
+print(f"{phantom.sum()} of {len(raw)} solves ({phantom.mean():.0%}) were at phantom states; "
+      f"the log has {len(log)} accepted records")
 
 
 # %% [markdown]
