@@ -63,9 +63,12 @@ import logging
 import threading
 import warnings
 
+from typing import Any, Optional, Sequence, Union
+
 import numpy as np
 import control as ct
 
+from ._typing import ArrayLike, FloatArray, Params, Signals, Weight
 from .cache import ExactCache, exact_key
 from .diagnostics import PointwiseDiagnostics, pointwise_diagnostics
 from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
@@ -221,12 +224,17 @@ class SDREController(ct.NonlinearIOSystem):
         defined there (see the module notes).
     """
 
-    def __init__(self, model, Q, R, *, H=None, pattern="regulator",
-                 integral_action=None, freeze_at="x", design="continuous",
-                 u_limits=None, dt=0, on_failure="raise", method="auto",
-                 rtol=1e-8, warm_start=False, diagnostics=True,
-                 cache_size=8, ref_labels=None, xd_labels=None,
-                 ud_labels=None, outputs=None, name=None, params=None):
+    def __init__(self, model: SDRESystem, Q: Weight, R: Weight, *,
+                 H: Optional[Weight] = None, pattern: str = "regulator",
+                 integral_action: Optional[ArrayLike] = None, freeze_at: str = "x",
+                 design: str = "continuous",
+                 u_limits: Optional[tuple[ArrayLike, ArrayLike]] = None,
+                 dt: float = 0, on_failure: str = "raise", method: str = "auto",
+                 rtol: float = 1e-8, warm_start: bool = False,
+                 diagnostics: Union[bool, str] = True, cache_size: int = 8,
+                 ref_labels: Signals = None, xd_labels: Signals = None,
+                 ud_labels: Signals = None, outputs: Optional[Sequence[str]] = None,
+                 name: Optional[str] = None, params: Params = None) -> None:
         self._check_model(model)
         if pattern not in ("regulator",) + PATTERNS:
             raise SDREArgumentError(
@@ -421,13 +429,13 @@ class SDREController(ct.NonlinearIOSystem):
         return states
 
     # --- bookkeeping --------------------------------------------------------
-    def reset(self):
+    def reset(self) -> None:
         """Clear the log, the caches and the counters."""
         self.log.clear()
         self._laws.clear()
         self._outputs.clear()
         self._params_in_cache = None
-        self._last_good = None
+        self._last_good: Optional[_Entry] = None
         self._undefined_at_zero = False
         self.nsolves = 0
         self.nevals = 0
@@ -758,8 +766,10 @@ class SDREController(ct.NonlinearIOSystem):
         return fallback
 
     # --- user-facing evaluation -----------------------------------------------
-    def control(self, x, z=None, t=0.0, params=None, *, xd=None, ud=None,
-                xi=None):
+    def control(self, x: ArrayLike, z: Optional[ArrayLike] = None, t: float = 0.0,
+                params: Params = None, *, xd: Optional[ArrayLike] = None,
+                ud: Optional[ArrayLike] = None, xi: Optional[ArrayLike] = None
+                ) -> FloatArray:
         """Evaluate the control law outside a simulation.
 
         Parameters
@@ -836,7 +846,8 @@ class SDREController(ct.NonlinearIOSystem):
                 f"{v.size}")
         return v
 
-    def frozen_gains(self, x, t=0.0, params=None):
+    def frozen_gains(self, x: ArrayLike, t: float = 0.0, params: Params = None
+                     ) -> tuple[FloatArray, Optional[FloatArray]]:
         """Gains of the frozen control law at state `x`.
 
         The SDRE law is linear once ``A(x)``, ``B(x)`` are frozen:
@@ -965,7 +976,8 @@ def _checked_kwargs(kwargs, allowed):
     return kwargs
 
 
-def sdre_regulator(plant, Q, R, **kwargs):
+def sdre_regulator(plant: SDRESystem, Q: Weight, R: Weight, **kwargs: Any
+                   ) -> SDREController:
     """SDRE regulator block, Eqs. (44)–(45).
 
     ``u = -R(x)^{-1} B(x)^T P(x) x`` with ``P(x)`` the stabilizing solution
@@ -1068,8 +1080,10 @@ def sdre_regulator(plant, Q, R, **kwargs):
     return SDREController(plant, Q, R, pattern="regulator", **kwargs)
 
 
-def sdre_tracker(plant, Q, R, H=None, *, feedfwd_pattern="refgain",
-                 reference_names=None, **kwargs):
+def sdre_tracker(plant: SDRESystem, Q: Weight, R: Weight, H: Optional[Weight] = None, *,
+                 feedfwd_pattern: str = "refgain",
+                 reference_names: Optional[Sequence[str]] = None, **kwargs: Any
+                 ) -> SDREController:
     """SDRE tracker block: ``'refgain'`` (Eqs. 50–52) or ``'trajgen'``.
 
     ``feedfwd_pattern='refgain'`` (default) is the paper's tracker. With
@@ -1189,10 +1203,13 @@ def _plant_states_are_outputs(plant):
     return set(plant.state_labels) <= set(plant.output_labels)
 
 
-def create_sdre_iosystem(plant, Q, R, *, H=None, model=None,
-                         feedfwd_pattern=None, integral_action=None,
-                         tracking=None, dt=0, integrator="rk4", substeps=1,
-                         **kwargs):
+def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
+                         H: Optional[Weight] = None, model: Optional[SDRESystem] = None,
+                         feedfwd_pattern: Optional[str] = None,
+                         integral_action: Optional[ArrayLike] = None,
+                         tracking: Optional[bool] = None, dt: float = 0,
+                         integrator: str = "rk4", substeps: int = 1, **kwargs: Any
+                         ) -> tuple[SDREController, ct.InterconnectedSystem]:
     """Build an SDRE controller and its closed loop with the plant.
 
     In the spirit of :func:`control.create_statefbk_iosystem`: returns
