@@ -88,12 +88,14 @@ function is called.
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Optional
 
 import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
 from . import config
+from ._typing import ArrayLike, FloatArray
 from .exceptions import SDREArgumentError, SDREDimensionError
 from ._linalg import (_as_real_matrix, _closed_loop_eigenvalues,
                       _gain_and_residual, _Problem, slycot)
@@ -178,7 +180,8 @@ def _setting(name, value):
 
 # ----------------------------------------------------------- controllability
 
-def naive_controllability_rank(A, B, tol=None):
+def naive_controllability_rank(A: ArrayLike, B: ArrayLike, tol: Optional[float] = None
+                               ) -> int:
     """Rank of the Krylov matrix ``[B, AB, ..., A^{n-1}B]``.
 
     This is the textbook test and what ``numpy.linalg.matrix_rank(ct.ctrb(A,
@@ -245,7 +248,8 @@ def _staircase_numpy(A, B, tol):
     return ncont
 
 
-def controllability_staircase(A, B, tol=None):
+def controllability_staircase(A: ArrayLike, B: ArrayLike, tol: Optional[float] = None
+                              ) -> int:
     """Dimension of the controllable subspace by an orthogonal staircase.
 
     Parameters
@@ -360,7 +364,8 @@ def _eigenvalue_argument(A, eigs):
     return np.atleast_1d(np.asarray(eigs))
 
 
-def pbh_margins(A, B, eigs=None, *, balance=None):
+def pbh_margins(A: ArrayLike, B: ArrayLike, eigs: Optional[ArrayLike] = None, *,
+                balance: Optional[bool] = None) -> FloatArray:
     """Scaled PBH controllability margin of every eigenvalue of ``A``.
 
     Parameters
@@ -404,7 +409,8 @@ def pbh_margins(A, B, eigs=None, *, balance=None):
                        _eigenvalue_argument(A, eigs))
 
 
-def pbh_observability_margins(A, C, eigs=None, *, balance=None):
+def pbh_observability_margins(A: ArrayLike, C: ArrayLike, eigs: Optional[ArrayLike] = None,
+                              *, balance: Optional[bool] = None) -> FloatArray:
     """Scaled PBH observability margin ``σ_min([A - λI; C]) / ||[A; C]||_2``.
 
     Parameters
@@ -471,8 +477,9 @@ def _nonstable_margins(A, F, eigs, balance):
     return _scaled_pbh(_pbh_pair(A, F, balance), eigs)
 
 
-def stabilizability(A, B, tol=None, *, discrete=False, margin_tol=None,
-                    balance=None):
+def stabilizability(A: ArrayLike, B: ArrayLike, tol: Optional[float] = None, *,
+                    discrete: bool = False, margin_tol: Optional[float] = None,
+                    balance: Optional[bool] = None) -> tuple[bool, float]:
     """Test stabilizability of ``(A, B)`` by the scaled PBH test.
 
     Parameters
@@ -516,8 +523,9 @@ def stabilizability(A, B, tol=None, *, discrete=False, margin_tol=None,
                    _setting("margin_tol", margin_tol))
 
 
-def detectability(A, C, tol=None, *, discrete=False, margin_tol=None,
-                  balance=None):
+def detectability(A: ArrayLike, C: ArrayLike, tol: Optional[float] = None, *,
+                  discrete: bool = False, margin_tol: Optional[float] = None,
+                  balance: Optional[bool] = None) -> tuple[bool, float]:
     """Test detectability of ``(C, A)`` by the scaled PBH test.
 
     Dual of :func:`stabilizability`: the margin is
@@ -553,7 +561,7 @@ def detectability(A, C, tol=None, *, discrete=False, margin_tol=None,
         _setting("margin_tol", margin_tol))
 
 
-def symmetric_sqrt(W):
+def symmetric_sqrt(W: ArrayLike) -> FloatArray:
     """Symmetric positive semidefinite square root of a weight matrix.
 
     Computed by ``eigh``.  Eigenvalues whose magnitude is rounding noise
@@ -682,7 +690,7 @@ class PointwiseDiagnostics:
     """
 
     controllable: bool
-    pbh_controllable: bool
+    pbh_controllable: Optional[bool]
     controllable_dim: int
     pbh_controllability_margin: float
     naive_rank: int
@@ -704,11 +712,11 @@ class PointwiseDiagnostics:
     level: str = "full"
     nonstable_modes: int = -1
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, object]:
         """Return the fields as a plain ``dict``."""
         return asdict(self)
 
-    def failed_checks(self):
+    def failed_checks(self) -> list[str]:
         """Describe, with figures, each check that makes ``ok`` False.
 
         Returns
@@ -734,7 +742,7 @@ class PointwiseDiagnostics:
                           f"{self.max_cl_real:.6g})")
         return failed
 
-    def flags(self):
+    def flags(self) -> list[str]:
         """Describe each warning-level finding (these do not affect ``ok``).
 
         Returns
@@ -841,10 +849,14 @@ def _ratio(margin, margin_tol):
     return math.inf if math.isinf(margin) else margin / margin_tol
 
 
-def pointwise_diagnostics(A, B, Qh_or_weight, *, X=None, R=None,
-                          cl_eigs=None, residual=None, discrete=False,
-                          tol=None, margin_tol=None, residual_tol=None,
-                          damping_tol=None, level=None, balance=None):
+def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *,
+                          X: Optional[ArrayLike] = None, R: Optional[ArrayLike] = None,
+                          cl_eigs: Optional[ArrayLike] = None,
+                          residual: Optional[float] = None, discrete: bool = False,
+                          tol: Optional[float] = None, margin_tol: Optional[float] = None,
+                          residual_tol: Optional[float] = None,
+                          damping_tol: Optional[float] = None, level: Optional[str] = None,
+                          balance: Optional[bool] = None) -> "PointwiseDiagnostics":
     """Frozen-state diagnostics of an SDRE solve at one state.
 
     Parameters
