@@ -8,13 +8,14 @@ inputs: two inputs share an entry only if every bit agrees.
 """
 
 from collections import OrderedDict
+from typing import Any
 
 import numpy as np
 
 __all__ = ["ExactCache", "exact_key"]
 
 
-def exact_key(*arrays):
+def exact_key(*arrays: Any) -> bytes:
     """Bytes that identify float arrays bit for bit (shape included).
 
     Examples
@@ -47,27 +48,27 @@ class ExactCache:
     (True, 3, 2)
     """
 
-    def __init__(self, size):
+    def __init__(self, size: int) -> None:
         self.size = int(size)
-        self._data = OrderedDict()
+        self._data: OrderedDict[Any, Any] = OrderedDict()
 
-    def get(self, key):
+    def get(self, key: Any) -> Any:
         """The value stored under `key` (now the most recent), or None."""
         value = self._data.get(key)
         if value is not None:
             self._data.move_to_end(key)
         return value
 
-    def put(self, key, value):
+    def put(self, key: Any, value: Any) -> None:
         """Store `value`, dropping the least recently used entry if full."""
         self._data[key] = value
         self._data.move_to_end(key)
         if len(self._data) > self.size:
             self._data.popitem(last=False)
 
-    def clear(self):
+    def clear(self) -> None:
         """Forget every entry."""
         self._data.clear()
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self._data)

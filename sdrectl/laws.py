@@ -47,11 +47,13 @@ A discrete-time model is always designed with the discrete equation.
 """
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 import scipy.linalg
 
-from .riccati import care, dare
+from ._typing import FloatArray
+from .riccati import RiccatiSolution, WarmRiccati, care, dare
 
 __all__ = ["FrozenLaw", "augment_with_integrators", "zoh_pair",
            "reference_gain", "frozen_law"]
@@ -79,15 +81,16 @@ class FrozenLaw:
     """
 
     K: np.ndarray
-    G: object
-    solution: object
+    G: Optional[np.ndarray]
+    solution: RiccatiSolution
     A: np.ndarray
     B: np.ndarray
     W: np.ndarray
     discrete: bool
 
 
-def augment_with_integrators(A, B, C, discrete=False):
+def augment_with_integrators(A: FloatArray, B: FloatArray, C: FloatArray,
+                             discrete: bool = False) -> tuple[FloatArray, FloatArray]:
     """The augmented SDC pair of integral action.
 
     Parameters
@@ -122,7 +125,7 @@ def augment_with_integrators(A, B, C, discrete=False):
     return Aa, Ba
 
 
-def zoh_pair(A, B, dt):
+def zoh_pair(A: FloatArray, B: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
     """Exact zero-order-hold discretization of the pair ``(A, B)``.
 
     ``Ad = e^{A dt}``, ``Bd = ∫_0^dt e^{A s} ds B``, from one matrix
@@ -145,7 +148,8 @@ def zoh_pair(A, B, dt):
     return E[:n, :n], E[:n, n:]
 
 
-def reference_gain(A, B, R, X, K, HtQ, discrete):
+def reference_gain(A: FloatArray, B: FloatArray, R: FloatArray, X: FloatArray, K: FloatArray,
+                   HtQ: FloatArray, discrete: bool) -> FloatArray:
     """Reference gain ``G`` of ``u = -K x + G z`` (Eqs. (51)–(52)).
 
     Continuous time, from the costate ``lambda = P x - s`` of the LQ
@@ -173,10 +177,13 @@ def reference_gain(A, B, R, X, K, HtQ, discrete):
     return np.linalg.solve(R, B.T @ s)
 
 
-def frozen_law(A, B, H, Q, R, *, integral=None, pattern="trajgen",
-               design="continuous", dt=0.0, discrete_model=False,
-               method="auto", rtol=1e-8, X0=None, validated=False,
-               solver=None):
+def frozen_law(A: FloatArray, B: FloatArray, H: FloatArray, Q: FloatArray, R: FloatArray, *,
+               integral: Optional[FloatArray] = None, pattern: str = "trajgen",
+               design: str = "continuous", dt: float = 0.0,
+               discrete_model: bool = False, method: str = "auto",
+               rtol: float = 1e-8, X0: Optional[FloatArray] = None,
+               validated: bool = False, solver: Optional[WarmRiccati] = None
+               ) -> FrozenLaw:
     """Solve the frozen problem at one state and return its :class:`FrozenLaw`.
 
     Parameters
@@ -234,7 +241,7 @@ def frozen_law(A, B, H, Q, R, *, integral=None, pattern="trajgen",
     p = H.shape[0]
     q = 0 if integral is None else integral.shape[0]
     Wy = H.T @ Q[:p, :p] @ H
-    if q:
+    if integral is not None and q:
         A, B = augment_with_integrators(A, B, integral, discrete)
         Ha = np.zeros((p + q, n + q))
         Ha[:p, :n] = H

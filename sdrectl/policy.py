@@ -38,7 +38,7 @@ class FailurePolicy:
     'warned'
     """
 
-    def __init__(self, on_failure):
+    def __init__(self, on_failure: str) -> None:
         if on_failure not in POLICIES:
             raise SDREArgumentError(
                 f"on_failure must be one of {POLICIES}; received "
@@ -46,11 +46,11 @@ class FailurePolicy:
         self.name = on_failure
 
     @property
-    def warns(self):
+    def warns(self) -> bool:
         """Whether a failure also issues a RuntimeWarning."""
         return self.name == "warn"
 
-    def action(self, candidate, last_good):
+    def action(self, candidate: bool, last_good: bool) -> str:
         """``'raised'``, ``'held'`` or ``'warned'`` for one failure.
 
         Parameters
@@ -66,5 +66,5 @@ class FailurePolicy:
             return "held"
         return "warned"
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"FailurePolicy({self.name!r})"
