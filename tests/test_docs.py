@@ -153,4 +153,4 @@ def test_test_extra_installs_what_the_docs_build_needs():
     tomllib = pytest.importorskip("tomllib", reason="Python 3.11+ reads TOML")
     extras = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))[
         "project"]["optional-dependencies"]
-    assert set(extras["docs"]) <= set(extras["test"])
+    assert set(extras["docs"]) <= set(extras["test"]) or "sdrectl[docs]" in extras["test"]
