@@ -87,7 +87,7 @@ function is called.
 """
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from typing import Optional
 
 import numpy as np
@@ -713,8 +713,12 @@ class PointwiseDiagnostics:
     nonstable_modes: int = -1
 
     def as_dict(self) -> dict[str, object]:
-        """Return the fields as a plain ``dict``."""
-        return asdict(self)
+        """Return the fields as a plain ``dict``.
+
+        Shallow (every field is a scalar): ``dataclasses.asdict`` deep-copies
+        and cost a fifth of a logged SDRE step.
+        """
+        return {name: getattr(self, name) for name in _FIELD_NAMES}
 
     def failed_checks(self) -> list[str]:
         """Describe, with figures, each check that makes ``ok`` False.
@@ -765,6 +769,9 @@ class PointwiseDiagnostics:
             found.append(f"lightly damped closed loop (min damping ratio "
                          f"{self.min_damping:.3g} < {self.damping_tol:.3g})")
         return found
+
+
+_FIELD_NAMES = tuple(f.name for f in fields(PointwiseDiagnostics))
 
 
 def _closed_loop_ok(max_cl_real, discrete):
