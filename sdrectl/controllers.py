@@ -189,7 +189,7 @@ def _is_discretized(model):
 
 
 class _Entry:
-    """A frozen law, its log record and whether it passed its checks."""
+    """A frozen law and the index of its raw log record (None: unlogged)."""
 
     __slots__ = ("law", "index")
 

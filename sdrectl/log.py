@@ -435,7 +435,8 @@ class ControllerLog(DiagnosticsLog):
     """
 
     def __init__(self):
-        super().__init__()
+        # No DiagnosticsLog.__init__: the rows, extra names and state size
+        # are those of `raw` (the properties below), not a table of its own.
         self.raw = DiagnosticsLog()
         self.solves = 0
         self.unchecked_solves = 0
@@ -446,25 +447,15 @@ class ControllerLog(DiagnosticsLog):
 
     @property
     def _records(self):
-        if self._view is None:
-            self._view = self._accepted_records()
-        return self._view
+        return self._accepted_view()[1]
 
     @property
     def _extra_names(self):
         return self.raw._extra_names
 
-    @_extra_names.setter
-    def _extra_names(self, value):     # set by DiagnosticsLog.__init__
-        pass
-
     @property
     def _state_size(self):
         return self.raw._state_size
-
-    @_state_size.setter
-    def _state_size(self, value):
-        pass
 
     # -- building (used by the controller)
     def append(self, t, x, diag, **extra):
@@ -527,18 +518,22 @@ class ControllerLog(DiagnosticsLog):
         kept.sort(key=lambda item: (item[0], item[1]))
         return [(tt, index) for tt, _, index in kept if index is not None]
 
-    def _accepted_records(self):
-        rows = self.raw._rows
-        out = []
-        for t, index in self._accepted():
-            record = dict(rows[index])
-            record["t"] = float(t)
-            out.append(record)
-        return out
+    def _accepted_view(self):
+        """``(raw indices, records)`` of the view, computed once per change."""
+        if self._view is None:
+            rows = self.raw._rows
+            accepted = self._accepted()
+            records = []
+            for t, index in accepted:
+                record = dict(rows[index])
+                record["t"] = float(t)
+                records.append(record)
+            self._view = (sorted({index for _, index in accepted}), records)
+        return self._view
 
     def accepted_indices(self):
         """Indices into :attr:`raw` of the records of the accepted view."""
-        return sorted({index for _, index in self._accepted()})
+        return list(self._accepted_view()[0])
 
     def summary(self):
         """As :meth:`DiagnosticsLog.summary`, over the accepted time points,
