@@ -25,25 +25,14 @@ import scipy.linalg
 import control as ct
 
 import sdrectl
+from _chain import chain_A as chain_sdc
 
 NMASS = 6
 
 
 def chain_A(x, p):
     """x = [q, dq]; spring i between masses i-1 and i, force k(d + d^3)."""
-    n = NMASS
-    q = x[:n]
-    d = np.diff(np.concatenate([[0.0], q]))
-    k = 1.0 + d ** 2                      # SDC: k(d) d with k = 1 + d^2
-    L = np.zeros((n, n))
-    for i in range(n):
-        L[i, i] -= k[i]
-        if i > 0:
-            L[i, i - 1] += k[i]
-        if i + 1 < n:
-            L[i, i] -= k[i + 1]
-            L[i, i + 1] += k[i + 1]
-    return np.block([[np.zeros((n, n)), np.eye(n)], [L, -0.05 * np.eye(n)]])
+    return chain_sdc(x, NMASS)
 
 
 def chain_B(x, p):

@@ -29,28 +29,14 @@ import numpy as np                                          # noqa: E402
 import control as ct                                        # noqa: E402
 
 from sdrectl.riccati import WarmRiccati, care               # noqa: E402
+from _chain import chain_A                                  # noqa: E402
 
 SIZES = (4, 8, 12, 16, 24, 32, 48, 64, 96)
 
 
 def chain_sdc(x, nmass, stiffness=4.0, damping=0.2):
     """``A(x)`` of the chain; ``x = [positions, velocities]``."""
-    q = x[:nmass]
-    d = np.diff(np.concatenate([[0.0], q]))
-    k = stiffness * (1.0 + d ** 2)
-    L = np.zeros((nmass, nmass))
-    for i in range(nmass):
-        L[i, i] -= k[i]
-        if i > 0:
-            L[i, i - 1] += k[i]
-        if i + 1 < nmass:
-            L[i, i] -= k[i + 1]
-            L[i, i + 1] += k[i + 1]
-    A = np.zeros((2 * nmass, 2 * nmass))
-    A[:nmass, nmass:] = np.eye(nmass)
-    A[nmass:, :nmass] = L
-    A[nmass:, nmass:] = -damping * np.eye(nmass)
-    return A
+    return chain_A(x, nmass, stiffness, damping)
 
 
 def trajectory(nmass, steps, dt=0.01):
