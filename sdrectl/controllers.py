@@ -651,14 +651,14 @@ class SDREController(ct.NonlinearIOSystem):
         e = self._integrator_error(x, xd, r)
         if self._limits is not None:
             u = self._cached_output(t, xi, inputs, self._model_params)
-            e = self._clamp(u, e, t, xi, inputs)
+            e = self._clamp(u, e, t, inputs)
         if not self.isdtime(strict=True):
             return e
         step = 1.0 if (self.design == "sampled"
                        or self._discrete_model) else self.dt
         return xi + step * e
 
-    def _clamp(self, u, e, t, xi, inputs):
+    def _clamp(self, u, e, t, inputs):
         lo, hi = self._limits
         high, low = u > hi, u < lo
         if not (high.any() or low.any()):
