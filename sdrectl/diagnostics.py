@@ -97,8 +97,9 @@ import scipy.linalg.lapack
 from . import config
 from ._typing import ArrayLike, FloatArray
 from .exceptions import SDREArgumentError, SDREDimensionError
-from ._linalg import (_as_real_matrix, _closed_loop_eigenvalues,
-                      _gain_and_residual, _Problem, slycot)
+from ._linalg import (COMPILED_DEFAULT, HAVE_NUMBA, _as_real_matrix,
+                      _closed_loop_eigenvalues, _gain_and_residual, _Problem,
+                      slycot)
 
 __all__ = [
     "PBH_MARGIN_TOL",
@@ -129,6 +130,16 @@ DAMPING_TOL = 0.05
 LEVELS = ("lean", "full")
 
 _EPS = np.finfo(float).eps
+
+#: Compute the figures of :func:`pointwise_diagnostics` in one numba kernel
+#: (:mod:`sdrectl._numba_diagnostics`): the same LAPACK ``dgeev`` and SLICOT
+#: ``AB01ND`` calls, ``TB01ID`` ported loop for loop, and the PBH singular
+#: values by a compiled bidiagonalisation and bisection instead of
+#: ``gesdd``; margins agree with the numpy/SLICOT path to rounding (about
+#: ``eps ||[A, B]||_2`` absolute), decisions are the same.  Default: if numba
+#: is installed, unless ``SDRECTL_COMPILED=0``.  False: the numpy/SLICOT
+#: path, which stays the reference.
+COMPILED = COMPILED_DEFAULT
 
 # LAPACK's divide-and-conquer SVD without NumPy's per-call overhead (the
 # diagnostics run at every SDRE step): index 0 real, 1 complex.
@@ -173,9 +184,43 @@ def _output_matrix(A, C):
 
 
 def _setting(name, value):
-    """`value`, or the current default of ``diagnostics.<name>``, checked."""
-    value = config._get("diagnostics", name, value)
-    return config._ENTRIES[f"diagnostics.{name}"][1](name, value)
+    """`value`, checked, or the current default of ``diagnostics.<name>``
+    (checked when it was set: :data:`sdrectl.config.defaults` refuses bad
+    values)."""
+    key = "diagnostics." + name
+    if value is None:
+        return config.defaults[key]
+    return config._ENTRIES[key][1](name, value)
+
+
+_KERNELS = None
+
+
+def _kernels():
+    """:mod:`sdrectl._numba_diagnostics`, imported at first use (it imports
+    numba)."""
+    global _KERNELS
+    if _KERNELS is None:
+        from . import _numba_diagnostics
+        _KERNELS = _numba_diagnostics
+    return _KERNELS
+
+
+def _pair_unchanged(A, B):
+    """``(A, B)`` validated as :func:`_state_matrix` and :func:`_input_matrix`
+    do, without their copies when both are float arrays already (nothing
+    below writes to them)."""
+    if (type(A) is np.ndarray and type(B) is np.ndarray
+            and A.dtype == np.float64 and B.dtype == np.float64
+            and A.ndim == 2 and B.ndim == 2 and A.shape[0] == A.shape[1]
+            and A.shape[0] == B.shape[0] and A.shape[0] > 0):
+        if COMPILED and HAVE_NUMBA:
+            if _kernels().all_finite(A, B):
+                return A, B
+        elif np.isfinite(A).all() and np.isfinite(B).all():
+            return A, B
+    A = _state_matrix(A)
+    return A, _input_matrix(A, B)
 
 
 # ----------------------------------------------------------- controllability
@@ -804,10 +849,15 @@ _last_weight = None
 def _state_weight_factor(A, Qh_or_weight):
     """Return (output factor C, weight C'C) from a factor or a weight."""
     global _last_weight
-    M = _as_real_matrix(Qh_or_weight, "Qh_or_weight")
     n = A.shape[0]
-    key = (n, M.shape, M.tobytes())
     cached = _last_weight
+    if (cached is not None and type(Qh_or_weight) is np.ndarray
+            and Qh_or_weight.dtype == np.float64 and Qh_or_weight.ndim == 2
+            and cached[0] == (n, Qh_or_weight.shape,
+                              Qh_or_weight.tobytes())):
+        return cached[1], cached[2]        # validated when it was cached
+    M = _as_real_matrix(Qh_or_weight, "Qh_or_weight")
+    key = (n, M.shape, M.tobytes())
     if cached is not None and cached[0] == key:
         return cached[1], cached[2]
     is_weight = (M.shape == (n, n)
@@ -933,8 +983,7 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
     >>> full.naive_rank, full.pbh_controllable
     (2, True)
     """
-    A = _state_matrix(A)
-    B = _input_matrix(A, B)
+    A, B = _pair_unchanged(A, B)
     n = A.shape[0]
     level = _setting("level", level)
     margin_tol = _setting("margin_tol", margin_tol)
@@ -943,30 +992,24 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
     balance = _setting("balance", balance)
     C, weight = _state_weight_factor(A, Qh_or_weight)
 
-    eigs = np.linalg.eigvals(A)
-    controllable_dim = controllability_staircase(A, B)
-    nonstable = _nonstable_mask(eigs, A, tol, discrete)
-    if level == "full":
-        margins = _scaled_pbh(_pbh_pair(A, B, balance), eigs)
-        pbh_controllable, pbh_margin = _decide(margins, margin_tol)
-        stab_margins = margins[nonstable]
-        naive_rank = naive_controllability_rank(A, B)
+    full = level == "full"
+    figures = None
+    if COMPILED and HAVE_NUMBA and slycot is not None:
+        figures = _compiled_figures(A, B, C, tol, discrete, balance, full)
+    if figures is None:
+        figures = _reference_figures(A, B, C, tol, discrete, balance, full)
+    (controllable_dim, nonstable_modes, stab_margin, det_margin,
+     pbh_margin, naive_rank) = figures
+    if full:
+        pbh_controllable = pbh_margin > margin_tol
     else:
-        stab_margins = _nonstable_margins(A, B, eigs[nonstable], balance)
-        pbh_controllable, pbh_margin, naive_rank = None, _NAN, -1
-    stabilizable, stab_margin = _decide(stab_margins, margin_tol)
-    detectable, det_margin = _decide(
-        _nonstable_margins(A.T, C.T, eigs[nonstable], balance), margin_tol)
+        pbh_controllable = None
+    stabilizable = stab_margin > margin_tol
+    detectable = det_margin > margin_tol
 
     residual, cl_eigs = _closed_loop_figures(A, B, weight, X, R, cl_eigs,
                                              residual, discrete)
-    if cl_eigs is None:
-        min_damping = max_cl = math.nan
-    else:
-        cl_eigs = np.asarray(cl_eigs)
-        min_damping = float(np.min(_damping_ratios(cl_eigs, discrete)))
-        max_cl = float(np.max(np.abs(cl_eigs)) if discrete
-                       else np.max(cl_eigs.real))
+    min_damping, max_cl = _closed_loop_damping(cl_eigs, discrete)
 
     ok = (stabilizable and detectable
           and not residual > residual_tol
@@ -993,5 +1036,62 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
         lightly_damped=bool(min_damping < damping_tol),
         damping_tol=damping_tol,
         level=level,
-        nonstable_modes=int(np.count_nonzero(nonstable)),
+        nonstable_modes=nonstable_modes,
     )
+
+
+def _reference_figures(A, B, C, tol, discrete, balance, full):
+    """The open-loop figures by numpy/SLICOT: ``(controllable_dim,
+    nonstable_modes, stabilizability margin, detectability margin,
+    smallest margin at every eigenvalue or NaN, naive rank or -1)``."""
+    eigs = np.linalg.eigvals(A)
+    controllable_dim = controllability_staircase(A, B)
+    nonstable = _nonstable_mask(eigs, A, tol, discrete)
+    if full:
+        margins = _scaled_pbh(_pbh_pair(A, B, balance), eigs)
+        stab_margins = margins[nonstable]
+        naive_rank = naive_controllability_rank(A, B)
+    else:
+        margins = None
+        stab_margins = _nonstable_margins(A, B, eigs[nonstable], balance)
+        naive_rank = -1
+    det_margins = _nonstable_margins(A.T, C.T, eigs[nonstable], balance)
+    return (controllable_dim, int(np.count_nonzero(nonstable)),
+            _decide(stab_margins, 0.0)[1], _decide(det_margins, 0.0)[1],
+            _NAN if margins is None else _decide(margins, 0.0)[1],
+            naive_rank)
+
+
+def _compiled_figures(A, B, C, tol, discrete, balance, full):
+    """:func:`_reference_figures` by the numba kernel, or None where the
+    reference path must decide (a LAPACK/SLICOT failure, an odd `tol`),
+    which then raises or answers as it does."""
+    if tol is not None and (isinstance(tol, bool)
+                            or not isinstance(tol, (int, float))):
+        return None
+    status, count, ncont, stab, det, every, naive = _kernels().figures(
+        np.ascontiguousarray(A), np.ascontiguousarray(B),
+        np.ascontiguousarray(C.T), 0.0 if tol is None else float(tol),
+        tol is None, bool(discrete), bool(balance), full)
+    if status != 0:
+        return None
+    return ncont, count, stab, det, every, naive
+
+
+def _closed_loop_damping(cl_eigs, discrete):
+    """``(min damping ratio, max Re λ or |λ|)``; NaN if unknown."""
+    if cl_eigs is None:
+        return math.nan, math.nan
+    if COMPILED and HAVE_NUMBA:
+        cl = np.asarray(cl_eigs)
+        if cl.size and (cl.dtype == np.complex128 or cl.dtype == np.float64):
+            finite, min_damping, max_cl = _kernels().closed_loop_figures(
+                np.ascontiguousarray(cl.ravel(), dtype=np.complex128),
+                bool(discrete))
+            if finite:
+                return min_damping, max_cl
+    cl_eigs = np.asarray(cl_eigs)
+    min_damping = float(np.min(_damping_ratios(cl_eigs, discrete)))
+    max_cl = float(np.max(np.abs(cl_eigs)) if discrete
+                   else np.max(cl_eigs.real))
+    return min_damping, max_cl

@@ -1,0 +1,642 @@
+"""Compiled (numba) figures of :func:`sdrectl.diagnostics.pointwise_diagnostics`
+(private).
+
+One kernel, :func:`figures`, computes what the numpy/SLICOT path of
+:mod:`sdrectl.diagnostics` computes for one frozen pair, with the same
+algorithms where the algorithm decides something:
+
+* eigenvalues of ``A``: LAPACK ``dgeev`` (what ``numpy.linalg.eigvals``
+  calls), through SciPy's ``cython_lapack``;
+* the controllability staircase: SLICOT ``AB01ND`` itself, called through
+  the Fortran entry point that slycot's f2py module exports, so the rank
+  decisions are SLICOT's;
+* the balancing of the PBH pair: SLICOT ``TB01ID`` (``JOB='B'``) ported
+  loop for loop (:func:`tb01id_b`; the tests compare it with slycot's);
+* the PBH singular values: a Householder bidiagonalisation in plain loops
+  and a bisection on the Golub--Kahan form of the bidiagonal, instead of
+  LAPACK ``gesdd``.  Backward stable like ``gesdd`` (absolute error a small
+  multiple of ``eps ||[A, F]||_2``); it is several times faster at n = 12,
+  where OpenBLAS's per-call overhead dominates ``gesdd``.
+
+Importing this module compiles nothing (``cache=True``: the first call
+compiles or loads numba's cache).
+"""
+
+import ctypes
+import math
+
+import llvmlite.binding
+import numba
+import numpy as np
+from numba import types
+import slycot._wrapper
+
+from ._numba_kernels import _external, _ptr, mm as _mm
+
+_PTR = types.CPointer(types.uint8)
+_EPS = np.finfo(float).eps
+_SAFE_MIN = np.finfo(float).tiny
+
+
+def _capsule_address(capsule):
+    get = ctypes.pythonapi.PyCapsule_GetPointer
+    get.restype = ctypes.c_void_p
+    get.argtypes = [ctypes.py_object, ctypes.c_char_p]
+    return get(capsule, None)
+
+
+def _slicot(name, npointers, nlengths):
+    """A SLICOT routine of slycot's f2py module as an external function:
+    `npointers` Fortran arguments, then gfortran's hidden lengths of the
+    `nlengths` CHARACTER arguments."""
+    symbol = f"sdrectl_slicot_{name}"
+    llvmlite.binding.add_symbol(symbol, _capsule_address(
+        getattr(slycot._wrapper, name)._cpointer))
+    return types.ExternalFunction(symbol, types.void(
+        *([_PTR] * npointers + [types.int64] * nlengths)))
+
+
+_dgeev = _external("dgeev", 14)
+_dgesdd = _external("dgesdd", 14)
+_ab01nd = _slicot("ab01nd", 18, 1)
+
+
+# --------------------------------------------------------------- LAPACK
+
+@numba.njit(cache=True)
+def eigvals(A):
+    """Eigenvalues of real ``A`` by ``dgeev`` (no vectors): ``(w, info)``."""
+    n = A.shape[0]
+    a = A.T.copy()                       # Fortran order
+    no = np.array([ord("N")], dtype=np.uint8)
+    ints = np.array([n, n, 1, -1, 0], dtype=np.int32)  # n, lda, ldv, lwork
+    wr = np.empty(n)
+    wi = np.empty(n)
+    query = np.empty(1)
+    dummy = np.empty(1)
+    _dgeev(_ptr(no), _ptr(no), _ptr(ints), _ptr(a), _ptr(ints[1:]),
+           _ptr(wr), _ptr(wi), _ptr(dummy), _ptr(ints[2:]), _ptr(dummy),
+           _ptr(ints[2:]), _ptr(query), _ptr(ints[3:]), _ptr(ints[4:]))
+    lwork = max(int(query[0]), 3 * n, 1)
+    work = np.empty(lwork)
+    ints[3] = lwork
+    _dgeev(_ptr(no), _ptr(no), _ptr(ints), _ptr(a), _ptr(ints[1:]),
+           _ptr(wr), _ptr(wi), _ptr(dummy), _ptr(ints[2:]), _ptr(dummy),
+           _ptr(ints[2:]), _ptr(work), _ptr(ints[3:]), _ptr(ints[4:]))
+    w = np.empty(n, dtype=np.complex128)
+    for i in range(n):
+        w[i] = complex(wr[i], wi[i])
+    return w, ints[4]
+
+
+@numba.njit(cache=True)
+def singular_values_gesdd(M):
+    """All singular values of real ``M``, descending (``dgesdd``, no
+    vectors, the workspace SciPy's wrapper uses): ``(s, info)``."""
+    m, n = M.shape
+    k = min(m, n)
+    a = M.T.copy()
+    lwork = max(14 * k + 4, 10 * k + 2 + 25 * (25 + 8)) + max(m, n)
+    no = np.array([ord("N")], dtype=np.uint8)
+    ints = np.array([m, n, max(m, 1), 1, lwork, 0], dtype=np.int32)
+    s = np.empty(k)
+    work = np.empty(lwork)
+    iwork = np.empty(8 * k, dtype=np.int32)
+    dummy = np.empty(1)
+    _dgesdd(_ptr(no), _ptr(ints), _ptr(ints[1:]), _ptr(a), _ptr(ints[2:]),
+            _ptr(s), _ptr(dummy), _ptr(ints[3:]), _ptr(dummy), _ptr(ints[3:]),
+            _ptr(work), _ptr(ints[4:]), _ptr(iwork), _ptr(ints[5:]))
+    return s, ints[5]
+
+
+@numba.njit(cache=True)
+def staircase(A, B, tol):
+    """Controllable dimension by SLICOT ``AB01ND`` (``JOBZ='N'``), with the
+    early exits of :func:`sdrectl.diagnostics.controllability_staircase`:
+    ``(ncont, info)``."""
+    n, m = B.shape
+    if m == 0:
+        return 0, 0
+    nonzero = False
+    for i in range(n):
+        for j in range(m):
+            if B[i, j] != 0.0:
+                nonzero = True
+    if not nonzero:
+        return 0, 0
+    a = A.T.copy()
+    b = B.T.copy()
+    ldwork = max(n, 3 * m)
+    no = np.array([ord("N")], dtype=np.uint8)
+    # n, m, lda, ldb, ncont, indcon, ldz, ldwork, info
+    ints = np.array([n, m, n, n, 0, 0, 1, ldwork, 0], dtype=np.int32)
+    nblk = np.empty(n, dtype=np.int32)
+    z = np.empty(1)
+    tau = np.empty(n)
+    iwork = np.empty(m, dtype=np.int32)
+    dwork = np.empty(ldwork)
+    t = np.array([tol])
+    _ab01nd(_ptr(no), _ptr(ints), _ptr(ints[1:]), _ptr(a), _ptr(ints[2:]),
+            _ptr(b), _ptr(ints[3:]), _ptr(ints[4:]), _ptr(ints[5:]),
+            _ptr(nblk), _ptr(z), _ptr(ints[6:]), _ptr(tau), _ptr(t),
+            _ptr(iwork), _ptr(dwork), _ptr(ints[7:]), _ptr(ints[8:]), 1)
+    return ints[4], ints[8]
+
+
+# -------------------------------------------------------------- TB01ID
+
+@numba.njit(cache=True)
+def tb01id_b(A, F):
+    """SLICOT ``TB01ID`` with ``JOB='B'``, ``MAXRED=0``: balance the rows of
+    ``[A, F]`` against the columns of ``[A; 0]`` by powers of 10.  Returns
+    ``(D^{-1} A D, D^{-1} F, diag D)``; the loops of the Fortran routine,
+    in its order."""
+    n, k = F.shape
+    a = A.copy()
+    f = F.copy()
+    scale = np.ones(n)
+    if n == 0:
+        return a, f, scale
+    snorm = 0.0
+    for j in range(n):
+        co = 0.0
+        for i in range(n):
+            co += abs(a[i, j])
+        snorm = max(snorm, co)
+    for j in range(k):
+        co = 0.0
+        for i in range(n):
+            co += abs(f[i, j])
+        snorm = max(snorm, co)
+    if snorm == 0.0:
+        return a, f, scale
+    sfmin1 = _SAFE_MIN / _EPS       # dlamch('S') / dlamch('P')
+    sfmax1 = 1.0 / sfmin1
+    sfmin2 = sfmin1 * 10.0
+    sfmax2 = 1.0 / sfmin2
+    maxnrm = max(snorm / 10.0, sfmin1)
+    noconv = True
+    while noconv:
+        noconv = False
+        for i in range(n):
+            co = 0.0
+            ro = 0.0
+            for j in range(n):
+                if j != i:
+                    co += abs(a[j, i])
+                    ro += abs(a[i, j])
+            ca = 0.0
+            ra = 0.0
+            for j in range(n):
+                ca = max(ca, abs(a[j, i]))
+                ra = max(ra, abs(a[i, j]))
+            if k > 0:
+                for j in range(k):
+                    ro += abs(f[i, j])
+                rb = 0.0
+                for j in range(k):
+                    rb = max(rb, abs(f[i, j]))
+                ra = max(ra, rb)
+            if co == 0.0 and ro == 0.0:
+                continue
+            if co == 0.0:
+                if ro <= maxnrm:
+                    continue
+                co = maxnrm
+            if ro == 0.0:
+                if co <= maxnrm:
+                    continue
+                ro = maxnrm
+            g = ro / 10.0
+            fac = 1.0
+            s = co + ro
+            while not (co >= g or max(max(fac, co), ca) >= sfmax2
+                       or min(min(ro, g), ra) <= sfmin2):
+                fac *= 10.0
+                co *= 10.0
+                ca *= 10.0
+                g /= 10.0
+                ro /= 10.0
+                ra /= 10.0
+            g = co / 10.0
+            while not (g < ro or max(ro, ra) >= sfmax2
+                       or min(min(min(fac, co), g), ca) <= sfmin2):
+                fac /= 10.0
+                co /= 10.0
+                ca /= 10.0
+                g /= 10.0
+                ro *= 10.0
+                ra *= 10.0
+            if co + ro >= 0.95 * s:
+                continue
+            if fac < 1.0 and scale[i] < 1.0:
+                if fac * scale[i] <= sfmin1:
+                    continue
+            if fac > 1.0 and scale[i] > 1.0:
+                if scale[i] >= sfmax1 / fac:
+                    continue
+            g = 1.0 / fac
+            scale[i] *= fac
+            noconv = True
+            for j in range(n):
+                a[i, j] *= g
+            for j in range(n):
+                a[j, i] *= fac
+            for j in range(k):
+                f[i, j] *= g
+    return a, f, scale
+
+
+# --------------------------------------------------- singular values
+
+@numba.njit(cache=True)
+def _frobenius(a):
+    acc = 0.0
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            acc += a[i, j] * a[i, j]
+    return math.sqrt(acc)
+
+
+@numba.njit(cache=True)
+def _abs2(z):
+    return z.real * z.real + z.imag * z.imag
+
+
+@numba.njit(cache=True)
+def _bidiagonal(M):
+    """``(|d|, |e|)`` of an upper bidiagonal ``B`` with the singular values
+    of ``M`` (real or complex), by Householder reflections from both sides
+    of ``a = M`` (or ``a = M^H`` if ``M`` is wide).  Stored as ``c = a'``
+    in C order, so that the inner loops run along columns of ``a``."""
+    if M.shape[0] >= M.shape[1]:
+        c = M.T.copy()
+    else:
+        c = np.conj(M)                   # (M^H)' in C order, a new array
+    n, m = c.shape                       # a is m x n, m >= n
+    d = np.zeros(n)
+    e = np.zeros(max(n - 1, 0))
+    s = np.empty(m, dtype=c.dtype)
+    for k in range(n):
+        # left reflector: zero a[k+1:, k] = c[k, k+1:]
+        norm2 = 0.0
+        for i in range(k, m):
+            norm2 += _abs2(c[k, i])
+        norm = math.sqrt(norm2)
+        d[k] = norm
+        if norm > 0.0:
+            x0 = c[k, k]
+            phase = x0 / abs(x0) if x0 != 0 else 1.0 + 0.0 * x0
+            v0 = x0 + phase * norm
+            # H = I - beta v v^H, v = [v0, a[k+1:, k]], v^H v = 2 norm |v0|
+            beta = 1.0 / (norm * abs(v0))
+            for j in range(k + 1, n):
+                acc = np.conj(v0) * c[j, k]
+                for i in range(k + 1, m):
+                    acc += np.conj(c[k, i]) * c[j, i]
+                acc *= beta
+                c[j, k] -= acc * v0
+                for i in range(k + 1, m):
+                    c[j, i] -= acc * c[k, i]
+        if k < n - 1:
+            # right reflector: zero a[k, k+2:] = c[k+2:, k]
+            norm2 = 0.0
+            for j in range(k + 1, n):
+                norm2 += _abs2(c[j, k])
+            norm = math.sqrt(norm2)
+            e[k] = norm
+            if norm > 0.0:
+                x0 = c[k + 1, k]
+                phase = x0 / abs(x0) if x0 != 0 else 1.0 + 0.0 * x0
+                v0 = x0 + phase * norm
+                beta = 1.0 / (norm * abs(v0))
+                # a[i, k+1:] <- a[i, k+1:] (I - beta u u^H) for i > k,
+                # u = conj([v0, a[k, k+2:]])
+                cv0 = np.conj(v0)
+                for i in range(k + 1, m):
+                    s[i] = c[k + 1, i] * cv0
+                for j in range(k + 2, n):
+                    w = np.conj(c[j, k])
+                    for i in range(k + 1, m):
+                        s[i] += c[j, i] * w
+                for i in range(k + 1, m):
+                    s[i] *= beta
+                    c[k + 1, i] -= s[i] * v0
+                for j in range(k + 2, n):
+                    w = c[j, k]
+                    for i in range(k + 1, m):
+                        c[j, i] -= s[i] * w
+    return d, e
+
+
+@numba.njit(cache=True)
+def _count_below(bb, x):
+    """Number of singular values below ``x > 0`` of the bidiagonal whose
+    squared entries are ``bb = (d0², e0², d1², ..., d_{n-1}²)``: a Sturm
+    count of ``T - x I``, ``T`` the Golub--Kahan tridiagonal (zero
+    diagonal, off-diagonal ``d0, e0, d1, ...``) whose eigenvalues are
+    ``±σ``, minus the ``n`` negative ones."""
+    count = 0
+    q = -x
+    if q < 0.0:
+        count += 1
+    for i in range(bb.size):
+        if abs(q) < _SAFE_MIN:
+            q = -_SAFE_MIN
+        q = -x - bb[i] / q
+        if q < 0.0:
+            count += 1
+    return count - (bb.size + 1) // 2
+
+
+@numba.njit(cache=True)
+def _bound(d, e):
+    """An upper bound of the largest singular value (Gershgorin on the
+    Golub--Kahan tridiagonal)."""
+    n = d.size
+    top = 0.0
+    for i in range(n):
+        left = e[i - 1] if i > 0 else 0.0
+        right = e[i] if i < n - 1 else 0.0
+        top = max(top, d[i] + max(left, right))
+    return top
+
+
+@numba.njit(cache=True)
+def _bisect(bb, index, bound):
+    """The `index`-th smallest singular value (0-based) of the bidiagonal,
+    to a few ulps of `bound` (absolute) or of itself (relative)."""
+    lo = 0.0
+    hi = bound
+    floor = 2.0 * _EPS * bound
+    while hi - lo > max(floor, 4.0 * _EPS * hi):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if _count_below(bb, mid) > index:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+@numba.njit(cache=True)
+def _prepared(M):
+    """``(squared Golub--Kahan off-diagonal, bound of σ_max)`` of ``M``."""
+    d, e = _bidiagonal(M)
+    n = d.size
+    bb = np.empty(max(2 * n - 1, 0))
+    for i in range(n):
+        bb[2 * i] = d[i] * d[i]
+        if i < n - 1:
+            bb[2 * i + 1] = e[i] * e[i]
+    return bb, _bound(d, e) * (1.0 + 4.0 * _EPS)
+
+
+@numba.njit(cache=True)
+def sigma_min_max(M):
+    """``(σ_min, σ_max)`` of ``M`` (real or complex)."""
+    bb, bound = _prepared(M)
+    if bound == 0.0:
+        return 0.0, 0.0
+    n = (bb.size + 1) // 2
+    return _bisect(bb, 0, bound), _bisect(bb, n - 1, bound)
+
+
+@numba.njit(cache=True)
+def sigma_max(M):
+    bb, bound = _prepared(M)
+    if bound == 0.0:
+        return 0.0
+    return _bisect(bb, (bb.size + 1) // 2 - 1, bound)
+
+
+@numba.njit(cache=True)
+def sigma_min(M):
+    bb, bound = _prepared(M)
+    if bound == 0.0:
+        return 0.0
+    return _bisect(bb, 0, bound)
+
+
+# ------------------------------------------------------------- PBH
+
+@numba.njit(cache=True)
+def _any(F):
+    for i in range(F.shape[0]):
+        for j in range(F.shape[1]):
+            if F[i, j] != 0.0:
+                return True
+    return False
+
+
+@numba.njit(cache=True)
+def _normalise(A, F):
+    """``F`` scaled to ``||F||_F = ||A||_F`` (as
+    ``sdrectl.diagnostics._normalised``)."""
+    norm_f = _frobenius(F)
+    if norm_f == 0.0:
+        return F
+    norm_a = _frobenius(A)
+    return F * ((norm_a if norm_a > 0 else 1.0) / norm_f)
+
+
+@numba.njit(cache=True)
+def pbh_pair(A, F, balance):
+    """``[A, F]`` as the PBH test sees it (``_pbh_pair``)."""
+    n, k = F.shape
+    if balance:
+        F = _normalise(A, F)
+        if k > 0 and _any(F):
+            A, F, _ = tb01id_b(A, F)
+        F = _normalise(A, F)
+    AF = np.empty((n, n + k))
+    AF[:, :n] = A
+    AF[:, n:] = F
+    return AF
+
+
+@numba.njit(cache=True)
+def scaled_pbh(AF, eigs, select):
+    """``σ_min(AF - λ [I, 0]) / ||AF||_2`` at the selected eigenvalues, each
+    conjugate pair once, real ones in real arithmetic (``_scaled_pbh``)."""
+    n = AF.shape[0]
+    count = 0
+    for i in range(eigs.size):
+        if select[i]:
+            count += 1
+    margins = np.zeros(count)
+    if count == 0:
+        return margins
+    scale = sigma_max(AF)
+    if scale == 0.0:
+        return margins
+    keys_re = np.empty(count)
+    keys_im = np.empty(count)
+    values = np.empty(count)
+    ndone = 0
+    out = 0
+    for i in range(eigs.size):
+        if not select[i]:
+            continue
+        re = eigs[i].real
+        im = abs(eigs[i].imag)
+        found = -1
+        for j in range(ndone):
+            if keys_re[j] == re and keys_im[j] == im:
+                found = j
+                break
+        if found < 0:
+            if im == 0.0:
+                shifted = AF.copy()
+                for r in range(n):
+                    shifted[r, r] -= re
+                value = sigma_min(shifted)
+            else:
+                shifted = AF.astype(np.complex128)
+                lam = complex(re, im)
+                for r in range(n):
+                    shifted[r, r] -= lam
+                value = sigma_min(shifted)
+            keys_re[ndone] = re
+            keys_im[ndone] = im
+            values[ndone] = value
+            found = ndone
+            ndone += 1
+        margins[out] = values[found] / scale
+        out += 1
+    return margins
+
+
+@numba.njit(cache=True)
+def naive_rank(A, B):
+    """Rank of ``[B, AB, ..., A^{n-1} B]`` with the threshold of
+    ``numpy.linalg.matrix_rank``; -2 if ``dgesdd`` failed."""
+    n, m = B.shape
+    K = np.empty((n, n * m))
+    block = B.copy()
+    K[:, :m] = block
+    for p in range(1, n):
+        block = _mm(A, block)
+        K[:, p * m:(p + 1) * m] = block
+    if n * m == 0:
+        return 0
+    s, info = singular_values_gesdd(K)
+    if info != 0:
+        return -2
+    threshold = s[0] * max(n, n * m) * _EPS
+    rank = 0
+    for v in s:
+        if v > threshold:
+            rank += 1
+    return rank
+
+
+# ------------------------------------------------------------ figures
+
+@numba.njit(cache=True)
+def _smallest(margins):
+    smallest = np.inf
+    for v in margins:
+        smallest = min(smallest, v)
+    return smallest
+
+
+@numba.njit(cache=True)
+def all_finite(A, B):
+    """No NaN or inf in ``A`` and ``B``."""
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            if not math.isfinite(A[i, j]):
+                return False
+    for i in range(B.shape[0]):
+        for j in range(B.shape[1]):
+            if not math.isfinite(B[i, j]):
+                return False
+    return True
+
+
+@numba.njit(cache=True)
+def figures(A, B, Ct, tol, tol_default, discrete, balance, full):
+    """Everything :func:`sdrectl.diagnostics.pointwise_diagnostics` needs of
+    the open loop: ``(status, nonstable modes, controllable dimension,
+    stabilizability margin, detectability margin, smallest margin at every
+    eigenvalue, naive rank)``.
+
+    `tol_default` selects the default mode tolerance instead of `tol`.  The
+    margins are the smallest PBH margins of ``(A, B)`` and ``(A', C')`` at
+    the nonstable modes (``inf`` if none); at level `full` also the smallest
+    margin of ``(A, B)`` over every eigenvalue and the Krylov rank (else NaN
+    and -1).  ``status`` is 0, or 1 if dgeev failed, 2 if AB01ND failed, 3
+    if dgesdd failed: the caller then takes the numpy/SLICOT path.
+    """
+    n = A.shape[0]
+    eigs, info = eigvals(A)
+    if info != 0:
+        return 1, 0, 0, np.nan, np.nan, np.nan, -1
+    ncont, info = staircase(A, B, n * n * _EPS)
+    if info != 0:
+        return 2, 0, 0, np.nan, np.nan, np.nan, -1
+    nonstable = np.zeros(n, dtype=np.bool_)
+    if discrete:
+        t = math.sqrt(_EPS) if tol_default else tol
+        for i in range(n):
+            nonstable[i] = abs(eigs[i]) >= 1.0 - t
+    else:
+        t = math.sqrt(_EPS) * _frobenius(A) if tol_default else tol
+        for i in range(n):
+            nonstable[i] = eigs[i].real >= -t
+    count = 0
+    for i in range(n):
+        if nonstable[i]:
+            count += 1
+    AB = pbh_pair(A, B, balance)
+    if full:
+        every = scaled_pbh(AB, eigs, np.ones(n, dtype=np.bool_))
+        stab = _smallest(every[nonstable])
+        every_min = _smallest(every)
+        naive = naive_rank(A, B)
+        if naive == -2:
+            return 3, 0, 0, np.nan, np.nan, np.nan, -1
+    else:
+        every_min = np.nan
+        stab = _smallest(scaled_pbh(AB, eigs, nonstable)) if count else np.inf
+        naive = -1
+    det = (_smallest(scaled_pbh(pbh_pair(A.T.copy(), Ct, balance), eigs,
+                                nonstable)) if count else np.inf)
+    return 0, count, ncont, stab, det, every_min, naive
+
+
+@numba.njit(cache=True)
+def closed_loop_figures(cl, discrete):
+    """``(finite, min damping ratio, max Re λ or |λ|)`` of closed-loop
+    eigenvalues (``sdrectl.diagnostics._damping_ratios``); not `finite`:
+    the caller takes the numpy path, which propagates NaN its way."""
+    smallest = np.inf
+    largest = -np.inf
+    for z in cl:
+        if not (math.isfinite(z.real) and math.isfinite(z.imag)):
+            return False, math.nan, math.nan
+        if discrete:
+            largest = max(largest, abs(z))
+            if z == 0:
+                ratio = 1.0
+            else:
+                s = np.log(z)
+                magnitude = abs(s)
+                ratio = -s.real / magnitude if magnitude > 0 else 0.0
+        else:
+            largest = max(largest, z.real)
+            magnitude = abs(z)
+            ratio = -z.real / magnitude if magnitude > 0 else 0.0
+        smallest = min(smallest, ratio)
+    return True, smallest, largest
+
+
+def precompile():
+    """Compile (or load from numba's cache) the kernels now."""
+    A = np.array([[0.0, 1.0], [2.0, -1.0]])
+    B = np.array([[0.0], [1.0]])
+    for full in (False, True):
+        figures(A, B, np.eye(2), 0.0, True, False, True, full)
+    closed_loop_figures(np.array([-1.0 + 1.0j]), False)
