@@ -563,3 +563,214 @@ def test_diagnostics_read_their_defaults_at_call_time():
     finally:
         config.reset_defaults()
     assert pointwise_diagnostics(A, B, np.eye(6)).level == "lean"
+
+
+# ------------------------------------- compiled figures vs the reference
+
+needs_numba = pytest.mark.skipif(not diagnostics.HAVE_NUMBA,
+                                 reason="numba not installed")
+
+#: Margins of the compiled path vs numpy/SLICOT: both are backward stable
+#: (absolute error a few eps ||[A, F]||_2, that is a few eps in margin
+#: units), so relative 1e-10 on margins above 1e-5, absolute 1e-13 below.
+MARGIN_RTOL, MARGIN_ATOL = 1e-10, 1e-13
+MARGIN_FIELDS = ("stabilizability_margin", "detectability_margin",
+                 "pbh_controllability_margin", "min_damping", "max_cl_real")
+EXACT_FIELDS = ("controllable", "pbh_controllable", "controllable_dim",
+                "naive_rank", "stabilizable", "detectable", "ok",
+                "lightly_damped", "nonstable_modes", "level", "discrete")
+
+
+def both_paths(monkeypatch, *args, **kwargs):
+    monkeypatch.setattr(diagnostics, "COMPILED", False)
+    reference = pointwise_diagnostics(*args, **kwargs)
+    monkeypatch.setattr(diagnostics, "COMPILED", True)
+    compiled = pointwise_diagnostics(*args, **kwargs)
+    return reference, compiled
+
+
+def assert_same_diagnostics(reference, compiled):
+    for name in EXACT_FIELDS:
+        assert getattr(compiled, name) == getattr(reference, name), name
+    for name in MARGIN_FIELDS:
+        want, got = getattr(reference, name), getattr(compiled, name)
+        if math.isnan(want) or math.isinf(want):
+            assert got == want or (math.isnan(got) and math.isnan(want)), \
+                name
+        else:
+            assert got == pytest.approx(want, rel=MARGIN_RTOL,
+                                        abs=MARGIN_ATOL), name
+    # the same checks fail (their figures may be rounding noise, ~1e-16)
+    assert ([c.split(" (")[0] for c in compiled.failed_checks()]
+            == [c.split(" (")[0] for c in reference.failed_checks()])
+
+
+def random_pair(seed, n, m, kind):
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n, n))
+    B = rng.standard_normal((n, m))
+    if kind == "stable":
+        A -= (np.max(np.linalg.eigvals(A).real) + 0.5) * np.eye(n)
+    elif kind == "hidden":                      # exactly uncontrollable
+        return hidden_uncontrollable_system(seed)
+    elif kind == "defective":                   # Jordan blocks, one input
+        A = np.diag(np.full(n, 0.3)) + np.diag(np.ones(n - 1), 1)
+        B = np.zeros((n, m))
+        B[-1, 0] = 1.0
+    elif kind == "zero_b":
+        B = np.zeros((n, m))
+    elif kind == "scaled":
+        T = np.diag(10.0 ** np.linspace(0, 8, n))
+        A, B = np.linalg.solve(T, A @ T), np.linalg.solve(T, B)
+    return A, B
+
+
+RANDOM_CASES = [(seed, n, m, kind)
+                for seed, (n, m) in enumerate([(1, 1), (2, 1), (5, 2),
+                                               (8, 3), (12, 3), (20, 4)])
+                for kind in ("unstable", "stable", "scaled")] + [
+    (0, 6, 2, "hidden"), (2, 6, 2, "hidden"), (0, 5, 1, "defective"),
+    (0, 4, 2, "defective"), (0, 4, 2, "zero_b"), (1, 7, 1, "zero_b")]
+
+
+@needs_numba
+@pytest.mark.parametrize("level", ["lean", "full"])
+@pytest.mark.parametrize("discrete", [False, True])
+@pytest.mark.parametrize("seed, n, m, kind", RANDOM_CASES)
+def test_compiled_figures_match_the_reference(monkeypatch, seed, n, m, kind,
+                                              level, discrete):
+    A, B = random_pair(seed, n, m, kind)
+    n = A.shape[0]
+    if discrete:
+        A = A / (0.9 * max(1.0, np.max(np.abs(np.linalg.eigvals(A)))))
+    W = np.diag(np.linspace(1.0, 0.0, n))              # semidefinite
+    cl = np.linalg.eigvals(A) - 1.0
+    reference, compiled = both_paths(monkeypatch, A, B, W, cl_eigs=cl,
+                                     residual=1e-12, discrete=discrete,
+                                     level=level)
+    assert_same_diagnostics(reference, compiled)
+
+
+@needs_numba
+@pytest.mark.parametrize("balance", [True, False])
+@pytest.mark.parametrize("C", [None, np.array([[1.0, 0, 0, 0, 0, 0]])])
+def test_compiled_figures_options(monkeypatch, balance, C):
+    A, B = hidden_uncontrollable_system(1)
+    weight = np.eye(6) if C is None else C
+    for tol in (None, 0.0, 0.6, 2):
+        reference, compiled = both_paths(monkeypatch, A, B, weight, tol=tol,
+                                         balance=balance, level="full")
+        assert_same_diagnostics(reference, compiled)
+
+
+@pytest.fixture(scope="module")
+def replayed_robot():
+    """About 50 states of the paper's nominal run: ``(A, B, W, solution)``."""
+    from sdrectl.paper import cases, loop
+    run = loop.simulate("nominal", diagnostics=False)
+    model = loop.make_model("nominal")
+    H, _, _ = loop.tracked_output(None, model)
+    Q, R = cases.weights("nominal")
+    W = H.T @ Q @ H
+    out = []
+    for x in run.x.T[::20]:
+        A, B, _ = model.sdc(x)
+        out.append((A, B, W, care(A, B, W, R)))
+    return out
+
+
+@needs_numba
+@pytest.mark.parametrize("level", ["lean", "full"])
+@pytest.mark.parametrize("discrete", [False, True])
+def test_compiled_figures_on_the_replayed_robot(monkeypatch, replayed_robot,
+                                                level, discrete):
+    assert len(replayed_robot) >= 50
+    for A, B, W, sol in replayed_robot:
+        reference, compiled = both_paths(
+            monkeypatch, A, B, W, X=sol.X, cl_eigs=sol.eigenvalues,
+            residual=sol.residual, level=level, discrete=discrete)
+        assert_same_diagnostics(reference, compiled)
+
+
+@needs_numba
+@pytest.mark.parametrize("seed", range(6))
+def test_ported_tb01id_is_slicots(seed):
+    from sdrectl import _numba_diagnostics as nd
+    rng = np.random.default_rng(seed)
+    n, k = 3 + seed, 1 + seed % 3
+    A = rng.standard_normal((n, n)) * 10.0 ** rng.integers(-6, 7, (n, n))
+    F = rng.standard_normal((n, k)) * 10.0 ** rng.integers(-3, 4, (n, k))
+    A[0, :] = 0.0 if seed == 5 else A[0, :]             # a zero row
+    Ab, Fb, scale = nd.tb01id_b(A, F)
+    _, As, Fs, _, ss = diagnostics.slycot.tb01id(
+        n, k, 1, 0.0, np.array(A, order="F"), np.array(F, order="F"),
+        np.zeros((1, n), order="F"), job="B")
+    np.testing.assert_array_equal(scale, ss)
+    np.testing.assert_array_equal(Ab, As)
+    np.testing.assert_array_equal(Fb, Fs)
+
+
+@needs_numba
+@pytest.mark.parametrize("shape", [(12, 15), (15, 12), (6, 6), (1, 4), (4, 1)])
+@pytest.mark.parametrize("complex_", [False, True])
+def test_compiled_extreme_singular_values(shape, complex_):
+    from sdrectl import _numba_diagnostics as nd
+    rng = np.random.default_rng(shape[0] * 31 + shape[1])
+    M = rng.standard_normal(shape)
+    if complex_:
+        M = M + 1j * rng.standard_normal(shape)
+    M[:, 0] *= 1e-9                                    # a small σ
+    s = np.linalg.svd(M, compute_uv=False)
+    lo, hi = nd.sigma_min_max(M)
+    assert hi == pytest.approx(s[0], rel=1e-14)
+    assert lo == pytest.approx(s[-1], rel=1e-6, abs=8 * EPS * s[0])
+
+
+@needs_numba
+@pytest.mark.parametrize("A, B, expected", [
+    (np.diag([1.0, 2.0]), np.array([[1.0], [0.0]]), 1),
+    (np.diag([2.0, 2.0]), np.array([[1.0], [1.0]]), 1),
+    (np.zeros((3, 3)), np.zeros((3, 1)), 0),
+    (*hidden_uncontrollable_system(), 4),
+    (*diagonal_spread(12), 12), (*scaled_chain(6), 6),
+])
+def test_compiled_staircase_is_ab01nd(A, B, expected):
+    from sdrectl import _numba_diagnostics as nd
+    ncont, info = nd.staircase(np.ascontiguousarray(A), B,
+                               A.shape[0] ** 2 * EPS)
+    assert info == 0
+    assert ncont == controllability_staircase(A, B) == expected
+
+
+def test_compiled_switch_off_runs_the_reference(monkeypatch):
+    A, B = hidden_uncontrollable_system()
+    monkeypatch.setattr(diagnostics, "COMPILED", False)
+    monkeypatch.setattr(diagnostics, "_compiled_figures",
+                        lambda *a: pytest.fail("compiled path used"))
+    assert pointwise_diagnostics(A, B, np.eye(6), level="full").ok
+    monkeypatch.setattr(diagnostics, "COMPILED", True)
+    monkeypatch.setattr(diagnostics, "HAVE_NUMBA", False)   # no numba
+    assert pointwise_diagnostics(A, B, np.eye(6), level="full").ok
+
+
+@needs_numba
+def test_compiled_errors_are_the_reference_errors(monkeypatch):
+    monkeypatch.setattr(diagnostics, "COMPILED", True)
+    A = np.eye(3)
+    A[1, 1] = np.nan
+    with pytest.raises(SDREArgumentError, match="A contains NaN or inf"):
+        pointwise_diagnostics(A, np.ones((2, 1)), np.eye(3), level="bad")
+    with pytest.raises(SDREArgumentError, match="B contains NaN or inf"):
+        pointwise_diagnostics(np.eye(3), np.full((3, 1), np.inf), np.eye(3))
+    with pytest.raises(SDREDimensionError, match="B must be 3 x m"):
+        pointwise_diagnostics(np.eye(3), np.ones((2, 1)), np.eye(3))
+
+
+def test_environment_switch_turns_the_compiled_figures_off():
+    import subprocess
+    import sys
+    code = "from sdrectl import diagnostics; print(diagnostics.COMPILED)"
+    env = dict(__import__("os").environ, SDRECTL_COMPILED="0")
+    out = subprocess.run([sys.executable, "-c", code], env=env,
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False"]
