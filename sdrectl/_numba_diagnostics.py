@@ -382,30 +382,35 @@ def _bisect(bb, index, bound):
 
 @numba.njit(cache=True)
 def _prepared(M):
-    """``(squared Golub--Kahan off-diagonal, bound of σ_max)`` of ``M``."""
+    """``(squared Golub--Kahan off-diagonal, bound of σ_max, exactly
+    singular)`` of ``M``: a zero on the diagonal of the square bidiagonal
+    makes σ_min exactly 0, as LAPACK then reports it."""
     d, e = _bidiagonal(M)
     n = d.size
     bb = np.empty(max(2 * n - 1, 0))
+    singular = False
     for i in range(n):
         bb[2 * i] = d[i] * d[i]
+        singular = singular or d[i] == 0.0
         if i < n - 1:
             bb[2 * i + 1] = e[i] * e[i]
-    return bb, _bound(d, e) * (1.0 + 4.0 * _EPS)
+    return bb, _bound(d, e) * (1.0 + 4.0 * _EPS), singular
 
 
 @numba.njit(cache=True)
 def sigma_min_max(M):
     """``(σ_min, σ_max)`` of ``M`` (real or complex)."""
-    bb, bound = _prepared(M)
+    bb, bound, singular = _prepared(M)
     if bound == 0.0:
         return 0.0, 0.0
     n = (bb.size + 1) // 2
-    return _bisect(bb, 0, bound), _bisect(bb, n - 1, bound)
+    low = 0.0 if singular else _bisect(bb, 0, bound)
+    return low, _bisect(bb, n - 1, bound)
 
 
 @numba.njit(cache=True)
 def sigma_max(M):
-    bb, bound = _prepared(M)
+    bb, bound, _ = _prepared(M)
     if bound == 0.0:
         return 0.0
     return _bisect(bb, (bb.size + 1) // 2 - 1, bound)
@@ -413,8 +418,8 @@ def sigma_max(M):
 
 @numba.njit(cache=True)
 def sigma_min(M):
-    bb, bound = _prepared(M)
-    if bound == 0.0:
+    bb, bound, singular = _prepared(M)
+    if bound == 0.0 or singular:
         return 0.0
     return _bisect(bb, 0, bound)
 
