@@ -8,8 +8,9 @@ weight is ``W = H'QH`` of the default reading and the Riccati solution from
 :func:`sdrectl.care`, passed to :func:`pointwise_diagnostics` as the
 controller passes it (``X``, closed-loop eigenvalues, residual).  Contenders:
 
-* ``lean``: ``level='lean'`` (the default);
-* ``full``: ``level='full'``;
+* ``lean``, ``full``: ``level='lean'`` (the default) and ``level='full'``
+  on the compiled path (``sdrectl.diagnostics.COMPILED``, numba), and
+  ``lean-ref``, ``full-ref`` on the numpy/SLICOT reference path;
 * ``baseline``: ``pointwise_diagnostics`` as it was at the git revision
   ``--baseline-rev`` (before the levels and the balancing), loaded from git
   into this process; skipped if git or the revision is not available.
@@ -17,7 +18,10 @@ controller passes it (``X``, closed-loop eigenvalues, residual).  Contenders:
 Each repeat calls every contender once per state, in an order that rotates
 between states, and times the call in CPU time (``time.thread_time_ns``);
 the table gives the medians and their ratios to the baseline (or to
-``full``).  Nothing here asserts on timings.
+``full``), and each compiled level against its reference.  A second table
+times the pieces (eigenvalues, staircase, the PBH pair, one real and one
+complex shifted singular value, the Krylov rank), reference and compiled
+alternating.  Nothing here asserts on timings.
 """
 
 import argparse
@@ -32,9 +36,11 @@ import numpy as np  # noqa: E402
 
 import sdrectl  # noqa: E402
 from sdrectl import care  # noqa: E402
+from sdrectl import diagnostics  # noqa: E402
 from sdrectl.diagnostics import pointwise_diagnostics  # noqa: E402
 from sdrectl.paper import cases, loop  # noqa: E402
 
+COMPILED = diagnostics.COMPILED and diagnostics.HAVE_NUMBA
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -71,15 +77,72 @@ def baseline_function(revision):
 
 
 def contenders(baseline):
-    def call(function, **options):
-        return lambda A, B, W, sol: function(
-            A, B, W, X=sol.X, cl_eigs=sol.eigenvalues,
-            residual=sol.residual, **options)
-    out = {"lean": call(pointwise_diagnostics, level="lean"),
-           "full": call(pointwise_diagnostics, level="full")}
+    def call(function, compiled=None, **options):
+        def run(A, B, W, sol):
+            if compiled is not None:
+                diagnostics.COMPILED = compiled
+            try:
+                return function(A, B, W, X=sol.X, cl_eigs=sol.eigenvalues,
+                                residual=sol.residual, **options)
+            finally:
+                diagnostics.COMPILED = COMPILED
+        return run
+    out = {"lean-ref": call(pointwise_diagnostics, False, level="lean"),
+           "full-ref": call(pointwise_diagnostics, False, level="full")}
+    if COMPILED:
+        out["lean"] = call(pointwise_diagnostics, True, level="lean")
+        out["full"] = call(pointwise_diagnostics, True, level="full")
     if baseline is not None:
         out["baseline"] = call(baseline)
     return out
+
+
+def pieces(problem):
+    """``{piece: (reference, compiled)}`` callables on one replayed state."""
+    from sdrectl import _numba_diagnostics as nd
+    A, B, W, _ = problem
+    eigs = np.linalg.eigvals(A)
+    AB = diagnostics._pbh_pair(A, B, True)
+    lam = eigs[np.argmax(eigs.real)]
+    lam = lam if lam.imag else eigs[np.argmax(np.abs(eigs.imag))]
+    real = eigs[np.abs(eigs.imag) == 0][0].real
+    shift = np.eye(*AB.shape)
+    Mc, Mr = AB - lam * shift, AB - real * shift
+    tol = A.shape[0] ** 2 * np.finfo(float).eps
+    return {
+        "eigvals(A)": (lambda: np.linalg.eigvals(A), lambda: nd.eigvals(A)),
+        "staircase": (lambda: diagnostics.controllability_staircase(A, B),
+                      lambda: nd.staircase(A, B, tol)),
+        "PBH pair (balanced)": (lambda: diagnostics._pbh_pair(A, B, True),
+                                lambda: nd.pbh_pair(A, B, True)),
+        "||[A, B]||_2": (lambda: diagnostics._singular_values(AB)[0],
+                         lambda: nd.sigma_max(AB)),
+        "sigma_min real shift": (
+            lambda: diagnostics._singular_values(Mr)[-1],
+            lambda: nd.sigma_min(Mr)),
+        "sigma_min complex shift": (
+            lambda: diagnostics._singular_values(Mc)[-1],
+            lambda: nd.sigma_min(Mc)),
+        "naive Krylov rank": (
+            lambda: diagnostics.naive_controllability_rank(A, B),
+            lambda: nd.naive_rank(A, B)),
+    }
+
+
+def measure_pieces(problem, repeats):
+    table = {}
+    for name, (reference, compiled) in pieces(problem).items():
+        compiled()
+        samples = ([], [])
+        for i in range(repeats):
+            order = (0, 1) if i % 2 == 0 else (1, 0)
+            for which in order:
+                function = (reference, compiled)[which]
+                start = time.thread_time_ns()
+                function()
+                samples[which].append(time.thread_time_ns() - start)
+        table[name] = tuple(float(np.median(v)) / 1e3 for v in samples)
+    return table
 
 
 def measure(problems, functions, repeats):
@@ -111,9 +174,20 @@ def main():
     print(f"pointwise_diagnostics on the 12-state 2-RRR, {len(problems)} "
           f"replayed states x {args.repeats} repeats, sdrectl "
           f"{sdrectl.__version__}, CPU-time medians")
-    print(f"{'contender':<12}{'µs/call':>10}{'vs ' + reference:>14}")
+    print(f"{'contender':<12}{'µs/call':>10}{'vs ' + reference:>14}"
+          f"{'ref / this':>12}")
     for name, value in medians.items():
-        print(f"{name:<12}{value:>10.0f}{value / medians[reference]:>14.2f}")
+        own = medians.get(name + "-ref")
+        speedup = f"{own / value:>12.2f}" if own else f"{'':>12}"
+        print(f"{name:<12}{value:>10.0f}{value / medians[reference]:>14.2f}"
+              f"{speedup}")
+    if COMPILED:
+        table = measure_pieces(problems[len(problems) // 2], 400)
+        print(f"\npieces at state {len(problems) // 2} (µs, medians of 400 "
+              f"alternating calls)")
+        print(f"{'piece':<26}{'reference':>10}{'compiled':>10}{'ratio':>8}")
+        for name, (ref, fast) in table.items():
+            print(f"{name:<26}{ref:>10.1f}{fast:>10.1f}{ref / fast:>8.1f}")
     lean = pointwise_diagnostics(*problems[0][:3], level="lean")
     full = pointwise_diagnostics(*problems[0][:3], level="full")
     print(f"(first state: lean and full agree on ok={lean.ok}, "

@@ -35,7 +35,8 @@ Normalised, balanced pair (``balance=True``, the default)
        which it is, with a huge gain; a *direction* that the input barely
        reaches still reads as a small margin;
     2. the pair is *balanced*: a diagonal similarity ``A ← D^{-1} A D``,
-       ``B ← D^{-1} B`` (``C ← C D``) with powers of 2 in ``D`` makes the
+       ``B ← D^{-1} B`` (``C ← C D``) with powers of 10 (TB01ID's radix;
+       ``gebal`` uses 2) in ``D`` makes the
        rows of ``[A, B]`` and the columns of ``[A; C]`` as close in norm as
        possible.  This is SLICOT ``TB01ID`` (through slycot), or without
        slycot LAPACK's ``gebal`` scaling (:func:`scipy.linalg.matrix_balance`)
@@ -44,8 +45,8 @@ Normalised, balanced pair (``balance=True``, the default)
        eigenvalues do not depend on ``B``, the PBH margin does, and
        ``TB01ID`` balances exactly the matrix the test looks at.  A diagonal
        similarity changes neither the eigenvalues nor controllability, an
-       exactly uncontrollable mode keeps the margin 0, and powers of 2 add
-       no rounding error.  The two balancings are not identical: on the
+       exactly uncontrollable mode keeps the margin 0, and its powers of
+       10 add at most one rounding per entry.  The two balancings are not identical: on the
        paper's robot their margins differ by up to a factor 5, against 1e-5
        for the raw margins.
 
