@@ -23,6 +23,14 @@ import math
 import numpy as np
 import numba
 
+# error_model='numpy': a division by zero gives inf/nan as in Fortran
+# instead of raising (and costs no test per division).  'contract' lets
+# LLVM fuse multiply-adds (FMA) in the update loops: 10-15 % faster, and
+# each fused operation rounds once instead of twice.  dlanv2, whose exact
+# zero and sign tests decide the shape of a 2x2 block, is left unfused.
+_jit = numba.njit(cache=True, error_model="numpy", fastmath={"contract"})
+_jit_strict = numba.njit(cache=True, error_model="numpy")
+
 # LAPACK's dlamch values for IEEE double.
 _SAFMIN = 2.0 ** -1022              # dlamch('S')
 _EPS = 2.0 ** -53                   # dlamch('E'), relative machine epsilon
@@ -32,16 +40,19 @@ _SAFMX2 = 1.0 / _SAFMN2
 _RFG_SAFMIN = _SAFMIN / _EPS        # dlarfg's rescaling threshold
 _SMLNUM = math.sqrt(_SAFMIN) / _ULP  # dgees's scaling range
 _BIGNUM = 1.0 / _SMLNUM
+_SS_LOW = 2.0 ** -900               # dlarfg's fast path: sum of squares
+_SS_HIGH = 2.0 ** 900               # and |alpha| far from under/overflow
+_ALPHA_HIGH = 2.0 ** 450
 
 
-@numba.njit(cache=True)
+@_jit
 def _sign(a, b):
     """Fortran SIGN(a, b) as gfortran computes it: |a| with the sign bit
     of b (so -0.0 counts as negative)."""
     return math.copysign(a, b)
 
 
-@numba.njit(cache=True)
+@_jit
 def _nrm2(x, start, stop):
     """Overflow-safe 2-norm of ``x[start:stop]``."""
     scale = 0.0
@@ -58,7 +69,7 @@ def _nrm2(x, start, stop):
     return scale * math.sqrt(acc)
 
 
-@numba.njit(cache=True)
+@_jit
 def _larfg(v, n):
     """LAPACK dlarfg on ``v[0:n]`` (alpha = v[0], x = v[1:n]) in place.
 
@@ -67,10 +78,23 @@ def _larfg(v, n):
     """
     if n <= 1:
         return 0.0
+    alpha = v[0]
+    ss = 0.0
+    for i in range(1, n):
+        ss += v[i] * v[i]
+    if _SS_LOW < ss < _SS_HIGH and abs(alpha) < _ALPHA_HIGH:
+        # no overflow or underflow possible: the plain formula is as
+        # accurate as dnrm2 and dlapy2 and much cheaper at n = 2, 3
+        beta = -_sign(math.sqrt(alpha * alpha + ss), alpha)
+        tau = (beta - alpha) / beta
+        scal = 1.0 / (alpha - beta)
+        for i in range(1, n):
+            v[i] *= scal
+        v[0] = beta
+        return tau
     xnorm = _nrm2(v, 1, n)
     if xnorm == 0.0:
         return 0.0
-    alpha = v[0]
     beta = -_sign(math.hypot(alpha, xnorm), alpha)
     knt = 0
     if abs(beta) < _RFG_SAFMIN:
@@ -95,7 +119,7 @@ def _larfg(v, n):
     return tau
 
 
-@numba.njit(cache=True)
+@_jit
 def _hessenberg(H, Z, want_z):
     """Reduce ``H`` to upper Hessenberg form in place (dgehd2) and, if
     ``want_z``, overwrite ``Z`` with the orthogonal ``Q`` (dorghr/dorg2r),
@@ -166,7 +190,7 @@ def _hessenberg(H, Z, want_z):
             H[r, c] = 0.0
 
 
-@numba.njit(cache=True)
+@_jit_strict
 def _lanv2(a, b, c, d):
     """LAPACK dlanv2 (3.10+, with its rescaling of sigma and temp): the
     standardised Schur factorisation of a real 2x2 block,
@@ -273,15 +297,22 @@ def _lanv2(a, b, c, d):
     return a, b, c, d, rt1r, rt1i, rt2r, rt2i, cs, sn
 
 
-@numba.njit(cache=True)
-def _lahqr(H, Z, wr, wi, wantt, wantz):
-    """LAPACK dlahqr on the whole upper Hessenberg ``H`` (ilo = 1, ihi = n,
-    iloz = 1, ihiz = n), in place.  Returns info: 0, or the 1-based index
-    ``i > 0`` when the QR iteration failed to converge (eigenvalues
-    ``i+1 .. n`` are then in ``wr, wi``, as in LAPACK).
+@_jit
+def _lahqr(H, Zt, wr, wi, wantt, wantz, itmax, legacy_shifts):
+    """LAPACK dlahqr on the whole upper Hessenberg ``H`` (ilo = 1,
+    ihi = n, iloz = 1, ihiz = n), in place; ``Zt`` is the *transpose* of
+    LAPACK's ``Z`` (so the updates of the Schur vectors run along rows).
 
-    Indices below are 0-based; LAPACK's ``I``, ``L``, ``K``, ``M`` are
-    ``i + 1`` etc.
+    Returns info: 0, or the 1-based index ``i > 0`` when the QR iteration
+    failed to converge (eigenvalues ``i+1 .. n`` are then in ``wr, wi``, as
+    in LAPACK).  ``itmax`` is the number of QR sweeps allowed per
+    deflation, LAPACK's ``30 max(10, n)`` (:func:`_itmax`; a parameter so
+    that tests can force the failure).  The exceptional shifts follow
+    LAPACK >= 3.10 (every 6th sweep since the last deflation, top and
+    bottom alternating) unless ``legacy_shifts``, which selects the older
+    schedule (the 10th and 20th sweep of each deflation) that some LAPACK
+    builds still ship.  Indices below are 0-based:
+    LAPACK's ``I``, ``L``, ``K``, ``M`` are ``i + 1`` etc.
     """
     n = H.shape[0]
     if n == 0:
@@ -302,7 +333,6 @@ def _lahqr(H, Z, wr, wi, wantt, wantz):
     smlnum = _SAFMIN * (nh / _ULP)
     i1 = 0
     i2 = n - 1
-    itmax = 30 * max(10, nh)
     kdefl = 0
     v = np.zeros(3)
     i = n - 1
@@ -345,14 +375,20 @@ def _lahqr(H, Z, wr, wi, wantt, wantz):
             if not wantt:
                 i1 = l
                 i2 = i
-            if kdefl % (2 * kexsh) == 0:
+            if legacy_shifts:
+                bottom = its == 20
+                top = its == 10
+            else:
+                bottom = kdefl % (2 * kexsh) == 0
+                top = kdefl % kexsh == 0
+            if bottom:
                 # exceptional shift (bottom)
                 s = abs(H[i, i - 1]) + abs(H[i - 1, i - 2])
                 h11 = dat1 * s + H[i, i]
                 h12 = dat2 * s
                 h21 = s
                 h22 = h11
-            elif kdefl % kexsh == 0:
+            elif top:
                 # exceptional shift (top)
                 s = abs(H[l + 1, l]) + abs(H[l + 2, l + 1])
                 h11 = dat1 * s + H[l, l]
@@ -451,10 +487,11 @@ def _lahqr(H, Z, wr, wi, wantt, wantz):
                         H[j, k + 2] -= sm * t3
                     if wantz:
                         for j in range(n):
-                            sm = Z[j, k] + v2 * Z[j, k + 1] + v3 * Z[j, k + 2]
-                            Z[j, k] -= sm * t1
-                            Z[j, k + 1] -= sm * t2
-                            Z[j, k + 2] -= sm * t3
+                            sm = (Zt[k, j] + v2 * Zt[k + 1, j]
+                                  + v3 * Zt[k + 2, j])
+                            Zt[k, j] -= sm * t1
+                            Zt[k + 1, j] -= sm * t2
+                            Zt[k + 2, j] -= sm * t3
                 elif nr == 2:
                     for j in range(k, i2 + 1):
                         sm = H[k, j] + v2 * H[k + 1, j]
@@ -466,9 +503,9 @@ def _lahqr(H, Z, wr, wi, wantt, wantz):
                         H[j, k + 1] -= sm * t2
                     if wantz:
                         for j in range(n):
-                            sm = Z[j, k] + v2 * Z[j, k + 1]
-                            Z[j, k] -= sm * t1
-                            Z[j, k + 1] -= sm * t2
+                            sm = Zt[k, j] + v2 * Zt[k + 1, j]
+                            Zt[k, j] -= sm * t1
+                            Zt[k + 1, j] -= sm * t2
         if not converged:
             return i + 1
         if l == i:
@@ -493,16 +530,22 @@ def _lahqr(H, Z, wr, wi, wantt, wantz):
                     H[j, i] = cs * y - sn * x
             if wantz:
                 for j in range(n):
-                    x = Z[j, i - 1]
-                    y = Z[j, i]
-                    Z[j, i - 1] = cs * x + sn * y
-                    Z[j, i] = cs * y - sn * x
+                    x = Zt[i - 1, j]
+                    y = Zt[i, j]
+                    Zt[i - 1, j] = cs * x + sn * y
+                    Zt[i, j] = cs * y - sn * x
         kdefl = 0
         i = l - 1
     return 0
 
 
-@numba.njit(cache=True)
+@_jit
+def _itmax(n):
+    """dlahqr's limit of QR sweeps per deflation."""
+    return 30 * max(10, n)
+
+
+@_jit
 def _max_abs(A):
     m = 0.0
     for i in range(A.shape[0]):
@@ -513,8 +556,15 @@ def _max_abs(A):
     return m
 
 
-@numba.njit(cache=True)
+@_jit
 def schur(A, want_vectors):
+    """Real Schur form ``A = U T U'``: ``(T, U, wr, wi, info)``; see
+    :func:`_schur`."""
+    return _schur(A, want_vectors, False)
+
+
+@_jit
+def _schur(A, want_vectors, legacy_shifts):
     """Real Schur form ``A = U T U'``: ``(T, U, wr, wi, info)``.
 
     The algorithm of LAPACK ``dgees`` with ``sort = 'N'`` (including its
@@ -525,7 +575,8 @@ def schur(A, want_vectors):
     diagonal, complex pairs with positive imaginary part first.  ``U`` is
     orthogonal if ``want_vectors``, else zeros.  ``info > 0`` means the QR
     iteration failed (LAPACK's convention; ``T``, ``U`` are then not a
-    Schur form), and then the caller should use LAPACK.
+    Schur form), and then the caller should use LAPACK.  ``legacy_shifts``
+    selects dlahqr's pre-3.10 exceptional shifts (see :func:`_lahqr`).
     """
     n = A.shape[0]
     T = np.empty((n, n))
@@ -554,7 +605,12 @@ def schur(A, want_vectors):
             for c in range(n):
                 T[r, c] *= f
     _hessenberg(T, U, want_vectors)
-    info = _lahqr(T, U, wr, wi, True, want_vectors)
+    if want_vectors:
+        U = U.T.copy()
+    info = _lahqr(T, U, wr, wi, True, want_vectors, _itmax(n),
+                  legacy_shifts)
+    if want_vectors:
+        U = U.T.copy()
     if n > 2:
         for c in range(n - 2):
             for r in range(c + 2, n):
@@ -597,7 +653,7 @@ def schur(A, want_vectors):
     return T, U, wr, wi, info
 
 
-@numba.njit(cache=True)
+@_jit
 def eigvals(A):
     """Eigenvalues of a real square matrix: ``(wr, wi, info)``.
 
@@ -628,7 +684,7 @@ def eigvals(A):
                 H[r, c] *= f
     none = np.empty((0, 0))
     _hessenberg(H, none, False)
-    info = _lahqr(H, none, wr, wi, False, False)
+    info = _lahqr(H, none, wr, wi, False, False, _itmax(n), False)
     if f != 1.0:
         for r in range(info, n):
             wr[r] /= f

@@ -1,0 +1,136 @@
+"""Small dense Schur forms: the plain-loop port vs LAPACK, per call.
+
+Contenders, interleaved sample by sample (CPU-time medians, µs per call):
+
+* ``ours``      -- :func:`sdrectl._small_linalg.schur` (with vectors),
+* ``dgees``     -- :func:`sdrectl._numba_kernels.schur`, LAPACK dgees
+  through SciPy's cython_lapack pointer, the kernel the warm Riccati uses,
+* ``ours eig``  -- :func:`sdrectl._small_linalg.eigvals`,
+* ``dgees N``   -- ``_numba_kernels.schur(A, False)`` (what the warm
+  Riccati calls for eigenvalues only),
+* ``scipy``     -- ``scipy.linalg.schur`` from Python (wrapper included).
+
+The compiled contenders run ``REPS`` calls inside one numba loop per sample,
+so the figures are the cost inside a compiled caller.  Ratios are
+``dgees / ours``: above 1 means the port is faster.
+
+Run ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_small_linalg.py``.
+"""
+
+import sys
+import time
+
+import numba
+import numpy as np
+import scipy.linalg
+
+from sdrectl import _numba_kernels as nk
+from sdrectl import _small_linalg as sl
+
+SAMPLES = 21
+
+
+@numba.njit
+def _loop_ours(A, reps):
+    s = 0.0
+    for _ in range(reps):
+        T, U, wr, wi, info = sl.schur(A, True)
+        s += U[0, 0]
+    return s
+
+
+@numba.njit
+def _loop_dgees(A, reps):
+    s = 0.0
+    for _ in range(reps):
+        T, U, wr, wi, info = nk.schur(A, True)
+        s += U[0, 0]
+    return s
+
+
+@numba.njit
+def _loop_ours_eig(A, reps):
+    s = 0.0
+    for _ in range(reps):
+        wr, wi, info = sl.eigvals(A)
+        s += wr[0]
+    return s
+
+
+@numba.njit
+def _loop_dgees_eig(A, reps):
+    s = 0.0
+    for _ in range(reps):
+        T, U, wr, wi, info = nk.schur(A, False)
+        s += wr[0]
+    return s
+
+
+def _scipy(A, reps):
+    for _ in range(reps):
+        scipy.linalg.schur(A)
+
+
+CONTENDERS = {"ours": _loop_ours, "dgees": _loop_dgees,
+              "ours eig": _loop_ours_eig, "dgees N": _loop_dgees_eig,
+              "scipy": _scipy}
+
+
+def measure(mats, reps):
+    """Median µs per call of every contender over ``mats`` (cycled)."""
+    times = {name: [] for name in CONTENDERS}
+    for A in mats[:2]:
+        for f in CONTENDERS.values():
+            f(A, 1)
+    for s in range(SAMPLES):
+        A = mats[s % len(mats)]
+        for name, f in CONTENDERS.items():
+            t0 = time.thread_time_ns()
+            f(A, reps)
+            times[name].append((time.thread_time_ns() - t0) / reps / 1e3)
+    return {name: float(np.median(v)) for name, v in times.items()}
+
+
+def _row(label, m):
+    return (f"{label:>14} {m['ours']:9.1f} {m['dgees']:9.1f} "
+            f"{m['dgees'] / m['ours']:7.2f} {m['ours eig']:9.1f} "
+            f"{m['dgees N']:9.1f} {m['dgees N'] / m['ours eig']:7.2f} "
+            f"{m['scipy']:9.1f}")
+
+
+def robot_closed_loops(count, t_final=10.0):
+    """12x12 closed loops ``A - B K`` along the paper's nominal run, with
+    ``K`` the CARE gain of ``Q_x = H' Q H`` (the tracked output's weight)."""
+    from sdrectl.paper import cases, loop
+    from sdrectl.riccati import care
+    model = loop.make_model("nominal", compiled=True)
+    run = loop.simulate("nominal", diagnostics=False, t_final=t_final)
+    reading = cases.get_reading(None)
+    H = loop.tracked_output(reading, model)[0]
+    Q, R = cases.weights("nominal")
+    Qx = H.T @ (reading.q_scale * Q) @ H
+    out = []
+    for k in np.linspace(0, run.x.shape[1] - 1, count).astype(int):
+        A, B = model.sdc_matrices(run.x[:, k], {})[:2]
+        out.append(np.ascontiguousarray(A - B @ care(A, B, Qx, R).K))
+    return out
+
+
+def main():
+    quick = "--quick" in sys.argv
+    print("Schur form with vectors / eigenvalues only, µs per call "
+          f"(CPU-time medians of {SAMPLES} interleaved samples)")
+    print(f"{'n':>14} {'ours':>9} {'dgees':>9} {'ratio':>7} "
+          f"{'ours eig':>9} {'dgees N':>9} {'ratio':>7} {'scipy':>9}")
+    rng = np.random.default_rng(0)
+    for n in (4, 8, 12, 16, 24, 48):
+        mats = [rng.standard_normal((n, n)) for _ in range(5)]
+        reps = max(5, int(20000 / n ** 2.5)) if not quick else 5
+        print(_row(f"random {n}", measure(mats, reps)), flush=True)
+    if not quick:
+        mats = robot_closed_loops(11)
+        print(_row("robot A-BK 12", measure(mats, 200)))
+
+
+if __name__ == "__main__":
+    main()
