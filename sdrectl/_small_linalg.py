@@ -690,3 +690,141 @@ def eigvals(A):
             wr[r] /= f
             wi[r] /= f
     return wr, wi, info
+
+
+@_jit
+def _solve_small_complete(M, b, size, smin, perm, x):
+    """Solve ``M[:size, :size] x = b[:size]`` (size <= 4) in place by
+    Gaussian elimination with complete pivoting, as dlasy2 does; a pivot
+    below ``smin`` is replaced by ``smin``.  ``perm`` and ``x`` are
+    workspace of length 4.  The solution overwrites ``b``; returns whether
+    a pivot was perturbed.
+    """
+    for k in range(size):
+        perm[k] = k
+    perturbed = False
+    for k in range(size):
+        pr = k
+        pc = k
+        big = -1.0
+        for r in range(k, size):
+            for c in range(k, size):
+                a = abs(M[r, c])
+                if a > big:
+                    big = a
+                    pr = r
+                    pc = c
+        if pr != k:
+            for c in range(size):
+                M[k, c], M[pr, c] = M[pr, c], M[k, c]
+            b[k], b[pr] = b[pr], b[k]
+        if pc != k:
+            for r in range(size):
+                M[r, k], M[r, pc] = M[r, pc], M[r, k]
+            perm[k], perm[pc] = perm[pc], perm[k]
+        if abs(M[k, k]) < smin:
+            M[k, k] = smin
+            perturbed = True
+        for r in range(k + 1, size):
+            f = M[r, k] / M[k, k]
+            for c in range(k + 1, size):
+                M[r, c] -= f * M[k, c]
+            b[r] -= f * b[k]
+    for k in range(size - 1, -1, -1):
+        acc = b[k]
+        for c in range(k + 1, size):
+            acc -= M[k, c] * x[c]
+        x[k] = acc / M[k, k]
+    for k in range(size):
+        b[perm[k]] = x[k]
+    return perturbed
+
+
+@_jit
+def lyapunov_on_schur(T, C):
+    """``Y`` with ``T'Y + Y T = C`` for quasi-upper-triangular ``T`` (a real
+    Schur form): ``(Y, info)``, the convention of
+    :func:`sdrectl._numba_kernels.lyapunov_on_schur`.
+
+    Bartels-Stewart as LAPACK ``dtrsyl`` (``trana = 'T'``, ``tranb = 'N'``,
+    ``isgn = 1``) computes it: the blocks ``Y_kl`` (1x1, 1x2, 2x1, 2x2 along
+    ``T``'s diagonal blocks) column by column from the upper left, each from
+    its Kronecker system of order <= 4 solved with complete pivoting.
+    ``info = 1`` if a pivot below ``smin = max(eps max|T|, smlnum)`` had to be
+    replaced (``T`` and ``-T`` have (nearly) common eigenvalues), as in
+    ``dtrsyl``.  ``C`` need not be symmetric.  Unlike ``dtrsyl`` there is
+    no scaling against overflow (``scale = 1``): an overflow shows as
+    non-finite entries.
+    """
+    n = T.shape[0]
+    Y = np.zeros((n, n))
+    Yt = np.zeros((n, n))        # Y' as it is filled in, for row access
+    Tt = T.T.copy()
+    info = 0
+    if n == 0:
+        return Y, info
+    smin = max(_ULP * _max_abs(T), _SAFMIN * (n * n) / _ULP)
+    # block starts and sizes along T's diagonal
+    starts = np.empty(n, dtype=np.int64)
+    sizes = np.empty(n, dtype=np.int64)
+    nb = 0
+    i = 0
+    while i < n:
+        starts[nb] = i
+        if i + 1 < n and T[i + 1, i] != 0.0:
+            sizes[nb] = 2
+            i += 2
+        else:
+            sizes[nb] = 1
+            i += 1
+        nb += 1
+    M = np.empty((4, 4))
+    rhs = np.empty(4)
+    perm = np.empty(4, dtype=np.int64)
+    x = np.empty(4)
+    for bl in range(nb):
+        l1 = starts[bl]
+        q = sizes[bl]
+        for bk in range(nb):
+            k1 = starts[bk]
+            p = sizes[bk]
+            # rhs = C_kl - sum_{i<k1} T[i,k]' Y[i,l] - sum_{j<l1} Y[k,j] T[j,l]
+            for cc in range(q):
+                lc = l1 + cc
+                for rr in range(p):
+                    kr = k1 + rr
+                    acc = C[kr, lc]
+                    for j in range(k1):
+                        acc -= Tt[kr, j] * Yt[lc, j]
+                    for j in range(l1):
+                        acc -= Y[kr, j] * Tt[lc, j]
+                    rhs[rr + p * cc] = acc      # column-major vec
+            size = p * q
+            if size == 1:
+                a11 = T[k1, k1] + T[l1, l1]
+                if abs(a11) <= smin:
+                    a11 = smin
+                    info = 1
+                y = rhs[0] / a11
+                Y[k1, l1] = y
+                Yt[l1, k1] = y
+                continue
+            # (I_q (x) T_kk' + T_ll' (x) I_p) vec(Y_kl) = vec(rhs)
+            for r in range(size):
+                for c in range(size):
+                    M[r, c] = 0.0
+            for cc in range(q):
+                for rr in range(p):
+                    row = rr + p * cc
+                    for r2 in range(p):         # T_kk' Y: (T_kk')[rr, r2]
+                        M[row, r2 + p * cc] += T[k1 + r2, k1 + rr]
+                    for c2 in range(q):         # Y T_ll: (T_ll)[c2, cc]
+                        M[row, rr + p * c2] += T[l1 + c2, l1 + cc]
+            if _solve_small_complete(M, rhs, size, smin, perm, x):
+                info = 1
+            for cc in range(q):
+                for rr in range(p):
+                    y = rhs[rr + p * cc]
+                    Y[k1 + rr, l1 + cc] = y
+                    Yt[l1 + cc, k1 + rr] = y
+    return Y, info

@@ -328,3 +328,40 @@ def test_robot_replay(robot_closed_loops, which):
         wr, wi, info = sl.eigvals(M)
         assert info == 0
         check_eigenvalues(M, wr, wi)
+
+
+LYAP_CASES = [(n, kind) for n in (1, 2, 3, 4, 7, 12, 24)
+              for kind in ("random", "stable", "triangular")]
+
+
+@pytest.mark.parametrize("n, kind", LYAP_CASES)
+def test_lyapunov_on_schur(n, kind):
+    rng = np.random.default_rng(100 + n)
+    if kind == "triangular":
+        T = np.triu(rng.standard_normal((n, n))) - 3.0 * np.eye(n)
+    else:
+        A = rng.standard_normal((n, n))
+        if kind == "stable":
+            A -= (np.abs(np.linalg.eigvals(A).real).max() + 0.5) * np.eye(n)
+        T = sl.schur(A, True)[0]
+    C = rng.standard_normal((n, n))          # not symmetric on purpose
+    Y, info = sl.lyapunov_on_schur(T, C)
+    Y_l, info_l = nk.lyapunov_on_schur(T, C)
+    assert info == info_l == 0
+    res = np.linalg.norm(T.T @ Y + Y @ T - C)
+    assert res <= 1e-14 * n * (2 * np.linalg.norm(T) * np.linalg.norm(Y)
+                               + np.linalg.norm(C))
+    # dtrsyl solves the same triangular systems: agreement to the
+    # conditioning of T'Y + YT (both are backward stable)
+    sep = np.linalg.svd(np.kron(np.eye(n), T.T) + np.kron(T.T, np.eye(n)),
+                        compute_uv=False).min()
+    rel = np.abs(Y - Y_l).max() / np.abs(Y_l).max()
+    assert rel <= 1e-13 * n * np.linalg.norm(T) / sep
+
+
+def test_lyapunov_on_schur_near_singular_sets_info():
+    # eigenvalues 1 and -1: T'Y + YT is singular (lambda_i + lambda_j = 0)
+    T = np.array([[1.0, 2.0], [0.0, -1.0]])
+    Y, info = sl.lyapunov_on_schur(T, np.ones((2, 2)))
+    assert info == nk.lyapunov_on_schur(T, np.ones((2, 2)))[1] == 1
+    assert np.isfinite(Y).all()
