@@ -116,6 +116,73 @@ def robot_closed_loops(count, t_final=10.0):
     return out
 
 
+def _warm_care_with(schur, lyapunov_on_schur):
+    """``_numba_kernels.warm_care`` compiled with other Schur and Lyapunov
+    kernels (its source unchanged, its globals swapped): what wiring the
+    port in would give."""
+    import inspect
+    import textwrap
+    namespace = dict(vars(nk))
+    namespace.update(schur=schur, lyapunov_on_schur=lyapunov_on_schur)
+    src = textwrap.dedent(inspect.getsource(nk.warm_care.py_func))
+    src = src[src.index("def warm_care"):]          # drop the decorator
+    exec(compile(src, "<warm_care variant>", "exec"), namespace)
+    return numba.njit(namespace["warm_care"])
+
+
+def warm_update(states=201, target=1e-8):
+    """One warm Newton-Kleinman solve per replayed state of the nominal run
+    (X0 = the previous state's solution), LAPACK kernels vs the port."""
+    from sdrectl.paper import cases, loop
+    from sdrectl.riccati import care
+    model = loop.make_model("nominal", compiled=True)
+    run = loop.simulate("nominal", diagnostics=False,
+                        t_final=(states - 1) * loop.PAPER_DT)
+    reading = cases.get_reading(None)
+    H = loop.tracked_output(reading, model)[0]
+    Q, R = cases.weights("nominal")
+    Qx = np.ascontiguousarray(H.T @ (reading.q_scale * Q) @ H)
+    problems = []
+    X_prev = None
+    for k in range(run.x.shape[1]):
+        A, B = model.sdc_matrices(run.x[:, k], {})[:2]
+        X = care(A, B, Qx, R).X
+        if X_prev is not None:
+            problems.append((np.ascontiguousarray(A), np.ascontiguousarray(B),
+                             np.ascontiguousarray(X), X_prev))
+        X_prev = np.ascontiguousarray(X)
+    S = np.zeros((Qx.shape[0], R.shape[0]))
+    variants = {"LAPACK dgees+dtrsyl": nk.warm_care,
+                "port schur+dtrsyl": _warm_care_with(sl.schur,
+                                                     nk.lyapunov_on_schur),
+                "port schur+lyap": _warm_care_with(sl.schur,
+                                                   sl.lyapunov_on_schur)}
+    times = {name: [] for name in variants}
+    worst = {name: 0.0 for name in variants}
+    iters = {name: 0 for name in variants}
+    args = (target, 50, 100.0, 3)
+    for f in variants.values():
+        f(problems[0][0], problems[0][1], Qx, R, S, problems[0][3], *args)
+    for A, B, X_ref, X0 in problems:
+        for name, f in variants.items():
+            t0 = time.thread_time_ns()
+            out = f(A, B, Qx, R, S, X0, *args)
+            times[name].append((time.thread_time_ns() - t0) / 1e3)
+            assert out[0] == nk.OK
+            worst[name] = max(worst[name], np.abs(out[1] - X_ref).max()
+                              / np.abs(X_ref).max())
+            iters[name] += out[6]
+    base = np.median(times["LAPACK dgees+dtrsyl"])
+    print(f"\nwarm Newton-Kleinman on {len(problems)} replayed robot states "
+          f"(target {target:g}), µs per solve")
+    print(f"{'variant':>22} {'median':>8} {'ratio':>6} {'iters':>6} "
+          f"{'max rel err X vs care':>22}")
+    for name in variants:
+        m = np.median(times[name])
+        print(f"{name:>22} {m:8.1f} {base / m:6.2f} "
+              f"{iters[name] / len(problems):6.2f} {worst[name]:22.2e}")
+
+
 def main():
     quick = "--quick" in sys.argv
     print("Schur form with vectors / eigenvalues only, µs per call "
@@ -130,6 +197,8 @@ def main():
     if not quick:
         mats = robot_closed_loops(11)
         print(_row("robot A-BK 12", measure(mats, 200)))
+        warm_update(target=1e-8)
+        warm_update(target=1e-12)
 
 
 if __name__ == "__main__":

@@ -35,7 +35,8 @@ _jit_strict = numba.njit(cache=True, error_model="numpy")
 _SAFMIN = 2.0 ** -1022              # dlamch('S')
 _EPS = 2.0 ** -53                   # dlamch('E'), relative machine epsilon
 _ULP = 2.0 ** -52                   # dlamch('P') = eps * base
-_SAFMN2 = 2.0 ** -485               # dlanv2: base**int(log(safmin/ulp)/log(base)/2)
+# dlanv2's base**int(log(safmin / ulp) / log(base) / 2)
+_SAFMN2 = 2.0 ** -485
 _SAFMX2 = 1.0 / _SAFMN2
 _RFG_SAFMIN = _SAFMIN / _EPS        # dlarfg's rescaling threshold
 _SMLNUM = math.sqrt(_SAFMIN) / _ULP  # dgees's scaling range

@@ -184,7 +184,8 @@ def test_jordan_block(size, lam):
     check_schur(A, *out)
     # a Jordan block of size k moves its eigenvalue by eps**(1/k)
     err = np.abs(out[2] + 1j * out[3] - lam).max()
-    assert err <= 10 * (EPS * np.linalg.norm(A)) ** (1.0 / size) * max(1, abs(lam))
+    bound = 10 * (EPS * np.linalg.norm(A)) ** (1.0 / size) * max(1, abs(lam))
+    assert err <= bound
     # the mean of the perturbed eigenvalues is well conditioned
     assert abs(np.mean(out[2]) - lam) <= 1e-12 * np.linalg.norm(A)
 
