@@ -10,6 +10,12 @@ Contenders, interleaved sample by sample (CPU-time medians, µs per call):
   Riccati calls for eigenvalues only),
 * ``scipy``     -- ``scipy.linalg.schur`` from Python (wrapper included).
 
+A second table: :func:`sdrectl._small_linalg.eigvals_balanced` vs ``dgeev``
+through the pointer (:func:`sdrectl._numba_diagnostics.eigvals`, the
+compiled diagnostics' eigenvalues); a third: the warm Newton-Kleinman
+solve of ``_numba_kernels.warm_care`` replayed along the robot's run with
+the LAPACK kernels and with the ports swapped in.
+
 The compiled contenders run ``REPS`` calls inside one numba loop per sample,
 so the figures are the cost inside a compiled caller.  Ratios are
 ``dgees / ours``: above 1 means the port is faster.
@@ -25,6 +31,7 @@ import numpy as np
 import scipy.linalg
 
 from sdrectl import _numba_kernels as nk
+from sdrectl import _numba_diagnostics as nd
 from sdrectl import _small_linalg as sl
 
 SAMPLES = 21
@@ -66,6 +73,24 @@ def _loop_dgees_eig(A, reps):
     return s
 
 
+@numba.njit
+def _loop_ours_bal(A, reps):
+    s = 0.0
+    for _ in range(reps):
+        wr, wi, info = sl.eigvals_balanced(A)
+        s += wr[0]
+    return s
+
+
+@numba.njit
+def _loop_dgeev(A, reps):
+    s = 0.0
+    for _ in range(reps):
+        w, info = nd.eigvals(A)
+        s += w[0].real
+    return s
+
+
 def _scipy(A, reps):
     for _ in range(reps):
         scipy.linalg.schur(A)
@@ -74,17 +99,18 @@ def _scipy(A, reps):
 CONTENDERS = {"ours": _loop_ours, "dgees": _loop_dgees,
               "ours eig": _loop_ours_eig, "dgees N": _loop_dgees_eig,
               "scipy": _scipy}
+EIG_CONTENDERS = {"ours bal": _loop_ours_bal, "dgeev": _loop_dgeev}
 
 
-def measure(mats, reps):
+def measure(mats, reps, contenders=CONTENDERS):
     """Median µs per call of every contender over ``mats`` (cycled)."""
-    times = {name: [] for name in CONTENDERS}
+    times = {name: [] for name in contenders}
     for A in mats[:2]:
-        for f in CONTENDERS.values():
+        for f in contenders.values():
             f(A, 1)
     for s in range(SAMPLES):
         A = mats[s % len(mats)]
-        for name, f in CONTENDERS.items():
+        for name, f in contenders.items():
             t0 = time.thread_time_ns()
             f(A, reps)
             times[name].append((time.thread_time_ns() - t0) / reps / 1e3)
@@ -98,9 +124,23 @@ def _row(label, m):
             f"{m['scipy']:9.1f}")
 
 
+def _eig_table(rng, quick):
+    print("\nEigenvalues with dgebal's scaling: eigvals_balanced vs dgeev "
+          "(_numba_diagnostics.eigvals), µs per call")
+    print(f"{'n':>14} {'ours bal':>9} {'dgeev':>9} {'ratio':>7}")
+    for n in (4, 8, 12, 16, 24, 48):
+        mats = [rng.standard_normal((n, n)) for _ in range(5)]
+        reps = max(5, int(20000 / n ** 2.5)) if not quick else 5
+        m = measure(mats, reps, EIG_CONTENDERS)
+        print(f"{'random ' + str(n):>14} {m['ours bal']:9.1f} "
+              f"{m['dgeev']:9.1f} {m['dgeev'] / m['ours bal']:7.2f}",
+              flush=True)
+
+
 def robot_closed_loops(count, t_final=10.0):
     """12x12 closed loops ``A - B K`` along the paper's nominal run, with
-    ``K`` the CARE gain of ``Q_x = H' Q H`` (the tracked output's weight)."""
+    ``K`` the CARE gain of ``Q_x = H' Q H`` (the tracked output's weight),
+    and the open loops ``A``."""
     from sdrectl.paper import cases, loop
     from sdrectl.riccati import care
     model = loop.make_model("nominal", compiled=True)
@@ -109,11 +149,19 @@ def robot_closed_loops(count, t_final=10.0):
     H = loop.tracked_output(reading, model)[0]
     Q, R = cases.weights("nominal")
     Qx = H.T @ (reading.q_scale * Q) @ H
-    out = []
+    out, opens = [], []
     for k in np.linspace(0, run.x.shape[1] - 1, count).astype(int):
         A, B = model.sdc_matrices(run.x[:, k], {})[:2]
+        opens.append(np.ascontiguousarray(A))
         out.append(np.ascontiguousarray(A - B @ care(A, B, Qx, R).K))
-    return out
+    return out, opens
+
+
+def _robot_rows(mats, opens):
+    print(_row("robot A-BK 12", measure(mats, 200)))
+    m = measure(opens, 200, EIG_CONTENDERS)
+    print(f"robot open-loop A (12): eigvals_balanced {m['ours bal']:.1f} µs, "
+          f"dgeev {m['dgeev']:.1f} µs, ratio {m['dgeev'] / m['ours bal']:.2f}")
 
 
 def _warm_care_with(schur, lyapunov_on_schur):
@@ -194,9 +242,9 @@ def main():
         mats = [rng.standard_normal((n, n)) for _ in range(5)]
         reps = max(5, int(20000 / n ** 2.5)) if not quick else 5
         print(_row(f"random {n}", measure(mats, reps)), flush=True)
+    _eig_table(rng, quick)
     if not quick:
-        mats = robot_closed_loops(11)
-        print(_row("robot A-BK 12", measure(mats, 200)))
+        _robot_rows(*robot_closed_loops(11))
         warm_update(target=1e-8)
         warm_update(target=1e-12)
 

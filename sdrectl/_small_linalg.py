@@ -829,3 +829,89 @@ def lyapunov_on_schur(T, C):
                     Y[k1 + rr, l1 + cc] = y
                     Yt[l1 + cc, k1 + rr] = y
     return Y, info
+
+
+_SCLFAC = 2.0
+_SFMIN1 = _SAFMIN / _ULP
+_SFMAX1 = 1.0 / _SFMIN1
+_SFMIN2 = _SFMIN1 * _SCLFAC
+_SFMAX2 = 1.0 / _SFMIN2
+
+
+@_jit
+def _balance_scaling(A):
+    """Diagonal similarity ``D^-1 A D`` in place, by powers of 2 (the
+    scaling loop of LAPACK ``dgebal``, job 'S', ilo = 1, ihi = n): column
+    and row 2-norms are brought within a factor 2 where that reduces their
+    sum by 5 %.  Returns the scales ``D``."""
+    n = A.shape[0]
+    scale = np.ones(n)
+    noconv = True
+    while noconv:
+        noconv = False
+        for i in range(n):
+            c = 0.0
+            r = 0.0
+            ca = 0.0
+            ra = 0.0
+            for j in range(n):
+                c += A[j, i] * A[j, i]
+                r += A[i, j] * A[i, j]
+                ca = max(ca, abs(A[j, i]))
+                ra = max(ra, abs(A[i, j]))
+            c = math.sqrt(c)
+            r = math.sqrt(r)
+            if c == 0.0 or r == 0.0:
+                continue
+            if not (np.isfinite(c) and np.isfinite(r)):
+                return scale            # dgebal returns info = -3 here
+            g = r / _SCLFAC
+            f = 1.0
+            s = c + r
+            while (c < g and max(f, max(c, ca)) < _SFMAX2
+                   and min(r, min(g, ra)) > _SFMIN2):
+                f *= _SCLFAC
+                c *= _SCLFAC
+                ca *= _SCLFAC
+                r /= _SCLFAC
+                g /= _SCLFAC
+                ra /= _SCLFAC
+            g = c / _SCLFAC
+            while (g >= r and max(r, ra) < _SFMAX2
+                   and min(min(f, c), min(g, ca)) > _SFMIN2):
+                f /= _SCLFAC
+                c /= _SCLFAC
+                g /= _SCLFAC
+                ca /= _SCLFAC
+                r *= _SCLFAC
+                ra *= _SCLFAC
+            if (c + r) >= 0.95 * s:
+                continue
+            if f < 1.0 and scale[i] < 1.0 and f * scale[i] <= _SFMIN1:
+                continue
+            if f > 1.0 and scale[i] > 1.0 and scale[i] >= _SFMAX1 / f:
+                continue
+            g = 1.0 / f
+            scale[i] *= f
+            noconv = True
+            for j in range(n):
+                A[i, j] *= g
+                A[j, i] *= f
+    return scale
+
+
+@_jit
+def eigvals_balanced(A):
+    """Eigenvalues after ``dgebal``'s diagonal scaling: ``(wr, wi, info)``.
+
+    What ``dgeev`` (and so ``numpy.linalg.eigvals``) computes, except that
+    ``dgebal``'s permutations, which only isolate eigenvalues, are
+    skipped.  The scaling is a similarity by powers of 2, exact, and makes
+    badly scaled matrices (as SDC matrices with mixed units are) lose no
+    accuracy to their largest entries.
+    """
+    B = A.copy()
+    if _max_abs(B) == 0.0 or not np.isfinite(_max_abs(B)):
+        return eigvals(B)
+    _balance_scaling(B)
+    return eigvals(B)

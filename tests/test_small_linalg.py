@@ -366,3 +366,46 @@ def test_lyapunov_on_schur_near_singular_sets_info():
     Y, info = sl.lyapunov_on_schur(T, np.ones((2, 2)))
     assert info == nk.lyapunov_on_schur(T, np.ones((2, 2)))[1] == 1
     assert np.isfinite(Y).all()
+
+
+@pytest.mark.parametrize("n, spread", [(1, 0), (4, 3), (8, 1), (8, 8),
+                                       (12, 5), (20, 2)])
+def test_balance_scaling_is_dgebal(n, spread):
+    rng = np.random.default_rng(n + spread)
+    D = np.diag(10.0 ** rng.uniform(-spread, spread, n))
+    A = D @ rng.standard_normal((n, n)) @ np.linalg.inv(D)
+    B = A.copy()
+    d = sl._balance_scaling(B)
+    ref, (d_ref, _) = scipy.linalg.matrix_balance(A, permute=False,
+                                                  separate=True)
+    np.testing.assert_array_equal(B, ref)
+    np.testing.assert_array_equal(d, d_ref)
+
+
+@pytest.mark.parametrize("n, spread", [(3, 4), (8, 6), (12, 8), (16, 3)])
+def test_eigvals_balanced_on_badly_scaled(n, spread):
+    rng = np.random.default_rng(n)
+    G = rng.standard_normal((n, n))
+    D = np.diag(10.0 ** np.linspace(-spread, spread, n))
+    A = D @ G @ np.linalg.inv(D)
+    wr, wi, info = sl.eigvals_balanced(A)
+    assert info == 0
+    # the spectrum of G, to the accuracy of the well-scaled G itself
+    check_eigenvalues(G, wr, wi, reference=np.linalg.eigvals(G), rtol=1e-12)
+
+
+@pytest.mark.parametrize("A", [np.zeros((3, 3)), np.eye(4),
+                               np.diag([1.0, 0.0, -2.0])])
+def test_eigvals_balanced_trivial(A):
+    wr, wi, info = sl.eigvals_balanced(A)
+    assert info == 0
+    np.testing.assert_array_equal(np.sort(wr), np.sort(np.diag(A)))
+    np.testing.assert_array_equal(wi, 0.0)
+
+
+def test_eigvals_balanced_robot(robot_closed_loops):
+    for A, Acl in robot_closed_loops:
+        for M in (A, Acl):
+            wr, wi, info = sl.eigvals_balanced(M)
+            assert info == 0
+            check_eigenvalues(M, wr, wi)
