@@ -160,8 +160,9 @@ def robot_closed_loops(count, t_final=10.0):
 def _robot_rows(mats, opens):
     print(_row("robot A-BK 12", measure(mats, 200)))
     m = measure(opens, 200, EIG_CONTENDERS)
-    print(f"robot open-loop A (12): eigvals_balanced {m['ours bal']:.1f} µs, "
-          f"dgeev {m['dgeev']:.1f} µs, ratio {m['dgeev'] / m['ours bal']:.2f}")
+    print(f"robot open-loop A (12): eigvals_balanced {m['ours bal']:.1f} "
+          f"µs, dgeev {m['dgeev']:.1f} µs, "
+          f"ratio {m['dgeev'] / m['ours bal']:.2f}")
 
 
 def _warm_care_with(schur, lyapunov_on_schur):
