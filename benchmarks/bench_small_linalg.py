@@ -205,31 +205,41 @@ def warm_update(states=201, target=1e-8):
                 "port schur+dtrsyl": _warm_care_with(sl.schur,
                                                      nk.lyapunov_on_schur),
                 "port schur+lyap": _warm_care_with(sl.schur,
-                                                   sl.lyapunov_on_schur)}
+                                                   sl.lyapunov_on_schur),
+                "port schur+lyap sym": _warm_care_with(
+                    sl.schur, sl.lyapunov_on_schur_symmetric)}
     times = {name: [] for name in variants}
     worst = {name: 0.0 for name in variants}
     iters = {name: 0 for name in variants}
     args = (target, 50, 100.0, 3)
     for f in variants.values():
         f(problems[0][0], problems[0][1], Qx, R, S, problems[0][3], *args)
+    vs_lapack = {name: 0.0 for name in variants}
     for A, B, X_ref, X0 in problems:
+        X_lapack = None
         for name, f in variants.items():
             t0 = time.thread_time_ns()
             out = f(A, B, Qx, R, S, X0, *args)
             times[name].append((time.thread_time_ns() - t0) / 1e3)
             assert out[0] == nk.OK
-            worst[name] = max(worst[name], np.abs(out[1] - X_ref).max()
-                              / np.abs(X_ref).max())
+            scale = np.abs(X_ref).max()
+            worst[name] = max(worst[name],
+                              np.abs(out[1] - X_ref).max() / scale)
+            if X_lapack is None:
+                X_lapack = out[1]
+            vs_lapack[name] = max(vs_lapack[name],
+                                  np.abs(out[1] - X_lapack).max() / scale)
             iters[name] += out[6]
     base = np.median(times["LAPACK dgees+dtrsyl"])
     print(f"\nwarm Newton-Kleinman on {len(problems)} replayed robot states "
           f"(target {target:g}), µs per solve")
     print(f"{'variant':>22} {'median':>8} {'ratio':>6} {'iters':>6} "
-          f"{'max rel err X vs care':>22}")
+          f"{'max rel err X vs care':>22} {'vs LAPACK variant':>18}")
     for name in variants:
         m = np.median(times[name])
         print(f"{name:>22} {m:8.1f} {base / m:6.2f} "
-              f"{iters[name] / len(problems):6.2f} {worst[name]:22.2e}")
+              f"{iters[name] / len(problems):6.2f} {worst[name]:22.2e} "
+              f"{vs_lapack[name]:18.2e}")
 
 
 def main():

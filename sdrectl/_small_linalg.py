@@ -757,6 +757,23 @@ def lyapunov_on_schur(T, C):
     no scaling against overflow (``scale = 1``): an overflow shows as
     non-finite entries.
     """
+    return _lyapunov_on_schur(T, C, False)
+
+
+@_jit
+def lyapunov_on_schur_symmetric(T, C):
+    """:func:`lyapunov_on_schur` for symmetric ``C``, whose solution is
+    symmetric: only the blocks on and above the diagonal are solved (half
+    the work) and mirrored, from ``C``'s upper triangle.  For a ``C`` that
+    is symmetric only to rounding (a Riccati residual), ``Y`` is the exact
+    symmetric solution of the upper triangle's equation."""
+    return _lyapunov_on_schur(T, C, True)
+
+
+@_jit
+def _lyapunov_on_schur(T, C, symmetric):
+    """Bartels-Stewart for ``T'Y + Y T = C``; see :func:`lyapunov_on_schur`.
+    """
     n = T.shape[0]
     Y = np.zeros((n, n))
     Yt = np.zeros((n, n))        # Y' as it is filled in, for row access
@@ -786,7 +803,7 @@ def lyapunov_on_schur(T, C):
     for bl in range(nb):
         l1 = starts[bl]
         q = sizes[bl]
-        for bk in range(nb):
+        for bk in range(bl + 1 if symmetric else nb):
             k1 = starts[bk]
             p = sizes[bk]
             # rhs = C_kl - sum_{i<k1} T[i,k]' Y[i,l] - sum_{j<l1} Y[k,j] T[j,l]
@@ -794,7 +811,7 @@ def lyapunov_on_schur(T, C):
                 lc = l1 + cc
                 for rr in range(p):
                     kr = k1 + rr
-                    acc = C[kr, lc]
+                    acc = C[kr, lc] if kr <= lc or not symmetric else C[lc, kr]
                     for j in range(k1):
                         acc -= Tt[kr, j] * Yt[lc, j]
                     for j in range(l1):
@@ -809,6 +826,9 @@ def lyapunov_on_schur(T, C):
                 y = rhs[0] / a11
                 Y[k1, l1] = y
                 Yt[l1, k1] = y
+                if symmetric:
+                    Y[l1, k1] = y
+                    Yt[k1, l1] = y
                 continue
             # (I_q (x) T_kk' + T_ll' (x) I_p) vec(Y_kl) = vec(rhs)
             for r in range(size):
@@ -828,6 +848,14 @@ def lyapunov_on_schur(T, C):
                     y = rhs[rr + p * cc]
                     Y[k1 + rr, l1 + cc] = y
                     Yt[l1 + cc, k1 + rr] = y
+                    if symmetric and bk != bl:
+                        Y[l1 + cc, k1 + rr] = y
+                        Yt[k1 + rr, l1 + cc] = y
+            if symmetric and bk == bl and p == 2:
+                # exact symmetry of the diagonal block's solution
+                y = 0.5 * (Y[k1, k1 + 1] + Y[k1 + 1, k1])
+                Y[k1, k1 + 1] = Y[k1 + 1, k1] = y
+                Yt[k1, k1 + 1] = Yt[k1 + 1, k1] = y
     return Y, info
 
 

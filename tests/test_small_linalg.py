@@ -331,12 +331,13 @@ def test_robot_replay(robot_closed_loops, which):
         check_eigenvalues(M, wr, wi)
 
 
-LYAP_CASES = [(n, kind) for n in (1, 2, 3, 4, 7, 12, 24)
-              for kind in ("random", "stable", "triangular")]
+LYAP_CASES = [(n, kind, sym) for n in (1, 2, 3, 4, 7, 12, 24)
+              for kind in ("random", "stable", "triangular")
+              for sym in (False, True)]
 
 
-@pytest.mark.parametrize("n, kind", LYAP_CASES)
-def test_lyapunov_on_schur(n, kind):
+@pytest.mark.parametrize("n, kind, symmetric", LYAP_CASES)
+def test_lyapunov_on_schur(n, kind, symmetric):
     rng = np.random.default_rng(100 + n)
     if kind == "triangular":
         T = np.triu(rng.standard_normal((n, n))) - 3.0 * np.eye(n)
@@ -346,7 +347,15 @@ def test_lyapunov_on_schur(n, kind):
             A -= (np.abs(np.linalg.eigvals(A).real).max() + 0.5) * np.eye(n)
         T = sl.schur(A, True)[0]
     C = rng.standard_normal((n, n))          # not symmetric on purpose
-    Y, info = sl.lyapunov_on_schur(T, C)
+    if symmetric:
+        C = C + C.T
+        Y, info = sl.lyapunov_on_schur_symmetric(T, C)
+        np.testing.assert_array_equal(Y, Y.T)
+        # only the upper triangle is read
+        Y_u, _ = sl.lyapunov_on_schur_symmetric(T, np.triu(C))
+        np.testing.assert_array_equal(Y_u, Y)
+    else:
+        Y, info = sl.lyapunov_on_schur(T, C)
     Y_l, info_l = nk.lyapunov_on_schur(T, C)
     assert info == info_l == 0
     res = np.linalg.norm(T.T @ Y + Y @ T - C)
