@@ -943,3 +943,15 @@ def eigvals_balanced(A):
         return eigvals(B)
     _balance_scaling(B)
     return eigvals(B)
+
+
+def precompile():
+    """Compile (or load from numba's cache) the kernels now, with the
+    argument types the compiled callers use (C-contiguous float64)."""
+    A = np.array([[-1.0, 2.0, 0.5], [-2.0, -1.0, 0.0], [0.1, 0.0, -3.0]])
+    T = schur(A, True)[0]
+    schur(A, False)
+    eigvals(A)
+    eigvals_balanced(A)
+    lyapunov_on_schur(T, A)
+    lyapunov_on_schur_symmetric(T, A + A.T)

@@ -418,3 +418,7 @@ def test_eigvals_balanced_robot(robot_closed_loops):
             wr, wi, info = sl.eigvals_balanced(M)
             assert info == 0
             check_eigenvalues(M, wr, wi)
+
+
+def test_precompile():
+    sl.precompile()
