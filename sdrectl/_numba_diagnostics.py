@@ -363,11 +363,10 @@ def _bound(d, e):
 
 
 @numba.njit(cache=True)
-def _bisect(bb, index, bound):
+def _bisect(bb, index, bound, lo, hi):
     """The `index`-th smallest singular value (0-based) of the bidiagonal,
-    to a few ulps of `bound` (absolute) or of itself (relative)."""
-    lo = 0.0
-    hi = bound
+    known to lie in ``[lo, hi)``, to a few ulps of `bound` (absolute) or of
+    itself (relative)."""
     floor = 2.0 * _EPS * bound
     while hi - lo > max(floor, 4.0 * _EPS * hi):
         mid = 0.5 * (lo + hi)
@@ -381,47 +380,161 @@ def _bisect(bb, index, bound):
 
 
 @numba.njit(cache=True)
+def _pivots(dd, ee, tau):
+    """``(negative pivots, G, H)`` of ``B'B - τI = L⁺D⁺L⁺'`` for the
+    bidiagonal ``B`` with squared entries ``dd = d²``, ``ee = e²``:
+    LAPACK's stationary qd transform (``dstqds``, relatively accurate) and
+    its first two derivatives in ``τ``, so ``G = p'/p``, ``H = -G'`` of
+    ``p(τ) = det(B'B - τI) = ∏ (σ_j² - τ)``."""
+    n = dd.size
+    negative = 0
+    s = -tau
+    s1 = -1.0                            # ds/dτ
+    s2 = 0.0                             # d²s/dτ²
+    g = 0.0
+    h = 0.0
+    for i in range(n):
+        a = dd[i] + s                    # the pivot D⁺_i
+        if abs(a) < _SAFE_MIN:
+            a = -_SAFE_MIN
+        if a < 0.0:
+            negative += 1
+        inv = 1.0 / a
+        t = s1 * inv
+        g += t
+        h += t * t - s2 * inv
+        if i < n - 1:
+            inv2 = inv * inv
+            r1 = s1 * dd[i] * inv2
+            r2 = dd[i] * inv2 * (s2 - 2.0 * s1 * s1 * inv)
+            s = ee[i] * (s * inv) - tau
+            s1 = ee[i] * r1 - 1.0
+            s2 = ee[i] * r2
+    return negative, g, h
+
+
+@numba.njit(cache=True)
+def _laguerre(dd, ee, tau):
+    """Laguerre's iteration on ``p(τ) = det(B'B - τI)`` from `tau`, below
+    every root (``τ = 0``: converges to ``σ_min²``) or above every root
+    (to ``σ_max²``).  All roots of ``p`` are real, so the iteration is
+    monotone and cubically convergent in exact arithmetic; it stops when
+    the step is rounding noise or when the pivot signs say it crossed a
+    root.  An estimate: :func:`_refined` verifies it."""
+    n = dd.size
+    below = tau <= 0.0
+    for _ in range(60):
+        negative, g, h = _pivots(dd, ee, tau)
+        if negative != (0 if below else n):
+            break                        # crossed the root: tau is close
+        root = math.sqrt(max((n - 1) * (n * h - g * g), 0.0))
+        denominator = g + root if g >= 0.0 else g - root
+        if denominator == 0.0 or not math.isfinite(denominator):
+            break
+        step = -n / denominator
+        tau += step
+        if abs(step) <= 2.0 * _EPS * abs(tau):
+            break
+    return tau
+
+
+@numba.njit(cache=True)
+def _refined(bb, index, bound, sigma):
+    """The `index`-th smallest singular value as :func:`_bisect` from
+    ``[0, bound)`` gives it, starting from the estimate `sigma`: two Sturm
+    counts check that the value lies within 16 ulps of `sigma` (or the
+    absolute floor of the bisection), a few bisection steps finish; if the
+    check fails, the bisection runs on the whole interval."""
+    floor = 2.0 * _EPS * bound
+    if math.isfinite(sigma) and 0.0 <= sigma <= bound:
+        width = max(16.0 * _EPS * sigma, floor)
+        lo = max(sigma - width, 0.0)
+        hi = min(sigma + width, bound)
+        if (hi > 0.0 and _count_below(bb, hi) > index
+                and (lo == 0.0 or _count_below(bb, lo) <= index)):
+            return _bisect(bb, index, bound, lo, hi)
+    return _bisect(bb, index, bound, 0.0, bound)
+
+
+@numba.njit(cache=True)
 def _prepared(M):
-    """``(squared Golub--Kahan off-diagonal, bound of σ_max, exactly
-    singular)`` of ``M``: a zero on the diagonal of the square bidiagonal
-    makes σ_min exactly 0, as LAPACK then reports it."""
+    """``(squared Golub--Kahan off-diagonal, squared d/bound, squared
+    e/bound, bound of σ_max, exactly singular)`` of ``M``: a zero on the
+    diagonal of the square bidiagonal makes σ_min exactly 0, as LAPACK then
+    reports it."""
     d, e = _bidiagonal(M)
     n = d.size
+    bound = _bound(d, e) * (1.0 + 4.0 * _EPS)
     bb = np.empty(max(2 * n - 1, 0))
+    dd = np.empty(n)
+    ee = np.empty(max(n - 1, 0))
+    unit = 1.0 / bound if bound > 0.0 else 1.0
     singular = False
     for i in range(n):
         bb[2 * i] = d[i] * d[i]
+        dd[i] = (d[i] * unit) ** 2
         singular = singular or d[i] == 0.0
         if i < n - 1:
             bb[2 * i + 1] = e[i] * e[i]
-    return bb, _bound(d, e) * (1.0 + 4.0 * _EPS), singular
+            ee[i] = (e[i] * unit) ** 2
+    return bb, dd, ee, bound, singular
+
+
+@numba.njit(cache=True)
+def _smallest_sv(bb, dd, ee, bound, singular):
+    if singular:
+        return 0.0
+    estimate = math.sqrt(max(_laguerre(dd, ee, 0.0), 0.0)) * bound
+    return _refined(bb, 0, bound, estimate)
+
+
+@numba.njit(cache=True)
+def _largest_sv(bb, dd, ee, bound):
+    estimate = math.sqrt(max(_laguerre(dd, ee, 1.0), 0.0)) * bound
+    return _refined(bb, dd.size - 1, bound, estimate)
 
 
 @numba.njit(cache=True)
 def sigma_min_max(M):
     """``(σ_min, σ_max)`` of ``M`` (real or complex)."""
-    bb, bound, singular = _prepared(M)
+    bb, dd, ee, bound, singular = _prepared(M)
     if bound == 0.0:
         return 0.0, 0.0
-    n = (bb.size + 1) // 2
-    low = 0.0 if singular else _bisect(bb, 0, bound)
-    return low, _bisect(bb, n - 1, bound)
+    return (_smallest_sv(bb, dd, ee, bound, singular),
+            _largest_sv(bb, dd, ee, bound))
 
 
 @numba.njit(cache=True)
 def sigma_max(M):
-    bb, bound, _ = _prepared(M)
+    bb, dd, ee, bound, _ = _prepared(M)
     if bound == 0.0:
         return 0.0
-    return _bisect(bb, (bb.size + 1) // 2 - 1, bound)
+    return _largest_sv(bb, dd, ee, bound)
 
 
 @numba.njit(cache=True)
 def sigma_min(M):
-    bb, bound, singular = _prepared(M)
+    bb, dd, ee, bound, singular = _prepared(M)
+    if bound == 0.0:
+        return 0.0
+    return _smallest_sv(bb, dd, ee, bound, singular)
+
+
+@numba.njit(cache=True)
+def sigma_min_bisection(M):
+    """:func:`sigma_min` by bisection alone (the tests compare them)."""
+    bb, _, _, bound, singular = _prepared(M)
     if bound == 0.0 or singular:
         return 0.0
-    return _bisect(bb, 0, bound)
+    return _bisect(bb, 0, bound, 0.0, bound)
+
+
+@numba.njit(cache=True)
+def sigma_max_bisection(M):
+    bb, _, _, bound, _ = _prepared(M)
+    if bound == 0.0:
+        return 0.0
+    return _bisect(bb, (bb.size + 1) // 2 - 1, bound, 0.0, bound)
 
 
 # ------------------------------------------------------------- PBH
