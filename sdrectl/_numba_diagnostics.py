@@ -675,6 +675,69 @@ def all_finite(A, B):
 
 
 @numba.njit(cache=True)
+def _nonstable_mask(eigs, A, tol, tol_default, discrete):
+    """``sdrectl.diagnostics._nonstable_mask``; `tol_default` selects the
+    default tolerance instead of `tol`."""
+    n = eigs.size
+    nonstable = np.zeros(n, dtype=np.bool_)
+    if discrete:
+        t = math.sqrt(_EPS) if tol_default else tol
+        for i in range(n):
+            nonstable[i] = abs(eigs[i]) >= 1.0 - t
+    else:
+        t = math.sqrt(_EPS) * _frobenius(A) if tol_default else tol
+        for i in range(n):
+            nonstable[i] = eigs[i].real >= -t
+    return nonstable
+
+
+@numba.njit(cache=True)
+def _nonstable_margin(AF, eigs, nonstable):
+    """Smallest PBH margin of the pair at the selected modes (``inf`` if
+    none), as ``_decide(_nonstable_margins(...))[1]``."""
+    for i in range(nonstable.size):
+        if nonstable[i]:
+            return _smallest(scaled_pbh(AF, eigs, nonstable))
+    return np.inf
+
+
+@numba.njit(cache=True)
+def nonstable_margin(A, Apair, F, tol, tol_default, discrete, balance):
+    """``(status, margin)`` of :func:`sdrectl.diagnostics.stabilizability`
+    (``Apair = A``, ``F = B``) or :func:`~sdrectl.diagnostics.detectability`
+    (``Apair = A'``, ``F = C'``): the smallest PBH margin of ``[Apair, F]``
+    at the eigenvalues of ``A`` that are not asymptotically stable.
+    ``status`` 1: dgeev failed (the caller takes the numpy path)."""
+    eigs, info = eigvals(A)
+    if info != 0:
+        return 1, np.nan
+    nonstable = _nonstable_mask(eigs, A, tol, tol_default, discrete)
+    for i in range(nonstable.size):
+        if nonstable[i]:
+            return 0, _nonstable_margin(pbh_pair(Apair, F, balance), eigs,
+                                        nonstable)
+    return 0, np.inf
+
+
+@numba.njit(cache=True)
+def margins_at(A, F, eigs, balance):
+    """:func:`sdrectl.diagnostics.pbh_margins` of ``[A, F]`` at `eigs`
+    (complex, 1-D)."""
+    return scaled_pbh(pbh_pair(A, F, balance), eigs,
+                      np.ones(eigs.size, dtype=np.bool_))
+
+
+@numba.njit(cache=True)
+def margins(A, Apair, F, balance):
+    """``(status, margins)``: :func:`margins_at` at the eigenvalues of ``A``
+    (``dgeev``; status 1 if it failed)."""
+    eigs, info = eigvals(A)
+    if info != 0:
+        return 1, np.zeros(0)
+    return 0, margins_at(Apair, F, eigs, balance)
+
+
+@numba.njit(cache=True)
 def figures(A, B, Ct, tol, tol_default, discrete, balance, full):
     """Everything :func:`sdrectl.diagnostics.pointwise_diagnostics` needs of
     the open loop: ``(status, nonstable modes, controllable dimension,
@@ -695,22 +758,14 @@ def figures(A, B, Ct, tol, tol_default, discrete, balance, full):
     ncont, info = staircase(A, B, n * n * _EPS)
     if info != 0:
         return 2, 0, 0, np.nan, np.nan, np.nan, -1
-    nonstable = np.zeros(n, dtype=np.bool_)
-    if discrete:
-        t = math.sqrt(_EPS) if tol_default else tol
-        for i in range(n):
-            nonstable[i] = abs(eigs[i]) >= 1.0 - t
-    else:
-        t = math.sqrt(_EPS) * _frobenius(A) if tol_default else tol
-        for i in range(n):
-            nonstable[i] = eigs[i].real >= -t
+    nonstable = _nonstable_mask(eigs, A, tol, tol_default, discrete)
     count = 0
     for i in range(n):
         if nonstable[i]:
             count += 1
-    AB = pbh_pair(A, B, balance)
     if full:
-        every = scaled_pbh(AB, eigs, np.ones(n, dtype=np.bool_))
+        every = scaled_pbh(pbh_pair(A, B, balance), eigs,
+                           np.ones(n, dtype=np.bool_))
         stab = _smallest(every[nonstable])
         every_min = _smallest(every)
         naive = naive_rank(A, B)
@@ -718,10 +773,11 @@ def figures(A, B, Ct, tol, tol_default, discrete, balance, full):
             return 3, 0, 0, np.nan, np.nan, np.nan, -1
     else:
         every_min = np.nan
-        stab = _smallest(scaled_pbh(AB, eigs, nonstable)) if count else np.inf
+        stab = (_nonstable_margin(pbh_pair(A, B, balance), eigs, nonstable)
+                if count else np.inf)
         naive = -1
-    det = (_smallest(scaled_pbh(pbh_pair(A.T.copy(), Ct, balance), eigs,
-                                nonstable)) if count else np.inf)
+    det = (_nonstable_margin(pbh_pair(A.T.copy(), Ct, balance), eigs,
+                             nonstable) if count else np.inf)
     return 0, count, ncont, stab, det, every_min, naive
 
 
@@ -758,3 +814,7 @@ def precompile():
     for full in (False, True):
         figures(A, B, np.eye(2), 0.0, True, False, True, full)
     closed_loop_figures(np.array([-1.0 + 1.0j]), False)
+    all_finite(A, B)
+    nonstable_margin(A, A, B, 0.0, True, False, True)
+    margins(A, A, B, True)
+    margins_at(A, B, np.array([1.0 + 0.0j]), True)

@@ -224,6 +224,51 @@ def _pair_unchanged(A, B):
     return A, _input_matrix(A, B)
 
 
+def _use_kernels():
+    """Whether the compiled figures are on (numba, slycot, COMPILED)."""
+    return COMPILED and HAVE_NUMBA and slycot is not None
+
+
+def _plain_tol(tol):
+    """A mode tolerance the kernels take as it is (None, int or float)."""
+    return tol is None or (isinstance(tol, (int, float))
+                           and not isinstance(tol, bool))
+
+
+def _compiled_margins(A, F, eigs, balance):
+    """:func:`_scaled_pbh` of the pair ``[A, F]`` by the kernels, at `eigs`
+    (None: the eigenvalues of `A`), or None where the reference must answer
+    (odd or non-finite `eigs`, a LAPACK failure, a non-finite margin)."""
+    kernels = _kernels()
+    A, F = np.ascontiguousarray(A), np.ascontiguousarray(F)
+    if eigs is None:
+        status, margins = kernels.margins(A, A, F, bool(balance))
+        if status != 0:
+            return None
+    else:
+        if eigs.dtype.kind not in "biufc" or eigs.size == 0 \
+                or not np.isfinite(eigs).all():
+            return None
+        margins = kernels.margins_at(
+            A, F, np.ascontiguousarray(eigs.ravel(), dtype=np.complex128),
+            bool(balance)).reshape(eigs.shape)
+    return margins if np.isfinite(margins).all() else None
+
+
+def _compiled_nonstable_margin(A, Apair, F, tol, discrete, balance):
+    """``_decide(_nonstable_margins(...))[1]`` by the kernels, eigenvalues of
+    `A` and the pair ``[Apair, F]``; None where the reference must answer."""
+    if not _plain_tol(tol):
+        return None
+    status, margin = _kernels().nonstable_margin(
+        np.ascontiguousarray(A), np.ascontiguousarray(Apair),
+        np.ascontiguousarray(F), 0.0 if tol is None else float(tol),
+        tol is None, bool(discrete), bool(balance))
+    if status != 0 or math.isnan(margin):
+        return None
+    return float(margin)
+
+
 # ----------------------------------------------------------- controllability
 
 def naive_controllability_rank(A: ArrayLike, B: ArrayLike, tol: Optional[float] = None
@@ -451,7 +496,14 @@ def pbh_margins(A: ArrayLike, B: ArrayLike, eigs: Optional[ArrayLike] = None, *,
     """
     A = _state_matrix(A)
     B = _input_matrix(A, B)
-    return _scaled_pbh(_pbh_pair(A, B, _setting("balance", balance)),
+    balance = _setting("balance", balance)
+    if _use_kernels():
+        margins = _compiled_margins(
+            A, B, None if eigs is None else _eigenvalue_argument(A, eigs),
+            balance)
+        if margins is not None:
+            return margins
+    return _scaled_pbh(_pbh_pair(A, B, balance),
                        _eigenvalue_argument(A, eigs))
 
 
@@ -492,9 +544,16 @@ def pbh_observability_margins(A: ArrayLike, C: ArrayLike, eigs: Optional[ArrayLi
     """
     A = _state_matrix(A)
     C = _output_matrix(A, C)
+    balance = _setting("balance", balance)
     # [A - λI; C]' = [A' - λI, C'] has the same singular values, and a
     # similarity that balances (A', C') balances (A, C).
-    return _scaled_pbh(_pbh_pair(A.T, C.T, _setting("balance", balance)),
+    if _use_kernels():
+        # the eigenvalues of A, not of A' (dgeev may round them otherwise)
+        margins = _compiled_margins(
+            A.T, C.T, _eigenvalue_argument(A, eigs), balance)
+        if margins is not None:
+            return margins
+    return _scaled_pbh(_pbh_pair(A.T, C.T, balance),
                        _eigenvalue_argument(A, eigs))
 
 
@@ -563,10 +622,15 @@ def stabilizability(A: ArrayLike, B: ArrayLike, tol: Optional[float] = None, *,
     """
     A = _state_matrix(A)
     B = _input_matrix(A, B)
-    modes = _nonstable_modes(np.linalg.eigvals(A), A, tol, discrete)
-    return _decide(_nonstable_margins(A, B, modes,
-                                      _setting("balance", balance)),
-                   _setting("margin_tol", margin_tol))
+    balance = _setting("balance", balance)
+    margin_tol = _setting("margin_tol", margin_tol)
+    margin = None
+    if _use_kernels():
+        margin = _compiled_nonstable_margin(A, A, B, tol, discrete, balance)
+    if margin is None:
+        modes = _nonstable_modes(np.linalg.eigvals(A), A, tol, discrete)
+        margin = _decide(_nonstable_margins(A, B, modes, balance), 0.0)[1]
+    return margin > margin_tol, margin
 
 
 def detectability(A: ArrayLike, C: ArrayLike, tol: Optional[float] = None, *,
@@ -601,10 +665,17 @@ def detectability(A: ArrayLike, C: ArrayLike, tol: Optional[float] = None, *,
     """
     A = _state_matrix(A)
     C = _output_matrix(A, C)
-    modes = _nonstable_modes(np.linalg.eigvals(A), A, tol, discrete)
-    return _decide(
-        _nonstable_margins(A.T, C.T, modes, _setting("balance", balance)),
-        _setting("margin_tol", margin_tol))
+    balance = _setting("balance", balance)
+    margin_tol = _setting("margin_tol", margin_tol)
+    margin = None
+    if _use_kernels():
+        margin = _compiled_nonstable_margin(A, A.T, C.T, tol, discrete,
+                                            balance)
+    if margin is None:
+        modes = _nonstable_modes(np.linalg.eigvals(A), A, tol, discrete)
+        margin = _decide(_nonstable_margins(A.T, C.T, modes, balance),
+                         0.0)[1]
+    return margin > margin_tol, margin
 
 
 def symmetric_sqrt(W: ArrayLike) -> FloatArray:
@@ -995,7 +1066,7 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
 
     full = level == "full"
     figures = None
-    if COMPILED and HAVE_NUMBA and slycot is not None:
+    if _use_kernels():
         figures = _compiled_figures(A, B, C, tol, discrete, balance, full)
     if figures is None:
         figures = _reference_figures(A, B, C, tol, discrete, balance, full)
@@ -1067,8 +1138,7 @@ def _compiled_figures(A, B, C, tol, discrete, balance, full):
     """:func:`_reference_figures` by the numba kernel, or None where the
     reference path must decide (a LAPACK/SLICOT failure, an odd `tol`),
     which then raises or answers as it does."""
-    if tol is not None and (isinstance(tol, bool)
-                            or not isinstance(tol, (int, float))):
+    if not _plain_tol(tol):
         return None
     status, count, ncont, stab, det, every, naive = _kernels().figures(
         np.ascontiguousarray(A), np.ascontiguousarray(B),

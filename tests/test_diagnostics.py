@@ -403,7 +403,12 @@ def test_scipy_balancing_without_slycot_decides_alike(A, B, monkeypatch):
     assert np.all((ratio > 0.1) & (ratio < 10))
 
 
-def test_raw_margins_are_the_definition():
+def test_raw_margins_are_the_definition(monkeypatch):
+    # every margin of this badly scaled raw pair is rounding noise (about
+    # 1e-16): the reference path (gesdd, as numpy) matches the definition
+    # digit for digit; the compiled one to its backward error (see
+    # MARGIN_ATOL below; test_compiled_public_margins_match_the_reference)
+    monkeypatch.setattr(diagnostics, "COMPILED", False)
     A, B = badly_scaled(0)[1]
     eigs = np.linalg.eigvals(A)
     expected = [np.linalg.svd(np.hstack([A - lam * np.eye(5), B]),
@@ -411,6 +416,9 @@ def test_raw_margins_are_the_definition():
                 / np.linalg.norm(np.hstack([A, B]), 2) for lam in eigs]
     np.testing.assert_allclose(pbh_margins(A, B, eigs, balance=False),
                                expected, rtol=1e-10)
+    monkeypatch.setattr(diagnostics, "COMPILED", True)
+    np.testing.assert_allclose(pbh_margins(A, B, eigs, balance=False),
+                               expected, rtol=1e-10, atol=1e-13)
 
 
 # ------------------------------------------- weight-scale invariance
@@ -774,3 +782,118 @@ def test_environment_switch_turns_the_compiled_figures_off():
     out = subprocess.run([sys.executable, "-c", code], env=env,
                          capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False"]
+
+
+def assert_same_margins(reference, compiled):
+    np.testing.assert_allclose(compiled, reference, rtol=MARGIN_RTOL,
+                               atol=MARGIN_ATOL)
+    assert np.shape(compiled) == np.shape(reference)
+
+
+@needs_numba
+@pytest.mark.parametrize("balance", [True, False])
+@pytest.mark.parametrize("discrete", [False, True])
+@pytest.mark.parametrize("seed, n, m, kind", RANDOM_CASES)
+def test_compiled_public_margins_match_the_reference(monkeypatch, seed, n, m,
+                                                     kind, balance, discrete):
+    A, B = random_pair(seed, n, m, kind)
+    n = A.shape[0]
+    if discrete:
+        A = A / (0.9 * max(1.0, np.max(np.abs(np.linalg.eigvals(A)))))
+    C = B.T[::-1] if B.size else np.zeros((1, n))
+    eigs = np.linalg.eigvals(A)
+    calls = {
+        "stabilizability": lambda: stabilizability(
+            A, B, discrete=discrete, balance=balance),
+        "stabilizability tol": lambda: stabilizability(
+            A, B, 0.3, discrete=discrete, balance=balance),
+        "detectability": lambda: detectability(
+            A, C, discrete=discrete, balance=balance),
+        "pbh_margins": lambda: pbh_margins(A, B, balance=balance),
+        "pbh_margins at eigs": lambda: pbh_margins(
+            A, B, eigs[::-1], balance=balance),
+        "pbh_margins at real 2-D": lambda: pbh_margins(
+            A, B, [[0.5, -1], [2, 0]], balance=balance),
+        "pbh_observability_margins": lambda: pbh_observability_margins(
+            A, C, balance=balance),
+        "pbh_observability_margins at eigs": lambda: pbh_observability_margins(
+            A, C, eigs, balance=balance),
+    }
+    for name, call in calls.items():
+        monkeypatch.setattr(diagnostics, "COMPILED", False)
+        reference = call()
+        monkeypatch.setattr(diagnostics, "COMPILED", True)
+        compiled = call()
+        if name.startswith(("stab", "detect")):
+            assert compiled[0] == reference[0], name
+            if math.isinf(reference[1]):
+                assert compiled[1] == reference[1], name
+            else:
+                assert compiled[1] == pytest.approx(
+                    reference[1], rel=MARGIN_RTOL, abs=MARGIN_ATOL), name
+        else:
+            assert_same_margins(reference, compiled)
+
+
+@needs_numba
+def test_public_margins_take_the_compiled_path(monkeypatch):
+    A, B = hidden_uncontrollable_system()
+    used = []
+    kernels = diagnostics._kernels()
+    for name in ("margins", "margins_at", "nonstable_margin"):
+        function = getattr(kernels, name)
+        monkeypatch.setattr(kernels, name, lambda *a, f=function, n=name:
+                            used.append(n) or f(*a))
+    monkeypatch.setattr(diagnostics, "COMPILED", False)
+    stabilizability(A, B)
+    pbh_margins(A, B)
+    assert used == []
+    monkeypatch.setattr(diagnostics, "COMPILED", True)
+    stabilizability(A, B)
+    detectability(A, np.eye(6))
+    pbh_margins(A, B)
+    pbh_observability_margins(A, np.eye(6), [1.0, 2.0])
+    assert used == ["nonstable_margin", "nonstable_margin", "margins",
+                    "margins_at"]
+    # what the kernels do not take goes to the reference
+    with pytest.raises(np.linalg.LinAlgError):
+        pbh_margins(A, B, [np.nan])
+    odd, plain = stabilizability(A, B, np.float32(0.1)), \
+        stabilizability(A, B, 0.1)
+    assert odd[0] == plain[0]
+    assert odd[1] == pytest.approx(plain[1], rel=MARGIN_RTOL)
+    assert used[-1] == "nonstable_margin" and len(used) == 5
+
+
+def clustered(n, gap, scale=1.0, seed=0, complex_=False):
+    """A matrix with singular values ``scale * (1, 1 + gap, 2, 3, ...)``."""
+    rng = np.random.default_rng(seed)
+    U, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    V, _ = np.linalg.qr(rng.standard_normal((n + 2, n + 2)))
+    s = scale * np.concatenate([[1.0, 1.0 + gap], np.arange(2.0, n)])[:n]
+    M = (U * s) @ V[:n]
+    return M * (1 + 1j) if complex_ else M
+
+
+@needs_numba
+@pytest.mark.parametrize("M", [
+    clustered(2, 1e-9), clustered(2, 1e-14), clustered(6, 1e-12, 1e-7),
+    clustered(12, 1e-9, complex_=True), clustered(1, 0.0),
+    clustered(12, 0.5, 1e-150), clustered(12, 0.5, 1e150),
+    np.diag([1.0, 1e-8, 1e-16, 1e-30]) @ np.ones((4, 6)) + np.eye(4, 6),
+    np.vander(np.linspace(0.1, 1.0, 10), 12),
+    np.random.default_rng(3).standard_normal((15, 12)),
+])
+def test_laguerre_singular_values_match_the_bisection(M):
+    from sdrectl import _numba_diagnostics as nd
+    s = np.linalg.svd(M, compute_uv=False)
+    lo, hi = nd.sigma_min(M), nd.sigma_max(M)
+    assert (lo, hi) == nd.sigma_min_max(M)
+    # both return the midpoint of a bracket of a few ulps (or of the
+    # absolute floor 2 eps * bound) around the same Sturm-count crossing
+    slack = 8 * EPS
+    assert lo == pytest.approx(nd.sigma_min_bisection(M), rel=slack,
+                               abs=slack * s[0])
+    assert hi == pytest.approx(nd.sigma_max_bisection(M), rel=slack)
+    assert hi == pytest.approx(s[0], rel=1e-14)
+    assert lo == pytest.approx(s[-1], rel=1e-13, abs=8 * EPS * s[0])
