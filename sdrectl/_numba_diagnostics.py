@@ -561,16 +561,31 @@ def _normalise(A, F):
 
 @numba.njit(cache=True)
 def pbh_pair(A, F, balance):
-    """``[A, F]`` as the PBH test sees it (``_pbh_pair``)."""
+    """``[A, F]`` as the PBH test sees it (``_pbh_pair``), without the
+    zero columns of ``F``."""
     n, k = F.shape
     if balance:
         F = _normalise(A, F)
         if k > 0 and _any(F):
             A, F, _ = tb01id_b(A, F)
         F = _normalise(A, F)
-    AF = np.empty((n, n + k))
+    # Zero columns of F (a semidefinite weight's factor has them) change
+    # no singular value of [A - λI, F], nor the balancing: leave them out.
+    keep = np.zeros(k, dtype=np.bool_)
+    width = n
+    for j in range(k):
+        for i in range(n):
+            if F[i, j] != 0.0:
+                keep[j] = True
+                width += 1
+                break
+    AF = np.empty((n, width))
     AF[:, :n] = A
-    AF[:, n:] = F
+    column = n
+    for j in range(k):
+        if keep[j]:
+            AF[:, column] = F[:, j]
+            column += 1
     return AF
 
 

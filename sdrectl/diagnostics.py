@@ -207,6 +207,14 @@ def _kernels():
     return _KERNELS
 
 
+def _precompile():
+    """Compile (or load from numba's cache) the diagnostics kernels now if
+    they are on, e.g. before a simulation or its workers start, so that
+    the cost does not land in the first logged SDRE step."""
+    if _use_kernels():
+        _kernels().precompile()
+
+
 def _pair_unchanged(A, B):
     """``(A, B)`` validated as :func:`_state_matrix` and :func:`_input_matrix`
     do, without their copies when both are float arrays already (nothing

@@ -897,3 +897,56 @@ def test_laguerre_singular_values_match_the_bisection(M):
     assert hi == pytest.approx(nd.sigma_max_bisection(M), rel=slack)
     assert hi == pytest.approx(s[0], rel=1e-14)
     assert lo == pytest.approx(s[-1], rel=1e-13, abs=8 * EPS * s[0])
+
+
+PRECOMPILE_CHECK = """
+import numpy as np
+from sdrectl import _numba_diagnostics as nd, care, diagnostics
+from sdrectl.diagnostics import (pointwise_diagnostics, stabilizability,
+                                 detectability, pbh_margins,
+                                 pbh_observability_margins)
+nd.precompile()
+names = ("figures", "closed_loop_figures", "all_finite", "nonstable_margin",
+         "margins", "margins_at")
+before = {name: list(getattr(nd, name).signatures) for name in names}
+A = np.array([[0.0, 1.0, 0.0], [2.0, -1.0, 0.5], [0.0, 0.0, 1.0]])
+B = np.array([[0.0], [1.0], [0.0]])
+W = np.diag([1.0, 0.0, 1.0])
+sol = care(A - 3 * np.eye(3), B, np.eye(3), np.eye(1))
+for level in ("lean", "full"):
+    pointwise_diagnostics(A, B, W, X=sol.X, cl_eigs=sol.eigenvalues,
+                          residual=sol.residual, level=level)
+stabilizability(A, B)
+detectability(A, W)
+pbh_margins(A, B)
+pbh_observability_margins(A, W, [1.0, 2.0])
+after = {name: list(getattr(nd, name).signatures) for name in names}
+print(diagnostics.COMPILED and all(before[n] == after[n] for n in names))
+"""
+
+
+@needs_numba
+def test_precompile_covers_what_a_logged_step_calls():
+    # in a fresh process: nothing the calls need may be compiled after
+    # precompile() (the types, layouts and read-only flags it leaves out)
+    import subprocess
+    import sys
+    env = dict(__import__("os").environ, SDRECTL_COMPILED="1")
+    out = subprocess.run([sys.executable, "-c", PRECOMPILE_CHECK], env=env,
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["True"]
+
+
+@needs_numba
+def test_workers_precompile_the_diagnostics(monkeypatch):
+    from sdrectl import _numba_diagnostics as nd
+    from sdrectl.plants import _rrr2_numba, rrr2
+    if not diagnostics.COMPILED:
+        pytest.skip("compiled path off")
+    calls = []
+    monkeypatch.setattr(_rrr2_numba, "precompile", lambda: None)
+    monkeypatch.setattr(nd, "precompile", lambda: calls.append(1))
+    rrr2.precompile_for_workers(2, 3)
+    assert calls == [1]
+    rrr2.precompile_for_workers(1, 3)           # no workers: nothing
+    assert calls == [1]

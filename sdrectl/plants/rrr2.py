@@ -770,3 +770,5 @@ def precompile_for_workers(jobs, ntasks):
     if COMPILED_DEFAULT and jobs > 1 and ntasks > 1:
         from ._rrr2_numba import precompile
         precompile()
+        from ..diagnostics import _precompile
+        _precompile()
