@@ -13,7 +13,11 @@ controller passes it (``X``, closed-loop eigenvalues, residual).  Contenders:
   ``lean-ref``, ``full-ref`` on the numpy/SLICOT reference path;
 * ``baseline``: ``pointwise_diagnostics`` as it was at the git revision
   ``--baseline-rev`` (before the levels and the balancing), loaded from git
-  into this process; skipped if git or the revision is not available.
+  into this process; skipped if git or the revision is not available;
+* ``lean@REV``, ``full@REV`` with ``--compare-rev REV``: the compiled path
+  of an earlier revision (its ``diagnostics.py`` and
+  ``_numba_diagnostics.py``, loaded from git into this process; its kernels
+  compile into a temporary directory on the first run).
 
 Each repeat calls every contender once per state, in an order that rotates
 between states, and times the call in CPU time (``time.thread_time_ns``);
@@ -21,12 +25,17 @@ the table gives the medians and their ratios to the baseline (or to
 ``full``), and each compiled level against its reference.  A second table
 times the pieces (eigenvalues, staircase, the PBH pair, one real and one
 complex shifted singular value, the Krylov rank), reference and compiled
-alternating.  Nothing here asserts on timings.
+alternating, and a third the public functions (``stabilizability``,
+``detectability``, ``pbh_margins``, ``pbh_observability_margins``) per
+replayed state, reference and compiled interleaved.  Nothing here asserts
+on timings.
 """
 
 import argparse
+import importlib.util
 import os
 import subprocess
+import tempfile
 import time
 import types
 
@@ -76,7 +85,40 @@ def baseline_function(revision):
     return module.pointwise_diagnostics
 
 
-def contenders(baseline):
+def revision_function(revision):
+    """The compiled ``pointwise_diagnostics`` of sdrectl at `revision`, or
+    None (no git, no such revision, no compiled path there)."""
+    sources = {}
+    for name in ("diagnostics", "_numba_diagnostics"):
+        try:
+            sources[name] = subprocess.run(
+                ["git", "show", f"{revision}:sdrectl/{name}.py"], cwd=ROOT,
+                check=True, capture_output=True, text=True).stdout
+        except (OSError, subprocess.CalledProcessError):
+            return None
+    # the kernels need a file of their own for numba's cache
+    folder = os.path.join(tempfile.gettempdir(),
+                          f"sdrectl_bench_{revision}_{os.getuid()}")
+    os.makedirs(folder, exist_ok=True)
+    path = os.path.join(folder, "kernels_at_revision.py")
+    text = sources["_numba_diagnostics"].replace("from ._", "from sdrectl._")
+    if not os.path.exists(path) or open(path).read() != text:
+        with open(path, "w") as file:
+            file.write(text)
+    spec = importlib.util.spec_from_file_location(
+        f"sdrectl_kernels_at_{revision}", path)
+    kernels = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(kernels)
+    module = types.ModuleType(f"sdrectl._diagnostics_at_{revision}")
+    module.__package__ = "sdrectl"
+    exec(compile(sources["diagnostics"], f"{revision}:sdrectl/diagnostics.py",
+                 "exec"), module.__dict__)
+    module._KERNELS = kernels
+    module.COMPILED = True
+    return module.pointwise_diagnostics
+
+
+def contenders(baseline, previous=None, revision=None):
     def call(function, compiled=None, **options):
         def run(A, B, W, sol):
             if compiled is not None:
@@ -92,9 +134,43 @@ def contenders(baseline):
     if COMPILED:
         out["lean"] = call(pointwise_diagnostics, True, level="lean")
         out["full"] = call(pointwise_diagnostics, True, level="full")
+    if previous is not None:
+        out[f"lean@{revision}"] = call(previous, level="lean")
+        out[f"full@{revision}"] = call(previous, level="full")
     if baseline is not None:
         out["baseline"] = call(baseline)
     return out
+
+
+def public_functions(C):
+    """``{name: callable(A, B)}`` of the public PBH functions."""
+    return {
+        "stabilizability": lambda A, B: diagnostics.stabilizability(A, B),
+        "detectability": lambda A, B: diagnostics.detectability(A, C),
+        "pbh_margins": lambda A, B: diagnostics.pbh_margins(A, B),
+        "pbh_observability_margins":
+            lambda A, B: diagnostics.pbh_observability_margins(A, C),
+    }
+
+
+def measure_public(problems, repeats):
+    """``{name: (reference µs, compiled µs)}``, interleaved per state."""
+    C, _ = diagnostics._state_weight_factor(problems[0][0], problems[0][2])
+    table = {}
+    for name, function in public_functions(C).items():
+        samples = ([], [])
+        function(*problems[0][:2])
+        for repeat in range(repeats):
+            for index, (A, B, _, _) in enumerate(problems):
+                order = (0, 1) if (repeat + index) % 2 == 0 else (1, 0)
+                for which in order:
+                    diagnostics.COMPILED = bool(which)
+                    start = time.thread_time_ns()
+                    function(A, B)
+                    samples[which].append(time.thread_time_ns() - start)
+        diagnostics.COMPILED = COMPILED
+        table[name] = tuple(float(np.median(v)) / 1e3 for v in samples)
+    return table
 
 
 def pieces(problem):
@@ -166,26 +242,41 @@ def main():
                         help="use every k-th of the 1001 states (default 1)")
     parser.add_argument("--baseline-rev", default="0db7bea",
                         help="git revision of the baseline (default 0db7bea)")
+    parser.add_argument("--compare-rev", default=None,
+                        help="also time the compiled path of this revision")
     args = parser.parse_args()
     problems = replayed_problems(args.every)
-    functions = contenders(baseline_function(args.baseline_rev))
+    previous = (revision_function(args.compare_rev)
+                if args.compare_rev and COMPILED else None)
+    functions = contenders(baseline_function(args.baseline_rev), previous,
+                           args.compare_rev)
+    for function in functions.values():         # compile or load the cache
+        function(*problems[0])
     medians = measure(problems, functions, args.repeats)
     reference = "baseline" if "baseline" in medians else "full"
     print(f"pointwise_diagnostics on the 12-state 2-RRR, {len(problems)} "
           f"replayed states x {args.repeats} repeats, sdrectl "
           f"{sdrectl.__version__}, CPU-time medians")
-    print(f"{'contender':<12}{'µs/call':>10}{'vs ' + reference:>14}"
-          f"{'ref / this':>12}")
+    print(f"{'contender':<16}{'µs/call':>10}{'vs ' + reference:>14}"
+          f"{'ref / this':>12}{'@rev / this':>13}")
     for name, value in medians.items():
         own = medians.get(name + "-ref")
         speedup = f"{own / value:>12.2f}" if own else f"{'':>12}"
-        print(f"{name:<12}{value:>10.0f}{value / medians[reference]:>14.2f}"
-              f"{speedup}")
+        old = medians.get(f"{name}@{args.compare_rev}")
+        versus = f"{old / value:>13.2f}" if old else f"{'':>13}"
+        print(f"{name:<16}{value:>10.0f}{value / medians[reference]:>14.2f}"
+              f"{speedup}{versus}")
     if COMPILED:
         table = measure_pieces(problems[len(problems) // 2], 400)
         print(f"\npieces at state {len(problems) // 2} (µs, medians of 400 "
               f"alternating calls)")
         print(f"{'piece':<26}{'reference':>10}{'compiled':>10}{'ratio':>8}")
+        for name, (ref, fast) in table.items():
+            print(f"{name:<26}{ref:>10.1f}{fast:>10.1f}{ref / fast:>8.1f}")
+        table = measure_public(problems, args.repeats)
+        print(f"\npublic functions, {len(problems)} states x {args.repeats} "
+              f"repeats (µs, medians, interleaved)")
+        print(f"{'function':<26}{'reference':>10}{'compiled':>10}{'ratio':>8}")
         for name, (ref, fast) in table.items():
             print(f"{name:<26}{ref:>10.1f}{fast:>10.1f}{ref / fast:>8.1f}")
     lean = pointwise_diagnostics(*problems[0][:3], level="lean")
