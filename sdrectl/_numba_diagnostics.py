@@ -5,18 +5,23 @@ One kernel, :func:`figures`, computes what the numpy/SLICOT path of
 :mod:`sdrectl.diagnostics` computes for one frozen pair, with the same
 algorithms where the algorithm decides something:
 
-* eigenvalues of ``A``: LAPACK ``dgeev`` (what ``numpy.linalg.eigvals``
-  calls), through SciPy's ``cython_lapack``;
+* eigenvalues of ``A``: the plain-loop port of LAPACK ``dgeev`` (what
+  ``numpy.linalg.eigvals`` calls) in :mod:`sdrectl._small_linalg`
+  (:func:`eigenvalues`; :func:`eigvals` calls ``dgeev`` itself through
+  SciPy's ``cython_lapack``);
 * the controllability staircase: SLICOT ``AB01ND`` itself, called through
   the Fortran entry point that slycot's f2py module exports, so the rank
   decisions are SLICOT's;
 * the balancing of the PBH pair: SLICOT ``TB01ID`` (``JOB='B'``) ported
   loop for loop (:func:`tb01id_b`; the tests compare it with slycot's);
-* the PBH singular values: a Householder bidiagonalisation in plain loops
-  and a bisection on the Golub--Kahan form of the bidiagonal, instead of
-  LAPACK ``gesdd``.  Backward stable like ``gesdd`` (absolute error a small
+* the PBH singular values: a Householder bidiagonalisation in plain loops,
+  then Laguerre's iteration on the stationary qd pivots of ``B'B - τI``
+  (:func:`_laguerre`), checked by two Sturm counts of the Golub--Kahan form
+  and finished by bisection (:func:`_refined`), instead of LAPACK
+  ``gesdd``.  Backward stable like ``gesdd`` (absolute error a small
   multiple of ``eps ||[A, F]||_2``); it is several times faster at n = 12,
-  where OpenBLAS's per-call overhead dominates ``gesdd``.
+  where OpenBLAS's per-call overhead dominates ``gesdd``.  Zero columns of
+  ``F`` are left out of the pair (exact).
 
 Importing this module compiles nothing (``cache=True``: the first call
 compiles or loads numba's cache).
@@ -32,6 +37,7 @@ from numba import types
 import slycot._wrapper
 
 from ._numba_kernels import _external, _ptr, mm as _mm
+from ._small_linalg import eigvals_balanced as _eigvals_port
 
 _PTR = types.CPointer(types.uint8)
 _EPS = np.finfo(float).eps
@@ -87,6 +93,20 @@ def eigvals(A):
     for i in range(n):
         w[i] = complex(wr[i], wi[i])
     return w, ints[4]
+
+
+@numba.njit(cache=True)
+def eigenvalues(A):
+    """Eigenvalues of real ``A`` for the figures: ``(w, info)`` of the
+    plain-loop port of ``dgeev`` without vectors
+    (:func:`sdrectl._small_linalg.eigvals_balanced`: ``dgebal``'s scaling,
+    Hessenberg reduction, ``dlahqr``), about twice as fast at n = 12 as
+    :func:`eigvals` through the LAPACK pointer; ``info > 0``: failed."""
+    wr, wi, info = _eigvals_port(A)
+    w = np.empty(wr.size, dtype=np.complex128)
+    for i in range(wr.size):
+        w[i] = complex(wr[i], wi[i])
+    return w, info
 
 
 @numba.njit(cache=True)
@@ -723,7 +743,7 @@ def nonstable_margin(A, Apair, F, tol, tol_default, discrete, balance):
     (``Apair = A'``, ``F = C'``): the smallest PBH margin of ``[Apair, F]``
     at the eigenvalues of ``A`` that are not asymptotically stable.
     ``status`` 1: dgeev failed (the caller takes the numpy path)."""
-    eigs, info = eigvals(A)
+    eigs, info = eigenvalues(A)
     if info != 0:
         return 1, np.nan
     nonstable = _nonstable_mask(eigs, A, tol, tol_default, discrete)
@@ -745,7 +765,8 @@ def margins_at(A, F, eigs, balance):
 @numba.njit(cache=True)
 def margins(A, Apair, F, balance):
     """``(status, margins)``: :func:`margins_at` at the eigenvalues of ``A``
-    (``dgeev``; status 1 if it failed)."""
+    (``dgeev`` itself: the margins come in the order of
+    ``numpy.linalg.eigvals(A)``; status 1 if it failed)."""
     eigs, info = eigvals(A)
     if info != 0:
         return 1, np.zeros(0)
@@ -767,7 +788,7 @@ def figures(A, B, Ct, tol, tol_default, discrete, balance, full):
     if dgesdd failed: the caller then takes the numpy/SLICOT path.
     """
     n = A.shape[0]
-    eigs, info = eigvals(A)
+    eigs, info = eigenvalues(A)
     if info != 0:
         return 1, 0, 0, np.nan, np.nan, np.nan, -1
     ncont, info = staircase(A, B, n * n * _EPS)
