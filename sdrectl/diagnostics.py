@@ -1065,11 +1065,21 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
     """
     A, B = _pair_unchanged(A, B)
     n = A.shape[0]
-    level = _setting("level", level)
-    margin_tol = _setting("margin_tol", margin_tol)
-    residual_tol = _setting("residual_tol", residual_tol)
-    damping_tol = _setting("damping_tol", damping_tol)
-    balance = _setting("balance", balance)
+    if (level is None and margin_tol is None and residual_tol is None
+            and damping_tol is None and balance is None):
+        # every SDRE step: the defaults, without five calls of _setting
+        defaults = config.defaults
+        level = defaults["diagnostics.level"]
+        margin_tol = defaults["diagnostics.margin_tol"]
+        residual_tol = defaults["diagnostics.residual_tol"]
+        damping_tol = defaults["diagnostics.damping_tol"]
+        balance = defaults["diagnostics.balance"]
+    else:
+        level = _setting("level", level)
+        margin_tol = _setting("margin_tol", margin_tol)
+        residual_tol = _setting("residual_tol", residual_tol)
+        damping_tol = _setting("damping_tol", damping_tol)
+        balance = _setting("balance", balance)
     C, weight = _state_weight_factor(A, Qh_or_weight)
 
     full = level == "full"
@@ -1162,6 +1172,14 @@ def _closed_loop_damping(cl_eigs, discrete):
     if cl_eigs is None:
         return math.nan, math.nan
     if COMPILED and HAVE_NUMBA:
+        if (type(cl_eigs) is np.ndarray and cl_eigs.dtype == np.complex128
+                and cl_eigs.ndim == 1 and cl_eigs.size
+                and cl_eigs.flags.c_contiguous):
+            # what the Riccati layer hands over: no conversions
+            finite, min_damping, max_cl = _kernels().closed_loop_figures(
+                cl_eigs, bool(discrete))
+            if finite:
+                return min_damping, max_cl
         cl = np.asarray(cl_eigs)
         if cl.size and (cl.dtype == np.complex128 or cl.dtype == np.float64):
             finite, min_damping, max_cl = _kernels().closed_loop_figures(
