@@ -35,6 +35,7 @@ import argparse
 import importlib.util
 import os
 import subprocess
+import sys
 import tempfile
 import time
 import types
@@ -108,6 +109,7 @@ def revision_function(revision):
     spec = importlib.util.spec_from_file_location(
         f"sdrectl_kernels_at_{revision}", path)
     kernels = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = kernels     # numba's cache imports it by name
     spec.loader.exec_module(kernels)
     module = types.ModuleType(f"sdrectl._diagnostics_at_{revision}")
     module.__package__ = "sdrectl"
