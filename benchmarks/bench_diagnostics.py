@@ -23,7 +23,8 @@ Each repeat calls every contender once per state, in an order that rotates
 between states, and times the call in CPU time (``time.thread_time_ns``);
 the table gives the medians and their ratios to the baseline (or to
 ``full``), and each compiled level against its reference.  A second table
-times the pieces (eigenvalues, staircase, the PBH pair, one real and one
+times the pieces (eigenvalues by ``dgeev`` and by the plain-loop port
+the kernels use, staircase, the PBH pair, one real and one
 complex shifted singular value, the Krylov rank), reference and compiled
 alternating, and a third the public functions (``stabilizability``,
 ``detectability``, ``pbh_margins``, ``pbh_observability_margins``) per
@@ -188,7 +189,10 @@ def pieces(problem):
     Mc, Mr = AB - lam * shift, AB - real * shift
     tol = A.shape[0] ** 2 * np.finfo(float).eps
     return {
-        "eigvals(A)": (lambda: np.linalg.eigvals(A), lambda: nd.eigvals(A)),
+        "eigvals(A), dgeev": (lambda: np.linalg.eigvals(A),
+                              lambda: nd.eigvals(A)),
+        "eigvals(A), port": (lambda: np.linalg.eigvals(A),
+                             lambda: nd.eigenvalues(A)),
         "staircase": (lambda: diagnostics.controllability_staircase(A, B),
                       lambda: nd.staircase(A, B, tol)),
         "PBH pair (balanced)": (lambda: diagnostics._pbh_pair(A, B, True),
