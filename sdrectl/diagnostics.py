@@ -133,13 +133,17 @@ LEVELS = ("lean", "full")
 _EPS = np.finfo(float).eps
 
 #: Compute the figures of :func:`pointwise_diagnostics` in one numba kernel
-#: (:mod:`sdrectl._numba_diagnostics`): the same LAPACK ``dgeev`` and SLICOT
-#: ``AB01ND`` calls, ``TB01ID`` ported loop for loop, and the PBH singular
-#: values by a compiled bidiagonalisation and bisection instead of
-#: ``gesdd``; margins agree with the numpy/SLICOT path to rounding (about
-#: ``eps ||[A, B]||_2`` absolute), decisions are the same.  Default: if numba
-#: is installed, unless ``SDRECTL_COMPILED=0``.  False: the numpy/SLICOT
-#: path, which stays the reference.
+#: (:mod:`sdrectl._numba_diagnostics`), and the margins of
+#: :func:`stabilizability`, :func:`detectability`, :func:`pbh_margins` and
+#: :func:`pbh_observability_margins` likewise: eigenvalues by a plain-loop
+#: port of ``dgeev`` (``pbh_margins`` without `eigs`: ``dgeev`` itself, for
+#: numpy's order), the same SLICOT ``AB01ND`` call, ``TB01ID`` ported loop
+#: for loop, and the PBH singular values by a compiled bidiagonalisation
+#: and a verified Laguerre iteration instead of ``gesdd``; margins agree
+#: with the numpy/SLICOT path to rounding (about ``eps ||[A, B]||_2``
+#: absolute), decisions are the same.  Default: if numba is installed,
+#: unless ``SDRECTL_COMPILED=0``.  False: the numpy/SLICOT path, which
+#: stays the reference.
 COMPILED = COMPILED_DEFAULT
 
 # LAPACK's divide-and-conquer SVD without NumPy's per-call overhead (the
