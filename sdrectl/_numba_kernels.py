@@ -150,6 +150,111 @@ def lyapunov_on_schur(T, C):
     return y.T / scale[0], ints[3]
 
 
+@numba.njit(cache=True)
+def _solve_tiny(a, x, perm, size):
+    """Solve ``a[:size, :size] y = x[:size]`` in place (``x`` becomes
+    ``y``; ``a`` and ``perm`` are scratch) by Gaussian elimination with
+    complete pivoting, size <= 4; False if singular."""
+    for k in range(size):
+        perm[k] = k
+    for col in range(size):
+        best, pr, pc = -1.0, col, col
+        for r in range(col, size):
+            for c in range(col, size):
+                if abs(a[r, c]) > best:
+                    best, pr, pc = abs(a[r, c]), r, c
+        if not best > 0.0:
+            return False
+        if pr != col:
+            for j in range(size):
+                a[col, j], a[pr, j] = a[pr, j], a[col, j]
+            x[col], x[pr] = x[pr], x[col]
+        if pc != col:
+            for r in range(size):
+                a[r, col], a[r, pc] = a[r, pc], a[r, col]
+            perm[col], perm[pc] = perm[pc], perm[col]
+        for r in range(col + 1, size):
+            f = a[r, col] / a[col, col]
+            for j in range(col, size):
+                a[r, j] -= f * a[col, j]
+            x[r] -= f * x[col]
+    for col in range(size - 1, -1, -1):
+        acc = x[col]
+        for j in range(col + 1, size):
+            acc -= a[col, j] * x[j]
+        x[col] = acc / a[col, col]
+    for k in range(size):             # undo the column permutation
+        a[0, perm[k]] = x[k]
+    for k in range(size):
+        x[k] = a[0, k]
+    return True
+
+
+@numba.njit(cache=True)
+def lyapunov_quasi_triangular(T, C):
+    """``Y`` with ``T'Y + Y T = C`` for an upper quasi-triangular ``T`` (a
+    real Schur form, 1x1 and 2x2 diagonal blocks) and a symmetric ``C``:
+    ``(Y, info)``, ``Y`` symmetric, ``info = 1`` if a block equation is
+    singular (``T`` has eigenvalues ``l, -l``).
+
+    Bartels--Stewart by blocks, as dtrsyl, but for the Lyapunov case only:
+    the upper block triangle is solved and mirrored, no scaling against
+    overflow (the callers' ``T`` is a stable closed loop).  At n = 12 it
+    is several times faster than dtrsyl, whose per-block calls dominate
+    at this size.
+    """
+    n = T.shape[0]
+    starts = np.empty(n + 1, dtype=np.int64)
+    nb = 0
+    k = 0
+    while k < n:
+        starts[nb] = k
+        nb += 1
+        k += 2 if (k + 1 < n and T[k + 1, k] != 0.0) else 1
+    starts[nb] = n
+    Y = np.zeros((n, n))
+    M = np.zeros((4, 4))
+    rhs = np.zeros(4)
+    perm = np.zeros(4, dtype=np.int64)
+    for bi in range(nb):
+        ri, pi = starts[bi], starts[bi + 1] - starts[bi]
+        for bj in range(bi, nb):
+            rj, pj = starts[bj], starts[bj + 1] - starts[bj]
+            # rhs = C_ij - sum_{k<ri} T[k, i] Y[k, j] - sum_{l<rj} Y[i, l] T[l, j]
+            for b in range(pj):
+                for a in range(pi):
+                    acc = C[ri + a, rj + b]
+                    for kk in range(ri):
+                        acc -= T[kk, ri + a] * Y[kk, rj + b]
+                    for ll in range(rj):
+                        acc -= Y[ri + a, ll] * T[ll, rj + b]
+                    rhs[a + pi * b] = acc
+            size = pi * pj
+            if size == 1:
+                d = T[ri, ri] + T[rj, rj]
+                if d == 0.0:
+                    return Y, 1
+                Y[ri, rj] = Y[rj, ri] = rhs[0] / d
+                continue
+            # (I (x) T_ii' + T_jj' (x) I) vec(Y_ij), vec column-major
+            for r in range(size):
+                for c in range(size):
+                    M[r, c] = 0.0
+            for b in range(pj):
+                for a in range(pi):
+                    row = a + pi * b
+                    for a2 in range(pi):
+                        M[row, a2 + pi * b] += T[ri + a2, ri + a]
+                    for b2 in range(pj):
+                        M[row, a + pi * b2] += T[rj + b2, rj + b]
+            if not _solve_tiny(M, rhs, perm, size):
+                return Y, 1
+            for b in range(pj):
+                for a in range(pi):
+                    Y[ri + a, rj + b] = Y[rj + b, ri + a] = rhs[a + pi * b]
+    return Y, 0
+
+
 OK, NOT_STABILIZING, LAPACK_FAILED = range(3)
 
 
@@ -205,6 +310,127 @@ def warm_care(A, B, Q, R, S, X0, target, max_iter, chord_gain, patience):
     return OK, vX, vK, vr, vwr, vwi, iterations
 
 
+NOT_FINITE = 3
+
+
+@numba.njit(cache=True)
+def _all_finite(a):
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not np.isfinite(a[i, j]):
+                return False
+    return True
+
+
+@numba.njit(cache=True)
+def _chord_correction(X, res, T, U):
+    """``X + D`` with ``Acl'D + D Acl = -res`` on ``Acl = U T U'``, or
+    ``(X, info < 0)`` if dtrsyl refuses."""
+    Y, info = lyapunov_quasi_triangular(T, mm(U.T.copy(), mm(res, U)))
+    if info != 0:
+        return X, info
+    return X - mm(U, mm(Y, U.T.copy())), info
+
+
+@numba.njit(cache=True)
+def _complex(wr, wi):
+    out = np.empty(wr.shape[0], dtype=np.complex128)
+    for k in range(wr.shape[0]):
+        out[k] = complex(wr[k], wi[k])
+    return out
+
+
+@numba.njit(cache=True)
+def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
+                   chord_gain, patience):
+    """One warm-started step of a sequence of nearby CAREs, gains included.
+
+    The start is the previous solution ``X1``.  If ``T0, U0`` (``n x n``;
+    ``0 x 0`` for none) is the real Schur form of the previous problem's
+    closed loop, the first corrections are chord steps on it: no ``dgees``
+    until a chord step divides the residual by less than `chord_gain`.
+    From then on it is :func:`warm_care`'s algorithm.  Whatever the path,
+    the iterate returned is verified by the eigenvalues of its *own*
+    closed loop (one ``dgees`` with vectors, kept for the next call), and
+    the start itself need not stabilize.
+
+    ``HtQ`` (``n x p``, ``p`` may be 0) gives the reference gain of
+    Eqs. (51)-(52), ``G = R^{-1} B' s`` with ``s = -[(A - BK)']^{-1} HtQ``,
+    for the returned ``K``.
+
+    Returns ``(status, X, K, residual, eigenvalues, T, U, G, iterations,
+    schurs)``, the eigenvalues (of ``A - B K``) complex.  ``status`` is
+    ``OK``, ``NOT_STABILIZING`` (no verified stabilizing iterate),
+    ``LAPACK_FAILED`` or ``NOT_FINITE`` (``A`` or ``B`` has NaN/inf:
+    nothing was computed).
+    """
+    n = A.shape[0]
+    empty = np.zeros((0, 0))
+    G = np.zeros((B.shape[1], HtQ.shape[1]))
+    none = np.zeros(n)
+    if not (_all_finite(A) and _all_finite(B)):
+        return NOT_FINITE, X1, B.T.copy(), np.inf, _complex(none, none), \
+            empty, empty, G, 0, 0
+    X, K, r, res = care_gain_and_residual(A, B, Q, R, S, X1)
+    iterations = 0
+    schurs = 0
+    own = False             # T, U are the Schur form of X's own loop
+    vr = np.inf             # best verified iterate: vX, ... (none yet)
+    vX, vK, vwr, vwi, vT, vU = X, K, none, none, empty, empty
+    wr, wi = none, none
+    if T0.shape[0] == n and r > target:
+        T, U = T0, U0
+    else:
+        T, U, wr, wi, info = schur(closed_loop(A, B, K), True)
+        schurs += 1
+        if info != 0:
+            return LAPACK_FAILED, X, K, r, _complex(wr, wi), empty, empty, \
+                G, 0, schurs
+        if wr.max() >= 0.0:
+            return NOT_STABILIZING, X, K, r, _complex(wr, wi), empty, \
+                empty, G, 0, schurs
+        own = True
+        vX, vK, vr, vwr, vwi, vT, vU = X, K, r, wr, wi, T, U
+    stalled = 0
+    while r > target and iterations < max_iter and stalled < patience:
+        Xc, info = _chord_correction(X, res, T, U)
+        if info != 0:
+            break
+        Xn, Kn, rn, resn = care_gain_and_residual(A, B, Q, R, S, Xc)
+        iterations += 1
+        if not own and not rn * chord_gain <= r:
+            # the chord stopped paying: keep its step if it helped, then
+            # Newton steps on the iterate's own Schur form
+            if rn < r:
+                X, K, r, res = Xn, Kn, rn, resn
+            T, U, wr, wi, info = schur(closed_loop(A, B, K), True)
+            schurs += 1
+            if info != 0 or not wr.max() < 0.0:
+                break
+            if r < vr:
+                vX, vK, vr, vwr, vwi, vT, vU = X, K, r, wr, wi, T, U
+            own = True
+            continue
+        if not np.isfinite(rn):
+            break
+        stalled = stalled + 1 if rn >= r else 0
+        X, K, r, res = Xn, Kn, rn, resn
+        own = False
+    if not own and r < vr:
+        T, U, wr, wi, info = schur(closed_loop(A, B, K), True)
+        schurs += 1
+        if info == 0 and wr.max() < 0.0:
+            vX, vK, vr, vwr, vwi, vT, vU = X, K, r, wr, wi, T, U
+    if not vr < np.inf:
+        return NOT_STABILIZING, X, K, r, _complex(wr, wi), empty, empty, \
+            G, iterations, schurs
+    if HtQ.shape[1]:
+        s = solve_small(closed_loop(A, B, vK).T.copy(), HtQ)
+        G = -solve_small(R, mm(B.T.copy(), s))
+    return OK, vX, vK, vr, _complex(vwr, vwi), vT, vU, G, iterations, \
+        schurs
+
+
 def precompile():
     """Compile (or load from numba's cache) :func:`warm_care` now, e.g. in
     a parent process before it starts workers (see
@@ -214,3 +440,6 @@ def precompile():
     X = np.array([[1.8, 1.0], [1.0, 1.8]])
     warm_care(A, B, np.eye(2), np.eye(1), np.zeros((2, 1)), X, 1e-12, 50,
               100.0, 3)
+    none = np.zeros((0, 0))
+    warm_care_step(A, B, np.eye(2), np.eye(1), np.zeros((2, 1)), X,
+                   none, none, np.zeros((2, 1)), 1e-12, 50, 100.0, 3)

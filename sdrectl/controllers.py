@@ -69,12 +69,12 @@ import numpy as np
 import control as ct
 
 from ._typing import ArrayLike, FloatArray, Params, Signals, Weight
-from .cache import ExactCache, exact_key
+from .cache import ExactCache
 from .diagnostics import PointwiseDiagnostics, pointwise_diagnostics
 from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
                          SDREArgumentError, SDREDimensionError, SDREError,
                          SingularConfigurationError)
-from .laws import frozen_law
+from .laws import _Design, frozen_law
 from .log import ControllerLog, log_record
 from .policy import FailurePolicy
 from .riccati import (_METHODS as RICCATI_METHODS, WarmRiccati,
@@ -299,6 +299,13 @@ class SDREController(ct.NonlinearIOSystem):
         self._limits = _limits(u_limits, m)
         self._weights_vary = any(callable(W) for W in (self._Q, self._R,
                                                        self._H))
+        # constant weights and output map: the design weight once
+        self._design = None
+        if not self._weights_vary and not (self._H is None
+                                           and pattern == "refgain"):
+            H = np.eye(n) if self._H is None else self._H
+            self._design = _Design(H, self._Q, self._C_int, pattern, design,
+                                   dt, self._discrete_model)
 
         inputs = self._input_names(ref_labels, xd_labels, ud_labels)
         if name is None:
@@ -523,18 +530,25 @@ class SDREController(ct.NonlinearIOSystem):
                 raise           # interconnect's first pass: _law_for
             return self._fail(t, xf, type(exc).__name__, str(exc), None, exc)
         try:
-            Q, R, H = self._frozen_weights(xf, params)
-        except (SDREArgumentError, SDREDimensionError) as exc:
-            if not self._weights_vary:
-                raise
-            return self._fail(t, xf, "weights", str(exc), None, exc)
-        try:
-            law = frozen_law(A, B, H, Q, R, integral=self._C_int,
-                             pattern=self.pattern, design=self.design,
-                             dt=self.dt, discrete_model=self._discrete_model,
-                             method=self.method, rtol=self.rtol,
-                             validated=not self._weights_vary,
-                             solver=self._warm)
+            if self._design is not None:
+                R = self._R
+                law = self._design.law(A, B, R, method=self.method,
+                                       rtol=self.rtol, validated=True,
+                                       solver=self._warm)
+            else:
+                try:
+                    Q, R, H = self._frozen_weights(xf, params)
+                except (SDREArgumentError, SDREDimensionError) as exc:
+                    if not self._weights_vary:
+                        raise
+                    return self._fail(t, xf, "weights", str(exc), None, exc)
+                law = frozen_law(A, B, H, Q, R, integral=self._C_int,
+                                 pattern=self.pattern, design=self.design,
+                                 dt=self.dt,
+                                 discrete_model=self._discrete_model,
+                                 method=self.method, rtol=self.rtol,
+                                 validated=not self._weights_vary,
+                                 solver=self._warm)
         except RiccatiError as exc:
             return self._fail(t, xf, exc.cause, str(exc), None, exc)
         self.nsolves += 1
@@ -615,7 +629,7 @@ class SDREController(ct.NonlinearIOSystem):
     def _law_at(self, t, xf, params):
         """The frozen law at `xf`, from the cache if seen (no skipping)."""
         self._sync_cache(params)
-        key = exact_key(xf)
+        key = xf.tobytes()                  # always n entries
         entry = self._laws.get(key)
         if entry is None:
             entry = self._solve(t, xf, params)
@@ -687,7 +701,7 @@ class SDREController(ct.NonlinearIOSystem):
             inputs = self._checked_inputs(inputs)
             xi = np.asarray(xi, dtype=float).reshape(-1)
             self._sync_cache(params)
-            key = exact_key(inputs, xi)
+            key = inputs.tobytes() + xi.tobytes()   # fixed sizes
             hit = self._outputs.get(key)
             if hit is None:
                 hit = self._evaluate_law(t, xi, inputs, params)
@@ -754,7 +768,7 @@ class SDREController(ct.NonlinearIOSystem):
     def _non_finite_output(self, t, inputs, entry):
         x, xd, _, _ = self._split(inputs)
         xf = self._freezing_state(x, xd)
-        key = exact_key(xf)
+        key = xf.tobytes()                  # always n entries
         if self._last_good is entry:
             self._last_good = None        # its own gain is not usable
         fallback = self._fail(t, xf, "non_finite_output",

@@ -233,32 +233,57 @@ def frozen_law(A: FloatArray, B: FloatArray, H: FloatArray, Q: FloatArray, R: Fl
     >>> law.K.round(6).tolist()
     [[1.0, 1.732051]]
     """
-    sampled = design == "sampled" and not discrete_model
-    discrete = discrete_model or sampled
-    if sampled:
-        A, B = zoh_pair(A, B, dt)
-    n = A.shape[0]
-    p = H.shape[0]
-    q = 0 if integral is None else integral.shape[0]
-    Wy = H.T @ Q[:p, :p] @ H
-    if integral is not None and q:
-        A, B = augment_with_integrators(A, B, integral, discrete)
-        Ha = np.zeros((p + q, n + q))
-        Ha[:p, :n] = H
-        Ha[p:, n:] = np.eye(q)
-        W = Ha.T @ Q @ Ha
-    else:
-        Ha, W = H, Wy
-    W = 0.5 * (W + W.T)
-    if solver is not None:
-        sol = solver.solve(A, B, W, R, validated=validated)
-    else:
-        solve = dare if discrete else care
-        sol = solve(A, B, W, R, method=method, rtol=rtol, X0=X0,
-                    validated=validated)
-    G = None
-    if pattern == "refgain":
+    return _Design(H, Q, integral, pattern, design, dt, discrete_model).law(
+        A, B, R, method=method, rtol=rtol, X0=X0, validated=validated,
+        solver=solver)
+
+
+class _Design:
+    """What :func:`frozen_law` computes from ``H``, ``Q`` and the options
+    alone (the weight ``W``, ``H_a^T Q``): done once by a controller whose
+    weights are constant, then :meth:`law` per state."""
+
+    __slots__ = ("sampled", "discrete", "dt", "integral", "refgain", "W",
+                 "HtQ")
+
+    def __init__(self, H, Q, integral, pattern, design, dt, discrete_model):
+        self.sampled = design == "sampled" and not discrete_model
+        self.discrete = discrete_model or self.sampled
+        self.dt = dt
+        n = H.shape[1]
+        p = H.shape[0]
+        q = 0 if integral is None else integral.shape[0]
+        self.integral = integral if q else None
+        if q:
+            Ha = np.zeros((p + q, n + q))
+            Ha[:p, :n] = H
+            Ha[p:, n:] = np.eye(q)
+            W = Ha.T @ Q @ Ha
+        else:
+            Ha, W = H, H.T @ Q[:p, :p] @ H
+        self.W = np.ascontiguousarray(0.5 * (W + W.T))
+        self.refgain = pattern == "refgain"
         # the reference enters only the output rows: z_a = [z; 0]
-        HtQ = Ha.T @ Q[:, :p]
-        G = reference_gain(A, B, R, sol.X, sol.K, HtQ, discrete)
-    return FrozenLaw(sol.K, G, sol, A, B, W, discrete)
+        self.HtQ = (np.ascontiguousarray(Ha.T @ Q[:, :p]) if self.refgain
+                    else None)
+
+    def law(self, A, B, R, *, method="auto", rtol=1e-8, X0=None,
+            validated=False, solver=None):
+        """The :class:`FrozenLaw` of the SDC pair ``(A, B)``."""
+        discrete, W = self.discrete, self.W
+        if self.sampled:
+            A, B = zoh_pair(A, B, self.dt)
+        if self.integral is not None:
+            A, B = augment_with_integrators(A, B, self.integral, discrete)
+        G = None
+        if solver is not None and validated and not discrete:
+            sol, G = solver._solve_lean(A, B, W, R, self.HtQ)
+        elif solver is not None:
+            sol = solver.solve(A, B, W, R, validated=validated)
+        else:
+            solve = dare if discrete else care
+            sol = solve(A, B, W, R, method=method, rtol=rtol, X0=X0,
+                        validated=validated)
+        if self.refgain and G is None:
+            G = reference_gain(A, B, R, sol.X, sol.K, self.HtQ, discrete)
+        return FrozenLaw(sol.K, G, sol, A, B, W, discrete)

@@ -702,8 +702,8 @@ def _solve_forced(problem, method, X0, rtol):
     return _solution(problem, candidate, eigenvalues, method, 0, [])
 
 
-def _solve_auto(problem, X0, rtol, target=None):
-    attempts: list[str] = []
+def _solve_auto(problem, X0, rtol, target=None, attempts=None):
+    attempts = [] if attempts is None else attempts
     error = None
     if X0 is not None:
         result, error = _start_newton(problem, X0, rtol, "newton", target)
@@ -910,14 +910,21 @@ class WarmRiccati:
     """Verified Riccati solves of a sequence of nearby problems.
 
     Each :meth:`solve` is ``care`` (or ``dare``) with ``method='auto'``,
-    warm-started from the previous solution: for continuous time that is
-    Newton--Kleinman on Schur factors, typically one Lyapunov solve and two
-    real Schur forms per call (about 4x faster than SB02MD at n = 12), each
-    iterate verified by its residual and the eigenvalues of its closed
-    loop.  If the warm start fails (its gain no longer stabilizes, or the
-    iteration stalls above ``rtol``), the SLICOT path solves the problem
-    from scratch; that fallback is counted in :attr:`fallbacks` and its
-    reason kept in the solution's ``attempts``.
+    warm-started from the previous solution, each answer verified by its
+    residual and the eigenvalues of its own closed loop.  If the warm
+    start fails (no stabilizing iterate, or the iteration stalls above
+    ``rtol``), the SLICOT path solves the problem from scratch; that
+    fallback is counted in :attr:`fallbacks` and its reason kept in the
+    solution's ``attempts``.
+
+    In continuous time with the compiled kernels (:data:`COMPILED`), a
+    solve also reuses the previous problem's closed-loop real Schur form:
+    the first corrections are chord steps on it (one ``dtrsyl`` each, no
+    ``dgees``), and the single Schur form the solve computes is the one
+    that verifies the returned iterate, which the next solve reuses.  On
+    the 2-RRR replay that is about one Schur form per solve instead of
+    two or three.  Without numba it is Newton--Kleinman from the previous
+    solution (:func:`care` with ``X0``).
 
     Parameters
     ----------
@@ -933,7 +940,8 @@ class WarmRiccati:
         accepted if its residual is at most `rtol`).  Default ``1e-12``: a
         residual of ``rtol`` leaves ``X`` up to ``cond * rtol`` away from
         the exact solution, about 4e-6 relative on the 2-RRR; polishing
-        costs one more cheap step and keeps it near 1e-10.
+        costs one more cheap step and keeps it near 1e-10 (at ``1e-10`` the
+        replay's worst error is 4e-8, at ``1e-11`` 4e-9).
 
     Attributes
     ----------
@@ -945,6 +953,9 @@ class WarmRiccati:
         Solutions that needed more than their first solver (non-empty
         ``attempts``: a warm start that failed, or a direct solver that
         failed before another succeeded).
+    iterations : dict
+        Histogram of the Newton/chord iterations of the warm solves
+        (iterations -> count), for benchmarks and tuning.
 
     Notes
     -----
@@ -952,7 +963,7 @@ class WarmRiccati:
     bit-identical solutions.  A warm-started solution depends on the
     previous one at rounding level only: it satisfies the same equation to
     ``rtol``, and on the 2-RRR replay its relative distance to the cold
-    SLICOT solution stays below about 1e-10 (see
+    SLICOT solution stays below about 1e-9 (see
     ``benchmarks/bench_update.py``).  Callers that need outputs that are a
     function of the inputs alone must cache by input (the SDRE controller
     does) or call :func:`care` without ``X0``.
@@ -986,16 +997,28 @@ class WarmRiccati:
         self.discrete = bool(discrete)
         self.rtol = float(rtol)
         self.polish = float(polish)
+        self._target = min(self.polish, self.rtol)
         self._lock = threading.Lock()
+        self._zeros: dict[tuple[int, ...], np.ndarray] = {}
         self.reset()
 
     def reset(self) -> None:
         """Forget the warm start and zero the counters."""
         with self._lock:
-            self._X = None
+            self._state = None      # (X, T, U) of the last solve, one tuple
             self.calls = 0
             self.fallbacks = 0
             self.methods: dict[str, int] = {}
+            self.iterations: dict[int, int] = {}
+
+    def _zero(self, *shape):
+        """A cached read-only zero array (kernel arguments)."""
+        z = self._zeros.get(shape)
+        if z is None:
+            z = np.zeros(shape)
+            z.flags.writeable = False
+            self._zeros[shape] = z
+        return z
 
     def solve(self, A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, *,
               S: Optional[ArrayLike] = None, validated: bool = False
@@ -1005,15 +1028,126 @@ class WarmRiccati:
         Parameters and result as for :func:`care` (``method='auto'``); the
         warm start is used only if it has the shape of this problem.
         """
-        X0 = self._X                        # one read: threads may share
+        state = self._state                 # one read: threads may share
+        X0 = None if state is None else state[0]
         if X0 is not None and X0.shape != np.shape(A):
-            X0 = None
+            X0 = state = None
+        if X0 is not None and not self.discrete and COMPILED and HAVE_NUMBA:
+            problem = _validate_problem(A, B, Q, R, S, False, validated)
+            return self._compiled_step(problem, state, None)[0]
         sol = _solve(A, B, Q, R, S, "auto", X0, self.rtol, self.discrete,
                      validated, self.polish)
-        self._X = sol.X
+        self._record(sol, (sol.X, None, None))
+        return sol
+
+    def _record(self, sol, state):
+        self._state = state
         with self._lock:
             self.calls += 1
             self.methods[sol.method] = self.methods.get(sol.method, 0) + 1
             if sol.attempts:
                 self.fallbacks += 1
-        return sol
+            elif sol.method == "newton":
+                self.iterations[sol.iterations] = \
+                    self.iterations.get(sol.iterations, 0) + 1
+
+    def _compiled_step(self, problem, state, HtQ):
+        """One warm step through :func:`sdrectl._numba_kernels.warm_care_step`
+        on a validated continuous-time `problem`: ``(solution, G)``, with
+        ``G`` None unless `HtQ` is given and the warm step succeeded."""
+        return self._kernel_step(problem.A, problem.B, problem.Q, problem.R,
+                                 problem.S, state, HtQ, problem)
+
+    def _kernel_step(self, A, B, Q, R, S, state, HtQ, problem=None):
+        nk = _kernels()
+        X0, T0, U0 = state
+        if T0 is None:
+            T0 = U0 = self._zero(0, 0)
+        status, X, K, residual, eigenvalues, T, U, G, iterations, _ = \
+            nk.warm_care_step(
+                A, B, Q, R, S, X0, T0, U0,
+                self._zero(A.shape[0], 0) if HtQ is None else HtQ,
+                self._target, NEWTON_MAX_ITER, _CHORD_GAIN, _NEWTON_PATIENCE)
+        if status == 0 and residual <= self.rtol:         # nk.OK
+            sol = _fast_solution(X, K, residual, eigenvalues, iterations)
+            self._state = (X, T, U)
+            with self._lock:
+                self.calls += 1
+                self.methods["newton"] = self.methods.get("newton", 0) + 1
+                self.iterations[iterations] = \
+                    self.iterations.get(iterations, 0) + 1
+            return sol, G if HtQ is not None else None
+        if problem is None:
+            # validated=True: only the cheap checks (raise on NaN, shapes)
+            problem = _validate_problem(A, B, Q, R, S, False, True)
+        if status == nk.OK:
+            error = _verification_error(problem, _Candidate(X, K, residual),
+                                        eigenvalues, self.rtol, "newton")
+        elif status == nk.NOT_STABILIZING:
+            error = RiccatiError(
+                f"no Newton iterate from X0 was verified stabilizing: "
+                f"{_stability_text(eigenvalues, False)} for the last one "
+                f"(cause: not_stabilizing)", cause="not_stabilizing",
+                details={"eigenvalues": eigenvalues, "solver": "newton"})
+        else:
+            error = RiccatiError(
+                "newton failed: LAPACK dgees failed in the compiled Newton "
+                "step (cause: solver_failed)", cause="solver_failed",
+                details={"solver": "newton"})
+        sol = _solve_auto(problem, None, self.rtol,
+                          attempts=[f"newton from X0: {error}"])
+        self._record(sol, (sol.X, None, None))
+        return sol, None
+
+    def _solve_lean(self, A: np.ndarray, B: np.ndarray, Q: np.ndarray,
+                    R: np.ndarray, HtQ: Optional[np.ndarray] = None
+                    ) -> tuple["RiccatiSolution", Optional[np.ndarray]]:
+        """:meth:`solve` with ``validated=True`` for a caller that passes
+        float64 arrays (an SDRE controller with constant weights), with the
+        reference gain of Eqs. (51)-(52) for ``HtQ = H'Q`` computed in the
+        same compiled call: ``(solution, G)``; ``G`` is None if the caller
+        must compute it (no compiled warm step was taken).
+
+        Skips only wrapping and re-checking what the caller guarantees:
+        a NaN or inf in ``A`` or ``B`` (the kernel checks) still ends in
+        :func:`care`'s errors.
+        """
+        state = self._state
+        if (state is None or self.discrete or not (COMPILED and HAVE_NUMBA)
+                or not (_plain(A) and _plain(B) and _plain(Q) and _plain(R))
+                or state[0].shape != A.shape or B.shape[0] != A.shape[0]
+                or Q.shape != A.shape or R.shape != (B.shape[1],) * 2
+                or (HtQ is not None and (not _plain(HtQ)
+                                         or HtQ.shape[0] != A.shape[0]))):
+            return self.solve(A, B, Q, R, validated=True), None
+        return self._kernel_step(A, B, Q, R, self._zero(*B.shape), state,
+                                 HtQ)
+
+
+def _kernels():
+    """:mod:`sdrectl._numba_kernels`, imported on first use (it imports
+    numba, about 0.5 s)."""
+    global _NK
+    if _NK is None:
+        from . import _numba_kernels
+        _NK = _numba_kernels
+    return _NK
+
+
+_NK = None
+
+
+def _fast_solution(X, K, residual, eigenvalues, iterations):
+    """``RiccatiSolution(X, K, residual, eigenvalues, 'newton',
+    iterations)`` without the frozen dataclass's ``__init__`` (one
+    ``object.__setattr__`` per field: 7 µs, a twentieth of a warm step)."""
+    sol = object.__new__(RiccatiSolution)
+    sol.__dict__.update(X=X, K=K, residual=residual, eigenvalues=eigenvalues,
+                        method="newton", iterations=iterations, attempts=())
+    return sol
+
+
+def _plain(a):
+    """A C-contiguous float64 matrix (what the kernels take as is)."""
+    return (type(a) is np.ndarray and a.dtype == np.float64
+            and a.ndim == 2 and a.flags.c_contiguous)

@@ -97,14 +97,26 @@ def test_warm_solver_agrees_with_care_on_replayed_problems(algebra,
 def test_numba_and_numpy_newton_agree(monkeypatch, replayed_problems):
     if not HAVE_NUMBA:
         pytest.skip("numba missing")
-    results = {}
+    results, warm = {}, {}
     for flag in (False, True):
         monkeypatch.setattr(riccati, "COMPILED", flag)
+        previous = replayed_problems[0]
+        X0 = care(*previous).X
+        results[flag] = []
+        for A, B, Q, R in replayed_problems[1:]:
+            results[flag].append(care(A, B, Q, R, X0=X0).X)
+            X0 = results[flag][-1]
         solver = WarmRiccati()
-        results[flag] = [solver.solve(A, B, Q, R).X
-                         for A, B, Q, R in replayed_problems]
+        warm[flag] = [solver.solve(A, B, Q, R).X
+                      for A, B, Q, R in replayed_problems]
+    # care(X0=...): the same algorithm in numpy and numba, equal to rounding
     for X_numpy, X_numba in zip(results[False], results[True]):
         assert relative(X_numba, X_numpy) < 1e-12
+    # WarmRiccati: compiled, it also reuses the previous Schur form (chord
+    # steps), so the iterates differ; both stop at residual <= 1e-12, which
+    # leaves each up to ~5e-10 from SLICOT's X on these problems (cond ~ 500)
+    for X_numpy, X_numba in zip(warm[False], warm[True]):
+        assert relative(X_numba, X_numpy) < 2e-9
 
 
 def test_fallback_when_the_warm_start_does_not_stabilize(algebra):
@@ -133,10 +145,12 @@ def test_fallback_when_the_newton_step_breaks(algebra, monkeypatch):
     else:
         from sdrectl import _numba_kernels as nk
 
-        def broken(A, B, Q, R, S, X0, *args):
+        def broken(A, B, Q, R, S, X0, T0, U0, HtQ, *args):
+            none = np.zeros((0, 0))
             return (nk.LAPACK_FAILED, X0, B.T.copy(), 1.0,
-                    np.zeros(len(A)), np.zeros(len(A)), 0)
-        monkeypatch.setattr(nk, "warm_care", broken)
+                    np.zeros(len(A), complex), none, none,
+                    np.zeros((B.shape[1], HtQ.shape[1])), 0, 1)
+        monkeypatch.setattr(nk, "warm_care_step", broken)
         message = "LAPACK dgees failed in the compiled Newton step"
     sol = solver.solve(*problems[1])
     assert sol.method == "slicot"
