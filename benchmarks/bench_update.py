@@ -17,12 +17,20 @@ Contenders:
   Newton--Kleinman from the previous state, verified);
 * the tracker's reference gain ``G`` of Eqs. (51)-(52) (one linear solve);
 * the pointwise diagnostics at their default level;
-* updates: naive; "fast" = compiled SDC + ``WarmRiccati`` + gain ``G``;
-  "fast + diagnostics" adds the default-level diagnostics.
+* updates: naive; "old fast" = compiled SDC + the warm Newton of the
+  previous release (``care`` warm-started from the last ``X``, two or
+  three Schur forms per solve) + ``G`` with numpy; "new fast" = compiled
+  SDC + ``WarmRiccati`` through the controllers' lean entry (chord steps
+  on the previous Schur form, ``G`` in the same compiled call) + ``u``;
+  "+ diagnostics" adds the default-level diagnostics;
+* the tracker block itself as the closed loop calls it: one control step
+  is six output evaluations with the same inputs (one solve, five cache
+  hits), with the cold SLICOT solve (``warm_start=False``) and warm.
 
-It then reports the accuracy of the fast update against the verified cold
-solve (``care``, SLICOT) over the whole replay: the largest relative error
-of ``P`` and of ``u = -K x + G z``, and how many warm solves fell back.
+It then reports the accuracy of the old and new fast updates against the
+verified cold solve (``care``, SLICOT) over the whole replay: the largest
+relative error of ``P`` and of ``u = -K x + G z``, the histogram of the
+Newton/chord iterations per solve, and how many warm solves fell back.
 
 Run:  python benchmarks/bench_update.py [--passes 2]
 
@@ -41,6 +49,7 @@ import scipy.linalg                                         # noqa: E402
 import slycot                                               # noqa: E402
 import control as ct                                        # noqa: E402
 
+from sdrectl import riccati, sdre_tracker                   # noqa: E402
 from sdrectl.diagnostics import pointwise_diagnostics       # noqa: E402
 from sdrectl.paper import cases, loop                       # noqa: E402
 from sdrectl.riccati import WarmRiccati, care               # noqa: E402
@@ -62,13 +71,40 @@ def reference_gain(A, B, R, K, H, Q):
     return np.linalg.solve(R, B.T @ s)
 
 
-def contenders(slow, fast, Q, R, H):
-    """Name -> callable(x); each returns something so nothing is skipped."""
+class OldWarm:
+    """The warm solver of the previous release: ``care`` warm-started from
+    the previous ``X`` (Newton--Kleinman, a fresh Schur form per Newton
+    step and one to verify), polished to 1e-12 as ``WarmRiccati`` was."""
+
+    def __init__(self):
+        self.X = None
+        self.iterations = {}
+
+    def reset(self):
+        self.__init__()
+
+    def solve(self, A, B, Q, R):
+        sol = riccati._solve(A, B, Q, R, None, "auto", self.X, 1e-8, False,
+                             True, 1e-12)
+        self.X = sol.X
+        if sol.method == "newton":
+            self.iterations[sol.iterations] = \
+                self.iterations.get(sol.iterations, 0) + 1
+        return sol
+
+
+def contenders(slow, fast, Q, R, H, refs):
+    """Name -> callable(i, x); each returns something so nothing is
+    skipped."""
     p_slow, p_fast = slow.params, fast.params
     Hx = H if not callable(H) else None
     assert Hx is not None, "the nominal case tracks in joint space"
-    Qx = Hx.T @ Q @ Hx
+    Qx, R = riccati.validate_weights(Hx.T @ Q @ Hx, R, Hx.shape[1],
+                                     R.shape[0])
+    HtQ = np.ascontiguousarray(Hx.T @ Q)
     frozen = {}                         # the state's (A, B), set per state
+    old = OldWarm()
+    old_full = OldWarm()
     warm = WarmRiccati()
     warm_full = WarmRiccati()
 
@@ -83,55 +119,103 @@ def contenders(slow, fast, Q, R, H):
             frozen["sb02od_failures"] = frozen.get("sb02od_failures", 0) + 1
             return None
 
-    def fast_update(x):
+    def old_update(i, x):
         A, B, _ = fast.sdc_matrices(x, p_fast)
-        sol = warm.solve(A, B, Qx, R, validated=True)
-        return sol, reference_gain(A, B, R, sol.K, Hx, Q)
-
-    def fast_update_diagnostics(x):
-        A, B, _ = fast.sdc_matrices(x, p_fast)
-        sol = warm_full.solve(A, B, Qx, R, validated=True)
+        sol = old.solve(A, B, Qx, R)
         G = reference_gain(A, B, R, sol.K, Hx, Q)
-        diag = pointwise_diagnostics(A, B, Qx, R=R, X=sol.X,
-                                     cl_eigs=sol.eigenvalues,
-                                     residual=sol.residual)
-        return sol, G, diag
+        return sol, -sol.K @ x + G @ refs[i]
 
-    def naive(x):
+    def new_update(i, x):
+        A, B, _ = fast.sdc_matrices(x, p_fast)
+        sol, G = warm._solve_lean(A, B, Qx, R, HtQ)
+        if G is None:                   # the first (cold) solve
+            G = reference_gain(A, B, R, sol.K, Hx, Q)
+        return sol, -sol.K @ x + G @ refs[i]
+
+    def with_diagnostics(solver, lean):
+        def update(i, x):
+            A, B, _ = fast.sdc_matrices(x, p_fast)
+            if lean:
+                sol, G = solver._solve_lean(A, B, Qx, R, HtQ)
+            else:
+                sol, G = solver.solve(A, B, Qx, R), None
+            if G is None:
+                G = reference_gain(A, B, R, sol.K, Hx, Q)
+            diag = pointwise_diagnostics(A, B, Qx, R=R, X=sol.X,
+                                         cl_eigs=sol.eigenvalues,
+                                         residual=sol.residual)
+            return sol, -sol.K @ x + G @ refs[i], diag
+        return update
+
+    def naive(i, x):
         A, B, _ = slow.sdc_matrices(x, p_slow)
         return ct.lqr(A, B, Qx, R)
+
+    def block_step(block):
+        xi = np.zeros(0)
+
+        def step(i, x):
+            inputs = np.concatenate([refs[i], x])
+            for _ in range(6):          # as interconnect evaluates it
+                u = block._output(0.01 * i, xi, inputs, None)
+            return u
+        return step
+
+    blocks = {
+        name: sdre_tracker(fast, Q, R, H=Hx, warm_start=warm_start,
+                           diagnostics=diagnostics, name=name)
+        for name, warm_start, diagnostics in [
+            ("cold", False, False), ("warm", True, False),
+            ("warm_diag", True, True)]}
 
     A_ = lambda: frozen["A"]            # noqa: E731
     B_ = lambda: frozen["B"]            # noqa: E731
     pieces = {
         "SDC A(x), B(x), Python path":
-            lambda x: slow.sdc_matrices(x, p_slow),
+            lambda i, x: slow.sdc_matrices(x, p_slow),
         "SDC A(x), B(x), compiled (numba)":
-            lambda x: fast.sdc_matrices(x, p_fast),
-        "ct.lqr(A, B, Qx, R) alone": lambda x: ct.lqr(A_(), B_(), Qx, R),
-        "raw slycot sb02md": lambda x: sb02md(A_(), B_()),
-        "raw slycot sb02od (failures counted)": lambda x: sb02od(A_(), B_()),
+            lambda i, x: fast.sdc_matrices(x, p_fast),
+        "ct.lqr(A, B, Qx, R) alone": lambda i, x: ct.lqr(A_(), B_(), Qx, R),
+        "raw slycot sb02md": lambda i, x: sb02md(A_(), B_()),
+        "raw slycot sb02od (failures counted)":
+            lambda i, x: sb02od(A_(), B_()),
         "scipy solve_continuous_are":
-            lambda x: scipy.linalg.solve_continuous_are(A_(), B_(), Qx, R),
-        "care, cold (validates Q, R)": lambda x: care(A_(), B_(), Qx, R),
+            lambda i, x: scipy.linalg.solve_continuous_are(A_(), B_(), Qx,
+                                                           R),
+        "care, cold (validates Q, R)": lambda i, x: care(A_(), B_(), Qx, R),
         "care, cold, validated=True":
-            lambda x: care(A_(), B_(), Qx, R, validated=True),
+            lambda i, x: care(A_(), B_(), Qx, R, validated=True),
+        "old warm solve (care from the last X)":
+            lambda i, x: frozen["old"].solve(A_(), B_(), Qx, R),
         "WarmRiccati.solve (verified)":
-            lambda x: frozen["warm"].solve(A_(), B_(), Qx, R,
-                                           validated=True),
-        "reference gain G (Eqs. 51-52)":
-            lambda x: reference_gain(A_(), B_(), R, frozen["K"], Hx, Q),
+            lambda i, x: frozen["warm"].solve(A_(), B_(), Qx, R,
+                                              validated=True),
+        "WarmRiccati lean entry, G included":
+            lambda i, x: frozen["lean"]._solve_lean(A_(), B_(), Qx, R, HtQ),
+        "reference gain G (Eqs. 51-52), numpy":
+            lambda i, x: reference_gain(A_(), B_(), R, frozen["K"], Hx, Q),
         "pointwise diagnostics (default level)":
-            lambda x: pointwise_diagnostics(
+            lambda i, x: pointwise_diagnostics(
                 A_(), B_(), Qx, R=R, X=frozen["X"],
                 cl_eigs=frozen["eigs"], residual=frozen["res"]),
     }
     updates = {
         "naive update: Python SDC + ct.lqr": naive,
-        "fast update: compiled SDC + WarmRiccati + G": fast_update,
-        "fast update + default diagnostics": fast_update_diagnostics,
+        "old fast update: compiled SDC + old warm + G": old_update,
+        "new fast update: compiled SDC + WarmRiccati + G": new_update,
+        "old fast update + default diagnostics":
+            with_diagnostics(old_full, False),
+        "new fast update + default diagnostics":
+            with_diagnostics(warm_full, True),
+        "tracker step (6 evals), cold care, no diag.":
+            block_step(blocks["cold"]),
+        "tracker step (6 evals), warm, no diag.":
+            block_step(blocks["warm"]),
+        "tracker step (6 evals), warm, default diag.":
+            block_step(blocks["warm_diag"]),
     }
-    return pieces, updates, frozen, (warm, warm_full), Qx
+    solvers = (old, old_full, warm, warm_full) + tuple(blocks.values())
+    return pieces, updates, frozen, solvers, Qx, R, HtQ
 
 
 def measure(states, slow, pieces, updates, frozen, solvers, passes):
@@ -142,7 +226,7 @@ def measure(states, slow, pieces, updates, frozen, solvers, passes):
     for _ in range(passes):
         for solver in solvers:
             solver.reset()
-        frozen["warm"] = WarmRiccati()
+        frozen.update(warm=WarmRiccati(), lean=WarmRiccati(), old=OldWarm())
         for i, x in enumerate(states):
             A, B, _ = slow.sdc_matrices(x, p)
             frozen["A"], frozen["B"] = A, B
@@ -152,27 +236,35 @@ def measure(states, slow, pieces, updates, frozen, solvers, passes):
             shift = i % len(names)
             for name in names[shift:] + names[:shift]:
                 start = time.thread_time_ns()
-                functions[name](x)
+                functions[name](i, x)
                 samples[name].append(time.thread_time_ns() - start)
     return {name: statistics.median(v) / 1e3 for name, v in samples.items()}
 
 
-def accuracy(states, refs, slow, fast, Q, R, H, Qx):
-    """Largest relative errors of P and u of the fast update vs cold care."""
-    warm = WarmRiccati()
-    worst_P = worst_u = 0.0
+def accuracy(states, refs, slow, fast, Q, R, H, Qx, HtQ):
+    """Largest relative errors of P and u of the old and new fast updates
+    vs cold care, and the solvers (for their counters)."""
+    old, warm = OldWarm(), WarmRiccati()
+    worst = {"old": [0.0, 0.0], "new": [0.0, 0.0]}
     for x, z in zip(states, refs):
         A, B, _ = slow.sdc_matrices(x, slow.params)
         cold = care(A, B, Qx, R)
         u_cold = -cold.K @ x + reference_gain(A, B, R, cold.K, H, Q) @ z
         Af, Bf, _ = fast.sdc_matrices(x, fast.params)
-        sol = warm.solve(Af, Bf, Qx, R, validated=True)
-        u = -sol.K @ x + reference_gain(Af, Bf, R, sol.K, H, Q) @ z
-        worst_P = max(worst_P, np.linalg.norm(sol.X - cold.X)
-                      / np.linalg.norm(cold.X))
-        worst_u = max(worst_u, np.linalg.norm(u - u_cold)
-                      / max(np.linalg.norm(u_cold), 1e-300))
-    return worst_P, worst_u, warm
+        sol_old = old.solve(Af, Bf, Qx, R)
+        sol_new, G = warm._solve_lean(Af, Bf, Qx, R, HtQ)
+        if G is None:
+            G = reference_gain(Af, Bf, R, sol_new.K, H, Q)
+        answers = {
+            "old": (sol_old, -sol_old.K @ x
+                    + reference_gain(Af, Bf, R, sol_old.K, H, Q) @ z),
+            "new": (sol_new, -sol_new.K @ x + G @ z)}
+        for key, (sol, u) in answers.items():
+            worst[key][0] = max(worst[key][0], np.linalg.norm(sol.X - cold.X)
+                                / np.linalg.norm(cold.X))
+            worst[key][1] = max(worst[key][1], np.linalg.norm(u - u_cold)
+                                / max(np.linalg.norm(u_cold), 1e-300))
+    return worst, old, warm
 
 
 def history_effect(states, fast, Qx, R):
@@ -182,10 +274,10 @@ def history_effect(states, fast, Qx, R):
         a, b = WarmRiccati(), WarmRiccati()
         for j in (i - 1, i):
             A, B, _ = fast.sdc_matrices(states[j], fast.params)
-            sol_a = a.solve(A, B, Qx, R, validated=True)
+            sol_a = a._solve_lean(A, B, Qx, R)[0]
         for j in (i - 2, i):
             A, B, _ = fast.sdc_matrices(states[j], fast.params)
-            sol_b = b.solve(A, B, Qx, R, validated=True)
+            sol_b = b._solve_lean(A, B, Qx, R)[0]
         worst = max(worst, np.linalg.norm(sol_a.X - sol_b.X)
                     / np.linalg.norm(sol_a.X))
     return worst
@@ -197,8 +289,9 @@ def main():
                         help="passes over the 1001 replayed states")
     args = parser.parse_args()
     states, refs, slow, fast, Q, R, H = replay()
-    pieces, updates, frozen, solvers, Qx = contenders(slow, fast, Q, R, H)
-    frozen.update(Qx=Qx, R=R)
+    pieces, updates, frozen, solvers, Qx, Rv, HtQ = contenders(
+        slow, fast, Q, R, H, refs)
+    frozen.update(Qx=Qx, R=Rv)
     fast.sdc_matrices(states[0], fast.params)        # compile / load cache
     medians = measure(states, slow, pieces, updates, frozen, solvers,
                       args.passes)
@@ -211,15 +304,26 @@ def main():
         if name in updates and name == next(iter(updates)):
             print("-" * 71)
         print(f"{name:48s} {value:8.1f} {naive / value:13.2f}")
-    worst_P, worst_u, warm = accuracy(states, refs, slow, fast, Q, R, H, Qx)
-    print(f"\nfast update vs verified cold care over the replay: "
-          f"max rel. error of P {worst_P:.2e}, of u {worst_u:.2e}")
+    old_new = (medians["old fast update: compiled SDC + old warm + G"]
+               / medians["new fast update: compiled SDC + WarmRiccati + G"])
+    print(f"new fast update is {old_new:.2f}x the old one (same run)")
+    worst, old, warm = accuracy(states, refs, slow, fast, Q, Rv, H, Qx,
+                                HtQ)
+    for key, solver in (("old", old), ("new", warm)):
+        P, u = worst[key]
+        print(f"\n{key} fast update vs verified cold care over the replay: "
+              f"max rel. error of P {P:.2e}, of u {u:.2e}")
+        print(f"  iterations per warm solve: "
+              f"{dict(sorted(solver.iterations.items()))}")
     print(f"raw sb02od raised on {frozen.get('sb02od_failures', 0)} of "
           f"{len(states) * args.passes} calls")
     print(f"WarmRiccati: {warm.calls} solves, methods {warm.methods}, "
           f"{warm.fallbacks} fallbacks")
+    for block in solvers[4:]:
+        print(f"tracker block {block.name!r}: {block.nsolves} solves for "
+              f"{block.nevals} evaluations")
     print(f"warm start, same state after two histories: max rel. gap of P "
-          f"{history_effect(states, fast, Qx, R):.2e}")
+          f"{history_effect(states, fast, Qx, Rv):.2e}")
 
 
 if __name__ == "__main__":

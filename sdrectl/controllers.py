@@ -60,6 +60,7 @@ may be shared between threads; its log then interleaves their evaluations.
 """
 
 import logging
+import math
 import threading
 import warnings
 
@@ -77,6 +78,7 @@ from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
 from .laws import _Design, frozen_law
 from .log import ControllerLog, log_record
 from .policy import FailurePolicy
+from . import riccati as _riccati
 from .riccati import (_METHODS as RICCATI_METHODS, WarmRiccati,
                       validate_weights)
 from .system import SDRESystem
@@ -230,7 +232,7 @@ class SDREController(ct.NonlinearIOSystem):
                  design: str = "continuous",
                  u_limits: Optional[tuple[ArrayLike, ArrayLike]] = None,
                  dt: float = 0, on_failure: str = "raise", method: str = "auto",
-                 rtol: float = 1e-8, warm_start: bool = False,
+                 rtol: float = 1e-8, warm_start: Optional[bool] = None,
                  diagnostics: Union[bool, str] = True, cache_size: int = 8,
                  ref_labels: Signals = None, xd_labels: Signals = None,
                  ud_labels: Signals = None, outputs: Optional[Sequence[str]] = None,
@@ -270,6 +272,12 @@ class SDREController(ct.NonlinearIOSystem):
         self.policy = FailurePolicy(on_failure)
         self.method = method
         self.rtol = float(rtol)
+        if warm_start is None:
+            # the compiled warm step pays (2.5x per control step on the
+            # 2-RRR); the numpy Newton and the discrete Hewer step do not
+            warm_start = (_riccati.COMPILED and _riccati.HAVE_NUMBA
+                          and design == "continuous" and method == "auto"
+                          and not ct.isdtime(model, strict=True))
         self.warm_start = bool(warm_start)
         self.diagnostics = ("lean" if diagnostics is True else diagnostics)
         self._discrete_model = ct.isdtime(model, strict=True)
@@ -628,7 +636,8 @@ class SDREController(ct.NonlinearIOSystem):
 
     def _law_at(self, t, xf, params):
         """The frozen law at `xf`, from the cache if seen (no skipping)."""
-        self._sync_cache(params)
+        if params is not self._params_in_cache:
+            self._sync_cache(params)
         key = xf.tobytes()                  # always n entries
         entry = self._laws.get(key)
         if entry is None:
@@ -686,6 +695,9 @@ class SDREController(ct.NonlinearIOSystem):
         return np.where(windup.any(axis=0), 0.0, e)
 
     def _checked_inputs(self, inputs):
+        if (type(inputs) is np.ndarray and inputs.dtype == np.float64
+                and inputs.shape == (self.ninputs,)):
+            return inputs                   # the common case, as it is
         inputs = np.asarray(inputs, dtype=float).reshape(-1)
         if inputs.shape != (self.ninputs,):
             raise SDREDimensionError(
@@ -699,8 +711,11 @@ class SDREController(ct.NonlinearIOSystem):
             self._direct = direct
             self.nevals += 1
             inputs = self._checked_inputs(inputs)
-            xi = np.asarray(xi, dtype=float).reshape(-1)
-            self._sync_cache(params)
+            if not (type(xi) is np.ndarray and xi.dtype == np.float64
+                    and xi.ndim == 1):
+                xi = np.asarray(xi, dtype=float).reshape(-1)
+            if params is not self._params_in_cache:
+                self._sync_cache(params)
             key = inputs.tobytes() + xi.tobytes()   # fixed sizes
             hit = self._outputs.get(key)
             if hit is None:
@@ -730,6 +745,10 @@ class SDREController(ct.NonlinearIOSystem):
             return None
 
     def _apply(self, law, xi, inputs):
+        if law.G is not None and not self._q:
+            # refgain, inputs = [r; x]: u = G r - K x
+            p = self._p
+            return law.G @ inputs[:p] - law.K @ inputs[p:]
         x, xd, ud, r = self._split(inputs)
         n = self._n
         if self.pattern == "trajgen":
@@ -743,7 +762,8 @@ class SDREController(ct.NonlinearIOSystem):
         return u
 
     def _evaluate_law(self, t, xi, inputs, params):
-        if not np.all(np.isfinite(inputs)) or not np.all(np.isfinite(xi)):
+        # a finite sum means finite entries (NaN and inf propagate)
+        if not (_finite(inputs) and _finite(xi)):
             bad = [self.input_labels[i]
                    for i in np.flatnonzero(~np.isfinite(inputs))]
             bad += [self.state_labels[i]
@@ -756,7 +776,7 @@ class SDREController(ct.NonlinearIOSystem):
             self.nskipped += self.pattern != "regulator"
             return np.zeros(self._m), None
         u = self._apply(entry.law, xi, inputs)
-        if not np.all(np.isfinite(u)):
+        if not _finite(u):
             entry = self._non_finite_output(t, inputs, entry)
             u = self._apply(entry.law, xi, inputs)
             if not np.all(np.isfinite(u)):
@@ -965,6 +985,12 @@ def _describe(W):
     return text
 
 
+def _finite(v):
+    """All entries of the vector `v` are finite: NaN and inf propagate to
+    ``v.v`` (exact check only if that overflows or is not finite)."""
+    return math.isfinite(v.dot(v)) or bool(np.isfinite(v).all())
+
+
 def _same_params(a, b):
     """True if two parameter dicts are the same object or compare equal."""
     if a is b:
@@ -1035,12 +1061,18 @@ def sdre_regulator(plant: SDRESystem, Q: Weight, R: Weight, **kwargs: Any
     rtol : float, optional
         Largest accepted relative Riccati residual; default 1e-8.
     warm_start : bool, optional
-        Solve with :class:`sdrectl.riccati.WarmRiccati`: a verified Newton
-        iteration from the previous solution, with the cold SLICOT solve as
-        its fallback.  About 1.8x faster per solve on the 12-state robot,
-        but the result then depends on the history (by at most 3e-10
-        relative in ``P`` on the paper's run).  Default False, so that the
-        control is a function of the block's inputs alone.
+        Solve with :class:`sdrectl.riccati.WarmRiccati`: verified Newton
+        and chord steps from the previous solution and its closed-loop
+        Schur form, with the cold SLICOT solve as the fallback (counted in
+        the log's ``fallback`` column).  About 2.5x cheaper per control
+        step on the 12-state robot; the result then depends on the history
+        at rounding level (at most 5e-10 relative in ``P``, 3e-11 in ``u``
+        on the paper's run; the exact-input cache keeps the answers to
+        repeated inputs bit-identical).  ``False`` gives the cold SLICOT
+        solve, a function of the block's inputs alone.  Default: True for
+        a continuous-time design with ``method='auto'`` when the compiled
+        kernels are on (numba installed, :data:`sdrectl.riccati.COMPILED`),
+        else False.
     diagnostics : bool or {'lean', 'full'}, optional
         Compute and log the pointwise diagnostics at every solve
         (True means ``'lean'``).  Default True.

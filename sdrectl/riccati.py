@@ -1000,6 +1000,7 @@ class WarmRiccati:
         self._target = min(self.polish, self.rtol)
         self._lock = threading.Lock()
         self._zeros: dict[tuple[int, ...], np.ndarray] = {}
+        self._fit: tuple = (None, None, None, None)
         self.reset()
 
     def reset(self) -> None:
@@ -1012,12 +1013,11 @@ class WarmRiccati:
             self.iterations: dict[int, int] = {}
 
     def _zero(self, *shape):
-        """A cached read-only zero array (kernel arguments)."""
+        """A cached zero array for the kernel's arguments (not read-only:
+        that would be another numba signature; nothing writes to it)."""
         z = self._zeros.get(shape)
         if z is None:
-            z = np.zeros(shape)
-            z.flags.writeable = False
-            self._zeros[shape] = z
+            z = self._zeros[shape] = np.zeros(shape)
         return z
 
     def solve(self, A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, *,
@@ -1114,14 +1114,26 @@ class WarmRiccati:
         """
         state = self._state
         if (state is None or self.discrete or not (COMPILED and HAVE_NUMBA)
-                or not (_plain(A) and _plain(B) and _plain(Q) and _plain(R))
+                or not (_plain(A) and _plain(B))
                 or state[0].shape != A.shape or B.shape[0] != A.shape[0]
-                or Q.shape != A.shape or R.shape != (B.shape[1],) * 2
-                or (HtQ is not None and (not _plain(HtQ)
-                                         or HtQ.shape[0] != A.shape[0]))):
+                or not self._weights_fit(Q, R, HtQ, A.shape[0], B.shape[1])):
             return self.solve(A, B, Q, R, validated=True), None
         return self._kernel_step(A, B, Q, R, self._zero(*B.shape), state,
                                  HtQ)
+
+    def _weights_fit(self, Q, R, HtQ, n, m):
+        """`Q`, `R`, `HtQ` are kernel-ready for this n, m (the last
+        objects that were are remembered: a controller passes the same
+        ones every step)."""
+        if (Q is self._fit[0] and R is self._fit[1] and HtQ is self._fit[2]
+                and self._fit[3] == (n, m)):
+            return True
+        if not (_plain(Q) and _plain(R) and Q.shape == (n, n)
+                and R.shape == (m, m)
+                and (HtQ is None or (_plain(HtQ) and HtQ.shape[0] == n))):
+            return False
+        self._fit = (Q, R, HtQ, (n, m))
+        return True
 
 
 def _kernels():

@@ -921,18 +921,28 @@ def _lin_B(x, p):
     return np.array([[0.0], [1.0]])
 
 
-def test_one_block_shared_by_threads():
+@pytest.mark.parametrize("warm_start", [False, True])
+def test_one_block_shared_by_threads(warm_start):
     import threading
-    ctrl = sdre_regulator(pendulum(), np.eye(2), 1.0)
+    ctrl = sdre_regulator(pendulum(), np.eye(2), 1.0, warm_start=warm_start)
     states = [np.array([0.01 * k, 0.0]) for k in range(1, 60)]
-    expected = [sdre_regulator(pendulum(), np.eye(2), 1.0).control(x)
+    expected = [sdre_regulator(pendulum(), np.eye(2), 1.0,
+                               warm_start=warm_start).control(x)
                 for x in states]
     errors = []
+
+    def same(u, v):
+        # cold: a function of the inputs, bit for bit.  Warm: a state
+        # evicted from the cache is solved again from another thread's
+        # warm start, which changes it at rounding level only
+        if not warm_start:
+            return u.tobytes() == v.tobytes()
+        return np.allclose(u, v, rtol=1e-9, atol=0)
 
     def work():
         try:
             for x, u in zip(states, expected):
-                assert ctrl.control(x).tobytes() == u.tobytes()
+                assert same(ctrl.control(x), u)
         except Exception as exc:      # pragma: no cover - reported below
             errors.append(exc)
 
