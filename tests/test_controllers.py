@@ -972,3 +972,63 @@ def test_warm_started_solves_agree_with_cold_ones_and_count_fallbacks():
     u = warm_lin.control([0.3, 0.1])
     clone = pickle.loads(pickle.dumps(warm_lin))   # the lock is recreated
     np.testing.assert_allclose(clone.control([0.3, 0.1]), u, rtol=1e-12)
+
+
+@pytest.mark.parametrize("kwargs, compiled, expected", [
+    ({}, True, True),
+    ({}, False, False),                       # numpy Newton: not worth it
+    ({"method": "slicot"}, True, False),      # the user chose the solver
+    ({"design": "sampled", "dt": 0.1}, True, False),
+    ({"warm_start": False}, True, False),
+    ({"warm_start": True}, False, True),
+])
+def test_warm_start_default(monkeypatch, kwargs, compiled, expected):
+    from sdrectl import riccati
+    from sdrectl._linalg import HAVE_NUMBA
+    if compiled and not HAVE_NUMBA and "warm_start" not in kwargs:
+        expected = False
+    monkeypatch.setattr(riccati, "COMPILED", compiled)
+    ctrl = sdre_regulator(pendulum(), np.eye(2), 1.0, **kwargs)
+    assert ctrl.warm_start is expected
+    for k in range(1, 4):
+        ctrl.control([0.1 * k, 0.0])
+    methods = ctrl.log.raw.method.tolist()
+    if expected:
+        assert methods[0] == "slicot" and set(methods[1:]) == {"newton"}
+    else:
+        assert "newton" not in methods
+
+
+def test_warm_start_false_is_a_function_of_the_inputs():
+    states = [[0.3, 0.1], [0.1, 0.0], [0.5, -0.2]]
+    one = sdre_regulator(pendulum(), np.eye(2), 1.0, warm_start=False)
+    other = sdre_regulator(pendulum(), np.eye(2), 1.0, warm_start=False)
+    a = [one.control(x).tobytes() for x in states]
+    b = [other.control(x).tobytes() for x in states[::-1]][::-1]
+    assert a == b
+
+
+def test_a_warm_start_fallback_is_logged_not_silent(monkeypatch):
+    from sdrectl._linalg import HAVE_NUMBA
+    if not HAVE_NUMBA:
+        pytest.skip("numba missing")
+    from sdrectl import _numba_kernels as nk
+    ctrl = sdre_regulator(pendulum(), np.eye(2), 1.0, warm_start=True)
+    ctrl.control([0.2, 0.0])
+    ctrl.control([0.25, 0.0])
+    real = nk.warm_care_step
+
+    def failing(*args):
+        out = list(real(*args))
+        out[0] = nk.NOT_STABILIZING
+        return tuple(out)
+    monkeypatch.setattr(nk, "warm_care_step", failing)
+    u = ctrl.control([0.3, 0.0])
+    np.testing.assert_allclose(
+        u, sdre_regulator(pendulum(), np.eye(2), 1.0,
+                          warm_start=False).control([0.3, 0.0]), rtol=1e-10)
+    raw = ctrl.log.raw
+    assert raw.method.tolist() == ["slicot", "newton", "slicot"]
+    assert raw.fallback.tolist() == [False, False, True]
+    assert ctrl.log.summary()["fallbacks"] == 1
+    assert ctrl._warm.fallbacks == 1

@@ -309,3 +309,115 @@ def test_precompile_and_the_environment_switch(monkeypatch):
     out = subprocess.run([sys.executable, "-c", code], env=env,
                          capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+# ------------------------------------- the controllers' lean warm entry
+
+def reference_G(A, B, R, K, HtQ):
+    """Eqs. (51)-(52) in numpy (sdrectl.laws.reference_gain)."""
+    from sdrectl.laws import reference_gain
+    return reference_gain(A, B, R, None, K, HtQ, False)
+
+
+@needs_numba
+def test_lean_entry_agrees_with_care_and_reuses_the_schur_form(
+        replayed_problems):
+    H = np.zeros((6, 12))
+    H[:, :6] = np.eye(6)
+    from sdrectl.paper import cases
+    Qy, _ = cases.weights("nominal")
+    HtQ = np.ascontiguousarray(H.T @ Qy)
+    solver = WarmRiccati()
+    for k, (A, B, Qx, R) in enumerate(replayed_problems):
+        Qx, R = riccati.validate_weights(Qx, R, 12, 3)
+        sol, G = solver._solve_lean(A, B, Qx, R, HtQ)
+        reference = care(A, B, Qx, R)
+        assert relative(sol.X, reference.X) < 1e-8
+        assert relative(sol.K, reference.K) < 1e-8
+        assert sol.residual <= 1e-8 and np.max(sol.eigenvalues.real) < 0
+        # the reported eigenvalues are those of the returned gain's loop
+        np.testing.assert_allclose(
+            np.sort_complex(sol.eigenvalues),
+            np.sort_complex(np.linalg.eigvals(A - B @ sol.K)), rtol=1e-9)
+        if k == 0:
+            assert G is None and sol.method == "slicot"     # cold start
+        else:
+            assert sol.method == "newton" and not sol.attempts
+            np.testing.assert_allclose(
+                G, reference_G(A, B, R, reference.K, HtQ), rtol=1e-8,
+                atol=1e-8 * np.abs(G).max())
+    assert solver.fallbacks == 0
+    assert sum(solver.iterations.values()) == len(replayed_problems) - 1
+
+
+@needs_numba
+@pytest.mark.parametrize("n, m, seed", [(4, 1, 10), (12, 3, 11),
+                                        (20, 4, 12)])
+def test_lean_entry_agrees_with_care_on_random_sequences(n, m, seed):
+    solver = WarmRiccati()
+    HtQ = np.ascontiguousarray(np.random.default_rng(seed).standard_normal(
+        (n, 2)))
+    for A, B, Q, R in drifting_problems(n, m, 25, seed):
+        sol, G = solver._solve_lean(A, B, Q, R, HtQ)
+        reference = care(A, B, Q, R)
+        assert relative(sol.X, reference.X) < 1e-8
+        if G is not None:
+            assert relative(G, reference_G(A, B, R, reference.K, HtQ)) < 1e-8
+    assert solver.methods == {"slicot": 1, "newton": 24}
+
+
+@needs_numba
+def test_lean_entry_falls_back_and_says_why():
+    A, B, Q, R = drifting_problems(6, 2, 1, 7)[0]
+    solver = WarmRiccati()
+    solver._solve_lean(A, B, Q, R)
+    solver._solve_lean(A + 0.01, B, Q, R)        # now holds a Schur form
+    # the old X and Schur form are far from the answer for a much more
+    # unstable A: no verified stabilizing iterate -> SLICOT, counted
+    sol, G = solver._solve_lean(A + 3.0 * np.eye(6), B, Q, R)
+    assert sol.method == "slicot" and G is None
+    assert "newton from X0" in sol.attempts[0]
+    assert solver.fallbacks == 1
+    assert relative(sol.X, care(A + 3.0 * np.eye(6), B, Q, R).X) < 1e-10
+    # and the next solve warm-starts from the fallback's answer
+    assert solver._solve_lean(A + 3.01 * np.eye(6), B, Q, R)[0].method \
+        == "newton"
+
+
+@needs_numba
+def test_lean_entry_checks_what_it_skips():
+    A, B, Q, R = drifting_problems(4, 1, 2, 0)[0]
+    solver = WarmRiccati()
+    solver._solve_lean(A, B, Q, R)
+    bad = A.copy()
+    bad[1, 2] = np.nan
+    with pytest.raises(SDREArgumentError, match="A contains NaN"):
+        solver._solve_lean(bad, B, Q, R)
+    # a non-contiguous or integer A goes through the checked path
+    sol, G = solver._solve_lean(np.asfortranarray(A + 0.01), B, Q, R)
+    assert sol.method == "newton" and G is None
+
+
+@needs_numba
+@pytest.mark.parametrize("n, seed", [(1, 0), (2, 1), (3, 2), (7, 3),
+                                     (12, 4), (24, 5)])
+def test_quasi_triangular_lyapunov_agrees_with_dtrsyl(n, seed):
+    from sdrectl import _numba_kernels as nk
+    rng = np.random.default_rng(seed)
+    for shift in (0.0, 3.0):                    # complex pairs, then stable
+        T = nk.schur(rng.standard_normal((n, n)) - shift * np.eye(n),
+                     True)[0]
+        C = rng.standard_normal((n, n))
+        C = C + C.T
+        Y, info = nk.lyapunov_quasi_triangular(T, C)
+        Y_ref, info_ref = nk.lyapunov_on_schur(T, C)
+        assert info == info_ref == 0
+        assert relative(Y, Y_ref) < 1e-11
+        assert np.array_equal(Y, Y.T)
+
+
+@needs_numba
+def test_quasi_triangular_lyapunov_reports_a_singular_block():
+    from sdrectl import _numba_kernels as nk
+    T = np.array([[1.0, 2.0], [0.0, -1.0]])     # eigenvalues 1 and -1
+    assert nk.lyapunov_quasi_triangular(T, np.eye(2))[1] == 1
