@@ -151,31 +151,28 @@ def lyapunov_on_schur(T, C):
 
 
 @numba.njit(cache=True)
-def _solve_tiny(a, x, perm, size):
+def _solve_tiny(a, x, size):
     """Solve ``a[:size, :size] y = x[:size]`` in place (``x`` becomes
-    ``y``; ``a`` and ``perm`` are scratch) by Gaussian elimination with
-    complete pivoting, size <= 4; False if singular."""
-    for k in range(size):
-        perm[k] = k
+    ``y``, ``a`` is scratch) by Gaussian elimination with partial
+    pivoting, size <= 4; False if singular.  The callers' systems have
+    eigenvalues ``l_i + l_j`` of a stable closed loop: far from singular,
+    so partial pivoting is enough (dlasy2 pivots completely)."""
     for col in range(size):
-        best, pr, pc = -1.0, col, col
-        for r in range(col, size):
-            for c in range(col, size):
-                if abs(a[r, c]) > best:
-                    best, pr, pc = abs(a[r, c]), r, c
+        pr = col
+        best = abs(a[col, col])
+        for r in range(col + 1, size):
+            if abs(a[r, col]) > best:
+                best, pr = abs(a[r, col]), r
         if not best > 0.0:
             return False
         if pr != col:
-            for j in range(size):
+            for j in range(col, size):
                 a[col, j], a[pr, j] = a[pr, j], a[col, j]
             x[col], x[pr] = x[pr], x[col]
-        if pc != col:
-            for r in range(size):
-                a[r, col], a[r, pc] = a[r, pc], a[r, col]
-            perm[col], perm[pc] = perm[pc], perm[col]
+        inv = 1.0 / a[col, col]
         for r in range(col + 1, size):
-            f = a[r, col] / a[col, col]
-            for j in range(col, size):
+            f = a[r, col] * inv
+            for j in range(col + 1, size):
                 a[r, j] -= f * a[col, j]
             x[r] -= f * x[col]
     for col in range(size - 1, -1, -1):
@@ -183,10 +180,6 @@ def _solve_tiny(a, x, perm, size):
         for j in range(col + 1, size):
             acc -= a[col, j] * x[j]
         x[col] = acc / a[col, col]
-    for k in range(size):             # undo the column permutation
-        a[0, perm[k]] = x[k]
-    for k in range(size):
-        x[k] = a[0, k]
     return True
 
 
@@ -212,22 +205,27 @@ def lyapunov_quasi_triangular(T, C):
         nb += 1
         k += 2 if (k + 1 < n and T[k + 1, k] != 0.0) else 1
     starts[nb] = n
+    Tt = T.T.copy()
     Y = np.zeros((n, n))
     M = np.zeros((4, 4))
     rhs = np.zeros(4)
-    perm = np.zeros(4, dtype=np.int64)
     for bi in range(nb):
         ri, pi = starts[bi], starts[bi + 1] - starts[bi]
         for bj in range(bi, nb):
             rj, pj = starts[bj], starts[bj + 1] - starts[bj]
             # rhs = C_ij - sum_{k<ri} T[k, i] Y[k, j] - sum_{l<rj} Y[i, l] T[l, j]
+            # as contiguous rows: Y[k, j] = Y[j, k] is already mirrored
             for b in range(pj):
                 for a in range(pi):
                     acc = C[ri + a, rj + b]
+                    t_row = Tt[ri + a]
+                    y_row = Y[rj + b]
                     for kk in range(ri):
-                        acc -= T[kk, ri + a] * Y[kk, rj + b]
+                        acc -= t_row[kk] * y_row[kk]
+                    t_row = Tt[rj + b]
+                    y_row = Y[ri + a]
                     for ll in range(rj):
-                        acc -= Y[ri + a, ll] * T[ll, rj + b]
+                        acc -= y_row[ll] * t_row[ll]
                     rhs[a + pi * b] = acc
             size = pi * pj
             if size == 1:
@@ -247,7 +245,7 @@ def lyapunov_quasi_triangular(T, C):
                         M[row, a2 + pi * b] += T[ri + a2, ri + a]
                     for b2 in range(pj):
                         M[row, a + pi * b2] += T[rj + b2, rj + b]
-            if not _solve_tiny(M, rhs, perm, size):
+            if not _solve_tiny(M, rhs, size):
                 return Y, 1
             for b in range(pj):
                 for a in range(pi):
@@ -333,6 +331,18 @@ def _chord_correction(X, res, T, U):
 
 
 @numba.njit(cache=True)
+def _schur_near(M, U0):
+    """Real Schur form of ``M`` through ``U0' M U0`` when ``U0`` (``n x n``)
+    nearly triangularizes it (the previous closed loop's Schur vectors):
+    dgees then needs fewer QR sweeps.  Same result as ``schur(M, True)``
+    to rounding: ``(T, U0 V, wr, wi, info)``."""
+    if U0.shape[0] != M.shape[0]:
+        return schur(M, True)
+    T, V, wr, wi, info = schur(mm(U0.T.copy(), mm(M, U0)), True)
+    return T, mm(U0, V), wr, wi, info
+
+
+@numba.njit(cache=True)
 def _complex(wr, wi):
     out = np.empty(wr.shape[0], dtype=np.complex128)
     for k in range(wr.shape[0]):
@@ -403,7 +413,7 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
             # Newton steps on the iterate's own Schur form
             if rn < r:
                 X, K, r, res = Xn, Kn, rn, resn
-            T, U, wr, wi, info = schur(closed_loop(A, B, K), True)
+            T, U, wr, wi, info = _schur_near(closed_loop(A, B, K), U0)
             schurs += 1
             if info != 0 or not wr.max() < 0.0:
                 break
@@ -417,7 +427,7 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
         X, K, r, res = Xn, Kn, rn, resn
         own = False
     if not own and r < vr:
-        T, U, wr, wi, info = schur(closed_loop(A, B, K), True)
+        T, U, wr, wi, info = _schur_near(closed_loop(A, B, K), U0)
         schurs += 1
         if info == 0 and wr.max() < 0.0:
             vX, vK, vr, vwr, vwi, vT, vU = X, K, r, wr, wi, T, U

@@ -63,8 +63,12 @@ In continuous time each Newton--Kleinman step solves its Lyapunov equation
 on the real Schur form of the closed loop (LAPACK ``dgees``, then
 ``dtrsyl``); the same Schur form gives the eigenvalues that verify the
 iterate, so a warm start one step from the answer costs two Schur forms
-and one triangular Sylvester solve.  In discrete time Hewer's iteration
-solves a Stein equation with SLICOT ``SB03MD``.
+and one triangular Sylvester solve.  :class:`WarmRiccati` (what an SDRE
+controller uses by default with numba) goes further: it keeps the Schur
+form of the previous problem's verified closed loop and starts with chord
+steps on it, so that a solve typically computes one Schur form, the one
+that verifies its answer.  In discrete time Hewer's iteration solves a
+Stein equation with SLICOT ``SB03MD``.
 
 The iterations stop as soon as the residual is at most ``rtol`` (so a warm
 start that already satisfies the tolerance is returned after 0 iterations),
