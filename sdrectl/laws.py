@@ -284,6 +284,6 @@ class _Design:
             solve = dare if discrete else care
             sol = solve(A, B, W, R, method=method, rtol=rtol, X0=X0,
                         validated=validated)
-        if self.refgain and G is None:
+        if self.HtQ is not None and G is None:          # refgain
             G = reference_gain(A, B, R, sol.X, sol.K, self.HtQ, discrete)
         return FrozenLaw(sol.K, G, sol, A, B, W, discrete)

@@ -1010,7 +1010,9 @@ class WarmRiccati:
     def reset(self) -> None:
         """Forget the warm start and zero the counters."""
         with self._lock:
-            self._state = None      # (X, T, U) of the last solve, one tuple
+            # (X, T, U) of the last solve, one tuple (T, U None: no form)
+            self._state: Optional[tuple[np.ndarray, Optional[np.ndarray],
+                                        Optional[np.ndarray]]] = None
             self.calls = 0
             self.fallbacks = 0
             self.methods: dict[str, int] = {}
