@@ -29,6 +29,7 @@ from .exceptions import SDREArgumentError, SDREDimensionError
 __all__ = ["DiagnosticsLog", "ControllerLog", "LogSummary", "log_record"]
 
 _DIAG_FIELDS = tuple(f.name for f in fields(PointwiseDiagnostics))
+_RESERVED = frozenset(_DIAG_FIELDS) | {"t", "x"}
 
 
 def _column_kind(values):
@@ -201,16 +202,16 @@ class DiagnosticsLog:
             raise SDREDimensionError(
                 f"x must have {self._state_size} entries like the earlier "
                 f"records, got {x.size}")
-        clash = set(extra) & (set(_DIAG_FIELDS) | {"t", "x"})
-        if clash:
+        if not _RESERVED.isdisjoint(extra):
             raise SDREArgumentError(
-                f"extra field names {sorted(clash)} clash with built-in "
-                f"columns")
+                f"extra field names {sorted(_RESERVED.intersection(extra))} "
+                f"clash with built-in columns")
         for name in extra:
             if name not in self._extra_names:
                 self._extra_names.append(name)
-        record = {"t": float(t), "x": x}
-        record.update(diag.as_dict())
+        record = diag.as_dict()             # a fresh dict: ours to extend
+        record["t"] = float(t)
+        record["x"] = x
         record.update(extra)
         self._rows.append(record)
         return len(self._rows) - 1
