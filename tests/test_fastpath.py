@@ -421,3 +421,13 @@ def test_quasi_triangular_lyapunov_reports_a_singular_block():
     from sdrectl import _numba_kernels as nk
     T = np.array([[1.0, 2.0], [0.0, -1.0]])     # eigenvalues 1 and -1
     assert nk.lyapunov_quasi_triangular(T, np.eye(2))[1] == 1
+
+
+def test_warm_solver_with_a_cross_weight(algebra):
+    problems = drifting_problems(6, 2, 15, 8)
+    S = 0.1 * np.random.default_rng(8).standard_normal((6, 2))
+    solver = WarmRiccati()
+    for A, B, Q, R in problems:
+        sol = solver.solve(A, B, Q, R, S=S)
+        assert relative(sol.X, care(A, B, Q, R, S=S).X) < 1e-8
+    assert solver.methods == {"slicot": 1, "newton": 14}
