@@ -315,6 +315,9 @@ def main():
               f"max rel. error of P {P:.2e}, of u {u:.2e}")
         print(f"  iterations per warm solve: "
               f"{dict(sorted(solver.iterations.items()))}")
+        if hasattr(solver, "schur_forms"):
+            print(f"  Schur forms per warm solve: "
+                  f"{dict(sorted(solver.schur_forms.items()))}")
     print(f"raw sb02od raised on {frozen.get('sb02od_failures', 0)} of "
           f"{len(states) * args.passes} calls")
     print(f"WarmRiccati: {warm.calls} solves, methods {warm.methods}, "

@@ -960,6 +960,9 @@ class WarmRiccati:
     iterations : dict
         Histogram of the Newton/chord iterations of the warm solves
         (iterations -> count), for benchmarks and tuning.
+    schur_forms : dict
+        Histogram of the real Schur forms (``dgees``) computed per
+        compiled warm solve, the one that verifies the answer included.
 
     Notes
     -----
@@ -1017,6 +1020,7 @@ class WarmRiccati:
             self.fallbacks = 0
             self.methods: dict[str, int] = {}
             self.iterations: dict[int, int] = {}
+            self.schur_forms: dict[int, int] = {}
 
     def _zero(self, *shape):
         """A cached zero array for the kernel's arguments (not read-only:
@@ -1069,7 +1073,7 @@ class WarmRiccati:
         X0, T0, U0 = state
         if T0 is None:
             T0 = U0 = self._zero(0, 0)
-        status, X, K, residual, eigenvalues, T, U, G, iterations, _ = \
+        status, X, K, residual, eigenvalues, T, U, G, iterations, schurs = \
             nk.warm_care_step(
                 A, B, Q, R, S, X0, T0, U0,
                 self._zero(A.shape[0], 0) if HtQ is None else HtQ,
@@ -1082,6 +1086,7 @@ class WarmRiccati:
                 self.methods["newton"] = self.methods.get("newton", 0) + 1
                 self.iterations[iterations] = \
                     self.iterations.get(iterations, 0) + 1
+                self.schur_forms[schurs] = self.schur_forms.get(schurs, 0) + 1
             return sol, G if HtQ is not None else None
         if problem is None:
             # validated=True: only the cheap checks (raise on NaN, shapes)
