@@ -14,6 +14,8 @@ import numba
 from numba import types
 from numba.extending import get_cython_function_address
 
+from . import _small_linalg
+
 @numba.njit(cache=True)
 def mm(a, b):
     """Small matrix product in plain loops (numba's ``@`` goes through BLAS
@@ -113,7 +115,7 @@ def _ptr(a):
 
 
 @numba.njit(cache=True)
-def schur(A, want_vectors):
+def schur_lapack(A, want_vectors):
     """Real Schur form ``A = U T U'``: ``(T, U, wr, wi, info)`` (dgees)."""
     n = A.shape[0]
     a = A.T.copy()                      # C order of A' = Fortran order of A
@@ -131,6 +133,12 @@ def schur(A, want_vectors):
            _ptr(ints[3:]), _ptr(work), _ptr(ints[4:]),
            _ptr(bwork), _ptr(ints[5:]))
     return a.T.copy(), vs.T.copy(), wr, wi, ints[5]
+
+
+#: The Schur form every kernel here uses (the seam): the plain-loop port
+#: of dgees in :mod:`sdrectl._small_linalg`, about twice as fast as LAPACK's
+#: at n = 12 (call overhead); :func:`schur_lapack` is the reference.
+schur = _small_linalg.schur
 
 
 @numba.njit(cache=True)

@@ -405,7 +405,7 @@ def test_quasi_triangular_lyapunov_agrees_with_dtrsyl(n, seed):
     from sdrectl import _numba_kernels as nk
     rng = np.random.default_rng(seed)
     for shift in (0.0, 3.0):                    # complex pairs, then stable
-        T = nk.schur(rng.standard_normal((n, n)) - shift * np.eye(n),
+        T = nk.schur_lapack(rng.standard_normal((n, n)) - shift * np.eye(n),
                      True)[0]
         C = rng.standard_normal((n, n))
         C = C + C.T
