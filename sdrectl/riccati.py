@@ -118,11 +118,13 @@ NEWTON_MAX_ITER = 50
 R_COND_SB02MD = 1e6
 
 #: Run the continuous-time warm-started Newton iteration as one numba
-#: kernel (:mod:`sdrectl._numba_kernels`, calling the LAPACK that SciPy
-#: ships).  Default: if numba is installed.  The first use on a machine
-#: compiles it (about 15 s of CPU), later processes load numba's cache
-#: (about 0.4 s).  Results agree with the numpy path to rounding, not bit
-#: for bit.  Set to False (or ``SDRECTL_COMPILED=0``) for the numpy path.
+#: kernel (:mod:`sdrectl._numba_kernels`, with the Schur port of
+#: :mod:`sdrectl._small_linalg`).  Default: if numba is installed.  The
+#: first use on a machine compiles it (about 55 s of CPU on the project's
+#: machine, ``sdrectl._numba_kernels.precompile()``), later processes load
+#: numba's cache (about 0.4 s).  Results agree with the numpy path to
+#: rounding, not bit for bit.  Set to False (or ``SDRECTL_COMPILED=0``) for
+#: the numpy path.
 COMPILED = COMPILED_DEFAULT
 
 _NEWTON_PATIENCE = 3
