@@ -145,6 +145,15 @@ class ZOHUpdate:
         self.h = float(h)
         self.checked = False
 
+    @property
+    def _lean(self):
+        """Whether the plant's update is :class:`SDRESystem`'s own, so that
+        a stage may evaluate ``A(x) x + B(x) u`` without re-checking the
+        arguments (the step checks them once)."""
+        plant = self.plant
+        return isinstance(plant, SDRESystem) and getattr(
+            plant.updfcn, "__func__", None) is SDRESystem._update
+
     def _derivative(self, t, x, u, params):
         if not np.isfinite(x).all():
             # an intermediate stage overflowed: report the step, not a bad
@@ -153,6 +162,18 @@ class ZOHUpdate:
         return np.asarray(self.plant.updfcn(t, x, u, params),
                           dtype=float).reshape(-1)
 
+    def _sdc_derivative(self, t, x, u, params):
+        """:meth:`SDRESystem._update` without its argument checks: the same
+        operations, so bit-identical; any non-finite value goes to
+        ``_update``, which raises its documented error."""
+        if not np.isfinite(x).all():
+            raise _NonFiniteStage
+        A, B, _ = self.plant._matrices(x, params, need_C=False)
+        dx = A @ x + B @ u
+        if not np.isfinite(dx).all():
+            return self.plant._update(t, x, u, params)
+        return dx
+
     def __call__(self, t: float, x: ArrayLike, u: ArrayLike,
                  params: Optional[dict[str, Any]]) -> FloatArray:
         u = np.asarray(u, dtype=float)
@@ -160,9 +181,19 @@ class ZOHUpdate:
         if not self.checked:
             self.check_step(x, u, params, t)
         step, h, x0 = INTEGRATORS[self.method], self.h, x
+        derivative = self._derivative
+        if self._lean and x.shape == (self.plant.nstates,) \
+                and u.shape == (self.plant.ninputs,):
+            fast = getattr(self.plant, "_zoh_step", None)
+            if fast is not None and np.isfinite(x).all():
+                out = fast(self.method, np.ascontiguousarray(x),
+                           np.ascontiguousarray(u), h, self.substeps, params)
+                if out is not None:
+                    return out
+            derivative = self._sdc_derivative
         try:
             for k in range(self.substeps):
-                x = step(self._derivative, t + k * h, x, h, u, params)
+                x = step(derivative, t + k * h, x, h, u, params)
         except _NonFiniteStage:
             x = np.full_like(x0, np.nan)
         if not np.isfinite(x).all():

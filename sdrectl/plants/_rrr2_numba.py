@@ -14,6 +14,12 @@ on the Python path, which raises the documented error with its message (or,
 where Newton only needed the restart from the reference configuration,
 returns the answer).
 
+:func:`rk4_kernel` takes a whole RK4 sample of the plant in one call (the
+four stages of :func:`sdrectl.discretize` with ``A(x) x + B u`` each), for
+:meth:`sdrectl.plants.Elastic2RRR._zoh_step`.  Its one-time compilation
+re-optimises the linked generated code (about 5 s of CPU more than the SDC
+kernels alone); loading it from the cache takes milliseconds.
+
 Importing this module compiles nothing; the first call compiles (or loads
 from numba's on-disk cache, ``cache=True``) the kernel and the two generated
 functions.  Results agree with the Python path to rounding (about 1e-15
@@ -28,7 +34,7 @@ import numba
 from .._numba_kernels import mm as _mm, solve_small as _solve_small
 from . import _rrr2_generated as _gen
 
-OK, NEWTON_FAILED, WRONG_BRANCH, SINGULAR, GRAVITY_DOMAIN = range(5)
+OK, NEWTON_FAILED, WRONG_BRANCH, SINGULAR, GRAVITY_DOMAIN, NONFINITE = range(6)
 
 _closure = numba.njit(cache=True)(_gen.closure)
 _dynamics_terms = numba.njit(cache=True)(_gen.dynamics_terms)
@@ -207,6 +213,104 @@ def sdc_rows(x, p, geo, k, d, branch, newton_tol, maxiter, cond_max,
                             A)
 
 
+@numba.njit(cache=True)
+def _derivative_kernel(x, u, p, geo, k, d, A0, B, branch, newton_tol, maxiter,
+                       cond_max, angle_min, norm_gravity, q, W, Jsi, qd,
+                       terms, A, dx):
+    """``dx = A(x) x + B u`` into `dx`, with the work arrays given; a status."""
+    status = _assembly_kernel(x, p, geo, branch, newton_tol, maxiter,
+                              cond_max, q, W, Jsi, qd)
+    if status != OK:
+        return status
+    _dynamics_into(q, qd, p, terms)
+    A[:, :] = A0
+    status = _sdc_rows_kernel(x, W, Jsi, terms, k, d, angle_min,
+                              norm_gravity, A)
+    if status != OK:
+        return status
+    n, m = A.shape[0], B.shape[1]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += A[i, j] * x[j]
+        bu = 0.0
+        for j in range(m):
+            bu += B[i, j] * u[j]
+        dx[i] = acc + bu
+    return OK
+
+
+@numba.njit(cache=True)
+def _finite(v):
+    for i in range(v.size):
+        if not math.isfinite(v[i]):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def rk4_kernel(x0, u, h, substeps, p, geo, k, d, A0, B, branch, newton_tol,
+               maxiter, cond_max, angle_min, norm_gravity, out):
+    """`substeps` classical RK4 steps of ``A(x) x + B u`` with `u` held.
+
+    Writes the final state into `out` and returns :data:`OK`, or the status
+    of the first stage the kernel cannot evaluate (``NONFINITE`` when a
+    stage state or the result is not finite).  The stage arithmetic is that
+    of :func:`sdrectl.discretize._rk4`, operation for operation.
+    """
+    n = x0.size
+    q = np.empty(5)
+    W = np.empty((5, 3))
+    Jsi = np.empty((2, 2))
+    qd = np.empty(5)
+    terms = np.empty(75)
+    A = np.empty((n, n))
+    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    xs = np.empty(n)
+    x = x0.copy()
+    half, sixth = 0.5 * h, h / 6.0
+    for _ in range(substeps):
+        status = _derivative_kernel(x, u, p, geo, k, d, A0, B, branch,
+                                    newton_tol, maxiter, cond_max, angle_min,
+                                    norm_gravity, q, W, Jsi, qd, terms, A, k1)
+        if status != OK:
+            return status
+        for i in range(n):
+            xs[i] = x[i] + half * k1[i]
+        if not _finite(xs):
+            return NONFINITE
+        status = _derivative_kernel(xs, u, p, geo, k, d, A0, B, branch,
+                                    newton_tol, maxiter, cond_max, angle_min,
+                                    norm_gravity, q, W, Jsi, qd, terms, A, k2)
+        if status != OK:
+            return status
+        for i in range(n):
+            xs[i] = x[i] + half * k2[i]
+        if not _finite(xs):
+            return NONFINITE
+        status = _derivative_kernel(xs, u, p, geo, k, d, A0, B, branch,
+                                    newton_tol, maxiter, cond_max, angle_min,
+                                    norm_gravity, q, W, Jsi, qd, terms, A, k3)
+        if status != OK:
+            return status
+        for i in range(n):
+            xs[i] = x[i] + h * k3[i]
+        if not _finite(xs):
+            return NONFINITE
+        status = _derivative_kernel(xs, u, p, geo, k, d, A0, B, branch,
+                                    newton_tol, maxiter, cond_max, angle_min,
+                                    norm_gravity, q, W, Jsi, qd, terms, A, k4)
+        if status != OK:
+            return status
+        for i in range(n):
+            x[i] = x[i] + sixth * (((k1[i] + 2.0 * k2[i]) + 2.0 * k3[i])
+                                   + k4[i])
+        if not _finite(x):
+            return NONFINITE
+    out[:] = x
+    return OK
+
+
 def precompile():
     """Compile (or load from numba's cache) the kernels now.
 
@@ -216,5 +320,8 @@ def precompile():
     """
     from .rrr2 import elastic_2rrr
     plant = elastic_2rrr(compiled=True)
-    plant.sdc(plant.initial_state())
+    x = plant.initial_state()
+    plant.sdc(x)
+    plant._zoh_step("rk4", x, np.zeros(plant.ninputs), 1e-3, 1,
+                    dict(plant.params))
 

@@ -419,6 +419,29 @@ class Elastic2RRR(ElasticJointPKM):
                 return A, c.B.copy(), self._eye_x.copy()
         return super().sdc_matrices(x, params)
 
+    def _zoh_step(self, method: str, x: FloatArray, u: FloatArray, h: float,
+                  substeps: int, params: dict[str, Any]) -> Optional[FloatArray]:
+        """`substeps` integrator steps from `x` with `u` held, compiled.
+
+        Used by :func:`sdrectl.discretize`: the whole sample in one call of
+        :func:`sdrectl.plants._rrr2_numba.rk4_kernel` (the four stages'
+        dependent-joint Newton, SDC and ``A(x) x + B u``), equal to the
+        Python stages to rounding.  ``None`` when the compiled path is off,
+        for another method than ``'rk4'``, or when a stage is a state the
+        kernel does not evaluate; the caller then takes the Python stages,
+        which raise the documented error (or evaluate the state).
+        """
+        if not self.compiled or method != "rk4":
+            return None
+        from . import _rrr2_numba
+        c = self._consts(params)
+        out = np.empty(x.size)
+        status = _rrr2_numba.rk4_kernel(
+            x, u, h, substeps, c.model.p, c.model.geo, c.k, c.d, c.A0, c.B,
+            self._branch, self._NEWTON_TOL, self.newton_maxiter,
+            self.cond_max, self.angle_min, self.gravity_sdc == "norm", out)
+        return out if status == _rrr2_numba.OK else None
+
     def _c(self, params):
         return self._consts(self._user_params(params)).model
 
