@@ -255,7 +255,9 @@ class ZOHUpdate:
 
 
 class ZOHOutput:
-    """Output function of :func:`discretize`: the plant's output map."""
+    """Output function of :func:`discretize`: the plant's output map
+    (plants whose outputs are their states get none: python-control then
+    returns the state itself)."""
 
     def __init__(self, plant: ct.NonlinearIOSystem) -> None:
         self.plant = plant
@@ -268,6 +270,23 @@ class ZOHOutput:
 
     def __repr__(self) -> str:
         return f"ZOHOutput({self.plant.name!r})"
+
+
+def _output_function(plant):
+    """:class:`ZOHOutput`, or None (python-control's "the outputs are the
+    states", evaluated without a call) for a plant whose outputs are its
+    states: an :class:`SDRESystem` without ``C(x)``, or a plant without an
+    output function.  The states of the discretized system are always
+    finite (:class:`ZOHUpdate` raises otherwise), so nothing is lost by
+    not re-checking them at every output."""
+    if plant.outfcn is None:
+        return None
+    if isinstance(plant, SDRESystem) and getattr(
+            plant.outfcn, "__func__", None) is SDRESystem._output \
+            and plant._C_fun is None and not plant._overrides("sdc_C") \
+            and plant.noutputs == plant.nstates:
+        return None
+    return ZOHOutput(plant)
 
 
 def discretize(plant: ct.NonlinearIOSystem, dt: float, method: str = "rk4",
@@ -355,7 +374,7 @@ def discretize(plant: ct.NonlinearIOSystem, dt: float, method: str = "rk4",
             f"{method!r}")
     update = ZOHUpdate(plant, method, substeps, float(dt) / int(substeps))
     sys = ct.nlsys(
-        update, ZOHOutput(plant), inputs=plant.input_labels,
+        update, _output_function(plant), inputs=plant.input_labels,
         outputs=plant.output_labels, states=plant.state_labels,
         params=plant.params, dt=float(dt),
         name=name or f"{plant.name}$discretized")

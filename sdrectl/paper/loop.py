@@ -249,6 +249,23 @@ def _with_progress(sys, callback):
                     name=sys.name)
 
 
+def _controlled_plant(case, reading, method, dt, on_failure, diagnostics):
+    """Plant, model, tracker, reference names and output scale of a loop."""
+    if method not in _METHODS:
+        raise SDREArgumentError(
+            f"method must be one of {_METHODS}; received {method!r}")
+    plant = make_plant(reading)
+    model = make_model(case, reading)
+    H, names, scale = tracked_output(reading, model)
+    Q, R = weights(case)
+    Q = reading.q_scale * Q
+    ctrl_dt = float(dt) if method == "rk4" else 0
+    tracker = sdre_tracker(model, Q, R, H=H, reference_names=names,
+                           dt=ctrl_dt, name="sdre_tracker",
+                           on_failure=on_failure, diagnostics=diagnostics)
+    return plant, model, tracker, names, scale
+
+
 def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
                substeps=DEFAULT_SUBSTEPS, progress=None, T=MOTION_PERIOD,
                on_failure="raise", diagnostics="full"):
@@ -283,18 +300,9 @@ def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
     Loop
     """
     case, reading = get_case(case), get_reading(reading)
-    if method not in _METHODS:
-        raise SDREArgumentError(
-            f"method must be one of {_METHODS}; received {method!r}")
-    plant = make_plant(reading)
-    model = make_model(case, reading)
-    H, names, scale = tracked_output(reading, model)
-    Q, R = weights(case)
-    Q = reading.q_scale * Q
+    plant, model, tracker, names, scale = _controlled_plant(
+        case, reading, method, dt, on_failure, diagnostics)
     ctrl_dt = float(dt) if method == "rk4" else 0
-    tracker = sdre_tracker(model, Q, R, H=H, reference_names=names,
-                           dt=ctrl_dt, name="sdre_tracker",
-                           on_failure=on_failure, diagnostics=diagnostics)
     ref_scale = scale.copy()
     if reading.rate_reference == "zero":
         ref_scale[3:] = 0.0
@@ -463,7 +471,7 @@ def _result(loop, resp, wall, x0, on_reference):
     t = np.asarray(resp.time, dtype=float)
     y = np.asarray(resp.outputs, dtype=float)
     x, u, z = y[:12], y[12:15], y[15:21]
-    pose = np.column_stack([plant.task_pose(xi) for xi in x.T])
+    pose = plant._task_poses(x)
     pose_ref = reference_pose(t, MOTION_PERIOD)
     deflection = x[:3] - x[6:9]
     log = loop.tracker.log.sorted()
@@ -500,17 +508,20 @@ def steady_state_offset(run, tol=1e-6, maxiter=20):
         Offset ``e = z - y`` of ``(x_P, y_P, θ135)`` in m, m, deg; NaN if
         the iteration does not reach `tol`.
     """
-    lp = build_loop(run.case, run.reading, method=run.method, dt=run.dt,
-                    substeps=run.substeps, diagnostics=False)
+    # the plant and the tracker only: the reference block and the
+    # interconnection of build_loop are not needed here
+    plant, _, tracker, _, _ = _controlled_plant(
+        get_case(run.case), get_reading(run.reading), run.method, run.dt,
+        "raise", False)
     zf = run.z[:, -1]
     x = np.array(run.x[:, -1], dtype=float)
     for _ in range(maxiter):
-        residual = lp.plant.dynamics(0.0, x, lp.tracker.control(x, zf))
+        residual = plant.dynamics(0.0, x, tracker.control(x, zf))
         if np.max(np.abs(residual)) <= tol:
-            pose = lp.plant.forward_kinematics(lp.plant.full_configuration(x))
+            pose = plant.forward_kinematics(plant.full_configuration(x))
             return tracking_errors(np.reshape(pose, (3, 1)),
                                    run.pose_ref[:, -1:])[:, 0]
-        K, _ = lp.tracker.frozen_gains(x)
-        A, B, _ = lp.plant.sdc(x)
+        K, _ = tracker.frozen_gains(x)
+        A, B, _ = plant.sdc(x)
         x = x - np.linalg.solve(A - B @ K, residual)
     return np.full(3, np.nan)

@@ -518,6 +518,11 @@ def _no_update(t, x, u, params):
     return np.zeros(0)
 
 
+_TABLES: dict = {}
+"""Reference tables of the last few blocks built in this process (read-only
+arrays), so that a run and its companion compute theirs once."""
+
+
 class _ReferenceOutput:
     """Output function of :func:`reference_block` (a picklable callable).
 
@@ -525,7 +530,8 @@ class _ReferenceOutput:
     k dt <= T``) is computed once, when the block is built, by the same
     calls as an evaluation at that time, so the outputs are bit-identical
     to a per-step computation; outside ``(0, T)`` the reference is constant
-    and computed once.  Other times are computed when asked.
+    and computed once.  Other times are computed when asked.  Blocks with
+    the same grid, scale and plant parameters share one table.
     """
 
     def __init__(self, space, plant, T, scale, dt):
@@ -538,8 +544,26 @@ class _ReferenceOutput:
             self.dt = float(dt)
             grid = np.arange(int(np.ceil(T / self.dt)) + 1) * self.dt
             self.grid = grid
-            self.table = np.array([self.compute(t) for t in grid.tolist()])
+            key = self._table_key()
+            table = _TABLES.get(key)
+            if table is None:
+                table = np.array([self.compute(t) for t in grid.tolist()])
+                table.setflags(write=False)
+                if len(_TABLES) >= 8:
+                    _TABLES.pop(next(iter(_TABLES)))
+                _TABLES[key] = table
+            self.table = table
         self.last_t, self.last_z = None, None
+
+    def _table_key(self):
+        """What the table depends on: the grid, the scale and, in joint
+        space, the plant's type, parameters and singularity threshold."""
+        plant = None
+        if self.space == "joint":
+            plant = (type(self.plant).__qualname__,
+                     tuple(sorted(self.plant.params.items())),
+                     float(self.plant.cond_max))
+        return (self.space, self.T, self.dt, self.scale.tobytes(), plant)
 
     def compute(self, t):
         """The reference at time `t`, from Eqs. (104)-(107) (and the IK)."""

@@ -6,7 +6,10 @@ initial pose, which defines the settling window, :mod:`.metrics`); with
 ``jobs > 1`` they run in parallel worker processes
 (:func:`sdrectl._workers.run_tasks`: they never outlive the run, and they
 are started with one BLAS thread each; for in-process use, set
-``OPENBLAS_NUM_THREADS=1`` before importing numpy).
+``OPENBLAS_NUM_THREADS=1`` before importing numpy).  When there are at
+least as many cases as workers, a worker takes a whole case: its two
+simulations, its metrics and its figures, so that the figures are drawn in
+parallel as well.
 
 Output files
 ------------
@@ -264,18 +267,51 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
                                  formats, log)
 
 
+def _case_outputs(case, run, companion, stage, figures, formats):
+    """One case's metrics.json entry (figures drawn into `stage`), its
+    timing entry, its step count and its simulated seconds."""
+    entry = case_entry(case, run, companion)
+    if figures:
+        paths = save_case_figures(run, case, stage, entry["metrics"],
+                                  formats=formats)
+        entry["figures"] = {k: os.path.basename(p) for k, p in paths.items()}
+    return (entry, case_timing(run, companion), int(run.nsteps),
+            float(run.t[-1] + companion.t[-1]))
+
+
+def _case_task(task):
+    """Worker entry point: one whole case (module-level so it pickles).
+
+    Its run and companion, then its metrics and figures, in one worker:
+    with as many cases as workers, the figures are drawn in parallel too.
+    Returns :func:`_case_outputs` and the wall-clock time (``time.time``,
+    comparable between processes) at which the simulations were done.
+    """
+    task = dict(task)
+    stage, figures, formats = (task.pop("stage"), task.pop("figures"),
+                               task.pop("formats"))
+    run, companion = (_simulate_task(t) for t in task.pop("simulations"))
+    done = time.time()
+    case = get_case(run.case)
+    return _case_outputs(case, run, companion, stage, figures,
+                         formats), done
+
+
 def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
                       progress, jobs, figures, formats, log):
     start = time.perf_counter()
+    wall_start = time.time()
     tasks = []
     for case in cases:
         tasks += _tasks(case, reading, method, t_final, dt, substeps,
                         progress)
+    # With a worker per case (or more cases), a worker simulates a whole
+    # case and draws its figures; otherwise the simulations are the tasks
+    # and this process draws the figures.
+    per_case = jobs > 1 and len(cases) >= jobs
     log(f"simulating {len(cases)} case(s), reading {reading.name!r}, "
         f"method {method}, {t_final:g} s, {len(tasks)} runs on {jobs} "
         f"worker(s)")
-    runs = run_simulations(tasks, jobs)
-    sim_wall = time.perf_counter() - start
     document = {
         "generated_by": "sdrectl reproduce",
         "paper": "Tracking control of elastic joint parallel robots via "
@@ -295,28 +331,41 @@ def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
                   "timing": TIMING_FILE},
     }
     timing = {"cases": {}}
-    log(f"writing the results into {out_dir}")
     with staged_outputs(out_dir, METRICS_FILE,
                         is_reproduction_output) as stage:
+        if per_case:
+            from ..plants.rrr2 import precompile_for_workers
+            precompile_for_workers(jobs, len(tasks))
+            case_tasks = [dict(simulations=tasks[2 * i:2 * i + 2],
+                               stage=stage, figures=figures, formats=formats)
+                          for i in range(len(cases))]
+            results = run_tasks(_case_task, case_tasks, jobs,
+                                label=lambda task: task["simulations"][0][
+                                    "label"])
+            outputs = [r[0] for r in results]
+            sim_wall = max(r[1] for r in results) - wall_start
+            log(f"wrote the figures into {out_dir}")
+        else:
+            runs = run_simulations(tasks, jobs)
+            sim_wall = time.perf_counter() - start
+            log(f"writing the results into {out_dir}")
+            outputs = [_case_outputs(case, runs[2 * i], runs[2 * i + 1],
+                                     stage, figures, formats)
+                       for i, case in enumerate(cases)]
         written = [METRICS_FILE, TABLE_FILE, TIMING_FILE]
-        for i, case in enumerate(cases):
-            run, companion = runs[2 * i], runs[2 * i + 1]
-            entry = case_entry(case, run, companion)
-            if figures:
-                paths = save_case_figures(run, case, stage, entry["metrics"],
-                                          formats=formats)
-                entry["figures"] = {k: os.path.basename(p)
-                                    for k, p in paths.items()}
+        total_sim = 0.0
+        for case, (entry, case_time, nsteps, simulated) in zip(cases,
+                                                               outputs):
             document["cases"][case.name] = entry
-            timing["cases"][case.name] = case_timing(run, companion)
+            timing["cases"][case.name] = case_time
+            total_sim += simulated
             st = entry["metrics"]["stabilizability"]
-            log(f"[{case.name}] done: {run.nsteps} steps, "
+            log(f"[{case.name}] done: {nsteps} steps, "
                 f"{st['riccati_solves']} Riccati solves, stabilizable at "
                 f"every step: {st.get('held_at_every_step')}")
         written += os.listdir(stage)            # the figures, all formats
         document["files"]["written"] = sorted(written)
         write_comparison(document, stage)
-        total_sim = sum(r.t[-1] for r in runs)
         wall = time.perf_counter() - start
         timing.update({
             "wall_time_s": wall, "simulation_wall_time_s": sim_wall,

@@ -475,6 +475,32 @@ class Elastic2RRR(ElasticJointPKM):
         """Pose ``[x_P, y_P, θ135]`` at state (or ``q_p``) `x`."""
         return self.forward_kinematics(self.full_configuration(x, params), params)
 
+    def _task_poses(self, X: ArrayLike) -> FloatArray:
+        """Poses ``(3, N)`` of the states ``X (12, N)`` (a run's columns).
+
+        :meth:`task_pose` of each column, with the dependent joints from
+        the compiled kernel when :attr:`compiled` is set (the Python Newton
+        for any state it does not evaluate) and one vectorised
+        :meth:`forward_kinematics`.
+        """
+        X = np.asarray(X, dtype=float)
+        Q = np.empty((X.shape[1], 5))
+        if self.compiled:
+            from . import _rrr2_numba
+            c = self._consts(self._user_params(None))
+            W, Jsi, qd = np.empty((5, 3)), np.empty((2, 2)), np.empty(5)
+            args = (c.model.p, c.model.geo, self._branch, self._NEWTON_TOL,
+                    self.newton_maxiter, self.cond_max)
+            for i in range(X.shape[1]):
+                x = np.ascontiguousarray(X[:, i])
+                if not np.isfinite(x).all() or _rrr2_numba._assembly_kernel(
+                        x, *args, Q[i], W, Jsi, qd) != _rrr2_numba.OK:
+                    Q[i] = self.full_configuration(x)
+        else:
+            for i in range(X.shape[1]):
+                Q[i] = self.full_configuration(X[:, i])
+        return self.forward_kinematics(Q).T
+
     def task_jacobian(self, q: ArrayLike, params: Params = None) -> FloatArray:
         """Manipulator Jacobian ``J_m (3, 5)`` of Eqs. (95)-(103)."""
         c = self._c(params)
