@@ -239,3 +239,100 @@ def test_pickle_round_trip_of_discretized_2rrr_is_bit_identical(rrr2):
         xb = back.dynamics(0.01 * k, xb, u)
         np.testing.assert_array_equal(xa, xb)
         np.testing.assert_array_equal(back.output(0, xb, u), d.output(0, xa, u))
+
+
+# --- the compiled RK4 sample and the lean stages of an SDRESystem ---------
+from sdrectl._linalg import HAVE_NUMBA  # noqa: E402
+from sdrectl.discretize import ZOHOutput, _rk4  # noqa: E402
+from rrr2_states import trajectory_states  # noqa: E402
+
+needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="numba missing")
+
+
+def _python_sample(plant, x, u, h, substeps):
+    """The RK4 sample through the plant's checked update (the reference)."""
+    params = dict(plant.params)
+    for k in range(substeps):
+        x = _rk4(plant.updfcn, k * h, x, h, u, params)
+    return x
+
+
+@needs_numba
+@pytest.mark.parametrize("gravity_sdc, substeps", [
+    ("paper", 1), ("paper", 3), ("norm", 1),
+])
+def test_compiled_rk4_sample_agrees_with_the_python_stages(
+        gravity_sdc, substeps, monkeypatch):
+    from sdrectl.plants import elastic_2rrr
+    from sdrectl.plants.rrr2 import Elastic2RRR
+    plant = elastic_2rrr(gravity_sdc=gravity_sdc, compiled=True)
+    d = discretize(plant, 0.01, substeps=substeps)
+    calls = []
+    original = Elastic2RRR._zoh_step
+
+    def spy(self, *args):
+        out = original(self, *args)
+        calls.append(out is not None)
+        return out
+
+    monkeypatch.setattr(Elastic2RRR, "_zoh_step", spy)
+    rng = np.random.default_rng(3)
+    for x in trajectory_states(plant, 12, seed=11):
+        u = plant.gravity_torques(x) + rng.normal(0, 2.0, 3)
+        fast = d.dynamics(0.0, x, u)
+        slow = _python_sample(plant, x, u, 0.01 / substeps, substeps)
+        scale = np.max(np.abs(slow))
+        assert np.max(np.abs(fast - slow)) <= 1e-13 * scale
+        assert np.array_equal(d.dynamics(0.0, x, u), fast)   # deterministic
+    assert calls and all(calls)               # the kernel took every sample
+
+
+@pytest.mark.parametrize("compiled", [False] + ([True] if HAVE_NUMBA else []))
+def test_lean_sdc_stages_are_bit_identical_to_the_checked_update(
+        compiled, monkeypatch):
+    # without the kernel (numba missing, SDRECTL_COMPILED=0, or a state it
+    # hands back), the stages skip the argument checks but not one operation
+    from sdrectl.plants import elastic_2rrr
+    from sdrectl.plants.rrr2 import Elastic2RRR
+    monkeypatch.setattr(Elastic2RRR, "_zoh_step",
+                        lambda self, *args: None)
+    plant = elastic_2rrr(compiled=compiled)
+    d = discretize(plant, 0.01, substeps=2)
+    for x in trajectory_states(plant, 6, seed=2):
+        u = plant.gravity_torques(x) + 0.3
+        np.testing.assert_array_equal(
+            d.dynamics(0.0, x, u), _python_sample(plant, x, u, 0.005, 2))
+
+
+@pytest.mark.parametrize("compiled", [False] + ([True] if HAVE_NUMBA else []))
+@pytest.mark.parametrize("change, error, match", [
+    (dict(q_p=[0.3, 1.2, 0.0]), sdrectl.SDCDomainError, "divides column 3"),
+    (dict(u=np.nan), sdrectl.SDREArgumentError, "input `u` must be finite"),
+])
+def test_a_sample_the_kernel_refuses_raises_the_python_error(
+        compiled, change, error, match):
+    from sdrectl.plants import elastic_2rrr
+    plant = elastic_2rrr(compiled=compiled)
+    x = plant.initial_state()
+    u = plant.gravity_torques(x)
+    if "q_p" in change:                  # theta3 = 0: gravity SDC undefined
+        x = np.concatenate([change["q_p"], np.zeros(3), change["q_p"],
+                            np.zeros(3)])
+    else:
+        u = np.full(3, change["u"])
+    d = discretize(plant, 0.01, check_state=plant.initial_state())
+    with pytest.raises(error, match=match):
+        d.dynamics(0.0, x, u)
+
+
+def test_outputs_that_are_the_states_need_no_output_function():
+    from sdrectl.plants import elastic_2rrr
+    assert discretize(elastic_2rrr(), 0.01).outfcn is None
+    assert discretize(decay(), 0.1).outfcn is None
+    with_c = sdrectl.sdresys(lambda x, p: [[-1.0, 0], [0, -2.0]],
+                             lambda x, p: [[1.0], [0]],
+                             lambda x, p: [[1.0, 1.0]], states=2, inputs=1,
+                             outputs=["y"], name="c")
+    d = discretize(with_c, 0.1)
+    assert isinstance(d.outfcn, ZOHOutput)
+    assert d.output(0, [1.0, 2.0], [0.0]).tolist() == [3.0]

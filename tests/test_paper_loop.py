@@ -32,3 +32,73 @@ def test_bad_horizons_and_steps_are_named(kwargs, message):
         return
     with pytest.raises(SDREArgumentError, match=message):
         simulate(**kwargs)
+
+
+# --- the fast paths of the loop ----------------------------------------------
+import numpy as np  # noqa: E402
+
+from sdrectl._linalg import HAVE_NUMBA  # noqa: E402
+from sdrectl.paper import reference  # noqa: E402
+from sdrectl.paper.loop import build_loop, make_plant  # noqa: E402
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba missing")
+def test_loop_with_the_compiled_plant_step_matches_the_python_stages(
+        monkeypatch):
+    from sdrectl.plants.rrr2 import Elastic2RRR
+    fast = simulate("nominal", t_final=2.0, diagnostics=False)
+    again = simulate("nominal", t_final=2.0, diagnostics=False)
+    monkeypatch.setattr(Elastic2RRR, "_zoh_step", lambda self, *args: None)
+    slow = simulate("nominal", t_final=2.0, diagnostics=False)
+    for name in ("x", "u", "pose"):
+        np.testing.assert_array_equal(getattr(fast, name),
+                                      getattr(again, name))   # deterministic
+    # The loop amplifies rounding: starting 1 ulp away changes x and u by
+    # about 3e-11 relative over the 10 s run, the floor for any two paths
+    # that are not bit-identical.  The compiled step stays at that floor.
+    for name, rtol in (("x", 1e-9), ("u", 1e-9), ("pose", 1e-10)):
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert np.max(np.abs(a - b)) <= rtol * np.max(np.abs(b)), name
+    assert not np.array_equal(fast.x, slow.x)   # the two paths did differ
+
+
+@pytest.mark.parametrize("compiled", [False] + ([True] if HAVE_NUMBA else []))
+def test_poses_of_a_run_equal_task_pose_per_sample(compiled):
+    plant = make_plant(compiled=compiled)
+    run = simulate("nominal", t_final=0.3)
+    expected = np.column_stack([plant.task_pose(x) for x in run.x.T])
+    np.testing.assert_array_equal(plant._task_poses(run.x), expected)
+    np.testing.assert_array_equal(run.pose, expected)
+
+
+def test_reference_table_is_shared_read_only_and_keyed_on_the_plant():
+    from sdrectl.plants import elastic_2rrr
+    block = build_loop("nominal").reference.outfcn
+    assert build_loop("model-error").reference.outfcn.table is block.table
+    assert not block.table.flags.writeable
+    np.testing.assert_array_equal(
+        block.table, [block.compute(t) for t in block.grid.tolist()])
+    other = reference.reference_block(
+        [f"r{i}" for i in range(6)], space="joint",
+        plant=elastic_2rrr({"a5": 0.45}), dt=0.01).outfcn
+    assert other.table is not block.table
+    assert not np.array_equal(other.table, block.table)
+
+
+def test_a_worker_per_case_writes_what_one_process_writes(tmp_path):
+    import json
+    import os
+    from sdrectl.paper.run import reproduce
+    docs = {}
+    for jobs in (1, 2):           # 2 cases on 2 jobs: a worker per case
+        out = tmp_path / f"jobs{jobs}"
+        docs[jobs] = reproduce(("nominal", "model-error"), str(out),
+                               t_final=0.2, progress=False, jobs=jobs)
+        files = sorted(os.listdir(out))
+        assert docs[jobs]["files"]["written"] == [
+            f for f in files if not f.startswith(".")]
+        timing = json.load(open(out / "timing.json"))
+        assert 0 < timing["simulation_wall_time_s"] <= timing["wall_time_s"]
+    assert json.dumps(docs[1]["cases"], sort_keys=True) == \
+        json.dumps(docs[2]["cases"], sort_keys=True)
+    assert docs[1]["files"] == docs[2]["files"]
