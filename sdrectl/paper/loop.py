@@ -249,7 +249,8 @@ def _with_progress(sys, callback):
                     name=sys.name)
 
 
-def _controlled_plant(case, reading, method, dt, on_failure, diagnostics):
+def _controlled_plant(case, reading, method, dt, on_failure, diagnostics,
+                      warm_start=False):
     """Plant, model, tracker, reference names and output scale of a loop."""
     if method not in _METHODS:
         raise SDREArgumentError(
@@ -262,13 +263,14 @@ def _controlled_plant(case, reading, method, dt, on_failure, diagnostics):
     ctrl_dt = float(dt) if method == "rk4" else 0
     tracker = sdre_tracker(model, Q, R, H=H, reference_names=names,
                            dt=ctrl_dt, name="sdre_tracker",
-                           on_failure=on_failure, diagnostics=diagnostics)
+                           on_failure=on_failure, diagnostics=diagnostics,
+                           warm_start=warm_start)
     return plant, model, tracker, names, scale
 
 
 def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
                substeps=DEFAULT_SUBSTEPS, progress=None, T=MOTION_PERIOD,
-               on_failure="raise", diagnostics="full"):
+               on_failure="raise", diagnostics="full", warm_start=False):
     """Build the closed loop of one case of the paper.
 
     Parameters
@@ -294,6 +296,9 @@ def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
         Pointwise diagnostics logged at every solve; default ``'full'``, so
         that the reproduction reports the naive Krylov rank and the PBH
         margin of every mode beside the sound tests.
+    warm_start : bool, optional
+        Warm-started Riccati solves in the tracker (see
+        :func:`sdrectl.sdre_tracker`); default False, the reproduction's.
 
     Returns
     -------
@@ -301,7 +306,7 @@ def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
     """
     case, reading = get_case(case), get_reading(reading)
     plant, model, tracker, names, scale = _controlled_plant(
-        case, reading, method, dt, on_failure, diagnostics)
+        case, reading, method, dt, on_failure, diagnostics, warm_start)
     ctrl_dt = float(dt) if method == "rk4" else 0
     ref_scale = scale.copy()
     if reading.rate_reference == "zero":
