@@ -20,8 +20,9 @@ and, for the paper's 10 s nominal loop through ``ct.input_output_response``
   with its checks, and the plant's output function);
 * the per-step pieces beside each other: the plant's RK4 sample (compiled
   kernel / lean python stages / checked python stages), the plant output,
-  the reference lookup, and the interconnection's own cost (the loop with a
-  zero-cost controller that replays the recorded torques).
+  the reference lookup, and the interconnection's own cost (the first
+  second of the loop with a zero-cost controller that replays the recorded
+  torques).
 
 Usage::
 
@@ -194,7 +195,9 @@ def loop_tables(t_final, repeat):
             system = ct.interconnect([lp.sim_plant, fake, lp.reference],
                                      outputs=lp.system.output_labels)
             x0 = loop.initial_state(lp.plant, lp.reading)
-            t = loop._time_grid(t_final, loop.PAPER_DT)
+            # the open loop is unstable (eigenvalues up to +7/s): over 1 s
+            # the replayed torques keep it near the recorded run
+            t = loop._time_grid(min(t_final, 1.0), loop.PAPER_DT)
             t0 = time.thread_time()
             ct.input_output_response(system, t, X0=x0)
             return (time.thread_time() - t0) / t.size * 1e6

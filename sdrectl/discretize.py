@@ -24,6 +24,17 @@ logged on the ``sdrectl`` logger) with the largest safe step.  The state
 is the first one the system is stepped from, or ``check_state=``.  A step
 that gives a non-finite state raises :class:`~sdrectl.SDCEvaluationError`.
 
+Fast paths
+----------
+For an :class:`~sdrectl.SDRESystem` plant (whose update is the class's
+own), a sample skips the per-stage argument checks (the state and input are
+checked once; any non-finite value is handed to the checked update, which
+raises its documented error), and a plant that offers ``_zoh_step`` (the
+2-RRR with numba: :meth:`sdrectl.plants.Elastic2RRR._zoh_step`) takes the
+whole sample in one compiled call, equal to the Python stages to rounding;
+where that returns None the Python stages run.  A plant whose outputs are
+its states gets no output function (python-control returns the state).
+
 Pickling and threads
 --------------------
 The discretized system is built from module-level callable objects
