@@ -226,7 +226,8 @@ def _raise_remote(exc, remote_traceback, label):
     raise exc
 
 
-def run_tasks(function, tasks, jobs=1, on_result=None, label=str):
+def run_tasks(function, tasks, jobs=1, on_result=None, label=str,
+              prepare=None):
     """``[function(t) for t in tasks]``, in up to `jobs` worker processes.
 
     Parameters
@@ -243,6 +244,11 @@ def run_tasks(function, tasks, jobs=1, on_result=None, label=str):
         finishes (in completion order).
     label : callable, optional
         ``label(task)`` names a task in error messages.
+    prepare : callable, optional
+        Called in this process once the workers are started and before any
+        task is sent, so that its work overlaps the workers' start-up (for
+        one, compiling what the workers will load from a cache); called
+        first when everything runs in this process.
 
     Returns
     -------
@@ -264,6 +270,8 @@ def run_tasks(function, tasks, jobs=1, on_result=None, label=str):
     tasks = list(tasks)
     jobs = max(1, int(jobs))
     if jobs == 1 or len(tasks) <= 1:
+        if prepare is not None:
+            prepare()
         results = []
         for i, task in enumerate(tasks):
             results.append(function(task))
@@ -277,6 +285,8 @@ def run_tasks(function, tasks, jobs=1, on_result=None, label=str):
         with _sigint_blocked():
             for _ in range(min(jobs, len(tasks))):
                 workers.append(_Worker(context, function))
+        if prepare is not None:
+            prepare()
         queue = iter(range(len(tasks)))
         done = 0
         for worker in workers:

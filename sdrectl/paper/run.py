@@ -109,6 +109,15 @@ def _simulate_task(task):
     return run
 
 
+def _precompile(jobs, ntasks):
+    """The numba kernels compiled here while the workers start (they then
+    load them from the cache instead of each compiling them)."""
+    def prepare():
+        from ..plants.rrr2 import precompile_for_workers
+        precompile_for_workers(jobs, ntasks)
+    return prepare
+
+
 def run_simulations(tasks, jobs=1):
     """Run simulation tasks (dicts of :func:`simulate` keywords), maybe in parallel.
 
@@ -116,10 +125,9 @@ def run_simulations(tasks, jobs=1):
     :class:`SimulationResult` objects in task order.  The first failure
     stops the other workers and is raised here.
     """
-    from ..plants.rrr2 import precompile_for_workers
-    precompile_for_workers(jobs, len(tasks))
     return run_tasks(_simulate_task, tasks, jobs,
-                     label=lambda task: task["label"])
+                     label=lambda task: task["label"],
+                     prepare=_precompile(jobs, len(tasks)))
 
 
 def _tasks(case, reading, method, t_final, dt, substeps, progress):
@@ -334,14 +342,13 @@ def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
     with staged_outputs(out_dir, METRICS_FILE,
                         is_reproduction_output) as stage:
         if per_case:
-            from ..plants.rrr2 import precompile_for_workers
-            precompile_for_workers(jobs, len(tasks))
             case_tasks = [dict(simulations=tasks[2 * i:2 * i + 2],
                                stage=stage, figures=figures, formats=formats)
                           for i in range(len(cases))]
             results = run_tasks(_case_task, case_tasks, jobs,
                                 label=lambda task: task["simulations"][0][
-                                    "label"])
+                                    "label"],
+                                prepare=_precompile(jobs, len(case_tasks)))
             outputs = [r[0] for r in results]
             sim_wall = max(r[1] for r in results) - wall_start
             log(f"wrote the figures into {out_dir}")
