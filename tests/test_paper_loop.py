@@ -37,12 +37,13 @@ def test_bad_horizons_and_steps_are_named(kwargs, message):
 # --- the fast paths of the loop ----------------------------------------------
 import numpy as np  # noqa: E402
 
-from sdrectl._linalg import HAVE_NUMBA  # noqa: E402
+from sdrectl._linalg import COMPILED_DEFAULT, HAVE_NUMBA  # noqa: E402
 from sdrectl.paper import reference  # noqa: E402
 from sdrectl.paper.loop import build_loop, make_plant  # noqa: E402
 
 
-@pytest.mark.skipif(not HAVE_NUMBA, reason="numba missing")
+@pytest.mark.skipif(not COMPILED_DEFAULT,
+                    reason="numba missing or SDRECTL_COMPILED=0")
 def test_loop_with_the_compiled_plant_step_matches_the_python_stages(
         monkeypatch):
     from sdrectl.plants.rrr2 import Elastic2RRR
