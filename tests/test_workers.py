@@ -42,3 +42,14 @@ def test_one_job_runs_in_this_process():
 
 def _pid(_):
     return os.getpid()
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_prepare_runs_once_here_before_any_task(jobs):
+    order = []
+    results = run_tasks(abs, [-1, -2], jobs=jobs,
+                        prepare=lambda: order.append("prepare"),
+                        on_result=lambda i, r: order.append(i))
+    assert results == [1, 2]
+    assert order[0] == "prepare" and sorted(order[1:]) == [0, 1]
+    assert multiprocessing.active_children() == []
