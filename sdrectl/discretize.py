@@ -24,6 +24,17 @@ logged on the ``sdrectl`` logger) with the largest safe step.  The state
 is the first one the system is stepped from, or ``check_state=``.  A step
 that gives a non-finite state raises :class:`~sdrectl.SDCEvaluationError`.
 
+Fast paths
+----------
+For an :class:`~sdrectl.SDRESystem` plant (whose update is the class's
+own), a sample skips the per-stage argument checks (the state and input are
+checked once; any non-finite value is handed to the checked update, which
+raises its documented error), and a plant that offers ``_zoh_step`` (the
+2-RRR with numba: :meth:`sdrectl.plants.Elastic2RRR._zoh_step`) takes the
+whole sample in one compiled call, equal to the Python stages to rounding;
+where that returns None the Python stages run.  A plant whose outputs are
+its states gets no output function (python-control returns the state).
+
 Pickling and threads
 --------------------
 The discretized system is built from module-level callable objects
@@ -145,6 +156,15 @@ class ZOHUpdate:
         self.h = float(h)
         self.checked = False
 
+    @property
+    def _lean(self):
+        """Whether the plant's update is :class:`SDRESystem`'s own, so that
+        a stage may evaluate ``A(x) x + B(x) u`` without re-checking the
+        arguments (the step checks them once)."""
+        plant = self.plant
+        return isinstance(plant, SDRESystem) and getattr(
+            plant.updfcn, "__func__", None) is SDRESystem._update
+
     def _derivative(self, t, x, u, params):
         if not np.isfinite(x).all():
             # an intermediate stage overflowed: report the step, not a bad
@@ -153,6 +173,18 @@ class ZOHUpdate:
         return np.asarray(self.plant.updfcn(t, x, u, params),
                           dtype=float).reshape(-1)
 
+    def _sdc_derivative(self, t, x, u, params):
+        """:meth:`SDRESystem._update` without its argument checks: the same
+        operations, so bit-identical; any non-finite value goes to
+        ``_update``, which raises its documented error."""
+        if not np.isfinite(x).all():
+            raise _NonFiniteStage
+        A, B, _ = self.plant._matrices(x, params, need_C=False)
+        dx = A @ x + B @ u
+        if not np.isfinite(dx).all():
+            return self.plant._update(t, x, u, params)
+        return dx
+
     def __call__(self, t: float, x: ArrayLike, u: ArrayLike,
                  params: Optional[dict[str, Any]]) -> FloatArray:
         u = np.asarray(u, dtype=float)
@@ -160,9 +192,19 @@ class ZOHUpdate:
         if not self.checked:
             self.check_step(x, u, params, t)
         step, h, x0 = INTEGRATORS[self.method], self.h, x
+        derivative = self._derivative
+        if self._lean and x.shape == (self.plant.nstates,) \
+                and u.shape == (self.plant.ninputs,):
+            fast = getattr(self.plant, "_zoh_step", None)
+            if fast is not None and np.isfinite(x).all():
+                out = fast(self.method, np.ascontiguousarray(x),
+                           np.ascontiguousarray(u), h, self.substeps, params)
+                if out is not None:
+                    return out
+            derivative = self._sdc_derivative
         try:
             for k in range(self.substeps):
-                x = step(self._derivative, t + k * h, x, h, u, params)
+                x = step(derivative, t + k * h, x, h, u, params)
         except _NonFiniteStage:
             x = np.full_like(x0, np.nan)
         if not np.isfinite(x).all():
@@ -224,7 +266,9 @@ class ZOHUpdate:
 
 
 class ZOHOutput:
-    """Output function of :func:`discretize`: the plant's output map."""
+    """Output function of :func:`discretize`: the plant's output map
+    (plants whose outputs are their states get none: python-control then
+    returns the state itself)."""
 
     def __init__(self, plant: ct.NonlinearIOSystem) -> None:
         self.plant = plant
@@ -237,6 +281,23 @@ class ZOHOutput:
 
     def __repr__(self) -> str:
         return f"ZOHOutput({self.plant.name!r})"
+
+
+def _output_function(plant):
+    """:class:`ZOHOutput`, or None (python-control's "the outputs are the
+    states", evaluated without a call) for a plant whose outputs are its
+    states: an :class:`SDRESystem` without ``C(x)``, or a plant without an
+    output function.  The states of the discretized system are always
+    finite (:class:`ZOHUpdate` raises otherwise), so nothing is lost by
+    not re-checking them at every output."""
+    if plant.outfcn is None:
+        return None
+    if isinstance(plant, SDRESystem) and getattr(
+            plant.outfcn, "__func__", None) is SDRESystem._output \
+            and plant._C_fun is None and not plant._overrides("sdc_C") \
+            and plant.noutputs == plant.nstates:
+        return None
+    return ZOHOutput(plant)
 
 
 def discretize(plant: ct.NonlinearIOSystem, dt: float, method: str = "rk4",
@@ -324,7 +385,7 @@ def discretize(plant: ct.NonlinearIOSystem, dt: float, method: str = "rk4",
             f"{method!r}")
     update = ZOHUpdate(plant, method, substeps, float(dt) / int(substeps))
     sys = ct.nlsys(
-        update, ZOHOutput(plant), inputs=plant.input_labels,
+        update, _output_function(plant), inputs=plant.input_labels,
         outputs=plant.output_labels, states=plant.state_labels,
         params=plant.params, dt=float(dt),
         name=name or f"{plant.name}$discretized")

@@ -419,6 +419,29 @@ class Elastic2RRR(ElasticJointPKM):
                 return A, c.B.copy(), self._eye_x.copy()
         return super().sdc_matrices(x, params)
 
+    def _zoh_step(self, method: str, x: FloatArray, u: FloatArray, h: float,
+                  substeps: int, params: dict[str, Any]) -> Optional[FloatArray]:
+        """`substeps` integrator steps from `x` with `u` held, compiled.
+
+        Used by :func:`sdrectl.discretize`: the whole sample in one call of
+        :func:`sdrectl.plants._rrr2_numba.rk4_kernel` (the four stages'
+        dependent-joint Newton, SDC and ``A(x) x + B u``), equal to the
+        Python stages to rounding.  ``None`` when the compiled path is off,
+        for another method than ``'rk4'``, or when a stage is a state the
+        kernel does not evaluate; the caller then takes the Python stages,
+        which raise the documented error (or evaluate the state).
+        """
+        if not self.compiled or method != "rk4":
+            return None
+        from . import _rrr2_numba
+        c = self._consts(params)
+        out = np.empty(x.size)
+        status = _rrr2_numba.rk4_kernel(
+            x, u, h, substeps, c.model.p, c.model.geo, c.k, c.d, c.A0, c.B,
+            self._branch, self._NEWTON_TOL, self.newton_maxiter,
+            self.cond_max, self.angle_min, self.gravity_sdc == "norm", out)
+        return out if status == _rrr2_numba.OK else None
+
     def _c(self, params):
         return self._consts(self._user_params(params)).model
 
@@ -451,6 +474,32 @@ class Elastic2RRR(ElasticJointPKM):
     def task_pose(self, x: ArrayLike, params: Params = None) -> FloatArray:
         """Pose ``[x_P, y_P, θ135]`` at state (or ``q_p``) `x`."""
         return self.forward_kinematics(self.full_configuration(x, params), params)
+
+    def _task_poses(self, X: ArrayLike) -> FloatArray:
+        """Poses ``(3, N)`` of the states ``X (12, N)`` (a run's columns).
+
+        :meth:`task_pose` of each column, with the dependent joints from
+        the compiled kernel when :attr:`compiled` is set (the Python Newton
+        for any state it does not evaluate) and one vectorised
+        :meth:`forward_kinematics`.
+        """
+        X = np.asarray(X, dtype=float)
+        Q = np.empty((X.shape[1], 5))
+        if self.compiled:
+            from . import _rrr2_numba
+            c = self._consts(self._user_params(None))
+            W, Jsi, qd = np.empty((5, 3)), np.empty((2, 2)), np.empty(5)
+            args = (c.model.p, c.model.geo, self._branch, self._NEWTON_TOL,
+                    self.newton_maxiter, self.cond_max)
+            for i in range(X.shape[1]):
+                x = np.ascontiguousarray(X[:, i])
+                if not np.isfinite(x).all() or _rrr2_numba._assembly_kernel(
+                        x, *args, Q[i], W, Jsi, qd) != _rrr2_numba.OK:
+                    Q[i] = self.full_configuration(x)
+        else:
+            for i in range(X.shape[1]):
+                Q[i] = self.full_configuration(X[:, i])
+        return self.forward_kinematics(Q).T
 
     def task_jacobian(self, q: ArrayLike, params: Params = None) -> FloatArray:
         """Manipulator Jacobian ``J_m (3, 5)`` of Eqs. (95)-(103)."""
