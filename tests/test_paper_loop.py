@@ -1,5 +1,7 @@
 """Argument checks of sdrectl.paper.loop.simulate (horizon, step, substeps)."""
 
+import math
+
 import pytest
 
 from sdrectl import SDREArgumentError
@@ -103,3 +105,43 @@ def test_a_worker_per_case_writes_what_one_process_writes(tmp_path):
     assert json.dumps(docs[1]["cases"], sort_keys=True) == \
         json.dumps(docs[2]["cases"], sort_keys=True)
     assert docs[1]["files"] == docs[2]["files"]
+
+
+def _float_leaves(tree, path=()):
+    """Every float of a nested metrics document, keyed by its path."""
+    if isinstance(tree, dict):
+        for key, value in tree.items():
+            yield from _float_leaves(value, path + (str(key),))
+    elif isinstance(tree, (list, tuple)):
+        for i, value in enumerate(tree):
+            yield from _float_leaves(value, path + (str(i),))
+    elif isinstance(tree, float):
+        yield "/".join(path), tree
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not COMPILED_DEFAULT,
+                    reason="numba missing or SDRECTL_COMPILED=0")
+@pytest.mark.parametrize("case", ["nominal", "model-error"])
+def test_the_fast_path_reproduces_the_paper_figures(case):
+    """Issue 9: the warm-started, compiled loop (the default with numba)
+    gives the reproduction's figures of the cold SLICOT solve to 1e-6."""
+    from sdrectl.paper.metrics import compute_metrics
+    fast = simulate(case, warm_start=True)
+    cold = simulate(case, warm_start=False)
+    assert fast.nsolves == cold.nsolves == fast.nsteps
+    assert set(fast.log.as_array()["method"]) >= {"newton"}
+    assert set(cold.log.as_array()["method"]) == {"slicot"}
+    fast_m, cold_m = dict(_float_leaves(compute_metrics(fast))), dict(
+        _float_leaves(compute_metrics(cold)))
+    assert fast_m.keys() == cold_m.keys() and len(fast_m) > 20
+    for key, value in cold_m.items():
+        if "residual" in key:
+            # rounding noise on both paths, ~1e-12: only its bound matters
+            assert fast_m[key] <= 1e-8 and value <= 1e-8, key
+        elif math.isfinite(value):
+            assert fast_m[key] == pytest.approx(value, rel=1e-6,
+                                                abs=1e-12), key
+    for name in ("x", "u", "pose"):
+        a, b = getattr(fast, name), getattr(cold, name)
+        assert np.max(np.abs(a - b)) <= 1e-6 * np.max(np.abs(b)), name

@@ -250,7 +250,7 @@ def _with_progress(sys, callback):
 
 
 def _controlled_plant(case, reading, method, dt, on_failure, diagnostics,
-                      warm_start=False):
+                      warm_start=None):
     """Plant, model, tracker, reference names and output scale of a loop."""
     if method not in _METHODS:
         raise SDREArgumentError(
@@ -270,7 +270,7 @@ def _controlled_plant(case, reading, method, dt, on_failure, diagnostics,
 
 def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
                substeps=DEFAULT_SUBSTEPS, progress=None, T=MOTION_PERIOD,
-               on_failure="raise", diagnostics="full", warm_start=False):
+               on_failure="raise", diagnostics="full", warm_start=None):
     """Build the closed loop of one case of the paper.
 
     Parameters
@@ -296,9 +296,12 @@ def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
         Pointwise diagnostics logged at every solve; default ``'full'``, so
         that the reproduction reports the naive Krylov rank and the PBH
         margin of every mode beside the sound tests.
-    warm_start : bool, optional
+    warm_start : bool or None, optional
         Warm-started Riccati solves in the tracker (see
-        :func:`sdrectl.sdre_tracker`); default False, the reproduction's.
+        :func:`sdrectl.sdre_tracker`).  Default None, the tracker's default:
+        warm-started where the compiled kernels are on, the cold SLICOT
+        solve otherwise.  Both give the reproduction's figures to about
+        1e-10 relative (``tests/test_paper_loop.py``).
 
     Returns
     -------
