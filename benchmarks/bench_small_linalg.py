@@ -3,18 +3,18 @@
 Contenders, interleaved sample by sample (CPU-time medians, µs per call):
 
 * ``ours``      -- :func:`sdrectl._small_linalg.schur` (with vectors),
-* ``dgees``     -- :func:`sdrectl._numba_kernels.schur`, LAPACK dgees
-  through SciPy's cython_lapack pointer, the kernel the warm Riccati uses,
+* ``dgees``     -- :func:`sdrectl._numba_kernels.schur_lapack`, LAPACK
+  dgees through SciPy's cython_lapack pointer (the warm Riccati's Schur
+  form before the port replaced it),
 * ``ours eig``  -- :func:`sdrectl._small_linalg.eigvals`,
-* ``dgees N``   -- ``_numba_kernels.schur(A, False)`` (what the warm
-  Riccati calls for eigenvalues only),
+* ``dgees N``   -- ``_numba_kernels.schur_lapack(A, False)`` (eigenvalues
+  only),
 * ``scipy``     -- ``scipy.linalg.schur`` from Python (wrapper included).
 
 A second table: :func:`sdrectl._small_linalg.eigvals_balanced` vs ``dgeev``
 through the pointer (:func:`sdrectl._numba_diagnostics.eigvals`, the
-compiled diagnostics' eigenvalues); a third: the warm Newton-Kleinman
-solve of ``_numba_kernels.warm_care`` replayed along the robot's run with
-the LAPACK kernels and with the ports swapped in.
+compiled diagnostics' eigenvalues before the port).  The warm Riccati
+solve with the port wired in is timed by ``benchmarks/bench_update.py``.
 
 The compiled contenders run ``REPS`` calls inside one numba loop per sample,
 so the figures are the cost inside a compiled caller.  Ratios are
@@ -50,7 +50,7 @@ def _loop_ours(A, reps):
 def _loop_dgees(A, reps):
     s = 0.0
     for _ in range(reps):
-        T, U, wr, wi, info = nk.schur(A, True)
+        T, U, wr, wi, info = nk.schur_lapack(A, True)
         s += U[0, 0]
     return s
 
@@ -68,7 +68,7 @@ def _loop_ours_eig(A, reps):
 def _loop_dgees_eig(A, reps):
     s = 0.0
     for _ in range(reps):
-        T, U, wr, wi, info = nk.schur(A, False)
+        T, U, wr, wi, info = nk.schur_lapack(A, False)
         s += wr[0]
     return s
 
@@ -165,83 +165,6 @@ def _robot_rows(mats, opens):
           f"ratio {m['dgeev'] / m['ours bal']:.2f}")
 
 
-def _warm_care_with(schur, lyapunov_on_schur):
-    """``_numba_kernels.warm_care`` compiled with other Schur and Lyapunov
-    kernels (its source unchanged, its globals swapped): what wiring the
-    port in would give."""
-    import inspect
-    import textwrap
-    namespace = dict(vars(nk))
-    namespace.update(schur=schur, lyapunov_on_schur=lyapunov_on_schur)
-    src = textwrap.dedent(inspect.getsource(nk.warm_care.py_func))
-    src = src[src.index("def warm_care"):]          # drop the decorator
-    exec(compile(src, "<warm_care variant>", "exec"), namespace)
-    return numba.njit(namespace["warm_care"])
-
-
-def warm_update(states=201, target=1e-8):
-    """One warm Newton-Kleinman solve per replayed state of the nominal run
-    (X0 = the previous state's solution), LAPACK kernels vs the port."""
-    from sdrectl.paper import cases, loop
-    from sdrectl.riccati import care
-    model = loop.make_model("nominal", compiled=True)
-    run = loop.simulate("nominal", diagnostics=False,
-                        t_final=(states - 1) * loop.PAPER_DT)
-    reading = cases.get_reading(None)
-    H = loop.tracked_output(reading, model)[0]
-    Q, R = cases.weights("nominal")
-    Qx = np.ascontiguousarray(H.T @ (reading.q_scale * Q) @ H)
-    problems = []
-    X_prev = None
-    for k in range(run.x.shape[1]):
-        A, B = model.sdc_matrices(run.x[:, k], {})[:2]
-        X = care(A, B, Qx, R).X
-        if X_prev is not None:
-            problems.append((np.ascontiguousarray(A), np.ascontiguousarray(B),
-                             np.ascontiguousarray(X), X_prev))
-        X_prev = np.ascontiguousarray(X)
-    S = np.zeros((Qx.shape[0], R.shape[0]))
-    variants = {"LAPACK dgees+dtrsyl": nk.warm_care,
-                "port schur+dtrsyl": _warm_care_with(sl.schur,
-                                                     nk.lyapunov_on_schur),
-                "port schur+lyap": _warm_care_with(sl.schur,
-                                                   sl.lyapunov_on_schur),
-                "port schur+lyap sym": _warm_care_with(
-                    sl.schur, sl.lyapunov_on_schur_symmetric)}
-    times = {name: [] for name in variants}
-    worst = {name: 0.0 for name in variants}
-    iters = {name: 0 for name in variants}
-    args = (target, 50, 100.0, 3)
-    for f in variants.values():
-        f(problems[0][0], problems[0][1], Qx, R, S, problems[0][3], *args)
-    vs_lapack = {name: 0.0 for name in variants}
-    for A, B, X_ref, X0 in problems:
-        X_lapack = None
-        for name, f in variants.items():
-            t0 = time.thread_time_ns()
-            out = f(A, B, Qx, R, S, X0, *args)
-            times[name].append((time.thread_time_ns() - t0) / 1e3)
-            assert out[0] == nk.OK
-            scale = np.abs(X_ref).max()
-            worst[name] = max(worst[name],
-                              np.abs(out[1] - X_ref).max() / scale)
-            if X_lapack is None:
-                X_lapack = out[1]
-            vs_lapack[name] = max(vs_lapack[name],
-                                  np.abs(out[1] - X_lapack).max() / scale)
-            iters[name] += out[6]
-    base = np.median(times["LAPACK dgees+dtrsyl"])
-    print(f"\nwarm Newton-Kleinman on {len(problems)} replayed robot states "
-          f"(target {target:g}), µs per solve")
-    print(f"{'variant':>22} {'median':>8} {'ratio':>6} {'iters':>6} "
-          f"{'max rel err X vs care':>22} {'vs LAPACK variant':>18}")
-    for name in variants:
-        m = np.median(times[name])
-        print(f"{name:>22} {m:8.1f} {base / m:6.2f} "
-              f"{iters[name] / len(problems):6.2f} {worst[name]:22.2e} "
-              f"{vs_lapack[name]:18.2e}")
-
-
 def main():
     quick = "--quick" in sys.argv
     print("Schur form with vectors / eigenvalues only, µs per call "
@@ -256,8 +179,6 @@ def main():
     _eig_table(rng, quick)
     if not quick:
         _robot_rows(*robot_closed_loops(11))
-        warm_update(target=1e-8)
-        warm_update(target=1e-12)
 
 
 if __name__ == "__main__":

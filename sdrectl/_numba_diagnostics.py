@@ -36,7 +36,7 @@ import numpy as np
 from numba import types
 import slycot._wrapper
 
-from ._numba_kernels import _external, _ptr, mm as _mm
+from ._numba_kernels import _external, _ptr, frobenius as _frobenius, mm as _mm
 from ._small_linalg import eigvals_balanced as _eigvals_port
 
 _PTR = types.CPointer(types.uint8)
@@ -268,15 +268,6 @@ def tb01id_b(A, F):
 
 
 # --------------------------------------------------- singular values
-
-@numba.njit(cache=True)
-def _frobenius(a):
-    acc = 0.0
-    for i in range(a.shape[0]):
-        for j in range(a.shape[1]):
-            acc += a[i, j] * a[i, j]
-    return math.sqrt(acc)
-
 
 @numba.njit(cache=True)
 def _abs2(z):

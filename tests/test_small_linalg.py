@@ -110,7 +110,7 @@ def test_same_sweeps_as_installed_dgees():
     mismatches = {False: 0, True: 0}
     for n, seed in RANDOM:
         A = np.random.default_rng(seed).standard_normal((n, n))
-        _, _, wr_l, wi_l, info_l = nk.schur(A, True)
+        _, _, wr_l, wi_l, info_l = nk.schur_lapack(A, True)
         assert info_l == 0
         tol = 1e-12 * np.linalg.norm(A)
         for legacy in mismatches:
@@ -322,59 +322,13 @@ def test_robot_replay(robot_closed_loops, which):
         out = sl.schur(M, True)
         check_schur(M, *out)
         check_eigenvalues(M, out[2], out[3])
-        _, _, wr_l, wi_l, _ = nk.schur(M, True)
+        _, _, wr_l, wi_l, _ = nk.schur_lapack(M, True)
         check_eigenvalues(M, out[2], out[3], reference=wr_l + 1j * wi_l)
         if which == "A - BK":
             assert out[2].max() < 0.0
         wr, wi, info = sl.eigvals(M)
         assert info == 0
         check_eigenvalues(M, wr, wi)
-
-
-LYAP_CASES = [(n, kind, sym) for n in (1, 2, 3, 4, 7, 12, 24)
-              for kind in ("random", "stable", "triangular")
-              for sym in (False, True)]
-
-
-@pytest.mark.parametrize("n, kind, symmetric", LYAP_CASES)
-def test_lyapunov_on_schur(n, kind, symmetric):
-    rng = np.random.default_rng(100 + n)
-    if kind == "triangular":
-        T = np.triu(rng.standard_normal((n, n))) - 3.0 * np.eye(n)
-    else:
-        A = rng.standard_normal((n, n))
-        if kind == "stable":
-            A -= (np.abs(np.linalg.eigvals(A).real).max() + 0.5) * np.eye(n)
-        T = sl.schur(A, True)[0]
-    C = rng.standard_normal((n, n))          # not symmetric on purpose
-    if symmetric:
-        C = C + C.T
-        Y, info = sl.lyapunov_on_schur_symmetric(T, C)
-        np.testing.assert_array_equal(Y, Y.T)
-        # only the upper triangle is read
-        Y_u, _ = sl.lyapunov_on_schur_symmetric(T, np.triu(C))
-        np.testing.assert_array_equal(Y_u, Y)
-    else:
-        Y, info = sl.lyapunov_on_schur(T, C)
-    Y_l, info_l = nk.lyapunov_on_schur(T, C)
-    assert info == info_l == 0
-    res = np.linalg.norm(T.T @ Y + Y @ T - C)
-    assert res <= 1e-14 * n * (2 * np.linalg.norm(T) * np.linalg.norm(Y)
-                               + np.linalg.norm(C))
-    # dtrsyl solves the same triangular systems: agreement to the
-    # conditioning of T'Y + YT (both are backward stable)
-    sep = np.linalg.svd(np.kron(np.eye(n), T.T) + np.kron(T.T, np.eye(n)),
-                        compute_uv=False).min()
-    rel = np.abs(Y - Y_l).max() / np.abs(Y_l).max()
-    assert rel <= 1e-13 * n * np.linalg.norm(T) / sep
-
-
-def test_lyapunov_on_schur_near_singular_sets_info():
-    # eigenvalues 1 and -1: T'Y + YT is singular (lambda_i + lambda_j = 0)
-    T = np.array([[1.0, 2.0], [0.0, -1.0]])
-    Y, info = sl.lyapunov_on_schur(T, np.ones((2, 2)))
-    assert info == nk.lyapunov_on_schur(T, np.ones((2, 2)))[1] == 1
-    assert np.isfinite(Y).all()
 
 
 @pytest.mark.parametrize("n, spread", [(1, 0), (4, 3), (8, 1), (8, 8),
