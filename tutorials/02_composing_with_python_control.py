@@ -271,8 +271,10 @@ for name, (_, wall, nsolves, nevals) in runs.items():
 # Notes: the continuous loop's solve count depends on the integrator's
 # tolerances and on how smooth the inputs are; the discrete loop's is fixed at
 # at most one per sample (a state seen before is a cache hit), plus one at
-# the zero state that python-control's first pass feeds in.  `warm_start=True` makes each solve cheaper (Newton from the last
-# solution) but not fewer.
+# the zero state that python-control's first pass feeds in.  With numba
+# installed (the `fast` extra) the tracker warm-starts each solve from the
+# last solution by default, which makes solves cheaper but not fewer;
+# `warm_start=False` forces the cold SLICOT solve.
 #
 # ## Where next
 #
