@@ -33,6 +33,7 @@ are therefore started with ``OPENBLAS_NUM_THREADS=1`` (and the OpenMP/MKL
 equivalents) unless the user has set them.
 """
 
+import importlib
 import logging
 import multiprocessing
 import os
@@ -46,8 +47,8 @@ import warnings
 from contextlib import contextmanager
 from multiprocessing.connection import wait as _wait_for
 
-__all__ = ["run_tasks", "WorkerError", "log_warnings", "log_to_stderr",
-           "BLAS_THREAD_VARIABLES"]
+__all__ = ["run_tasks", "start_workers", "WorkerPool", "WorkerError",
+           "log_warnings", "log_to_stderr", "BLAS_THREAD_VARIABLES"]
 
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
                          "MKL_NUM_THREADS")
@@ -154,23 +155,34 @@ def _picklable(exc):
         return RuntimeError(f"{type(exc).__name__}: {exc}")
 
 
-def _worker_main(conn, function, parent_pid):
-    """Worker loop: receive a task, send ``('ok', result)`` or ``('error', exc, tb)``."""
+def _worker_main(conn, preload, parent_pid):
+    """Worker loop: import the `preload` modules, then receive
+    ``(function, task)`` and send ``('ok', result)`` or ``('error', exc, tb)``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     _die_with_parent(parent_pid)
     log_warnings()
+    failed = None
+    try:
+        for name in preload:
+            importlib.import_module(name)
+    except Exception as exc:            # reported with the first task
+        failed = ("error", _picklable(exc), traceback.format_exc())
     try:
         while True:
-            task = conn.recv()
-            if task is None:
+            message = conn.recv()
+            if message is None:
                 return
+            if failed is not None:
+                conn.send(failed)
+                continue
+            function, task = message
             try:
-                message = ("ok", function(task))
+                reply = ("ok", function(task))
             except Exception as exc:
-                message = ("error", _picklable(exc), traceback.format_exc())
-            conn.send(message)
+                reply = ("error", _picklable(exc), traceback.format_exc())
+            conn.send(reply)
     except (EOFError, BrokenPipeError):   # the parent is gone
         os._exit(1)
 
@@ -194,10 +206,10 @@ def _sigint_blocked():
 
 
 class _Worker:
-    def __init__(self, context, function):
+    def __init__(self, context, preload):
         self.conn, child = context.Pipe()
         self.process = context.Process(
-            target=_worker_main, args=(child, function, os.getpid()),
+            target=_worker_main, args=(child, tuple(preload), os.getpid()),
             daemon=True, name="sdrectl-worker")
         self.process.start()
         child.close()
@@ -219,6 +231,80 @@ class _Worker:
         self.conn.close()
 
 
+def _start(count, preload):
+    """`count` workers (SIGINT blocked while they start); on any failure,
+    the ones already started are stopped."""
+    _limit_blas_threads()
+    context = multiprocessing.get_context("spawn")
+    workers = []
+    try:
+        with _sigint_blocked():
+            for _ in range(count):
+                workers.append(_Worker(context, preload))
+    except BaseException:
+        for worker in workers:
+            worker.stop(False)
+        raise
+    return workers
+
+
+class WorkerPool:
+    """Worker processes started ahead of their tasks, by :func:`start_workers`.
+
+    Pass it to :func:`run_tasks` as `workers`.  If a run on it fails (or is
+    interrupted), its workers are stopped and the pool cannot be used again.
+    """
+
+    def __init__(self, workers):
+        self._workers = workers
+        self.stopped = False
+
+    def __len__(self):
+        return len(self._workers)
+
+    def _stop(self, graceful):
+        for worker in self._workers:
+            worker.stop(graceful)
+        self.stopped = True
+
+
+@contextmanager
+def start_workers(jobs, preload=()):
+    """Start `jobs` worker processes now, for :func:`run_tasks` calls to come.
+
+    So that their start-up (a Python process and the import of `preload`,
+    say the module of the task functions, which imports python-control)
+    overlaps whatever this process does before it has tasks for them.  The
+    workers are stopped when the ``with`` block ends, however it ends.
+
+    Parameters
+    ----------
+    jobs : int
+        Worker processes to start (at least 1).
+    preload : sequence of str, optional
+        Modules each worker imports as soon as it starts.
+
+    Yields
+    ------
+    WorkerPool
+
+    Examples
+    --------
+    >>> from sdrectl._workers import run_tasks, start_workers
+    >>> with start_workers(2) as pool:
+    ...     run_tasks(abs, [-1, 2, -3], 2, workers=pool)
+    [1, 2, 3]
+    """
+    pool = WorkerPool(_start(max(1, int(jobs)), preload))
+    graceful = False
+    try:
+        yield pool
+        graceful = True
+    finally:
+        if not pool.stopped:
+            pool._stop(graceful)
+
+
 def _raise_remote(exc, remote_traceback, label):
     add_note = getattr(exc, "add_note", None)      # Python >= 3.11
     if add_note is not None:
@@ -227,7 +313,7 @@ def _raise_remote(exc, remote_traceback, label):
 
 
 def run_tasks(function, tasks, jobs=1, on_result=None, label=str,
-              prepare=None):
+              prepare=None, workers=None):
     """``[function(t) for t in tasks]``, in up to `jobs` worker processes.
 
     Parameters
@@ -249,6 +335,10 @@ def run_tasks(function, tasks, jobs=1, on_result=None, label=str,
         task is sent, so that its work overlaps the workers' start-up (for
         one, compiling what the workers will load from a cache); called
         first when everything runs in this process.
+    workers : WorkerPool, optional
+        Use (up to `jobs` of) these workers, started earlier by
+        :func:`start_workers`, instead of starting new ones.  They are left
+        running if all tasks succeed, and stopped otherwise.
 
     Returns
     -------
@@ -278,13 +368,17 @@ def run_tasks(function, tasks, jobs=1, on_result=None, label=str,
             if on_result is not None:
                 on_result(i, results[-1])
         return results
-    _limit_blas_threads()
-    context = multiprocessing.get_context("spawn")
+    pool = workers
+    if pool is not None and pool.stopped:
+        raise RuntimeError("the worker pool was stopped by an earlier "
+                           "failure")
+    count = min(jobs, len(tasks))
     workers, results, graceful = [], [None] * len(tasks), False
     try:
-        with _sigint_blocked():
-            for _ in range(min(jobs, len(tasks))):
-                workers.append(_Worker(context, function))
+        if pool is None:
+            workers = _start(count, (function.__module__,))
+        else:
+            workers = pool._workers[:count]
         if prepare is not None:
             prepare()
         queue = iter(range(len(tasks)))
@@ -292,7 +386,7 @@ def run_tasks(function, tasks, jobs=1, on_result=None, label=str,
         for worker in workers:
             worker.index = next(queue, None)
             if worker.index is not None:
-                worker.conn.send(tasks[worker.index])
+                worker.conn.send((function, tasks[worker.index]))
         while done < len(tasks):
             busy = [w for w in workers if w.index is not None]
             ready = _wait_for([w.conn for w in busy]
@@ -319,9 +413,12 @@ def run_tasks(function, tasks, jobs=1, on_result=None, label=str,
                     on_result(index, message[1])
                 worker.index = next(queue, None)
                 if worker.index is not None:
-                    worker.conn.send(tasks[worker.index])
+                    worker.conn.send((function, tasks[worker.index]))
         graceful = True
         return results
     finally:
-        for worker in workers:
-            worker.stop(graceful)
+        if pool is None:
+            for worker in workers:
+                worker.stop(graceful)
+        elif not graceful:
+            pool._stop(False)

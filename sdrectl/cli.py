@@ -36,6 +36,7 @@ arguments are added when that command is parsed or its help is shown, so
 """
 
 import argparse
+import contextlib
 import math
 import os
 import signal
@@ -55,6 +56,10 @@ paper's run (10 s at 0.01 s), which takes about a minute or two here."""
 
 _STUDY_RUNS = 92
 """Simulations of the default study (23 readings x 2 cases x 2 runs)."""
+
+_DEFAULT_READING = "joint-rad"
+"""``sdrectl.paper.cases.DEFAULT_READING``, here so that parsing a command
+that does not name a reading imports no python-control (tests check it)."""
 
 
 class _Interrupted(BaseException):
@@ -126,18 +131,35 @@ class _LazyParser(argparse.ArgumentParser):
         return super().format_usage()
 
 
+class _Readings:
+    """The reading names as argparse choices, imported at first use (only
+    when ``--reading`` is given, or for help and error messages)."""
+
+    def _names(self):
+        from .paper.cases import READINGS
+        return sorted(READINGS)
+
+    def __contains__(self, name):
+        return name in self._names()
+
+    def __iter__(self):
+        return iter(self._names())
+
+
 def _add_common(p, default_case):
-    from .paper.cases import DEFAULT_READING, READINGS
     p.add_argument("--case", default=default_case, choices=_CASE_CHOICES,
                    help=f"which case of the paper (default: {default_case})")
     p.add_argument("--method", default="rk4", choices=("rk4", "adaptive"),
                    help="rk4: the paper's RK4 with the torque held over "
                         "each 0.01 s sample (default); adaptive: "
                         "continuous-time loop with solve_ivp (cross-check)")
-    p.add_argument("--reading", default=DEFAULT_READING,
-                   choices=sorted(READINGS),
-                   help="interpretation of the tracked output and units "
-                        f"(default: {DEFAULT_READING})")
+    reading = p.add_argument(
+        "--reading", default=_DEFAULT_READING, choices=_Readings(),
+        metavar="READING", help="interpretation of the tracked output and "
+                                f"units (default: {_DEFAULT_READING})")
+    # The metavar keeps add_argument from listing the choices; without it,
+    # help and error messages list them (and only they import them).
+    reading.metavar = None
     p.add_argument("--t-final", type=_positive_float, default=10.0,
                    metavar="SECONDS", help="simulated horizon (default: 10)")
     p.add_argument("--dt", type=_positive_float, default=_PAPER_DT,
@@ -426,16 +448,25 @@ def _summary_lines(name, entry):
 
 
 def _cmd_reproduce(args):
+    from ._workers import start_workers
     problem = (_check_run(args, 2 * len(_cases(args.case)))
                or _writable_dir(args.out))
     if problem:
         return _fail(problem)
-    from .paper.run import reproduce
-    document = reproduce(
-        _cases(args.case), args.out, reading=args.reading,
-        method=args.method, t_final=args.t_final, dt=args.dt,
-        substeps=args.substeps, progress=not args.quiet, jobs=args.jobs,
-        figures=not args.no_figures, formats=args.formats)
+    cases = _cases(args.case)
+    # The workers start before this process imports python-control (the
+    # import of sdrectl.paper.run), so that the imports run side by side.
+    jobs = min(args.jobs, 2 * len(cases))
+    pool = (start_workers(jobs, preload=("sdrectl.paper.run",)) if jobs > 1
+            else contextlib.nullcontext())
+    with pool as workers:
+        from .paper.run import reproduce
+        document = reproduce(
+            cases, args.out, reading=args.reading, method=args.method,
+            t_final=args.t_final, dt=args.dt, substeps=args.substeps,
+            progress=not args.quiet, jobs=args.jobs,
+            figures=not args.no_figures, formats=args.formats,
+            workers=workers)
     for name, entry in document["cases"].items():
         for line in _summary_lines(name, entry):
             print(line)

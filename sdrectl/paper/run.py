@@ -118,16 +118,17 @@ def _precompile(jobs, ntasks):
     return prepare
 
 
-def run_simulations(tasks, jobs=1):
+def run_simulations(tasks, jobs=1, workers=None):
     """Run simulation tasks (dicts of :func:`simulate` keywords), maybe in parallel.
 
     Each task also holds ``label`` and ``show_progress``.  Returns the
     :class:`SimulationResult` objects in task order.  The first failure
-    stops the other workers and is raised here.
+    stops the other workers and is raised here.  `workers` is an optional
+    :class:`sdrectl._workers.WorkerPool` to run them on.
     """
     return run_tasks(_simulate_task, tasks, jobs,
                      label=lambda task: task["label"],
-                     prepare=_precompile(jobs, len(tasks)))
+                     prepare=_precompile(jobs, len(tasks)), workers=workers)
 
 
 def _tasks(case, reading, method, t_final, dt, substeps, progress):
@@ -224,7 +225,7 @@ def _settings(method, dt, substeps, t_final):
 def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
               reading=None, method="rk4", t_final=DEFAULT_T_FINAL,
               dt=PAPER_DT, substeps=DEFAULT_SUBSTEPS, progress=True, jobs=2,
-              figures=True, formats=("png",), log=None):
+              figures=True, formats=("png",), log=None, workers=None):
     """Reproduce the paper's Section 4 and write metrics, table and figures.
 
     Parameters
@@ -250,6 +251,10 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
     log : callable, optional
         Called with status messages (default: print to stderr if
         `progress`).
+    workers : sdrectl._workers.WorkerPool, optional
+        Worker processes started earlier (:func:`sdrectl._workers.start_workers`), so that
+        their start-up overlaps this process's own imports; by default the
+        run starts its own.
 
     Returns
     -------
@@ -272,7 +277,7 @@ def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
     with locked_directory(out_dir):
         return _reproduce_locked(cases, out_dir, reading, method, t_final,
                                  dt, substeps, progress, jobs, figures,
-                                 formats, log)
+                                 formats, log, workers)
 
 
 def _case_outputs(case, run, companion, stage, figures, formats):
@@ -306,7 +311,7 @@ def _case_task(task):
 
 
 def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
-                      progress, jobs, figures, formats, log):
+                      progress, jobs, figures, formats, log, workers):
     start = time.perf_counter()
     wall_start = time.time()
     tasks = []
@@ -348,12 +353,13 @@ def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
             results = run_tasks(_case_task, case_tasks, jobs,
                                 label=lambda task: task["simulations"][0][
                                     "label"],
-                                prepare=_precompile(jobs, len(case_tasks)))
+                                prepare=_precompile(jobs, len(case_tasks)),
+                                workers=workers)
             outputs = [r[0] for r in results]
             sim_wall = max(r[1] for r in results) - wall_start
             log(f"wrote the figures into {out_dir}")
         else:
-            runs = run_simulations(tasks, jobs)
+            runs = run_simulations(tasks, jobs, workers)
             sim_wall = time.perf_counter() - start
             log(f"writing the results into {out_dir}")
             outputs = [_case_outputs(case, runs[2 * i], runs[2 * i + 1],
