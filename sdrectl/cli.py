@@ -356,6 +356,21 @@ def build_parser():
                     "per case into --out.  Each controller costs two "
                     "10 s simulations per case (run and companion).")
     cmp_.populate = _compare_arguments
+
+    sub.add_parser(
+        "precompile", help="compile the numba kernels of the optional "
+                           "'fast' extra into numba's cache, once",
+        description="Compile (or load from numba's on-disk cache) every "
+                    "numba kernel of sdrectl's compiled path: the small "
+                    "dense linear algebra, the warm-started Riccati solver, "
+                    "the 2-RRR plant and the pointwise diagnostics.  From "
+                    "an empty cache this takes one to two minutes of CPU; "
+                    "afterwards every process loads the kernels in about a "
+                    "second, so run it once after installing (or upgrading) "
+                    "sdrectl with the 'fast' extra.  Prints, for each group, "
+                    "how many kernels were compiled or loaded and the time. "
+                    "Does nothing when numba is not installed or "
+                    "SDRECTL_COMPILED=0.")
     return parser
 
 
@@ -626,6 +641,65 @@ def _cmd_robustness(args):
     return 0
 
 
+_PRECOMPILE_GROUPS = (
+    ("small dense linear algebra", "sdrectl._small_linalg", "precompile"),
+    ("warm-started Riccati solver", "sdrectl._numba_kernels", "precompile"),
+    ("2-RRR plant", "sdrectl.plants._rrr2_numba", "precompile"),
+    ("pointwise diagnostics", "sdrectl.diagnostics", "_precompile"),
+)
+"""The kernel groups of ``sdrectl precompile``: name, module, entry point."""
+
+
+def _kernel_counts():
+    """(signatures, cache hits) summed over the numba dispatchers of the
+    loaded sdrectl modules: the new signatures that were not cache hits
+    were compiled."""
+    from numba.core.registry import CPUDispatcher
+    signatures = hits = 0
+    for name, module in list(sys.modules.items()):
+        if module is None or not name.startswith("sdrectl."):
+            continue
+        for value in list(vars(module).values()):
+            if isinstance(value, CPUDispatcher):
+                signatures += len(value.signatures)
+                hits += sum(value.stats.cache_hits.values())
+    return signatures, hits
+
+
+def _cmd_precompile(args):
+    import importlib
+    import time
+    from . import _linalg
+    if not _linalg.HAVE_NUMBA:
+        print("sdrectl precompile: numba is not installed (the optional "
+              "'fast' extra): nothing to compile, the numpy/SLICOT path is "
+              "used")
+        return 0
+    if not _linalg.COMPILED_DEFAULT:
+        print("sdrectl precompile: SDRECTL_COMPILED=0 turns the compiled "
+              "kernels off: nothing to compile")
+        return 0
+    start = time.perf_counter()
+    for label, module_name, entry in _PRECOMPILE_GROUPS:
+        t0 = time.perf_counter()
+        module = importlib.import_module(module_name)
+        if module_name == "sdrectl.diagnostics" and not module._use_kernels():
+            print(f"{label}: skipped (its kernels need slycot)", flush=True)
+            continue
+        signatures, hits = _kernel_counts()
+        getattr(module, entry)()
+        new_signatures, new_hits = _kernel_counts()
+        loaded = new_hits - hits
+        compiled = max(0, new_signatures - signatures - loaded)
+        state = (f"compiled {compiled}, loaded {loaded} from the cache"
+                 if compiled else f"loaded {loaded} from the cache")
+        print(f"{label}: {state} in {time.perf_counter() - t0:.1f} s",
+              flush=True)
+    print(f"all kernel groups ready in {time.perf_counter() - start:.1f} s; "
+          "later runs load them from numba's cache")
+    return 0
+
+
 def _step_hint(args):
     dt, substeps = getattr(args, "dt", None), getattr(args, "substeps", 1)
     if dt is None or dt / substeps <= _PAPER_DT * (1 + 1e-9):
@@ -704,7 +778,7 @@ def main(argv=None):
         from ._workers import log_warnings
         log_warnings()
         handlers = {"reproduce": _cmd_reproduce, "diagnose": _cmd_diagnose,
-                    "compare": _cmd_compare,
+                    "compare": _cmd_compare, "precompile": _cmd_precompile,
                     "study": _cmd_study, "robustness": _cmd_robustness}
         return handlers[args.command](args)
     except (_Interrupted, KeyboardInterrupt) as exc:

@@ -158,6 +158,7 @@ def test_console_script_entry_point(tmp_path):
 @pytest.mark.parametrize("argv, expected", [
     (["--version"], "sdrectl 0.1.0"),
     (["--help"], "usage: sdrectl"),
+    (["precompile", "--help"], "usage: sdrectl precompile"),
 ])
 def test_help_and_version_do_not_import_python_control(argv, expected):
     code = ("import sys\n"
@@ -171,6 +172,82 @@ def test_help_and_version_do_not_import_python_control(argv, expected):
                           text=True)
     assert expected in proc.stdout
     assert "control imported: False" in proc.stdout, proc.stdout
+
+
+def test_reproduce_starts_its_workers_before_importing_python_control(
+        tmp_path):
+    out = tmp_path / "out"
+    code = ("import sys\n"
+            "import sdrectl._workers as w\n"
+            "seen = []\n"
+            "start = w.start_workers\n"
+            "def spy(*args, **kwargs):\n"
+            "    seen.append('control' in sys.modules)\n"
+            "    return start(*args, **kwargs)\n"
+            "w.start_workers = spy\n"
+            "from sdrectl.cli import main\n"
+            f"status = main(['reproduce', '--t-final', '0.02', '--quiet', "
+            f"'--no-figures', '--out', {str(out)!r}])\n"
+            "print('status', status, 'control before the workers:', seen)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                          text=True)
+    assert "status 0 control before the workers: [False]" in proc.stdout, (
+        proc.stdout + proc.stderr)
+    assert (out / "metrics.json").is_file()
+
+
+def test_the_cli_default_reading_is_the_package_default():
+    from sdrectl.cli import _DEFAULT_READING, build_parser
+    from sdrectl.paper.cases import DEFAULT_READING
+    assert _DEFAULT_READING == DEFAULT_READING
+    assert build_parser().parse_args(["reproduce"]).reading == DEFAULT_READING
+
+
+# ----------------------------------------------------------------- precompile
+def test_precompile_compiles_or_loads_every_kernel_group(capsys):
+    from sdrectl import _linalg
+    if not _linalg.COMPILED_DEFAULT:
+        pytest.skip("the compiled path is off here (numba or SDRECTL_COMPILED)")
+    assert main(["precompile"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    groups = ["small dense linear algebra", "warm-started Riccati solver",
+              "2-RRR plant", "pointwise diagnostics"]
+    assert [line.split(":")[0] for line in lines[:4]] == groups
+    for line in lines[:4]:
+        assert re.search(r": (compiled \d+, )?loaded \d+ from the cache in "
+                         r"\d+\.\d s$|: skipped", line), line
+    assert re.fullmatch(r"all kernel groups ready in \d+\.\d s; later runs "
+                        r"load them from numba's cache", lines[4])
+
+
+@pytest.mark.parametrize("flag, message", [
+    ("HAVE_NUMBA", "numba is not installed (the optional 'fast' extra): "
+                   "nothing to compile"),
+    ("COMPILED_DEFAULT", "SDRECTL_COMPILED=0 turns the compiled kernels "
+                         "off: nothing to compile"),
+])
+def test_precompile_without_the_compiled_path_says_so(flag, message,
+                                                      monkeypatch, capsys):
+    from sdrectl import _linalg
+    monkeypatch.setattr(_linalg, flag, False)
+    if flag == "HAVE_NUMBA":
+        monkeypatch.setattr(_linalg, "COMPILED_DEFAULT", False)
+    assert main(["precompile"]) == 0
+    out = capsys.readouterr().out
+    assert len(out.splitlines()) == 1 and message in out
+
+
+def test_precompile_with_sdrectl_compiled_0_compiles_nothing():
+    code = ("import sys\n"
+            "from sdrectl.cli import main\n"
+            "status = main(['precompile'])\n"
+            "print('status', status, 'numba imported:', 'numba' in "
+            "sys.modules)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                          text=True, env=dict(os.environ, SDRECTL_COMPILED="0"))
+    lines = proc.stdout.splitlines()
+    assert len(lines) == 2 and "nothing to compile" in lines[0], proc.stdout
+    assert lines[1] == "status 0 numba imported: False"
 
 
 def test_version(capsys):

@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from sdrectl._workers import WorkerError, run_tasks
+from sdrectl._workers import WorkerError, run_tasks, start_workers
 
 
 def test_results_come_back_in_task_order_and_are_reported_as_they_finish():
@@ -52,4 +52,47 @@ def test_prepare_runs_once_here_before_any_task(jobs):
                         on_result=lambda i, r: order.append(i))
     assert results == [1, 2]
     assert order[0] == "prepare" and sorted(order[1:]) == [0, 1]
+    assert multiprocessing.active_children() == []
+
+
+# ------------------------------------------------ workers started in advance
+def _loaded(name):
+    import sys
+    return name in sys.modules, os.getpid()
+
+
+def test_started_workers_preload_and_serve_several_runs():
+    with start_workers(2, preload=("json",)) as pool:
+        pids = {p.pid for p in multiprocessing.active_children()}
+        assert len(pool) == 2 and len(pids) == 2
+        first = run_tasks(_loaded, ["json", "json"], jobs=2, workers=pool)
+        assert all(loaded for loaded, _ in first)
+        assert {pid for _, pid in first} <= pids
+        assert run_tasks(abs, [-1, -2, -3], jobs=2, workers=pool) == [1, 2, 3]
+        assert {p.pid for p in multiprocessing.active_children()} == pids
+    assert multiprocessing.active_children() == []
+
+
+def test_a_failure_on_started_workers_stops_them_for_good():
+    with start_workers(2) as pool:
+        with pytest.raises(ValueError, match="math domain error"):
+            run_tasks(math.sqrt, [4.0, -1.0, 9.0], jobs=2, workers=pool)
+        assert pool.stopped and multiprocessing.active_children() == []
+        with pytest.raises(RuntimeError, match="pool was stopped"):
+            run_tasks(abs, [-1, -2], jobs=2, workers=pool)
+    assert multiprocessing.active_children() == []
+
+
+def test_a_preload_that_fails_is_the_error_of_the_first_task():
+    with start_workers(2, preload=("sdrectl_no_such_module",)) as pool:
+        with pytest.raises(ModuleNotFoundError, match="sdrectl_no_such"):
+            run_tasks(abs, [-1, -2], jobs=2, workers=pool)
+    assert multiprocessing.active_children() == []
+
+
+def test_an_exception_in_the_block_stops_the_started_workers():
+    with pytest.raises(KeyboardInterrupt):
+        with start_workers(2):
+            assert len(multiprocessing.active_children()) == 2
+            raise KeyboardInterrupt
     assert multiprocessing.active_children() == []

@@ -817,6 +817,8 @@ def precompile_for_workers(jobs, ntasks):
     """
     from .._linalg import COMPILED_DEFAULT
     if COMPILED_DEFAULT and jobs > 1 and ntasks > 1:
+        from .._numba_kernels import precompile as precompile_riccati
+        precompile_riccati()
         from ._rrr2_numba import precompile
         precompile()
         from ..diagnostics import _precompile
