@@ -695,6 +695,8 @@ def _cmd_precompile(args):
                  if compiled else f"loaded {loaded} from the cache")
         print(f"{label}: {state} in {time.perf_counter() - t0:.1f} s",
               flush=True)
+    from ._kernel_cache import mark_warm
+    mark_warm()
     print(f"all kernel groups ready in {time.perf_counter() - start:.1f} s; "
           "later runs load them from numba's cache")
     return 0

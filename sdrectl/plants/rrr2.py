@@ -813,13 +813,22 @@ def precompile_for_workers(jobs, ntasks):
     So that worker processes load numba's cache instead of each compiling
     the kernels (about 12 s of CPU per process on a fresh machine).  Does
     nothing when the compiled path is off (numba missing or
-    ``SDRECTL_COMPILED=0``) or when the work runs in this process anyway.
+    ``SDRECTL_COMPILED=0``), when the work runs in this process anyway,
+    or when numba's cache is known to hold them already
+    (:mod:`sdrectl._kernel_cache`, written here and by ``sdrectl
+    precompile``).
     """
     from .._linalg import COMPILED_DEFAULT
     if COMPILED_DEFAULT and jobs > 1 and ntasks > 1:
+        from .._kernel_cache import is_warm, mark_warm
+        if is_warm():           # the workers load them from the cache
+            return
+        from .._small_linalg import precompile as precompile_linalg
+        precompile_linalg()
         from .._numba_kernels import precompile as precompile_riccati
         precompile_riccati()
         from ._rrr2_numba import precompile
         precompile()
         from ..diagnostics import _precompile
         _precompile()
+        mark_warm()
