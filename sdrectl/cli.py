@@ -36,6 +36,7 @@ arguments are added when that command is parsed or its help is shown, so
 """
 
 import argparse
+import contextlib
 import math
 import os
 import signal
@@ -55,6 +56,10 @@ paper's run (10 s at 0.01 s), which takes about a minute or two here."""
 
 _STUDY_RUNS = 92
 """Simulations of the default study (23 readings x 2 cases x 2 runs)."""
+
+_DEFAULT_READING = "joint-rad"
+"""``sdrectl.paper.cases.DEFAULT_READING``, here so that parsing a command
+that does not name a reading imports no python-control (tests check it)."""
 
 
 class _Interrupted(BaseException):
@@ -126,18 +131,35 @@ class _LazyParser(argparse.ArgumentParser):
         return super().format_usage()
 
 
+class _Readings:
+    """The reading names as argparse choices, imported at first use (only
+    when ``--reading`` is given, or for help and error messages)."""
+
+    def _names(self):
+        from .paper.cases import READINGS
+        return sorted(READINGS)
+
+    def __contains__(self, name):
+        return name in self._names()
+
+    def __iter__(self):
+        return iter(self._names())
+
+
 def _add_common(p, default_case):
-    from .paper.cases import DEFAULT_READING, READINGS
     p.add_argument("--case", default=default_case, choices=_CASE_CHOICES,
                    help=f"which case of the paper (default: {default_case})")
     p.add_argument("--method", default="rk4", choices=("rk4", "adaptive"),
                    help="rk4: the paper's RK4 with the torque held over "
                         "each 0.01 s sample (default); adaptive: "
                         "continuous-time loop with solve_ivp (cross-check)")
-    p.add_argument("--reading", default=DEFAULT_READING,
-                   choices=sorted(READINGS),
-                   help="interpretation of the tracked output and units "
-                        f"(default: {DEFAULT_READING})")
+    reading = p.add_argument(
+        "--reading", default=_DEFAULT_READING, choices=_Readings(),
+        metavar="READING", help="interpretation of the tracked output and "
+                                f"units (default: {_DEFAULT_READING})")
+    # The metavar keeps add_argument from listing the choices; without it,
+    # help and error messages list them (and only they import them).
+    reading.metavar = None
     p.add_argument("--t-final", type=_positive_float, default=10.0,
                    metavar="SECONDS", help="simulated horizon (default: 10)")
     p.add_argument("--dt", type=_positive_float, default=_PAPER_DT,
@@ -334,6 +356,21 @@ def build_parser():
                     "per case into --out.  Each controller costs two "
                     "10 s simulations per case (run and companion).")
     cmp_.populate = _compare_arguments
+
+    sub.add_parser(
+        "precompile", help="compile the numba kernels of the optional "
+                           "'fast' extra into numba's cache, once",
+        description="Compile (or load from numba's on-disk cache) every "
+                    "numba kernel of sdrectl's compiled path: the small "
+                    "dense linear algebra, the warm-started Riccati solver, "
+                    "the 2-RRR plant and the pointwise diagnostics.  From "
+                    "an empty cache this takes one to two minutes of CPU; "
+                    "afterwards every process loads the kernels in about a "
+                    "second, so run it once after installing (or upgrading) "
+                    "sdrectl with the 'fast' extra.  Prints, for each group, "
+                    "how many kernels were compiled or loaded and the time. "
+                    "Does nothing when numba is not installed or "
+                    "SDRECTL_COMPILED=0.")
     return parser
 
 
@@ -426,16 +463,25 @@ def _summary_lines(name, entry):
 
 
 def _cmd_reproduce(args):
+    from ._workers import start_workers
     problem = (_check_run(args, 2 * len(_cases(args.case)))
                or _writable_dir(args.out))
     if problem:
         return _fail(problem)
-    from .paper.run import reproduce
-    document = reproduce(
-        _cases(args.case), args.out, reading=args.reading,
-        method=args.method, t_final=args.t_final, dt=args.dt,
-        substeps=args.substeps, progress=not args.quiet, jobs=args.jobs,
-        figures=not args.no_figures, formats=args.formats)
+    cases = _cases(args.case)
+    # The workers start before this process imports python-control (the
+    # import of sdrectl.paper.run), so that the imports run side by side.
+    jobs = min(args.jobs, 2 * len(cases))
+    pool = (start_workers(jobs, preload=("sdrectl.paper.run",)) if jobs > 1
+            else contextlib.nullcontext())
+    with pool as workers:
+        from .paper.run import reproduce
+        document = reproduce(
+            cases, args.out, reading=args.reading, method=args.method,
+            t_final=args.t_final, dt=args.dt, substeps=args.substeps,
+            progress=not args.quiet, jobs=args.jobs,
+            figures=not args.no_figures, formats=args.formats,
+            workers=workers)
     for name, entry in document["cases"].items():
         for line in _summary_lines(name, entry):
             print(line)
@@ -595,6 +641,67 @@ def _cmd_robustness(args):
     return 0
 
 
+_PRECOMPILE_GROUPS = (
+    ("small dense linear algebra", "sdrectl._small_linalg", "precompile"),
+    ("warm-started Riccati solver", "sdrectl._numba_kernels", "precompile"),
+    ("2-RRR plant", "sdrectl.plants._rrr2_numba", "precompile"),
+    ("pointwise diagnostics", "sdrectl.diagnostics", "_precompile"),
+)
+"""The kernel groups of ``sdrectl precompile``: name, module, entry point."""
+
+
+def _kernel_counts():
+    """(signatures, cache hits) summed over the numba dispatchers of the
+    loaded sdrectl modules: the new signatures that were not cache hits
+    were compiled."""
+    from numba.core.registry import CPUDispatcher
+    signatures = hits = 0
+    for name, module in list(sys.modules.items()):
+        if module is None or not name.startswith("sdrectl."):
+            continue
+        for value in list(vars(module).values()):
+            if isinstance(value, CPUDispatcher):
+                signatures += len(value.signatures)
+                hits += sum(value.stats.cache_hits.values())
+    return signatures, hits
+
+
+def _cmd_precompile(args):
+    import importlib
+    import time
+    from . import _linalg
+    if not _linalg.HAVE_NUMBA:
+        print("sdrectl precompile: numba is not installed (the optional "
+              "'fast' extra): nothing to compile, the numpy/SLICOT path is "
+              "used")
+        return 0
+    if not _linalg.COMPILED_DEFAULT:
+        print("sdrectl precompile: SDRECTL_COMPILED=0 turns the compiled "
+              "kernels off: nothing to compile")
+        return 0
+    start = time.perf_counter()
+    for label, module_name, entry in _PRECOMPILE_GROUPS:
+        t0 = time.perf_counter()
+        module = importlib.import_module(module_name)
+        if module_name == "sdrectl.diagnostics" and not module._use_kernels():
+            print(f"{label}: skipped (its kernels need slycot)", flush=True)
+            continue
+        signatures, hits = _kernel_counts()
+        getattr(module, entry)()
+        new_signatures, new_hits = _kernel_counts()
+        loaded = new_hits - hits
+        compiled = max(0, new_signatures - signatures - loaded)
+        state = (f"compiled {compiled}, loaded {loaded} from the cache"
+                 if compiled else f"loaded {loaded} from the cache")
+        print(f"{label}: {state} in {time.perf_counter() - t0:.1f} s",
+              flush=True)
+    from ._kernel_cache import mark_warm
+    mark_warm()
+    print(f"all kernel groups ready in {time.perf_counter() - start:.1f} s; "
+          "later runs load them from numba's cache")
+    return 0
+
+
 def _step_hint(args):
     dt, substeps = getattr(args, "dt", None), getattr(args, "substeps", 1)
     if dt is None or dt / substeps <= _PAPER_DT * (1 + 1e-9):
@@ -673,7 +780,7 @@ def main(argv=None):
         from ._workers import log_warnings
         log_warnings()
         handlers = {"reproduce": _cmd_reproduce, "diagnose": _cmd_diagnose,
-                    "compare": _cmd_compare,
+                    "compare": _cmd_compare, "precompile": _cmd_precompile,
                     "study": _cmd_study, "robustness": _cmd_robustness}
         return handlers[args.command](args)
     except (_Interrupted, KeyboardInterrupt) as exc:
