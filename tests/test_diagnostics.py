@@ -943,8 +943,12 @@ def test_workers_precompile_the_diagnostics(monkeypatch):
     from sdrectl.plants import _rrr2_numba, rrr2
     if not diagnostics.COMPILED:
         pytest.skip("compiled path off")
+    from sdrectl import _kernel_cache, _numba_kernels, _small_linalg
     calls = []
-    monkeypatch.setattr(_rrr2_numba, "precompile", lambda: None)
+    monkeypatch.setattr(_kernel_cache, "is_warm", lambda: False)  # a cold cache
+    monkeypatch.setattr(_kernel_cache, "mark_warm", lambda: None)
+    for module in (_rrr2_numba, _numba_kernels, _small_linalg):
+        monkeypatch.setattr(module, "precompile", lambda: None)
     monkeypatch.setattr(nd, "precompile", lambda: calls.append(1))
     rrr2.precompile_for_workers(2, 3)
     assert calls == [1]

@@ -811,7 +811,7 @@ def precompile_for_workers(jobs, ntasks):
     """Compile the 2-RRR's numba kernels here if workers are about to start.
 
     So that worker processes load numba's cache instead of each compiling
-    the kernels (about 12 s of CPU per process on a fresh machine).  Does
+    the kernels (about 100 s of CPU per process on a fresh machine).  Does
     nothing when the compiled path is off (numba missing or
     ``SDRECTL_COMPILED=0``), when the work runs in this process anyway,
     or when numba's cache is known to hold them already
