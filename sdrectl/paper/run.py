@@ -26,11 +26,13 @@ identical files; the wall times go to ``timing.json``.
 import os
 import re
 import sys
+import tempfile
 import time
 
 import numpy as np
 
-from .._io import atomic_write_json, locked_directory, staged_outputs
+from .._io import (atomic_write_bytes, atomic_write_json, locked_directory,
+                   staged_outputs)
 from .._workers import BLAS_THREAD_VARIABLES, run_tasks
 from .cases import (DEFAULT_READING, PAPER_RESULTS, get_case, get_reading,
                     weights)
@@ -301,13 +303,21 @@ def _case_task(task):
     comparable between processes) at which the simulations were done.
     """
     task = dict(task)
-    stage, figures, formats = (task.pop("stage"), task.pop("figures"),
-                               task.pop("formats"))
+    figures, formats = task.pop("figures"), task.pop("formats")
     run, companion = (_simulate_task(t) for t in task.pop("simulations"))
     done = time.time()
     case = get_case(run.case)
-    return _case_outputs(case, run, companion, stage, figures,
-                         formats), done
+    # The figures go back as bytes, not into the output directory: the
+    # parent stages its outputs only once the simulations are done, so
+    # that a run killed before then (SIGKILL included) leaves nothing there.
+    with tempfile.TemporaryDirectory(prefix="sdrectl-figures-") as scratch:
+        outputs = _case_outputs(case, run, companion, scratch, figures,
+                                formats)
+        files = {}
+        for name in os.listdir(scratch):
+            with open(os.path.join(scratch, name), "rb") as handle:
+                files[name] = handle.read()
+    return outputs, files, done
 
 
 def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
@@ -344,23 +354,28 @@ def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
                   "timing": TIMING_FILE},
     }
     timing = {"cases": {}}
+    if per_case:
+        case_tasks = [dict(simulations=tasks[2 * i:2 * i + 2],
+                           figures=figures, formats=formats)
+                      for i in range(len(cases))]
+        results = run_tasks(_case_task, case_tasks, jobs,
+                            label=lambda task: task["simulations"][0][
+                                "label"],
+                            prepare=_precompile(jobs, len(case_tasks)),
+                            workers=workers)
+        sim_wall = max(r[2] for r in results) - wall_start
+    else:
+        runs = run_simulations(tasks, jobs, workers)
+        sim_wall = time.perf_counter() - start
     with staged_outputs(out_dir, METRICS_FILE,
                         is_reproduction_output) as stage:
         if per_case:
-            case_tasks = [dict(simulations=tasks[2 * i:2 * i + 2],
-                               stage=stage, figures=figures, formats=formats)
-                          for i in range(len(cases))]
-            results = run_tasks(_case_task, case_tasks, jobs,
-                                label=lambda task: task["simulations"][0][
-                                    "label"],
-                                prepare=_precompile(jobs, len(case_tasks)),
-                                workers=workers)
             outputs = [r[0] for r in results]
-            sim_wall = max(r[1] for r in results) - wall_start
+            for _, files, _ in results:
+                for name, data in files.items():
+                    atomic_write_bytes(os.path.join(stage, name), data)
             log(f"wrote the figures into {out_dir}")
         else:
-            runs = run_simulations(tasks, jobs, workers)
-            sim_wall = time.perf_counter() - start
             log(f"writing the results into {out_dir}")
             outputs = [_case_outputs(case, runs[2 * i], runs[2 * i + 1],
                                      stage, figures, formats)
