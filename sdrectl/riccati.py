@@ -477,7 +477,8 @@ def _kleinman_compiled(problem, X0, target):
     if status == nk.NOT_STABILIZING:
         raise _NotStabilizing(eigenvalues)
     if status == nk.LAPACK_FAILED:
-        raise _SolverFailed("LAPACK dgees failed in the compiled Newton step")
+        raise _SolverFailed(
+            "the compiled Newton step's Schur form (dgees) did not converge")
     return _Candidate(X, K, float(residual)), eigenvalues, int(iterations)
 
 
@@ -1104,8 +1105,8 @@ class WarmRiccati:
                 details={"eigenvalues": eigenvalues, "solver": "newton"})
         else:
             error = RiccatiError(
-                "newton failed: LAPACK dgees failed in the compiled Newton "
-                "step (cause: solver_failed)", cause="solver_failed",
+                "newton failed: the compiled Newton step's Schur form (dgees) "
+                "did not converge (cause: solver_failed)", cause="solver_failed",
                 details={"solver": "newton"})
         sol = _solve_auto(problem, None, self.rtol,
                           attempts=[f"newton from X0: {error}"])

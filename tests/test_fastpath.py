@@ -151,7 +151,8 @@ def test_fallback_when_the_newton_step_breaks(algebra, monkeypatch):
                     np.zeros(len(A), complex), none, none,
                     np.zeros((B.shape[1], HtQ.shape[1])), 0, 1)
         monkeypatch.setattr(nk, "warm_care_step", broken)
-        message = "LAPACK dgees failed in the compiled Newton step"
+        message = ("the compiled Newton step's Schur form (dgees) did not "
+                   "converge")
     sol = solver.solve(*problems[1])
     assert sol.method == "slicot"
     assert message in sol.attempts[0]
