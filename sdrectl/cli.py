@@ -736,11 +736,17 @@ def _error_message(exc, args):
     return None
 
 
+_raised = None
+"""The signal :func:`_on_signal` raised for, until :func:`main` returns."""
+
+
 def _on_signal(signum, frame):
+    global _raised
     # The cleanup that follows (ending the workers, discarding temporary
     # files) must not be interrupted by a second signal.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    _raised = signum
     raise _Interrupted(signum)
 
 
@@ -772,6 +778,8 @@ def main(argv=None):
         stderr); 1 if ``diagnose`` found a step that was not stabilizable or
         a worker died; 130 or 143 after SIGINT or SIGTERM.
     """
+    global _raised
+    _raised = None
     previous = _install_signal_handlers()
     args = None
     try:
@@ -782,7 +790,16 @@ def main(argv=None):
         handlers = {"reproduce": _cmd_reproduce, "diagnose": _cmd_diagnose,
                     "compare": _cmd_compare, "precompile": _cmd_precompile,
                     "study": _cmd_study, "robustness": _cmd_robustness}
-        return handlers[args.command](args)
+        status = handlers[args.command](args)
+        if _raised is not None:
+            # The handler's exception was swallowed where Python ignores
+            # exceptions (a finalizer, say), and the signals were then
+            # ignored: the command ran to its end, but it was interrupted.
+            print(f"sdrectl: interrupted by {signal.Signals(_raised).name} "
+                  "at a point where it could not stop the command, which "
+                  "finished", file=sys.stderr, flush=True)
+            return 128 + int(_raised)
+        return status
     except (_Interrupted, KeyboardInterrupt) as exc:
         signum = getattr(exc, "signum", signal.SIGINT)
         print(f"sdrectl: interrupted by {signal.Signals(signum).name}: the "

@@ -165,3 +165,32 @@ def test_sigterm_ends_a_study_and_its_workers(tmp_path):
     run.wait_for(r"^\[study\] 1 of 92 done \(0 failed\)")
     assert run.finish(signal.SIGTERM) == 143
     assert _leftovers(tmp_path / "s") == []
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130),
+                                            (signal.SIGTERM, 143)])
+def test_a_signal_whose_exception_was_swallowed_still_sets_the_status(
+        signum, status, monkeypatch, capsys):
+    """A signal that lands in a finalizer raises where Python only prints
+    "Exception ignored"; the handler has already ignored further signals,
+    so the command runs on: it must still end with the signal's status."""
+    from sdrectl import cli
+
+    class SignalledInFinalizer:
+        def __del__(self):
+            os.kill(os.getpid(), signum)
+
+    def command(args):
+        SignalledInFinalizer()          # collected at once: __del__ runs
+        return 0
+
+    monkeypatch.setattr(cli, "_cmd_precompile", command)
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert cli.main(["precompile"]) == status
+    err = capsys.readouterr().err
+    assert (f"interrupted by {signal.Signals(signum).name} at a point where "
+            "it could not stop the command, which finished") in err
+    assert (signal.getsignal(signal.SIGINT),
+            signal.getsignal(signal.SIGTERM)) == before
+    monkeypatch.setattr(cli, "_cmd_precompile", lambda args: 0)
+    assert cli.main(["precompile"]) == 0        # the next call starts clean
