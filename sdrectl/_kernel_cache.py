@@ -28,6 +28,16 @@ _KERNEL_SOURCES = ("_small_linalg.py", "_numba_kernels.py",
                    os.path.join("plants", "_rrr2_generated.py"))
 """The modules with ``@numba.njit(cache=True)`` kernels, from the package."""
 
+PRECOMPILE_GROUPS = (
+    ("small dense linear algebra", "sdrectl._small_linalg", "precompile"),
+    ("warm-started Riccati solver", "sdrectl._numba_kernels", "precompile"),
+    ("2-RRR plant", "sdrectl.plants._rrr2_numba", "precompile"),
+    ("pointwise diagnostics", "sdrectl.diagnostics", "_precompile"),
+)
+"""Every kernel group: its name, its module and the module's entry point
+that compiles (or loads) it; ``sdrectl precompile`` and
+:func:`sdrectl.plants.rrr2.precompile_for_workers` run them all."""
+
 _MARK = os.path.join(_PACKAGE, "__pycache__", "sdrectl-kernels-cached.json")
 
 

@@ -641,15 +641,6 @@ def _cmd_robustness(args):
     return 0
 
 
-_PRECOMPILE_GROUPS = (
-    ("small dense linear algebra", "sdrectl._small_linalg", "precompile"),
-    ("warm-started Riccati solver", "sdrectl._numba_kernels", "precompile"),
-    ("2-RRR plant", "sdrectl.plants._rrr2_numba", "precompile"),
-    ("pointwise diagnostics", "sdrectl.diagnostics", "_precompile"),
-)
-"""The kernel groups of ``sdrectl precompile``: name, module, entry point."""
-
-
 def _kernel_counts():
     """(signatures, cache hits) summed over the numba dispatchers of the
     loaded sdrectl modules: the new signatures that were not cache hits
@@ -670,6 +661,7 @@ def _cmd_precompile(args):
     import importlib
     import time
     from . import _linalg
+    from ._kernel_cache import PRECOMPILE_GROUPS, mark_warm
     if not _linalg.HAVE_NUMBA:
         print("sdrectl precompile: numba is not installed (the optional "
               "'fast' extra): nothing to compile, the numpy/SLICOT path is "
@@ -680,7 +672,7 @@ def _cmd_precompile(args):
               "kernels off: nothing to compile")
         return 0
     start = time.perf_counter()
-    for label, module_name, entry in _PRECOMPILE_GROUPS:
+    for label, module_name, entry in PRECOMPILE_GROUPS:
         t0 = time.perf_counter()
         module = importlib.import_module(module_name)
         if module_name == "sdrectl.diagnostics" and not module._use_kernels():
@@ -695,7 +687,6 @@ def _cmd_precompile(args):
                  if compiled else f"loaded {loaded} from the cache")
         print(f"{label}: {state} in {time.perf_counter() - t0:.1f} s",
               flush=True)
-    from ._kernel_cache import mark_warm
     mark_warm()
     print(f"all kernel groups ready in {time.perf_counter() - start:.1f} s; "
           "later runs load them from numba's cache")

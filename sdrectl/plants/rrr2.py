@@ -820,15 +820,10 @@ def precompile_for_workers(jobs, ntasks):
     """
     from .._linalg import COMPILED_DEFAULT
     if COMPILED_DEFAULT and jobs > 1 and ntasks > 1:
-        from .._kernel_cache import is_warm, mark_warm
+        import importlib
+        from .._kernel_cache import PRECOMPILE_GROUPS, is_warm, mark_warm
         if is_warm():           # the workers load them from the cache
             return
-        from .._small_linalg import precompile as precompile_linalg
-        precompile_linalg()
-        from .._numba_kernels import precompile as precompile_riccati
-        precompile_riccati()
-        from ._rrr2_numba import precompile
-        precompile()
-        from ..diagnostics import _precompile
-        _precompile()
+        for _, module, entry in PRECOMPILE_GROUPS:
+            getattr(importlib.import_module(module), entry)()
         mark_warm()
