@@ -121,6 +121,24 @@ def _larfg(v, n):
 
 
 @_jit
+def _reflect_rows(M, v, tau, first, w):
+    """``M[first:, first:] = (I - tau v v') M[first:, first:]`` in place
+    (dlarf from the left), ``v`` of length ``n - first``; ``w`` is
+    workspace of length n."""
+    n = M.shape[0]
+    for c in range(first, n):
+        w[c] = 0.0
+    for r in range(n - first):
+        vr = v[r]
+        for c in range(first, n):
+            w[c] += vr * M[first + r, c]
+    for r in range(n - first):
+        tv = tau * v[r]
+        for c in range(first, n):
+            M[first + r, c] -= tv * w[c]
+
+
+@_jit
 def _hessenberg(H, Z, want_z):
     """Reduce ``H`` to upper Hessenberg form in place (dgehd2) and, if
     ``want_z``, overwrite ``Z`` with the orthogonal ``Q`` (dorghr/dorg2r),
@@ -150,17 +168,7 @@ def _hessenberg(H, Z, want_z):
             s *= tau
             for c in range(m):
                 H[r, i + 1 + c] -= s * v[c]
-        # left: H[i+1:, i+1:] = (I - tau v v') H[i+1:, i+1:]
-        for c in range(i + 1, n):
-            w[c] = 0.0
-        for r in range(m):
-            vr = v[r]
-            for c in range(i + 1, n):
-                w[c] += vr * H[i + 1 + r, c]
-        for r in range(m):
-            tv = tau * v[r]
-            for c in range(i + 1, n):
-                H[i + 1 + r, c] -= tv * w[c]
+        _reflect_rows(H, v, tau, i + 1, w)
     if want_z:
         # Q = H(0) H(1) ... H(n-3), formed backwards as dorg2r does: when
         # H(i) is applied, Q's rows and columns 0..i are still the identity.
@@ -176,16 +184,7 @@ def _hessenberg(H, Z, want_z):
             v[0] = 1.0
             for r in range(1, m):
                 v[r] = H[i + 1 + r, i]
-            for c in range(i + 1, n):
-                w[c] = 0.0
-            for r in range(m):
-                vr = v[r]
-                for c in range(i + 1, n):
-                    w[c] += vr * Z[i + 1 + r, c]
-            for r in range(m):
-                tv = tau * v[r]
-                for c in range(i + 1, n):
-                    Z[i + 1 + r, c] -= tv * w[c]
+            _reflect_rows(Z, v, tau, i + 1, w)
     for c in range(n):
         for r in range(c + 2, n):
             H[r, c] = 0.0
