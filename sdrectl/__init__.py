@@ -12,6 +12,8 @@ The package extends python-control with
 * :mod:`sdrectl.laws`: the frozen SDRE laws (refgain, trajgen, integral
   action, sampled-data design);
 * :func:`discretize`: the paper's RK4 sample-and-hold plant;
+* :func:`interconnect`: ``ct.interconnect`` for loops whose simulation
+  evaluates each block's output half as often;
 * :mod:`sdrectl.plants`: the elastic-joint parallel robot of the paper.
 
 The names are imported on first use (PEP 562), so that ``import sdrectl``
@@ -37,12 +39,13 @@ _EXPORTS = {
     ".controllers": ("SDREController", "create_sdre_iosystem",
                      "sdre_regulator", "sdre_tracker"),
     ".discretize": ("discretize",),
+    ".interconnect": ("interconnect",),
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items()
               for name in names}
 _SUBMODULES = ("cache", "cli", "config", "controllers", "diagnostics",
-               "discretize", "exceptions", "laws", "log", "paper", "plants",
-               "policy", "riccati", "system")
+               "discretize", "exceptions", "interconnect", "laws", "log",
+               "paper", "plants", "policy", "riccati", "system")
 """The public submodules (listed by ``dir(sdrectl)``)."""
 
 __all__ = [name for names in _EXPORTS.values() for name in names]

@@ -47,10 +47,19 @@ def _restore(cls, state):
     return system
 
 
-def _reduce(system):
-    state = {k: v for k, v in system.__dict__.items()
-             if k not in ("updfcn", "outfcn")}
-    return _restore, (type(system), state)
+def _reducer(drop):
+    skip = ("updfcn", "outfcn") + tuple(drop)
+
+    def reduce(system):
+        state = {k: v for k, v in system.__dict__.items() if k not in skip}
+        return _restore, (type(system), state)
+    return reduce
 
 
-copyreg.pickle(ct.InterconnectedSystem, _reduce)
+def register(cls, drop=()):
+    """Pickle instances of exactly `cls` (an InterconnectedSystem class)
+    this way, leaving out the attributes named in `drop` (caches)."""
+    copyreg.pickle(cls, _reducer(drop))
+
+
+register(ct.InterconnectedSystem)

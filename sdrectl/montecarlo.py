@@ -694,12 +694,13 @@ def pendulum_trial(sample, t_final=2.0, dt=0.01):
     """
     from .controllers import sdre_regulator
     from .discretize import discretize
+    from .interconnect import interconnect
     plant = discretize(_pendulum(1.0, "plant"), dt)
     ctrl = sdre_regulator(_pendulum(float(sample["gain"]), "model"),
                           np.diag([10.0, 1.0]), [[1.0]], dt=dt,
                           on_failure="raise", diagnostics=False,
                           name="ctrl")
-    system = ct.interconnect([plant, ctrl], outputs=["theta", "tau"])
+    system = interconnect([plant, ctrl], outputs=["theta", "tau"])
     timepts = np.arange(int(round(t_final / dt)) + 1) * dt
     return Trial(system, timepts, X0=[float(sample["theta0"]), 0.0],
                  context=ctrl)

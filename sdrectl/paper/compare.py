@@ -56,6 +56,7 @@ from .._workers import run_tasks
 from ..controllers import sdre_tracker
 from ..discretize import discretize
 from ..exceptions import SDREArgumentError, SDREError
+from ..interconnect import interconnect
 from ..plants.rrr2 import precompile_for_workers
 from ..plants.trajectory import feedforward_block
 from .cases import PAPER_RESULTS, get_case, get_reading, weights
@@ -245,7 +246,7 @@ def build_compare_loop(name, case="nominal", t_final=DEFAULT_T_FINAL,
                 "family's 'sdre_tracker' for a sampled one")
         loop = build_loop(case)
         outputs = list(loop.plant.state_labels) + list(loop.plant.input_labels)
-        system = ct.interconnect(
+        system = interconnect(
             [loop.sim_plant, loop.tracker, loop.reference], outputs=outputs,
             name=f"compare_paper_{case.name}")
         return system, loop.plant, loop.tracker
@@ -256,8 +257,8 @@ def build_compare_loop(name, case="nominal", t_final=DEFAULT_T_FINAL,
     ff, xd = _feedforward(model, t)
     blocks = _controller_blocks(name, spec, case, model, sim_plant, xd[:, 0])
     outputs = list(plant.state_labels) + list(plant.input_labels)
-    system = ct.interconnect([sim_plant, ff] + blocks, outputs=outputs,
-                             name=f"compare_{name}_{case.name}")
+    system = interconnect([sim_plant, ff] + blocks, outputs=outputs,
+                          name=f"compare_{name}_{case.name}")
     return system, plant, blocks[0]
 
 

@@ -1,6 +1,8 @@
 """The paper's closed loop, built the python-control way, and its simulation.
 
-Three blocks, joined by ``ct.interconnect`` through their signal names only::
+Three blocks, joined by :func:`sdrectl.interconnect` (``ct.interconnect``,
+returning a system that evaluates each block half as often in a
+discrete-time simulation) through their signal names only::
 
     reference  --(xP_ref ... or theta1_ref ...)-->  sdre_tracker
     plant      --(theta1 ... dphi3: the states)-->  sdre_tracker
@@ -34,6 +36,7 @@ import control as ct
 from ..controllers import sdre_tracker
 from ..discretize import discretize
 from ..exceptions import SDREArgumentError
+from ..interconnect import interconnect
 from ..plants import PAPER_PRINTED_POSE, elastic_2rrr, scaled_params
 from .cases import get_case, get_reading, weights
 from .metrics import tracking_errors
@@ -323,8 +326,8 @@ def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
         sim_plant = _with_progress(sim_plant, progress)
     outputs = (list(plant.state_labels) + list(plant.input_labels)
                + list(names))
-    system = ct.interconnect([sim_plant, tracker, reference], outputs=outputs,
-                             name=f"paper_{case.name}")
+    system = interconnect([sim_plant, tracker, reference], outputs=outputs,
+                          name=f"paper_{case.name}")
     return Loop(system, plant, sim_plant, model, tracker, reference, case,
                 reading, method, float(dt), int(substeps))
 

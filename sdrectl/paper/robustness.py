@@ -45,6 +45,7 @@ from .._io import (DirectoryBusyError, atomic_path, atomic_savefig,
                    atomic_write_text, locked_directory)
 from ..controllers import sdre_tracker
 from ..exceptions import SDREArgumentError
+from ..interconnect import interconnect
 from ..montecarlo import (CheckpointError, SchedulerUnreachableError,
                           SweepError, Trial, montecarlo)
 from ..plants import scaled_params, elastic_2rrr
@@ -259,8 +260,8 @@ def build_trial(family, sample):
         name="sdre_tracker")
     outputs = (list(loop.plant.state_labels) + list(loop.plant.input_labels)
                + list(names))
-    system = ct.interconnect([loop.sim_plant, tracker, loop.reference],
-                             outputs=outputs, name=f"robustness_{case.name}")
+    system = interconnect([loop.sim_plant, tracker, loop.reference],
+                          outputs=outputs, name=f"robustness_{case.name}")
     nsteps = int(round(family.t_final / family.dt))
     timepts = np.arange(nsteps + 1) * float(family.dt)
     x0 = _initial_state(loop.plant, reading, sample)
