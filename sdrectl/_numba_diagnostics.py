@@ -548,6 +548,315 @@ def sigma_max_bisection(M):
     return _bisect(bb, (bb.size + 1) // 2 - 1, bound, 0.0, bound)
 
 
+# ------------------------------------- shifted pairs, in a workspace
+
+# Reassociation lets LLVM vectorise the dot products of the reflections
+# (a different summation order, still a backward-stable reduction);
+# 'contract' lets it fuse multiply-adds.  No 'nnan'/'ninf': NaN and inf
+# propagate as without fastmath.
+_FAST = {"reassoc", "contract"}
+
+
+@numba.njit(cache=True, fastmath=_FAST)
+def _bidiagonal_shifted(AF, shift, a, d, e, t):
+    """``(|d|, |e|)`` in `d`, `e` of a lower bidiagonal with the singular
+    values of ``AF - shift [I, 0]`` (``AF`` real, n x w, w >= n).
+
+    Householder reflections on ``a``, a C-ordered n x w workspace: from
+    the right to zero row ``k`` beyond the diagonal, from the left to zero
+    column ``k`` below the subdiagonal.  Every inner loop runs along row
+    slices (contiguous, from index 0, so that LLVM vectorises it), two rows
+    per loop, which halves the loop overhead that dominates at n = 12; the
+    reflector of a row is kept in the row, the left reflector's product
+    ``v'a`` in `t` (length >= w)."""
+    n, w = AF.shape
+    for i in range(n):
+        ai = a[i]
+        fi = AF[i]
+        for j in range(w):
+            ai[j] = fi[j]
+        ai[i] -= shift
+    for k in range(n):
+        u = a[k, k:]
+        m = u.size
+        norm2 = 0.0
+        for j in range(m):
+            norm2 += u[j] * u[j]
+        norm = math.sqrt(norm2)
+        d[k] = norm
+        if norm > 0.0:
+            x0 = u[0]
+            v0 = x0 + norm if x0 >= 0.0 else x0 - norm
+            u[0] = v0
+            beta = 1.0 / (norm * abs(v0))         # 2 / u'u
+            i = k + 1
+            while i + 1 < n:                      # a[i] -= (a[i] u) beta u'
+                x = a[i, k:]
+                y = a[i + 1, k:]
+                sx = 0.0
+                sy = 0.0
+                for j in range(m):
+                    sx += x[j] * u[j]
+                    sy += y[j] * u[j]
+                sx *= beta
+                sy *= beta
+                for j in range(m):
+                    x[j] -= sx * u[j]
+                    y[j] -= sy * u[j]
+                i += 2
+            if i < n:
+                x = a[i, k:]
+                sx = 0.0
+                for j in range(m):
+                    sx += x[j] * u[j]
+                sx *= beta
+                for j in range(m):
+                    x[j] -= sx * u[j]
+        if k < n - 1:
+            norm2 = 0.0
+            for i in range(k + 1, n):
+                norm2 += a[i, k] * a[i, k]
+            norm = math.sqrt(norm2)
+            e[k] = norm
+            if norm > 0.0:
+                x0 = a[k + 1, k]
+                v0 = x0 + norm if x0 >= 0.0 else x0 - norm
+                a[k + 1, k] = v0
+                beta = 1.0 / (norm * abs(v0))
+                m = w - k - 1
+                s = t[:m]                         # s = beta v'a
+                for j in range(m):
+                    s[j] = 0.0
+                i = k + 1
+                while i + 1 < n:
+                    vx = a[i, k]
+                    vy = a[i + 1, k]
+                    x = a[i, k + 1:]
+                    y = a[i + 1, k + 1:]
+                    for j in range(m):
+                        s[j] += vx * x[j] + vy * y[j]
+                    i += 2
+                if i < n:
+                    vx = a[i, k]
+                    x = a[i, k + 1:]
+                    for j in range(m):
+                        s[j] += vx * x[j]
+                for j in range(m):
+                    s[j] *= beta
+                i = k + 1
+                while i + 1 < n:                  # a -= v s
+                    vx = a[i, k]
+                    vy = a[i + 1, k]
+                    x = a[i, k + 1:]
+                    y = a[i + 1, k + 1:]
+                    for j in range(m):
+                        x[j] -= vx * s[j]
+                        y[j] -= vy * s[j]
+                    i += 2
+                if i < n:
+                    vx = a[i, k]
+                    x = a[i, k + 1:]
+                    for j in range(m):
+                        x[j] -= vx * s[j]
+
+
+@numba.njit(cache=True, fastmath=_FAST)
+def _phase(xr, xi):
+    """``(Re, Im)`` of ``x / |x|`` (1 if ``x = 0``) and ``|x|``."""
+    ax = math.hypot(xr, xi)
+    if ax > 0.0:
+        return xr / ax, xi / ax, ax
+    return 1.0, 0.0, 0.0
+
+
+@numba.njit(cache=True, fastmath=_FAST)
+def _bidiagonal_shifted_complex(AF, re, im, ar, ai, d, e, tr, ti):
+    """:func:`_bidiagonal_shifted` of ``AF - (re + i im) [I, 0]`` in
+    complex arithmetic on split storage (real parts in `ar`, imaginary in
+    `ai`, so that the loops are real loops LLVM vectorises)."""
+    n, w = AF.shape
+    for i in range(n):
+        xr = ar[i]
+        xi = ai[i]
+        fi = AF[i]
+        for j in range(w):
+            xr[j] = fi[j]
+            xi[j] = 0.0
+        xr[i] -= re
+        xi[i] = -im
+    for k in range(n):
+        # row k of a holds u = conj(v) of the right reflector
+        ur = ar[k, k:]
+        ui = ai[k, k:]
+        m = ur.size
+        norm2 = 0.0
+        for j in range(m):
+            norm2 += ur[j] * ur[j] + ui[j] * ui[j]
+        norm = math.sqrt(norm2)
+        d[k] = norm
+        if norm > 0.0:
+            pr, pi, ax = _phase(ur[0], ui[0])
+            ur[0] += pr * norm
+            ui[0] += pi * norm
+            beta = 1.0 / (norm * (ax + norm))     # 2 / u^H u
+            i = k + 1
+            while i < n:
+                xr = ar[i, k:]
+                xi = ai[i, k:]
+                if i + 1 < n:
+                    yr = ar[i + 1, k:]
+                    yi = ai[i + 1, k:]
+                    sr = 0.0                      # s = x conj(u)'
+                    si = 0.0
+                    qr = 0.0
+                    qi = 0.0
+                    for j in range(m):
+                        sr += xr[j] * ur[j] + xi[j] * ui[j]
+                        si += xi[j] * ur[j] - xr[j] * ui[j]
+                        qr += yr[j] * ur[j] + yi[j] * ui[j]
+                        qi += yi[j] * ur[j] - yr[j] * ui[j]
+                    sr *= beta
+                    si *= beta
+                    qr *= beta
+                    qi *= beta
+                    for j in range(m):            # x -= s u
+                        xr[j] -= sr * ur[j] - si * ui[j]
+                        xi[j] -= sr * ui[j] + si * ur[j]
+                        yr[j] -= qr * ur[j] - qi * ui[j]
+                        yi[j] -= qr * ui[j] + qi * ur[j]
+                    i += 2
+                else:
+                    sr = 0.0
+                    si = 0.0
+                    for j in range(m):
+                        sr += xr[j] * ur[j] + xi[j] * ui[j]
+                        si += xi[j] * ur[j] - xr[j] * ui[j]
+                    sr *= beta
+                    si *= beta
+                    for j in range(m):
+                        xr[j] -= sr * ur[j] - si * ui[j]
+                        xi[j] -= sr * ui[j] + si * ur[j]
+                    i += 1
+        if k < n - 1:
+            norm2 = 0.0
+            for i in range(k + 1, n):
+                norm2 += ar[i, k] * ar[i, k] + ai[i, k] * ai[i, k]
+            norm = math.sqrt(norm2)
+            e[k] = norm
+            if norm > 0.0:
+                pr, pi, ax = _phase(ar[k + 1, k], ai[k + 1, k])
+                ar[k + 1, k] += pr * norm
+                ai[k + 1, k] += pi * norm
+                beta = 1.0 / (norm * (ax + norm))
+                m = w - k - 1
+                sr = tr[:m]                       # s = beta v^H a
+                si = ti[:m]
+                for j in range(m):
+                    sr[j] = 0.0
+                    si[j] = 0.0
+                i = k + 1
+                while i < n:
+                    vr = ar[i, k]
+                    vi = ai[i, k]
+                    xr = ar[i, k + 1:]
+                    xi = ai[i, k + 1:]
+                    if i + 1 < n:
+                        wr = ar[i + 1, k]
+                        wi = ai[i + 1, k]
+                        yr = ar[i + 1, k + 1:]
+                        yi = ai[i + 1, k + 1:]
+                        for j in range(m):
+                            sr[j] += (vr * xr[j] + vi * xi[j]
+                                      + wr * yr[j] + wi * yi[j])
+                            si[j] += (vr * xi[j] - vi * xr[j]
+                                      + wr * yi[j] - wi * yr[j])
+                        i += 2
+                    else:
+                        for j in range(m):
+                            sr[j] += vr * xr[j] + vi * xi[j]
+                            si[j] += vr * xi[j] - vi * xr[j]
+                        i += 1
+                for j in range(m):
+                    sr[j] *= beta
+                    si[j] *= beta
+                i = k + 1
+                while i < n:                      # a -= v s
+                    vr = ar[i, k]
+                    vi = ai[i, k]
+                    xr = ar[i, k + 1:]
+                    xi = ai[i, k + 1:]
+                    if i + 1 < n:
+                        wr = ar[i + 1, k]
+                        wi = ai[i + 1, k]
+                        yr = ar[i + 1, k + 1:]
+                        yi = ai[i + 1, k + 1:]
+                        for j in range(m):
+                            xr[j] -= vr * sr[j] - vi * si[j]
+                            xi[j] -= vr * si[j] + vi * sr[j]
+                            yr[j] -= wr * sr[j] - wi * si[j]
+                            yi[j] -= wr * si[j] + wi * sr[j]
+                        i += 2
+                    else:
+                        for j in range(m):
+                            xr[j] -= vr * sr[j] - vi * si[j]
+                            xi[j] -= vr * si[j] + vi * sr[j]
+                        i += 1
+
+
+@numba.njit(cache=True)
+def _prepare_into(d, e, bb, dd, ee):
+    """:func:`_prepared` of the bidiagonal ``(d, e)`` into `bb`, `dd`,
+    `ee`: ``(bound, exactly singular)``."""
+    n = d.size
+    bound = _bound(d, e) * (1.0 + 4.0 * _EPS)
+    unit = 1.0 / bound if bound > 0.0 else 1.0
+    singular = False
+    for i in range(n):
+        bb[2 * i] = d[i] * d[i]
+        dd[i] = (d[i] * unit) ** 2
+        singular = singular or d[i] == 0.0
+        if i < n - 1:
+            bb[2 * i + 1] = e[i] * e[i]
+            ee[i] = (e[i] * unit) ** 2
+    return bound, singular
+
+
+@numba.njit(cache=True)
+def _pair_workspace(n, w):
+    """Work arrays of :func:`_pair_sigma` for pairs up to n x w."""
+    return (np.empty(n * w), np.empty(n * w), np.empty(w), np.empty(w),
+            np.zeros(n), np.zeros(max(n - 1, 0)),
+            np.empty(max(2 * n - 1, 0)), np.empty(n), np.empty(max(n - 1, 0)))
+
+
+@numba.njit(cache=True)
+def _pair_sigma(AF, re, im, largest, work):
+    """σ_min (or σ_max if `largest`) of ``AF - (re + i im) [I, 0]`` for
+    real ``AF`` (n x w, w >= n), real arithmetic if ``im == 0``; the same
+    values as :func:`sigma_min` / :func:`sigma_max` of the shifted matrix
+    up to rounding."""
+    n, w = AF.shape
+    buf_r, buf_i, tr, ti, d, e, bb, dd, ee = work
+    ar = buf_r[:n * w].reshape((n, w))
+    if im == 0.0:
+        _bidiagonal_shifted(AF, re, ar, d[:n], e[:max(n - 1, 0)], tr)
+    else:
+        ai = buf_i[:n * w].reshape((n, w))
+        _bidiagonal_shifted_complex(AF, re, im, ar, ai, d[:n],
+                                    e[:max(n - 1, 0)], tr, ti)
+    dn = d[:n]
+    en = e[:max(n - 1, 0)]
+    bbn = bb[:max(2 * n - 1, 0)]
+    ddn = dd[:n]
+    een = ee[:max(n - 1, 0)]
+    bound, singular = _prepare_into(dn, en, bbn, ddn, een)
+    if bound == 0.0:
+        return 0.0
+    if largest:
+        return _largest_sv(bbn, ddn, een, bound)
+    return _smallest_sv(bbn, ddn, een, bound, singular)
+
+
 # ------------------------------------------------------------- PBH
 
 @numba.njit(cache=True)
@@ -603,8 +912,9 @@ def pbh_pair(A, F, balance):
 @numba.njit(cache=True)
 def scaled_pbh(AF, eigs, select):
     """``σ_min(AF - λ [I, 0]) / ||AF||_2`` at the selected eigenvalues, each
-    conjugate pair once, real ones in real arithmetic (``_scaled_pbh``)."""
-    n = AF.shape[0]
+    conjugate pair once, real ones in real arithmetic (``_scaled_pbh``).
+    One workspace serves the norm and every shift."""
+    n, w = AF.shape
     count = 0
     for i in range(eigs.size):
         if select[i]:
@@ -612,7 +922,8 @@ def scaled_pbh(AF, eigs, select):
     margins = np.zeros(count)
     if count == 0:
         return margins
-    scale = sigma_max(AF)
+    work = _pair_workspace(n, w)
+    scale = _pair_sigma(AF, 0.0, 0.0, True, work)
     if scale == 0.0:
         return margins
     keys_re = np.empty(count)
@@ -631,20 +942,9 @@ def scaled_pbh(AF, eigs, select):
                 found = j
                 break
         if found < 0:
-            if im == 0.0:
-                shifted = AF.copy()
-                for r in range(n):
-                    shifted[r, r] -= re
-                value = sigma_min(shifted)
-            else:
-                shifted = AF.astype(np.complex128)
-                lam = complex(re, im)
-                for r in range(n):
-                    shifted[r, r] -= lam
-                value = sigma_min(shifted)
             keys_re[ndone] = re
             keys_im[ndone] = im
-            values[ndone] = value
+            values[ndone] = _pair_sigma(AF, re, im, False, work)
             found = ndone
             ndone += 1
         margins[out] = values[found] / scale
