@@ -21,7 +21,12 @@ algorithms where the algorithm decides something:
   ``gesdd``.  Backward stable like ``gesdd`` (absolute error a small
   multiple of ``eps ||[A, F]||_2``); it is several times faster at n = 12,
   where OpenBLAS's per-call overhead dominates ``gesdd``.  Zero columns of
-  ``F`` are left out of the pair (exact).
+  ``F`` are left out of the pair (exact).  The PBH margins of one pair
+  (its norm and every shift) are computed in one workspace, shared by both
+  pairs in :func:`figures`: the shift is applied while copying the pair
+  in, the reflections run along contiguous row slices (two rows per loop
+  in real arithmetic) and a complex shift uses split real/imaginary
+  storage (:func:`_bidiagonal_shifted`, :func:`_pair_sigma`).
 
 Importing this module compiles nothing (``cache=True``: the first call
 compiles or loads numba's cache).
@@ -673,7 +678,8 @@ def _phase(xr, xi):
 def _bidiagonal_shifted_complex(AF, re, im, ar, ai, d, e, tr, ti):
     """:func:`_bidiagonal_shifted` of ``AF - (re + i im) [I, 0]`` in
     complex arithmetic on split storage (real parts in `ar`, imaginary in
-    `ai`, so that the loops are real loops LLVM vectorises)."""
+    `ai`, so that the loops are real loops LLVM vectorises); one row per
+    loop (two measured slower here: four accumulators per row)."""
     n, w = AF.shape
     for i in range(n):
         xr = ar[i]
@@ -699,44 +705,19 @@ def _bidiagonal_shifted_complex(AF, re, im, ar, ai, d, e, tr, ti):
             ur[0] += pr * norm
             ui[0] += pi * norm
             beta = 1.0 / (norm * (ax + norm))     # 2 / u^H u
-            i = k + 1
-            while i < n:
+            for i in range(k + 1, n):
                 xr = ar[i, k:]
                 xi = ai[i, k:]
-                if i + 1 < n:
-                    yr = ar[i + 1, k:]
-                    yi = ai[i + 1, k:]
-                    sr = 0.0                      # s = x conj(u)'
-                    si = 0.0
-                    qr = 0.0
-                    qi = 0.0
-                    for j in range(m):
-                        sr += xr[j] * ur[j] + xi[j] * ui[j]
-                        si += xi[j] * ur[j] - xr[j] * ui[j]
-                        qr += yr[j] * ur[j] + yi[j] * ui[j]
-                        qi += yi[j] * ur[j] - yr[j] * ui[j]
-                    sr *= beta
-                    si *= beta
-                    qr *= beta
-                    qi *= beta
-                    for j in range(m):            # x -= s u
-                        xr[j] -= sr * ur[j] - si * ui[j]
-                        xi[j] -= sr * ui[j] + si * ur[j]
-                        yr[j] -= qr * ur[j] - qi * ui[j]
-                        yi[j] -= qr * ui[j] + qi * ur[j]
-                    i += 2
-                else:
-                    sr = 0.0
-                    si = 0.0
-                    for j in range(m):
-                        sr += xr[j] * ur[j] + xi[j] * ui[j]
-                        si += xi[j] * ur[j] - xr[j] * ui[j]
-                    sr *= beta
-                    si *= beta
-                    for j in range(m):
-                        xr[j] -= sr * ur[j] - si * ui[j]
-                        xi[j] -= sr * ui[j] + si * ur[j]
-                    i += 1
+                sr = 0.0                          # s = x conj(u)'
+                si = 0.0
+                for j in range(m):
+                    sr += xr[j] * ur[j] + xi[j] * ui[j]
+                    si += xi[j] * ur[j] - xr[j] * ui[j]
+                sr *= beta
+                si *= beta
+                for j in range(m):                # x -= s u
+                    xr[j] -= sr * ur[j] - si * ui[j]
+                    xi[j] -= sr * ui[j] + si * ur[j]
         if k < n - 1:
             norm2 = 0.0
             for i in range(k + 1, n):
@@ -754,53 +735,25 @@ def _bidiagonal_shifted_complex(AF, re, im, ar, ai, d, e, tr, ti):
                 for j in range(m):
                     sr[j] = 0.0
                     si[j] = 0.0
-                i = k + 1
-                while i < n:
+                for i in range(k + 1, n):
                     vr = ar[i, k]
                     vi = ai[i, k]
                     xr = ar[i, k + 1:]
                     xi = ai[i, k + 1:]
-                    if i + 1 < n:
-                        wr = ar[i + 1, k]
-                        wi = ai[i + 1, k]
-                        yr = ar[i + 1, k + 1:]
-                        yi = ai[i + 1, k + 1:]
-                        for j in range(m):
-                            sr[j] += (vr * xr[j] + vi * xi[j]
-                                      + wr * yr[j] + wi * yi[j])
-                            si[j] += (vr * xi[j] - vi * xr[j]
-                                      + wr * yi[j] - wi * yr[j])
-                        i += 2
-                    else:
-                        for j in range(m):
-                            sr[j] += vr * xr[j] + vi * xi[j]
-                            si[j] += vr * xi[j] - vi * xr[j]
-                        i += 1
+                    for j in range(m):
+                        sr[j] += vr * xr[j] + vi * xi[j]
+                        si[j] += vr * xi[j] - vi * xr[j]
                 for j in range(m):
                     sr[j] *= beta
                     si[j] *= beta
-                i = k + 1
-                while i < n:                      # a -= v s
+                for i in range(k + 1, n):         # a -= v s
                     vr = ar[i, k]
                     vi = ai[i, k]
                     xr = ar[i, k + 1:]
                     xi = ai[i, k + 1:]
-                    if i + 1 < n:
-                        wr = ar[i + 1, k]
-                        wi = ai[i + 1, k]
-                        yr = ar[i + 1, k + 1:]
-                        yi = ai[i + 1, k + 1:]
-                        for j in range(m):
-                            xr[j] -= vr * sr[j] - vi * si[j]
-                            xi[j] -= vr * si[j] + vi * sr[j]
-                            yr[j] -= wr * sr[j] - wi * si[j]
-                            yi[j] -= wr * si[j] + wi * sr[j]
-                        i += 2
-                    else:
-                        for j in range(m):
-                            xr[j] -= vr * sr[j] - vi * si[j]
-                            xi[j] -= vr * si[j] + vi * sr[j]
-                        i += 1
+                    for j in range(m):
+                        xr[j] -= vr * sr[j] - vi * si[j]
+                        xi[j] -= vr * si[j] + vi * sr[j]
 
 
 @numba.njit(cache=True)
@@ -912,9 +865,16 @@ def pbh_pair(A, F, balance):
 @numba.njit(cache=True)
 def scaled_pbh(AF, eigs, select):
     """``σ_min(AF - λ [I, 0]) / ||AF||_2`` at the selected eigenvalues, each
-    conjugate pair once, real ones in real arithmetic (``_scaled_pbh``).
-    One workspace serves the norm and every shift."""
-    n, w = AF.shape
+    conjugate pair once, real ones in real arithmetic (``_scaled_pbh``)."""
+    return _scaled_pbh_in(AF, eigs, select,
+                          _pair_workspace(AF.shape[0], AF.shape[1]))
+
+
+@numba.njit(cache=True)
+def _scaled_pbh_in(AF, eigs, select, work):
+    """:func:`scaled_pbh` in the workspace `work` (of
+    :func:`_pair_workspace`, at least the size of ``AF``), which serves
+    the norm and every shift."""
     count = 0
     for i in range(eigs.size):
         if select[i]:
@@ -922,7 +882,6 @@ def scaled_pbh(AF, eigs, select):
     margins = np.zeros(count)
     if count == 0:
         return margins
-    work = _pair_workspace(n, w)
     scale = _pair_sigma(AF, 0.0, 0.0, True, work)
     if scale == 0.0:
         return margins
@@ -1021,9 +980,15 @@ def _nonstable_mask(eigs, A, tol, tol_default, discrete):
 def _nonstable_margin(AF, eigs, nonstable):
     """Smallest PBH margin of the pair at the selected modes (``inf`` if
     none), as ``_decide(_nonstable_margins(...))[1]``."""
+    return _nonstable_margin_in(
+        AF, eigs, nonstable, _pair_workspace(AF.shape[0], AF.shape[1]))
+
+
+@numba.njit(cache=True)
+def _nonstable_margin_in(AF, eigs, nonstable, work):
     for i in range(nonstable.size):
         if nonstable[i]:
-            return _smallest(scaled_pbh(AF, eigs, nonstable))
+            return _smallest(_scaled_pbh_in(AF, eigs, nonstable, work))
     return np.inf
 
 
@@ -1098,13 +1063,22 @@ def figures(A, B, Ct, tol, tol_default, discrete, balance, full):
         naive = naive_rank(A, B)
         if naive == -2:
             return 3, 0, 0, np.nan, np.nan, np.nan, -1
+        det = (_nonstable_margin(pbh_pair(A.T.copy(), Ct, balance), eigs,
+                                 nonstable) if count else np.inf)
+    elif count:
+        every_min = np.nan
+        naive = -1
+        # one workspace for both pairs and every shift
+        AB = pbh_pair(A, B, balance)
+        AC = pbh_pair(A.T.copy(), Ct, balance)
+        work = _pair_workspace(n, max(AB.shape[1], AC.shape[1]))
+        stab = _nonstable_margin_in(AB, eigs, nonstable, work)
+        det = _nonstable_margin_in(AC, eigs, nonstable, work)
     else:
         every_min = np.nan
-        stab = (_nonstable_margin(pbh_pair(A, B, balance), eigs, nonstable)
-                if count else np.inf)
         naive = -1
-    det = (_nonstable_margin(pbh_pair(A.T.copy(), Ct, balance), eigs,
-                             nonstable) if count else np.inf)
+        stab = np.inf
+        det = np.inf
     return 0, count, ncont, stab, det, every_min, naive
 
 

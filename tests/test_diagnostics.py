@@ -899,6 +899,93 @@ def test_laguerre_singular_values_match_the_bisection(M):
     assert lo == pytest.approx(s[-1], rel=1e-13, abs=8 * EPS * s[0])
 
 
+def shifted_pair(seed, n, k, kind):
+    """``(AF, shift)`` for the shifted-pair kernels: a random n x (n + k)
+    pair and a real or complex shift."""
+    rng = np.random.default_rng(1000 + 37 * seed + n)
+    AF = rng.standard_normal((n, n + k))
+    shift = complex(rng.standard_normal(), rng.standard_normal())
+    if kind == "real":
+        shift = complex(shift.real, 0.0)
+    elif kind == "badly_scaled":             # rows over 12 decades
+        AF *= 10.0 ** rng.uniform(-6, 6, (n, 1))
+    elif kind == "near_uncontrollable":      # σ_min ~ 1e-11 ||AF|| at shift
+        A = rng.standard_normal((n, n))
+        w, V = np.linalg.eig(A)
+        shift = w[np.argmax(np.abs(w.imag))]
+        left = np.linalg.inv(V)[np.argmax(np.abs(w.imag))].conj()
+        F = rng.standard_normal((n, k))
+        # remove F's component along the left eigenvector (real part of
+        # the projector: the pair's mode becomes nearly uncontrollable)
+        y = np.column_stack([left.real, left.imag])
+        Qy, _ = np.linalg.qr(y)
+        F = F - Qy @ (Qy.T @ F) + 1e-11 * rng.standard_normal((n, k))
+        AF = np.hstack([A, F])
+    return AF, shift
+
+
+SHIFTED_CASES = [(seed, n, k, kind)
+                 for seed, (n, k) in enumerate(
+                     [(n, k) for n in range(1, 21) for k in (0, 1, 3, 6)])
+                 for kind in ("real", "complex")] + [
+    (seed, n, k, kind) for seed, (n, k) in enumerate(
+        [(3, 1), (6, 2), (12, 3), (12, 6), (20, 4)])
+    for kind in ("badly_scaled", "near_uncontrollable")]
+
+
+@needs_numba
+@pytest.mark.parametrize("seed, n, k, kind", SHIFTED_CASES)
+def test_shifted_pair_singular_values_match_numpy(seed, n, k, kind):
+    from sdrectl import _numba_diagnostics as nd
+    AF, shift = shifted_pair(seed, n, k, kind)
+    n = AF.shape[0]
+    M = AF.astype(complex) if shift.imag else AF.copy()
+    M[:, :n] -= (shift if shift.imag else shift.real) * np.eye(n)
+    s = np.linalg.svd(M, compute_uv=False)
+    top = np.linalg.svd(AF, compute_uv=False)[0]
+    work = nd._pair_workspace(n, AF.shape[1] + 2)     # larger than needed
+    lo = nd._pair_sigma(AF, shift.real, shift.imag, False, work)
+    hi = nd._pair_sigma(AF, 0.0, 0.0, True, work)
+    assert hi == pytest.approx(top, rel=1e-13)
+    # backward stable: absolute error a small multiple of eps ||M||
+    assert lo == pytest.approx(s[-1], rel=1e-12, abs=16 * EPS * s[0])
+    # the general kernels on the explicitly shifted matrix agree
+    assert lo == pytest.approx(nd.sigma_min(M), rel=1e-12,
+                               abs=16 * EPS * s[0])
+
+
+@needs_numba
+def test_shifted_pair_at_an_exact_eigenvalue_is_singular():
+    from sdrectl import _numba_diagnostics as nd
+    AF = np.hstack([np.diag([1.0, 2.0, 3.0]), np.zeros((3, 1))])
+    work = nd._pair_workspace(3, 4)
+    assert nd._pair_sigma(AF, 2.0, 0.0, False, work) == 0.0
+    assert nd._pair_sigma(AF, 0.0, 0.0, True, work) == pytest.approx(3.0)
+    assert nd._pair_sigma(np.zeros((2, 3)), 0.0, 0.0, True,
+                          nd._pair_workspace(2, 3)) == 0.0
+
+
+@needs_numba
+@pytest.mark.parametrize("seed", range(4))
+def test_one_workspace_for_two_pairs_changes_nothing(seed):
+    # figures shares one workspace between the pairs (A, B) and (A', C')
+    from sdrectl import _numba_diagnostics as nd
+    rng = np.random.default_rng(seed)
+    n = 12
+    A = rng.standard_normal((n, n))
+    eigs = np.linalg.eigvals(A)
+    select = eigs.real >= np.median(eigs.real)
+    AB = nd.pbh_pair(A, rng.standard_normal((n, 3)), True)
+    AC = nd.pbh_pair(A.T.copy(), rng.standard_normal((n, 6)), True)
+    work = nd._pair_workspace(n, n + 6)
+    for AF in (AC, AB, AC):
+        np.testing.assert_array_equal(nd._scaled_pbh_in(AF, eigs, select, work),
+                                      nd.scaled_pbh(AF, eigs, select))
+    reference = diagnostics._scaled_pbh(AB, eigs[select])
+    np.testing.assert_allclose(nd.scaled_pbh(AB, eigs, select), reference,
+                               rtol=1e-12)
+
+
 PRECOMPILE_CHECK = """
 import numpy as np
 from sdrectl import _numba_diagnostics as nd, care, diagnostics
