@@ -366,6 +366,33 @@ def _count_below(bb, x):
 
 
 @numba.njit(cache=True)
+def _count_below_two(bb, x, y):
+    """``(_count_below(bb, x), _count_below(bb, y))`` in one loop: the two
+    recurrences are independent, so their divisions overlap."""
+    cx = 0
+    cy = 0
+    qx = -x
+    qy = -y
+    if qx < 0.0:
+        cx += 1
+    if qy < 0.0:
+        cy += 1
+    for i in range(bb.size):
+        if abs(qx) < _SAFE_MIN:
+            qx = -_SAFE_MIN
+        if abs(qy) < _SAFE_MIN:
+            qy = -_SAFE_MIN
+        qx = -x - bb[i] / qx
+        qy = -y - bb[i] / qy
+        if qx < 0.0:
+            cx += 1
+        if qy < 0.0:
+            cy += 1
+    half = (bb.size + 1) // 2
+    return cx - half, cy - half
+
+
+@numba.njit(cache=True)
 def _bound(d, e):
     """An upper bound of the largest singular value (Gershgorin on the
     Golub--Kahan tridiagonal)."""
@@ -435,8 +462,9 @@ def _laguerre(dd, ee, tau):
     every root (``τ = 0``: converges to ``σ_min²``) or above every root
     (to ``σ_max²``).  All roots of ``p`` are real, so the iteration is
     monotone and cubically convergent in exact arithmetic; it stops when
-    the step is rounding noise or when the pivot signs say it crossed a
-    root.  An estimate: :func:`_refined` verifies it."""
+    the step is below 1e-6 of the iterate (the next error is then of the
+    order of rounding) or when the pivot signs say it crossed a root.  An
+    estimate: :func:`_refined` verifies it."""
     n = dd.size
     below = tau <= 0.0
     for _ in range(60):
@@ -449,7 +477,10 @@ def _laguerre(dd, ee, tau):
             break
         step = -n / denominator
         tau += step
-        if abs(step) <= 2.0 * _EPS * abs(tau):
+        # after a step of 1e-6 (relative) the cubic convergence leaves an
+        # error far below the 16 ulps _refined checks, so the confirming
+        # step is left out; where that is not so, _refined's counts see it
+        if abs(step) <= 1e-6 * abs(tau):
             break
     return tau
 
@@ -466,8 +497,8 @@ def _refined(bb, index, bound, sigma):
         width = max(16.0 * _EPS * sigma, floor)
         lo = max(sigma - width, 0.0)
         hi = min(sigma + width, bound)
-        if (hi > 0.0 and _count_below(bb, hi) > index
-                and (lo == 0.0 or _count_below(bb, lo) <= index)):
+        above, below = _count_below_two(bb, hi, lo)
+        if hi > 0.0 and above > index and (lo == 0.0 or below <= index):
             return _bisect(bb, index, bound, lo, hi)
     return _bisect(bb, index, bound, 0.0, bound)
 
@@ -813,15 +844,6 @@ def _pair_sigma(AF, re, im, largest, work):
 # ------------------------------------------------------------- PBH
 
 @numba.njit(cache=True)
-def _any(F):
-    for i in range(F.shape[0]):
-        for j in range(F.shape[1]):
-            if F[i, j] != 0.0:
-                return True
-    return False
-
-
-@numba.njit(cache=True)
 def _normalise(A, F):
     """``F`` scaled to ``||F||_F = ||A||_F`` (as
     ``sdrectl.diagnostics._normalised``)."""
@@ -837,28 +859,35 @@ def pbh_pair(A, F, balance):
     """``[A, F]`` as the PBH test sees it (``_pbh_pair``), without the
     zero columns of ``F``."""
     n, k = F.shape
-    if balance:
-        F = _normalise(A, F)
-        if k > 0 and _any(F):
-            A, F, _ = tb01id_b(A, F)
-        F = _normalise(A, F)
     # Zero columns of F (a semidefinite weight's factor has them) change
-    # no singular value of [A - λI, F], nor the balancing: leave them out.
+    # no singular value of [A - λI, F], nor a norm or a sum of the
+    # balancing (they add exact zeros): leave them out first.
     keep = np.zeros(k, dtype=np.bool_)
-    width = n
+    width = 0
     for j in range(k):
         for i in range(n):
             if F[i, j] != 0.0:
                 keep[j] = True
                 width += 1
                 break
-    AF = np.empty((n, width))
-    AF[:, :n] = A
-    column = n
+    G = np.empty((n, width))
+    column = 0
     for j in range(k):
         if keep[j]:
-            AF[:, column] = F[:, j]
+            for i in range(n):
+                G[i, column] = F[i, j]
             column += 1
+    if balance:
+        G = _normalise(A, G)
+        if width > 0:
+            A, G, _ = tb01id_b(A, G)
+        G = _normalise(A, G)
+    AF = np.empty((n, n + width))
+    for i in range(n):
+        for j in range(n):
+            AF[i, j] = A[i, j]
+        for j in range(width):
+            AF[i, n + j] = G[i, j]
     return AF
 
 

@@ -986,6 +986,25 @@ def test_one_workspace_for_two_pairs_changes_nothing(seed):
                                rtol=1e-12)
 
 
+@needs_numba
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("balance", [True, False])
+def test_pbh_pair_drops_zero_columns_before_balancing(seed, balance):
+    # zero columns add exact zeros to every norm and sum of the balancing
+    from sdrectl import _numba_diagnostics as nd
+    rng = np.random.default_rng(seed)
+    n = 8
+    A = rng.standard_normal((n, n)) * 10.0 ** rng.uniform(-4, 4, (n, 1))
+    F = rng.standard_normal((n, 5))
+    F[:, [0, 3]] = 0.0
+    pair = nd.pbh_pair(A, F, balance)
+    np.testing.assert_array_equal(pair, nd.pbh_pair(A, F[:, [1, 2, 4]],
+                                                    balance))
+    reference = diagnostics._pbh_pair(A, F, balance)
+    np.testing.assert_allclose(pair, reference[:, [0, 1, 2, 3, 4, 5, 6, 7,
+                                                   9, 10, 12]], rtol=1e-14)
+
+
 PRECOMPILE_CHECK = """
 import numpy as np
 from sdrectl import _numba_diagnostics as nd, care, diagnostics
