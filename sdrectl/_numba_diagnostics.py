@@ -602,9 +602,12 @@ def _bidiagonal_shifted(AF, shift, a, d, e, t):
     the right to zero row ``k`` beyond the diagonal, from the left to zero
     column ``k`` below the subdiagonal.  Every inner loop runs along row
     slices (contiguous, from index 0, so that LLVM vectorises it), two rows
-    per loop, which halves the loop overhead that dominates at n = 12; the
-    reflector of a row is kept in the row, the left reflector's product
-    ``v'a`` in `t` (length >= w)."""
+    per loop, which halves the loop overhead that dominates at n = 12.
+    The pass that applies the right reflection also accumulates the left
+    reflector's product ``v'a`` (in `t`, length >= w) and the norm of
+    column ``k``, with ``a[k+1, k]`` corrected to ``v0`` afterwards: three
+    passes over the trailing rows per step instead of four.  The reflector
+    of a row is kept in the row."""
     n, w = AF.shape
     for i in range(n):
         ai = a[i]
@@ -620,13 +623,20 @@ def _bidiagonal_shifted(AF, shift, a, d, e, t):
             norm2 += u[j] * u[j]
         norm = math.sqrt(norm2)
         d[k] = norm
+        last = k == n - 1
+        s = t[:m - 1]
+        if not last:
+            for j in range(m - 1):
+                s[j] = 0.0
+        col2 = 0.0            # |a[k+1:, k]|^2 after the right reflection
         if norm > 0.0:
             x0 = u[0]
             v0 = x0 + norm if x0 >= 0.0 else x0 - norm
             u[0] = v0
-            beta = 1.0 / (norm * abs(v0))         # 2 / u'u
+            beta = 1.0 / (norm * abs(v0))
+            u1 = a[k, k + 1:]
             i = k + 1
-            while i + 1 < n:                      # a[i] -= (a[i] u) beta u'
+            while i + 1 < n:
                 x = a[i, k:]
                 y = a[i + 1, k:]
                 sx = 0.0
@@ -636,9 +646,17 @@ def _bidiagonal_shifted(AF, shift, a, d, e, t):
                     sy += y[j] * u[j]
                 sx *= beta
                 sy *= beta
-                for j in range(m):
-                    x[j] -= sx * u[j]
-                    y[j] -= sy * u[j]
+                x0n = x[0] - sx * v0
+                y0n = y[0] - sy * v0
+                x[0] = x0n
+                y[0] = y0n
+                col2 += x0n * x0n + y0n * y0n
+                x1 = a[i, k + 1:]
+                y1 = a[i + 1, k + 1:]
+                for j in range(m - 1):
+                    x1[j] -= sx * u1[j]
+                    y1[j] -= sy * u1[j]
+                    s[j] += x0n * x1[j] + y0n * y1[j]
                 i += 2
             if i < n:
                 x = a[i, k:]
@@ -646,53 +664,47 @@ def _bidiagonal_shifted(AF, shift, a, d, e, t):
                 for j in range(m):
                     sx += x[j] * u[j]
                 sx *= beta
-                for j in range(m):
-                    x[j] -= sx * u[j]
-        if k < n - 1:
-            norm2 = 0.0
+                x0n = x[0] - sx * v0
+                x[0] = x0n
+                col2 += x0n * x0n
+                x1 = a[i, k + 1:]
+                for j in range(m - 1):
+                    x1[j] -= sx * u1[j]
+                    s[j] += x0n * x1[j]
+        elif not last:
             for i in range(k + 1, n):
-                norm2 += a[i, k] * a[i, k]
-            norm = math.sqrt(norm2)
+                x0n = a[i, k]
+                col2 += x0n * x0n
+                x1 = a[i, k + 1:]
+                for j in range(m - 1):
+                    s[j] += x0n * x1[j]
+        if not last:
+            norm = math.sqrt(col2)
             e[k] = norm
             if norm > 0.0:
                 x0 = a[k + 1, k]
                 v0 = x0 + norm if x0 >= 0.0 else x0 - norm
                 a[k + 1, k] = v0
                 beta = 1.0 / (norm * abs(v0))
-                m = w - k - 1
-                s = t[:m]                         # s = beta v'a
-                for j in range(m):
-                    s[j] = 0.0
+                # s holds sum_i a[i,k] a[i,k+1:] with the old a[k+1,k]
+                x1 = a[k + 1, k + 1:]
+                dv = v0 - x0
+                for j in range(m - 1):
+                    s[j] = (s[j] + dv * x1[j]) * beta
                 i = k + 1
                 while i + 1 < n:
                     vx = a[i, k]
                     vy = a[i + 1, k]
                     x = a[i, k + 1:]
                     y = a[i + 1, k + 1:]
-                    for j in range(m):
-                        s[j] += vx * x[j] + vy * y[j]
-                    i += 2
-                if i < n:
-                    vx = a[i, k]
-                    x = a[i, k + 1:]
-                    for j in range(m):
-                        s[j] += vx * x[j]
-                for j in range(m):
-                    s[j] *= beta
-                i = k + 1
-                while i + 1 < n:                  # a -= v s
-                    vx = a[i, k]
-                    vy = a[i + 1, k]
-                    x = a[i, k + 1:]
-                    y = a[i + 1, k + 1:]
-                    for j in range(m):
+                    for j in range(m - 1):
                         x[j] -= vx * s[j]
                         y[j] -= vy * s[j]
                     i += 2
                 if i < n:
                     vx = a[i, k]
                     x = a[i, k + 1:]
-                    for j in range(m):
+                    for j in range(m - 1):
                         x[j] -= vx * s[j]
 
 
@@ -710,7 +722,8 @@ def _bidiagonal_shifted_complex(AF, re, im, ar, ai, d, e, tr, ti):
     """:func:`_bidiagonal_shifted` of ``AF - (re + i im) [I, 0]`` in
     complex arithmetic on split storage (real parts in `ar`, imaginary in
     `ai`, so that the loops are real loops LLVM vectorises); one row per
-    loop (two measured slower here: four accumulators per row)."""
+    loop (two measured slower: four accumulators per row).  Row ``k`` of
+    ``a`` holds ``u = conj(v)`` of the right reflector."""
     n, w = AF.shape
     for i in range(n):
         xr = ar[i]
@@ -722,7 +735,6 @@ def _bidiagonal_shifted_complex(AF, re, im, ar, ai, d, e, tr, ti):
         xr[i] -= re
         xi[i] = -im
     for k in range(n):
-        # row k of a holds u = conj(v) of the right reflector
         ur = ar[k, k:]
         ui = ai[k, k:]
         m = ur.size
@@ -731,58 +743,76 @@ def _bidiagonal_shifted_complex(AF, re, im, ar, ai, d, e, tr, ti):
             norm2 += ur[j] * ur[j] + ui[j] * ui[j]
         norm = math.sqrt(norm2)
         d[k] = norm
+        last = k == n - 1
+        sr = tr[:m - 1]
+        si = ti[:m - 1]
+        if not last:
+            for j in range(m - 1):
+                sr[j] = 0.0
+                si[j] = 0.0
+        col2 = 0.0
         if norm > 0.0:
             pr, pi, ax = _phase(ur[0], ui[0])
             ur[0] += pr * norm
             ui[0] += pi * norm
-            beta = 1.0 / (norm * (ax + norm))     # 2 / u^H u
+            u0r = ur[0]
+            u0i = ui[0]
+            beta = 1.0 / (norm * (ax + norm))
+            u1r = ar[k, k + 1:]
+            u1i = ai[k, k + 1:]
             for i in range(k + 1, n):
                 xr = ar[i, k:]
                 xi = ai[i, k:]
-                sr = 0.0                          # s = x conj(u)'
-                si = 0.0
+                cr = 0.0
+                ci = 0.0
                 for j in range(m):
-                    sr += xr[j] * ur[j] + xi[j] * ui[j]
-                    si += xi[j] * ur[j] - xr[j] * ui[j]
-                sr *= beta
-                si *= beta
-                for j in range(m):                # x -= s u
-                    xr[j] -= sr * ur[j] - si * ui[j]
-                    xi[j] -= sr * ui[j] + si * ur[j]
-        if k < n - 1:
-            norm2 = 0.0
+                    cr += xr[j] * ur[j] + xi[j] * ui[j]
+                    ci += xi[j] * ur[j] - xr[j] * ui[j]
+                cr *= beta
+                ci *= beta
+                vr = xr[0] - (cr * u0r - ci * u0i)
+                vi = xi[0] - (cr * u0i + ci * u0r)
+                xr[0] = vr
+                xi[0] = vi
+                col2 += vr * vr + vi * vi
+                x1r = ar[i, k + 1:]
+                x1i = ai[i, k + 1:]
+                for j in range(m - 1):
+                    x1r[j] -= cr * u1r[j] - ci * u1i[j]
+                    x1i[j] -= cr * u1i[j] + ci * u1r[j]
+                    sr[j] += vr * x1r[j] + vi * x1i[j]
+                    si[j] += vr * x1i[j] - vi * x1r[j]
+        elif not last:
             for i in range(k + 1, n):
-                norm2 += ar[i, k] * ar[i, k] + ai[i, k] * ai[i, k]
-            norm = math.sqrt(norm2)
+                vr = ar[i, k]
+                vi = ai[i, k]
+                col2 += vr * vr + vi * vi
+                x1r = ar[i, k + 1:]
+                x1i = ai[i, k + 1:]
+                for j in range(m - 1):
+                    sr[j] += vr * x1r[j] + vi * x1i[j]
+                    si[j] += vr * x1i[j] - vi * x1r[j]
+        if not last:
+            norm = math.sqrt(col2)
             e[k] = norm
             if norm > 0.0:
                 pr, pi, ax = _phase(ar[k + 1, k], ai[k + 1, k])
-                ar[k + 1, k] += pr * norm
-                ai[k + 1, k] += pi * norm
+                dr = pr * norm                   # v0 - x0
+                di = pi * norm
+                ar[k + 1, k] += dr
+                ai[k + 1, k] += di
                 beta = 1.0 / (norm * (ax + norm))
-                m = w - k - 1
-                sr = tr[:m]                       # s = beta v^H a
-                si = ti[:m]
-                for j in range(m):
-                    sr[j] = 0.0
-                    si[j] = 0.0
+                x1r = ar[k + 1, k + 1:]
+                x1i = ai[k + 1, k + 1:]
+                for j in range(m - 1):
+                    sr[j] = (sr[j] + dr * x1r[j] + di * x1i[j]) * beta
+                    si[j] = (si[j] + dr * x1i[j] - di * x1r[j]) * beta
                 for i in range(k + 1, n):
                     vr = ar[i, k]
                     vi = ai[i, k]
                     xr = ar[i, k + 1:]
                     xi = ai[i, k + 1:]
-                    for j in range(m):
-                        sr[j] += vr * xr[j] + vi * xi[j]
-                        si[j] += vr * xi[j] - vi * xr[j]
-                for j in range(m):
-                    sr[j] *= beta
-                    si[j] *= beta
-                for i in range(k + 1, n):         # a -= v s
-                    vr = ar[i, k]
-                    vi = ai[i, k]
-                    xr = ar[i, k + 1:]
-                    xi = ai[i, k + 1:]
-                    for j in range(m):
+                    for j in range(m - 1):
                         xr[j] -= vr * sr[j] - vi * si[j]
                         xi[j] -= vr * si[j] + vi * sr[j]
 
