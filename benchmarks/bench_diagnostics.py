@@ -25,8 +25,9 @@ the table gives the medians and their ratios to the baseline (or to
 ``full``), and each compiled level against its reference.  A second table
 times the pieces (eigenvalues by ``dgeev`` and by the plain-loop port
 the kernels use, staircase, the PBH pair, one real and one
-complex shifted singular value, the Krylov rank), reference and compiled
-alternating, and a third the public functions (``stabilizability``,
+complex shifted singular value, the Krylov rank; the pair kernel of the
+figures, which shifts the pair itself in its workspace, against ``gesdd``
+of the shifted matrix), reference and compiled alternating, and a third the public functions (``stabilizability``,
 ``detectability``, ``pbh_margins``, ``pbh_observability_margins``) per
 replayed state, reference and compiled interleaved.  Nothing here asserts
 on timings.
@@ -187,6 +188,7 @@ def pieces(problem):
     real = eigs[np.abs(eigs.imag) == 0][0].real
     shift = np.eye(*AB.shape)
     Mc, Mr = AB - lam * shift, AB - real * shift
+    work = nd._pair_workspace(*AB.shape)
     tol = A.shape[0] ** 2 * np.finfo(float).eps
     return {
         "eigvals(A), dgeev": (lambda: np.linalg.eigvals(A),
@@ -205,6 +207,15 @@ def pieces(problem):
         "sigma_min complex shift": (
             lambda: diagnostics._singular_values(Mc)[-1],
             lambda: nd.sigma_min(Mc)),
+        "  same, pair kernel: norm": (
+            lambda: diagnostics._singular_values(AB)[0],
+            lambda: nd._pair_sigma(AB, 0.0, 0.0, True, work)),
+        "  real shift": (
+            lambda: diagnostics._singular_values(AB - real * shift)[-1],
+            lambda: nd._pair_sigma(AB, real, 0.0, False, work)),
+        "  complex shift": (
+            lambda: diagnostics._singular_values(AB - lam * shift)[-1],
+            lambda: nd._pair_sigma(AB, lam.real, lam.imag, False, work)),
         "naive Krylov rank": (
             lambda: diagnostics.naive_controllability_rank(A, B),
             lambda: nd.naive_rank(A, B)),
