@@ -16,6 +16,14 @@ from numba.extending import get_cython_function_address
 
 from . import _small_linalg
 
+#: For the kernels whose inner loops are sums (dot products, norms):
+#: 'reassoc' lets LLVM vectorize them (a sum in order is a chain of
+#: dependent additions), 'contract' fuses multiply-adds.  Rounding differs
+#: from the in-order sum, but the code is the same for every call, so the
+#: results are still a function of the inputs.  No 'nnan'/'ninf': the
+#: callers test for NaN and inf.
+_jit_reassoc = numba.njit(cache=True, fastmath={"reassoc", "contract"})
+
 @numba.njit(cache=True)
 def mm(a, b):
     """Small matrix product in plain loops (numba's ``@`` goes through BLAS
@@ -192,6 +200,129 @@ def _solve_tiny(a, x, size):
 
 
 @numba.njit(cache=True)
+def _standard_pair_solve(T, ri, rj, rhs):
+    """The 4 x 4 block equation ``T_ii' Y + Y T_jj = rhs`` (``rhs`` is
+    ``vec(Y)`` on return) for two standardised 2x2 blocks ``[[a, b], [c,
+    a]]`` and ``[[d, e], [f, d]]`` with ``bc < 0``, ``ef < 0`` (a complex
+    pair each, as :func:`schur` gives them; the caller checks the form),
+    in closed form; False if the equation is singular.
+
+    The matrix is ``M = s I + N`` with ``s = a + d`` and ``N = I (x) P +
+    F (x) I``, ``P = [[0, c], [b, 0]]``, ``F = [[0, f], [e, 0]]``; ``P^2 =
+    bc I``, ``F^2 = ef I`` and the two terms commute, so ``M^{-1} = (s I -
+    N) (g I + 2 F (x) P) / det`` with ``g = s^2 - bc - ef`` and ``det = (s^2
+    + (b1 - b2)^2) (s^2 + (b1 + b2)^2)``, ``b1 = sqrt(-bc)``, ``b2 =
+    sqrt(-ef)``, computed in that factored form (no cancellation).  Its
+    forward error is of the order of ``eps cond(M)``, as Gaussian
+    elimination's; its backward error is too (elimination's is of the order
+    of ``eps``), which costs nothing here: the chord and Newton steps only
+    need the correction to a few digits more than the residual they
+    remove, and every iterate's residual is computed afresh.
+    """
+    a = T[ri, ri]
+    b = T[ri, ri + 1]
+    c = T[ri + 1, ri]
+    d = T[rj, rj]
+    e = T[rj, rj + 1]
+    f = T[rj + 1, rj]
+    bc = b * c
+    ef = e * f
+    s = a + d
+    g = s * s - bc - ef
+    b1 = math.sqrt(-bc)
+    b2 = math.sqrt(-ef)
+    s2 = s * s
+    det = (s2 + (b1 - b2) * (b1 - b2)) * (s2 + (b1 + b2) * (b1 + b2))
+    if not det > 0.0:
+        return False
+    v0, v1, v2, v3 = rhs[0], rhs[1], rhs[2], rhs[3]
+    w0 = g * v0 + 2.0 * f * c * v3
+    w1 = g * v1 + 2.0 * f * b * v2
+    w2 = g * v2 + 2.0 * e * c * v1
+    w3 = g * v3 + 2.0 * e * b * v0
+    rhs[0] = (s * w0 - c * w1 - f * w2) / det
+    rhs[1] = (s * w1 - b * w0 - f * w3) / det
+    rhs[2] = (s * w2 - e * w0 - c * w3) / det
+    rhs[3] = (s * w3 - e * w1 - b * w2) / det
+    return True
+
+
+@numba.njit(cache=True)
+def _block_starts(T, starts):
+    """First rows of the diagonal blocks of the quasi-triangular ``T`` in
+    ``starts[:nb]``, ``starts[nb] = n``; returns ``nb``."""
+    n = T.shape[0]
+    nb = 0
+    k = 0
+    while k < n:
+        starts[nb] = k
+        nb += 1
+        k += 2 if (k + 1 < n and T[k + 1, k] != 0.0) else 1
+    starts[nb] = n
+    return nb
+
+
+@_jit_reassoc
+def _lyapunov_blocks(T, Tt, C, starts, nb, Y, M, rhs):
+    """:func:`lyapunov_quasi_triangular` into ``Y`` with the caller's
+    workspaces: ``Tt = T'``, the block starts of :func:`_block_starts`,
+    ``M`` (4 x 4) and ``rhs`` (4); returns ``info``.  Only the upper
+    triangle of ``C`` is read; every entry of ``Y`` is written."""
+    for bi in range(nb):
+        ri, pi = starts[bi], starts[bi + 1] - starts[bi]
+        for bj in range(bi, nb):
+            rj, pj = starts[bj], starts[bj + 1] - starts[bj]
+            # rhs = C_ij - sum_{k<ri} T[k, i] Y[k, j] - sum_{l<rj} Y[i, l] T[l, j]
+            # as contiguous rows: Y[k, j] = Y[j, k] is already mirrored
+            for b in range(pj):
+                t_j = Tt[rj + b]
+                y_j = Y[rj + b]
+                for a in range(pi):
+                    t_i = Tt[ri + a]
+                    y_i = Y[ri + a]
+                    acc = C[ri + a, rj + b]
+                    for kk in range(ri):
+                        acc -= t_i[kk] * y_j[kk]
+                    for ll in range(rj):
+                        acc -= y_i[ll] * t_j[ll]
+                    rhs[a + pi * b] = acc
+            if pi == 1 and pj == 1:
+                d = T[ri, ri] + T[rj, rj]
+                if d == 0.0:
+                    return 1
+                Y[ri, rj] = Y[rj, ri] = rhs[0] / d
+                continue
+            if (pi == 2 and pj == 2 and T[ri, ri] == T[ri + 1, ri + 1]
+                    and T[rj, rj] == T[rj + 1, rj + 1]
+                    and T[ri, ri + 1] * T[ri + 1, ri] < 0.0
+                    and T[rj, rj + 1] * T[rj + 1, rj] < 0.0):
+                if not _standard_pair_solve(T, ri, rj, rhs):
+                    return 1
+                for b in range(2):
+                    for a in range(2):
+                        Y[ri + a, rj + b] = Y[rj + b, ri + a] = rhs[a + 2 * b]
+                continue
+            size = pi * pj
+            # (I (x) T_ii' + T_jj' (x) I) vec(Y_ij), vec column-major
+            for r in range(size):
+                for c in range(size):
+                    M[r, c] = 0.0
+            for b in range(pj):
+                for a in range(pi):
+                    row = a + pi * b
+                    for a2 in range(pi):
+                        M[row, a2 + pi * b] += T[ri + a2, ri + a]
+                    for b2 in range(pj):
+                        M[row, a + pi * b2] += T[rj + b2, rj + b]
+            if not _solve_tiny(M, rhs, size):
+                return 1
+            for b in range(pj):
+                for a in range(pi):
+                    Y[ri + a, rj + b] = Y[rj + b, ri + a] = rhs[a + pi * b]
+    return 0
+
+
+@numba.njit(cache=True)
 def lyapunov_quasi_triangular(T, C):
     """``Y`` with ``T'Y + Y T = C`` for an upper quasi-triangular ``T`` (a
     real Schur form, 1x1 and 2x2 diagonal blocks) and a symmetric ``C``:
@@ -206,59 +337,11 @@ def lyapunov_quasi_triangular(T, C):
     """
     n = T.shape[0]
     starts = np.empty(n + 1, dtype=np.int64)
-    nb = 0
-    k = 0
-    while k < n:
-        starts[nb] = k
-        nb += 1
-        k += 2 if (k + 1 < n and T[k + 1, k] != 0.0) else 1
-    starts[nb] = n
-    Tt = T.T.copy()
+    nb = _block_starts(T, starts)
     Y = np.zeros((n, n))
-    M = np.zeros((4, 4))
-    rhs = np.zeros(4)
-    for bi in range(nb):
-        ri, pi = starts[bi], starts[bi + 1] - starts[bi]
-        for bj in range(bi, nb):
-            rj, pj = starts[bj], starts[bj + 1] - starts[bj]
-            # rhs = C_ij - sum_{k<ri} T[k, i] Y[k, j] - sum_{l<rj} Y[i, l] T[l, j]
-            # as contiguous rows: Y[k, j] = Y[j, k] is already mirrored
-            for b in range(pj):
-                for a in range(pi):
-                    acc = C[ri + a, rj + b]
-                    t_row = Tt[ri + a]
-                    y_row = Y[rj + b]
-                    for kk in range(ri):
-                        acc -= t_row[kk] * y_row[kk]
-                    t_row = Tt[rj + b]
-                    y_row = Y[ri + a]
-                    for ll in range(rj):
-                        acc -= y_row[ll] * t_row[ll]
-                    rhs[a + pi * b] = acc
-            size = pi * pj
-            if size == 1:
-                d = T[ri, ri] + T[rj, rj]
-                if d == 0.0:
-                    return Y, 1
-                Y[ri, rj] = Y[rj, ri] = rhs[0] / d
-                continue
-            # (I (x) T_ii' + T_jj' (x) I) vec(Y_ij), vec column-major
-            for r in range(size):
-                for c in range(size):
-                    M[r, c] = 0.0
-            for b in range(pj):
-                for a in range(pi):
-                    row = a + pi * b
-                    for a2 in range(pi):
-                        M[row, a2 + pi * b] += T[ri + a2, ri + a]
-                    for b2 in range(pj):
-                        M[row, a + pi * b2] += T[rj + b2, rj + b]
-            if not _solve_tiny(M, rhs, size):
-                return Y, 1
-            for b in range(pj):
-                for a in range(pi):
-                    Y[ri + a, rj + b] = Y[rj + b, ri + a] = rhs[a + pi * b]
-    return Y, 0
+    info = _lyapunov_blocks(T, T.T.copy(), C, starts, nb, Y, np.zeros((4, 4)),
+                            np.zeros(4))
+    return Y, info
 
 
 OK, NOT_STABILIZING, LAPACK_FAILED = range(3)
@@ -329,16 +412,6 @@ def _all_finite(a):
 
 
 @numba.njit(cache=True)
-def _chord_correction(X, res, T, U):
-    """``X + D`` with ``Acl'D + D Acl = -res`` on ``Acl = U T U'``, or
-    ``(X, info < 0)`` if dtrsyl refuses."""
-    Y, info = lyapunov_quasi_triangular(T, mm(U.T.copy(), mm(res, U)))
-    if info != 0:
-        return X, info
-    return X - mm(U, mm(Y, U.T.copy())), info
-
-
-@numba.njit(cache=True)
 def _schur_near(M, U0):
     """Real Schur form of ``M`` through ``U0' M U0`` when ``U0`` (``n x n``)
     nearly triangularizes it (the previous closed loop's Schur vectors):
@@ -359,18 +432,154 @@ def _complex(wr, wi):
 
 
 @numba.njit(cache=True)
+def _lu_factor(R, LU, piv):
+    """LU factors of ``R`` with partial pivoting into ``LU``, ``piv``
+    (LAPACK getrf's layout: whole rows swapped; the elimination of
+    :func:`solve_small`, done once per call)."""
+    m = R.shape[0]
+    for i in range(m):
+        for j in range(m):
+            LU[i, j] = R[i, j]
+    for col in range(m):
+        p = col
+        for r in range(col + 1, m):
+            if abs(LU[r, col]) > abs(LU[p, col]):
+                p = r
+        piv[col] = p
+        if p != col:
+            for j in range(m):
+                LU[col, j], LU[p, j] = LU[p, j], LU[col, j]
+        for r in range(col + 1, m):
+            f = LU[r, col] / LU[col, col]
+            LU[r, col] = f
+            for j in range(col + 1, m):
+                LU[r, j] -= f * LU[col, j]
+
+
+@numba.njit(cache=True)
+def _lu_solve(LU, piv, b):
+    """``b <- R^{-1} b`` (``b`` is ``m x k``) from :func:`_lu_factor`."""
+    m = LU.shape[0]
+    k = b.shape[1]
+    # the row interchanges first, in order (the factor swapped whole rows,
+    # multipliers included), then L, then U, as LAPACK's getrs
+    for col in range(m):
+        p = piv[col]
+        if p != col:
+            for j in range(k):
+                b[col, j], b[p, j] = b[p, j], b[col, j]
+    for col in range(m):
+        for r in range(col + 1, m):
+            f = LU[r, col]
+            for j in range(k):
+                b[r, j] -= f * b[col, j]
+    for col in range(m - 1, -1, -1):
+        for r in range(col + 1, m):
+            f = LU[col, r]
+            for j in range(k):
+                b[col, j] -= f * b[r, j]
+        d = LU[col, col]
+        for j in range(k):
+            b[col, j] /= d
+
+
+@_jit_reassoc
+def _gain_residual(A, B, Q, LU, piv, S, X, normQ, Xs, cross, K, AtX, res):
+    """:func:`care_gain_and_residual` into workspaces: ``Xs`` (the
+    symmetric part of ``X``; may be ``X`` itself), ``K``, ``res``, with
+    ``R`` as :func:`_lu_factor` factors and ``normQ = ||Q||_F`` (the same
+    in every orthonormal basis); returns the relative residual."""
+    n = A.shape[0]
+    m = B.shape[1]
+    for i in range(n):
+        for j in range(i, n):
+            v = 0.5 * (X[i, j] + X[j, i])
+            Xs[i, j] = v
+            Xs[j, i] = v
+    for a in range(m):
+        for j in range(n):
+            cross[a, j] = S[j, a]
+    for k in range(n):
+        for a in range(m):
+            bka = B[k, a]
+            for j in range(n):
+                cross[a, j] += bka * Xs[k, j]
+    for a in range(m):
+        for j in range(n):
+            K[a, j] = cross[a, j]
+    _lu_solve(LU, piv, K)
+    for i in range(n):
+        for j in range(n):
+            AtX[i, j] = 0.0
+    for k in range(n):
+        for i in range(n):
+            aki = A[k, i]
+            for j in range(n):
+                AtX[i, j] += aki * Xs[k, j]
+    nA = 0.0
+    nC = 0.0
+    nR = 0.0
+    for i in range(n):
+        for j in range(n):
+            nA += AtX[i, j] * AtX[i, j]
+            res[i, j] = 0.0
+        # res[i] = -(cross' K)[i], row updates
+        for a in range(m):
+            cai = cross[a, i]
+            for j in range(n):
+                res[i, j] -= cai * K[a, j]
+        for j in range(n):
+            nC += res[i, j] * res[i, j]
+            v = res[i, j] + AtX[i, j] + AtX[j, i] + Q[i, j]
+            res[i, j] = v
+            nR += v * v
+    scale = normQ + 2.0 * math.sqrt(nA) + math.sqrt(nC)
+    absolute = math.sqrt(nR)
+    return absolute / scale if scale > 0 else absolute
+
+
+@numba.njit(cache=True)
+def _mm_into(a, b, out):
+    """``out = a b`` (``n x n``) in the loop order of :func:`mm`: the inner
+    loop runs along rows, independent updates that LLVM vectorizes (a
+    dot-product loop is a chain of dependent additions, about three
+    times slower at n = 12)."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = 0.0
+        for k in range(n):
+            aik = a[i, k]
+            for j in range(n):
+                out[i, j] += aik * b[k, j]
+
+
+@numba.njit(cache=True)
 def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
                    chord_gain, patience):
     """One warm-started step of a sequence of nearby CAREs, gains included.
 
     The start is the previous solution ``X1``.  If ``T0, U0`` (``n x n``;
     ``0 x 0`` for none) is the real Schur form of the previous problem's
-    closed loop, the first corrections are chord steps on it: no ``dgees``
-    until a chord step divides the residual by less than `chord_gain`.
-    From then on it is :func:`warm_care`'s algorithm.  Whatever the path,
-    the iterate returned is verified by the eigenvalues of its *own*
-    closed loop (one ``dgees`` with vectors, kept for the next call), and
-    the start itself need not stabilize.
+    closed loop, the first corrections are chord steps on it: no Schur
+    form until a chord step divides the residual by less than
+    `chord_gain`.  From then on it is :func:`warm_care`'s algorithm.
+    Whatever the path, the iterate returned is verified by the eigenvalues
+    of its *own* closed loop (one Schur form with vectors, kept for the
+    next call), and the start itself need not stabilize.
+
+    The iterates, their gains and residuals stay in the problem's
+    coordinates: only the correction's Lyapunov equation is solved in the
+    Schur basis (:func:`_lyapunov_blocks`).  Iterating in that basis would
+    save the two transforms per step, but ``U'AU`` and ``U'XU`` carry
+    rounding errors of order ``eps ||A|| ||X||``, and on the 2-RRR, where
+    ``||A|| ||X|| / ||A'X||`` is about 1e4, that put a floor near 1e-13
+    under the relative residual, close to the polishing target: more
+    Schur forms, not fewer.  The steps work in arrays allocated once per
+    call.  The Schur forms go through :func:`_schur_near` with the
+    vectors in use (over the 2-RRR replay about 5 µs cheaper per solve
+    than a cold one: the QR iteration starts from a nearly triangular
+    matrix).
 
     ``HtQ`` (``n x p``, ``p`` may be 0) gives the reference gain of
     Eqs. (51)-(52), ``G = R^{-1} B' s`` with ``s = -[(A - BK)']^{-1} HtQ``,
@@ -383,13 +592,36 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
     nothing was computed).
     """
     n = A.shape[0]
+    m = B.shape[1]
     empty = np.zeros((0, 0))
-    G = np.zeros((B.shape[1], HtQ.shape[1]))
+    G = np.zeros((m, HtQ.shape[1]))
     none = np.zeros(n)
     if not (_all_finite(A) and _all_finite(B)):
         return NOT_FINITE, X1, B.T.copy(), np.inf, _complex(none, none), \
             empty, empty, G, 0, 0
-    X, K, r, res = care_gain_and_residual(A, B, Q, R, S, X1)
+    LU = np.empty((m, m))
+    piv = np.empty(m, dtype=np.int64)
+    _lu_factor(R, LU, piv)
+    normQ = frobenius(Q)
+    cross = np.empty((m, n))
+    W = np.empty((n, n))
+    AtX = np.empty((n, n))
+    # the current iterate (X, K, res, r) and the candidate (Xn, Kn, resn)
+    X = np.empty((n, n))
+    K = np.empty((m, n))
+    res = np.empty((n, n))
+    Xn = np.empty((n, n))
+    Kn = np.empty((m, n))
+    resn = np.empty((n, n))
+    C = np.empty((n, n))
+    Y = np.empty((n, n))
+    Tt = np.empty((n, n))
+    Ut = np.empty((n, n))
+    starts = np.empty(n + 1, dtype=np.int64)
+    M4 = np.empty((4, 4))
+    rhs4 = np.empty(4)
+    r = _gain_residual(A, B, Q, LU, piv, S, X1, normQ, X, cross, K, AtX,
+                       res)
     iterations = 0
     schurs = 0
     own = False             # T, U are the Schur form of X's own loop
@@ -404,38 +636,63 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
         if info != 0:
             return LAPACK_FAILED, X, K, r, _complex(wr, wi), empty, empty, \
                 G, 0, schurs
-        if wr.max() >= 0.0:
+        if not wr.max() < 0.0:
             return NOT_STABILIZING, X, K, r, _complex(wr, wi), empty, \
                 empty, G, 0, schurs
         own = True
-        vX, vK, vr, vwr, vwi, vT, vU = X, K, r, wr, wi, T, U
+        vX, vK, vr, vwr, vwi, vT, vU = X.copy(), K.copy(), r, wr, wi, T, U
+    nb = _block_starts(T, starts)
+    for i in range(n):
+        for j in range(n):
+            Tt[i, j] = T[j, i]
+            Ut[i, j] = U[j, i]
     stalled = 0
     while r > target and iterations < max_iter and stalled < patience:
-        Xc, info = _chord_correction(X, res, T, U)
-        if info != 0:
+        # Xn = X - D with Acl'D + D Acl = Res(X) on Acl = U T U'
+        _mm_into(Ut, res, W)
+        _mm_into(W, U, C)
+        if _lyapunov_blocks(T, Tt, C, starts, nb, Y, M4, rhs4) != 0:
             break
-        Xn, Kn, rn, resn = care_gain_and_residual(A, B, Q, R, S, Xc)
+        _mm_into(U, Y, W)
+        _mm_into(W, Ut, Xn)
+        for i in range(n):
+            for j in range(n):
+                Xn[i, j] = X[i, j] - Xn[i, j]
+        rn = _gain_residual(A, B, Q, LU, piv, S, Xn, normQ, Xn, cross, Kn,
+                            AtX, resn)
         iterations += 1
         if not own and not rn * chord_gain <= r:
             # the chord stopped paying: keep its step if it helped, then
             # Newton steps on the iterate's own Schur form
             if rn < r:
-                X, K, r, res = Xn, Kn, rn, resn
-            T, U, wr, wi, info = _schur_near(closed_loop(A, B, K), U0)
+                X, Xn = Xn, X
+                K, Kn = Kn, K
+                res, resn = resn, res
+                r = rn
+            T, U, wr, wi, info = _schur_near(closed_loop(A, B, K), U)
             schurs += 1
+            own = True
             if info != 0 or not wr.max() < 0.0:
                 break
             if r < vr:
-                vX, vK, vr, vwr, vwi, vT, vU = X, K, r, wr, wi, T, U
-            own = True
+                vX, vK, vr, vwr, vwi, vT, vU = X.copy(), K.copy(), r, wr, \
+                    wi, T, U
+            nb = _block_starts(T, starts)
+            for i in range(n):
+                for j in range(n):
+                    Tt[i, j] = T[j, i]
+                    Ut[i, j] = U[j, i]
             continue
         if not np.isfinite(rn):
             break
         stalled = stalled + 1 if rn >= r else 0
-        X, K, r, res = Xn, Kn, rn, resn
+        X, Xn = Xn, X
+        K, Kn = Kn, K
+        res, resn = resn, res
+        r = rn
         own = False
     if not own and r < vr:
-        T, U, wr, wi, info = _schur_near(closed_loop(A, B, K), U0)
+        T, U, wr, wi, info = _schur_near(closed_loop(A, B, K), U)
         schurs += 1
         if info == 0 and wr.max() < 0.0:
             vX, vK, vr, vwr, vwi, vT, vU = X, K, r, wr, wi, T, U

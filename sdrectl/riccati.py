@@ -550,6 +550,14 @@ def _kleinman(problem, X0, rtol, target=None):
 #: residual by at least this factor.
 _CHORD_GAIN = 100.0
 
+#: The same for the compiled warm step (:meth:`WarmRiccati._kernel_step`),
+#: where a chord step (about 7 µs at n = 12) costs a fifth of a Schur form
+#: (about 30 µs): from a relative residual of 1e-6, six chord steps at a
+#: gain of 10 cost as much as a Schur form and two Newton steps.  On the
+#: 2-RRR replay it takes the Schur forms per solve from 1.30 to 1.01 (with
+#: a few more, cheaper, chord steps), with the same accuracy.
+_CHORD_GAIN_COMPILED = 10.0
+
 
 class _NotStabilizing(Exception):
     """Internal: the initial gain of a Newton iteration does not stabilize."""
@@ -926,11 +934,12 @@ class WarmRiccati:
 
     In continuous time with the compiled kernels (:data:`COMPILED`), a
     solve also reuses the previous problem's closed-loop real Schur form:
-    the first corrections are chord steps on it (one ``dtrsyl`` each, no
-    ``dgees``), and the single Schur form the solve computes is the one
-    that verifies the returned iterate, which the next solve reuses.  On
-    the 2-RRR replay that is about one Schur form per solve instead of
-    two or three.  Without numba it is Newton--Kleinman from the previous
+    the first corrections are chord steps on it (one quasi-triangular
+    Lyapunov solve each, no ``dgees``), kept while each divides the
+    residual by at least 10, and the single Schur form the solve computes
+    is the one that verifies the returned iterate, which the next solve
+    reuses.  On the 2-RRR replay that is 1.01 Schur forms per solve
+    instead of two or three.  Without numba it is Newton--Kleinman from the previous
     solution (:func:`care` with ``X0``).
 
     Parameters
@@ -1080,7 +1089,8 @@ class WarmRiccati:
             nk.warm_care_step(
                 A, B, Q, R, S, X0, T0, U0,
                 self._zero(A.shape[0], 0) if HtQ is None else HtQ,
-                self._target, NEWTON_MAX_ITER, _CHORD_GAIN, _NEWTON_PATIENCE)
+                self._target, NEWTON_MAX_ITER, _CHORD_GAIN_COMPILED,
+                _NEWTON_PATIENCE)
         if status == 0 and residual <= self.rtol:         # nk.OK
             sol = _fast_solution(X, K, residual, eigenvalues, iterations)
             self._state = (X, T, U)

@@ -424,6 +424,146 @@ def test_quasi_triangular_lyapunov_reports_a_singular_block():
     assert nk.lyapunov_quasi_triangular(T, np.eye(2))[1] == 1
 
 
+def quasi_triangular(n, seed, standard=True, shift=0.0):
+    """A random upper quasi-triangular T with 1x1 and 2x2 diagonal blocks;
+    the 2x2 blocks standardised ([[a, b], [c, a]], bc < 0, as schur gives
+    them) or, with ``standard=False``, not: unequal diagonals, or equal
+    ones with real eigenvalues (bc > 0)."""
+    rng = np.random.default_rng([n, seed])
+    T = np.triu(rng.standard_normal((n, n)))
+    k = 0
+    while k < n:
+        if k + 1 < n and rng.random() < 0.6:
+            a = -shift - rng.uniform(0.1, 2.0)
+            b, c = rng.uniform(0.2, 3.0), -rng.uniform(0.2, 3.0)
+            d = a
+            if not standard:
+                if rng.random() < 0.5:
+                    d = a - rng.uniform(0.1, 1.0)
+                else:
+                    c = -c
+            T[k:k + 2, k:k + 2] = [[a, b], [c, d]]
+            k += 2
+        else:
+            T[k, k] = -shift - rng.uniform(0.1, 2.0)
+            k += 1
+    return T
+
+
+@needs_numba
+@pytest.mark.parametrize("standard", [True, False])
+@pytest.mark.parametrize("n", list(range(1, 21)))
+def test_quasi_triangular_lyapunov_agrees_with_scipy(n, standard):
+    import scipy.linalg
+    from sdrectl import _numba_kernels as nk
+    for seed in range(3):
+        T = quasi_triangular(n, seed, standard, shift=0.5 * seed)
+        C = np.random.default_rng([n, seed, 1]).standard_normal((n, n))
+        C = C + C.T
+        Y, info = nk.lyapunov_quasi_triangular(T, C)
+        assert info == 0
+        reference = scipy.linalg.solve_continuous_lyapunov(T.T, C)
+        # forward error within the equation's condition (2 |T| |Y| / |C|)
+        kappa = 2 * np.linalg.norm(T) * np.linalg.norm(Y) / np.linalg.norm(C)
+        assert relative(Y, reference) < 1e-15 * kappa + 1e-13
+        assert np.array_equal(Y, Y.T)
+        backward = np.linalg.norm(T.T @ Y + Y @ T - C) / (
+            2 * np.linalg.norm(T) * np.linalg.norm(Y) + np.linalg.norm(C))
+        assert backward < 1e-14
+
+
+@needs_numba
+@pytest.mark.parametrize("s, beta1, beta2", [
+    (-1.0, 2.0, 3.0), (-0.5, 1.0, 1.0), (-1e-3, 5.0, 5.0 + 1e-9),
+    (-20.0, 0.1, 300.0), (-3.0, 1e-4, 1e-4)])
+def test_closed_form_pair_solve_matches_the_kronecker_system(s, beta1,
+                                                              beta2):
+    from sdrectl import _numba_kernels as nk
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        # blocks [[a, b], [c, a]] with bc = -beta^2, a + d = s
+        a = s * rng.uniform(0.2, 0.8)
+        b1 = rng.uniform(0.3, 3.0) * beta1
+        b2 = rng.uniform(0.3, 3.0) * beta2
+        T = np.zeros((4, 4))
+        T[:2, :2] = [[a, b1], [-beta1 ** 2 / b1, a]]
+        T[2:, 2:] = [[s - a, b2], [-beta2 ** 2 / b2, s - a]]
+        Tii, Tjj = T[:2, :2], T[2:, 2:]
+        M = np.kron(np.eye(2), Tii.T) + np.kron(Tjj.T, np.eye(2))
+        rhs = rng.standard_normal(4)
+        got = rhs.copy()
+        assert nk._standard_pair_solve(T, 0, 2, got)
+        reference = np.linalg.solve(M, rhs)
+        cond = np.linalg.cond(M)
+        assert relative(got, reference) < 1e-14 * cond + 1e-14
+        # not backward stable as elimination is, but within eps cond(M)
+        backward = np.linalg.norm(M @ got - rhs) / (
+            np.linalg.norm(M, 2) * np.linalg.norm(got))
+        assert backward < 1e-15 * cond + 1e-15
+
+
+@needs_numba
+@pytest.mark.parametrize("n, m, seed", [(1, 1, 0), (5, 2, 1), (12, 3, 2),
+                                        (17, 4, 3)])
+def test_workspace_residual_agrees_with_the_reference_formula(n, m, seed):
+    from sdrectl import _numba_kernels as nk
+    rng = np.random.default_rng([n, m, seed])
+    A = rng.standard_normal((n, n))
+    B = rng.standard_normal((n, m))
+    Q = np.eye(n) + 0.1 * np.ones((n, n))
+    R0 = rng.standard_normal((m, m))
+    R = R0 @ R0.T + np.eye(m)
+    S = 0.1 * rng.standard_normal((n, m))
+    X = rng.standard_normal((n, n))                 # not symmetric
+    Xs, K, r, res = nk.care_gain_and_residual(A, B, Q, R, S, X)
+    LU, piv = np.empty((m, m)), np.empty(m, dtype=np.int64)
+    nk._lu_factor(R, LU, piv)
+    work = [np.empty((n, n)), np.empty((m, n)), np.empty((m, n)),
+            np.empty((n, n)), np.empty((n, n))]
+    r_ws = nk._gain_residual(A, B, Q, LU, piv, S, X, np.linalg.norm(Q),
+                             *work)
+    assert np.array_equal(work[0], Xs)
+    assert relative(work[2], K) < 1e-13
+    assert relative(work[4], res) < 1e-13
+    assert abs(r_ws - r) <= 1e-13 * r
+
+
+@needs_numba
+def test_warm_step_verifies_what_it_returns(replayed_problems):
+    """On the replay, each answer of the compiled warm step is consistent
+    in the problem's own coordinates: the residual of the returned X, the
+    gain, the eigenvalues of that gain's closed loop and its Schur form
+    (kept for the next step); the same call twice gives the same bits."""
+    from sdrectl import _numba_kernels as nk
+    problems = [(A, B, *riccati.validate_weights(Qx, R, 12, 3))
+                for A, B, Qx, R in replayed_problems]
+    A, B, Q, R = problems[0]
+    S, HtQ = np.zeros((12, 3)), np.zeros((12, 0))
+    X, T, U = care(A, B, Q, R).X, np.zeros((0, 0)), np.zeros((0, 0))
+    schurs = 0
+    for A, B, Q, R in problems[1:]:
+        args = (A, B, Q, R, S, X, T, U, HtQ, 1e-12, riccati.NEWTON_MAX_ITER,
+                riccati._CHORD_GAIN_COMPILED, riccati._NEWTON_PATIENCE)
+        out = nk.warm_care_step(*args)
+        again = nk.warm_care_step(*args)
+        for x, y in zip(out, again):
+            assert np.array_equal(x, y)
+        status, X, K, residual, eigenvalues, T, U, G, iterations, n = out
+        schurs += n
+        assert status == nk.OK and residual <= 1e-12
+        Xs, K_ref, r_ref, _ = nk.care_gain_and_residual(A, B, Q, R, S, X)
+        assert np.array_equal(X, X.T)
+        assert relative(K, K_ref) < 1e-12 and r_ref <= 2e-12
+        loop = A - B @ K
+        np.testing.assert_allclose(np.sort_complex(eigenvalues),
+                                   np.sort_complex(np.linalg.eigvals(loop)),
+                                   rtol=1e-9)
+        assert np.linalg.norm(U @ T @ U.T - loop) <= 1e-12 * np.linalg.norm(
+            loop)
+        assert relative(X, care(A, B, Q, R).X) < 1e-9
+    assert schurs >= len(problems) - 1          # one to verify each answer
+
+
 def test_warm_solver_with_a_cross_weight(algebra):
     problems = drifting_problems(6, 2, 15, 8)
     S = 0.1 * np.random.default_rng(8).standard_normal((6, 2))
