@@ -16,13 +16,6 @@ from numba.extending import get_cython_function_address
 
 from . import _small_linalg
 
-#: For the kernels whose inner loops are sums (dot products, norms):
-#: 'reassoc' lets LLVM vectorize them (a sum in order is a chain of
-#: dependent additions), 'contract' fuses multiply-adds.  Rounding differs
-#: from the in-order sum, but the code is the same for every call, so the
-#: results are still a function of the inputs.  No 'nnan'/'ninf': the
-#: callers test for NaN and inf.
-_jit_reassoc = numba.njit(cache=True, fastmath={"reassoc", "contract"})
 
 @numba.njit(cache=True)
 def mm(a, b):
@@ -262,7 +255,7 @@ def _block_starts(T, starts):
     return nb
 
 
-@_jit_reassoc
+@numba.njit(cache=True)
 def _lyapunov_blocks(T, Tt, C, starts, nb, Y, M, rhs):
     """:func:`lyapunov_quasi_triangular` into ``Y`` with the caller's
     workspaces: ``Tt = T'``, the block starts of :func:`_block_starts`,
@@ -483,7 +476,7 @@ def _lu_solve(LU, piv, b):
             b[col, j] /= d
 
 
-@_jit_reassoc
+@numba.njit(cache=True)
 def _gain_residual(A, B, Q, LU, piv, S, X, normQ, Xs, cross, K, AtX, res):
     """:func:`care_gain_and_residual` into workspaces: ``Xs`` (the
     symmetric part of ``X``; may be ``X`` itself), ``K``, ``res``, with
@@ -529,8 +522,12 @@ def _gain_residual(A, B, Q, LU, piv, S, X, normQ, Xs, cross, K, AtX, res):
             for j in range(n):
                 res[i, j] -= cai * K[a, j]
         for j in range(n):
-            nC += res[i, j] * res[i, j]
-            v = res[i, j] + AtX[i, j] + AtX[j, i] + Q[i, j]
+            # (A'X + X'A) first: its terms are large and nearly cancel
+            # (on the 2-RRR ||A'X|| is 1e-4 ||A|| ||X||); their sum is then
+            # exact, and the residual's rounding is relative to itself
+            c = res[i, j]
+            nC += c * c
+            v = (AtX[i, j] + AtX[j, i]) + c + Q[i, j]
             res[i, j] = v
             nR += v * v
     scale = normQ + 2.0 * math.sqrt(nA) + math.sqrt(nC)
@@ -552,6 +549,67 @@ def _mm_into(a, b, out):
             aik = a[i, k]
             for j in range(n):
                 out[i, j] += aik * b[k, j]
+
+
+@numba.njit(cache=True)
+def _reference_gain(B, LU, piv, T, U, HtQ, G):
+    """``G = R^{-1} B' s`` with ``(A - BK)' s = -HtQ`` into ``G``, on the
+    closed loop's real Schur form ``A - BK = U T U'``: ``s = -U z`` with
+    ``T' z = U' HtQ``, a block forward substitution (``R`` as
+    :func:`_lu_factor` factors).  False if a diagonal block is singular
+    (the caller then eliminates on ``A - BK``)."""
+    n = T.shape[0]
+    p = HtQ.shape[1]
+    m = B.shape[1]
+    z = np.zeros((n, p))
+    for k in range(n):                  # z = U' HtQ
+        for i in range(n):
+            uki = U[k, i]
+            for j in range(p):
+                z[i, j] += uki * HtQ[k, j]
+    i = 0
+    while i < n:
+        if i + 1 < n and T[i + 1, i] != 0.0:
+            # [[t00, t10], [t01, t11]] (T_ii') times z[i:i+2] = rhs
+            t00, t01, t10, t11 = T[i, i], T[i, i + 1], T[i + 1, i], \
+                T[i + 1, i + 1]
+            det = t00 * t11 - t01 * t10
+            if det == 0.0:
+                return False
+            for j in range(p):
+                r0, r1 = z[i, j], z[i + 1, j]
+                z[i, j] = (t11 * r0 - t10 * r1) / det
+                z[i + 1, j] = (t00 * r1 - t01 * r0) / det
+            size = 2
+        else:
+            if T[i, i] == 0.0:
+                return False
+            for j in range(p):
+                z[i, j] /= T[i, i]
+            size = 1
+        # the later rows lose T[i:i+size, k]' z[i:i+size]
+        for a in range(i, i + size):
+            for k in range(i + size, n):
+                tak = T[a, k]
+                for j in range(p):
+                    z[k, j] -= tak * z[a, j]
+        i += size
+    for a in range(m):
+        for j in range(p):
+            G[a, j] = 0.0
+    uz = np.zeros((n, p))               # G = -B' U z, then R^{-1} G
+    for k in range(n):
+        for i in range(n):
+            uki = U[k, i]
+            for j in range(p):
+                uz[k, j] += uki * z[i, j]
+    for k in range(n):
+        for a in range(m):
+            bka = B[k, a]
+            for j in range(p):
+                G[a, j] -= bka * uz[k, j]
+    _lu_solve(LU, piv, G)
+    return True
 
 
 @numba.njit(cache=True)
@@ -700,8 +758,9 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
         return NOT_STABILIZING, X, K, r, _complex(wr, wi), empty, empty, \
             G, iterations, schurs
     if HtQ.shape[1]:
-        s = solve_small(closed_loop(A, B, vK).T.copy(), HtQ)
-        G = -solve_small(R, mm(B.T.copy(), s))
+        if not _reference_gain(B, LU, piv, vT, vU, HtQ, G):
+            s = solve_small(closed_loop(A, B, vK).T.copy(), HtQ)
+            G = -solve_small(R, mm(B.T.copy(), s))
     return OK, vX, vK, vr, _complex(vwr, vwi), vT, vU, G, iterations, \
         schurs
 
