@@ -343,6 +343,8 @@ class SDREController(ct.NonlinearIOSystem):
         self._warm = self._warm_solver()
         self._laws = ExactCache(cache_size)
         self._outputs = ExactCache(cache_size)
+        self._last_output = None            # (key, value) last got or put
+        self._inputs_shape = (self.ninputs,)
         self.log = ControllerLog()
         self.reset()
 
@@ -449,6 +451,7 @@ class SDREController(ct.NonlinearIOSystem):
         self.log.clear()
         self._laws.clear()
         self._outputs.clear()
+        self._last_output = None
         self._params_in_cache = None
         self._last_good: Optional[_Entry] = None
         self._undefined_at_zero = False
@@ -473,6 +476,8 @@ class SDREController(ct.NonlinearIOSystem):
         return state
 
     def __setstate__(self, state):
+        state.setdefault("_last_output", None)
+        state.setdefault("_inputs_shape", (state["ninputs"],))
         self.__dict__.update(state)
         self._lock = threading.RLock()
         self._warm = self._warm_solver()        # warm-starts afresh
@@ -631,6 +636,7 @@ class SDREController(ct.NonlinearIOSystem):
         if not _same_params(params, self._params_in_cache):
             self._laws.clear()
             self._outputs.clear()
+            self._last_output = None
             self._undefined_at_zero = False
         self._params_in_cache = params
 
@@ -710,19 +716,29 @@ class SDREController(ct.NonlinearIOSystem):
         with self._lock:
             self._direct = direct
             self.nevals += 1
-            inputs = self._checked_inputs(inputs)
+            if not (type(inputs) is np.ndarray
+                    and inputs.dtype == np.float64
+                    and inputs.shape == self._inputs_shape):
+                inputs = self._checked_inputs(inputs)
             if not (type(xi) is np.ndarray and xi.dtype == np.float64
                     and xi.ndim == 1):
                 xi = np.asarray(xi, dtype=float).reshape(-1)
             if params is not self._params_in_cache:
                 self._sync_cache(params)
             key = inputs.tobytes() + xi.tobytes()   # fixed sizes
-            hit = self._outputs.get(key)
-            if hit is None:
-                hit = self._evaluate_law(t, xi, inputs, params)
-                self._outputs.put(key, hit)
+            last = self._last_output
+            if last is not None and last[0] == key:
+                # the most recent entry of the LRU cache already: get()
+                # would not reorder it
+                hit = last[1]
+            else:
+                hit = self._outputs.get(key)
+                if hit is None:
+                    hit = self._evaluate_law(t, xi, inputs, params)
+                    self._outputs.put(key, hit)
+                self._last_output = (key, hit)
             u, index = hit
-            self.log.note_evaluation(t, index, direct=direct)
+            self.log.note_evaluation(t, index, direct)
             return u
 
     def _freezing_state(self, x, xd):
@@ -763,7 +779,7 @@ class SDREController(ct.NonlinearIOSystem):
 
     def _evaluate_law(self, t, xi, inputs, params):
         # a finite sum means finite entries (NaN and inf propagate)
-        if not (_finite(inputs) and _finite(xi)):
+        if not (_finite(inputs) and (not xi.size or _finite(xi))):
             bad = [self.input_labels[i]
                    for i in np.flatnonzero(~np.isfinite(inputs))]
             bad += [self.state_labels[i]

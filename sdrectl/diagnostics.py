@@ -88,6 +88,7 @@ function is called.
 """
 
 import math
+import operator
 from dataclasses import dataclass, fields
 from typing import Optional
 
@@ -188,6 +189,12 @@ def _output_matrix(A, C):
     return C
 
 
+# Values given explicitly and accepted, by (name, type, value): a controller
+# passes the same residual_tol and level at every step.  The validators are
+# pure, and a refused value is never stored (nor is NaN, which is refused).
+_ACCEPTED: dict = {}
+
+
 def _setting(name, value):
     """`value`, checked, or the current default of ``diagnostics.<name>``
     (checked when it was set: :data:`sdrectl.config.defaults` refuses bad
@@ -195,7 +202,17 @@ def _setting(name, value):
     key = "diagnostics." + name
     if value is None:
         return config.defaults[key]
-    return config._ENTRIES[key][1](name, value)
+    try:
+        return _ACCEPTED[name, type(value), value]
+    except (KeyError, TypeError):       # not seen, or unhashable
+        pass
+    checked = config._ENTRIES[key][1](name, value)
+    if len(_ACCEPTED) < 64:
+        try:
+            _ACCEPTED[name, type(value), value] = checked
+        except TypeError:
+            pass
+    return checked
 
 
 _KERNELS = None
@@ -847,7 +864,7 @@ class PointwiseDiagnostics:
         Shallow (every field is a scalar): ``dataclasses.asdict`` deep-copies
         and cost a fifth of a logged SDRE step.
         """
-        return {name: getattr(self, name) for name in _FIELD_NAMES}
+        return dict(zip(_FIELD_NAMES, _get_fields(self)))
 
     def failed_checks(self) -> list[str]:
         """Describe, with figures, each check that makes ``ok`` False.
@@ -901,6 +918,16 @@ class PointwiseDiagnostics:
 
 
 _FIELD_NAMES = tuple(f.name for f in fields(PointwiseDiagnostics))
+_get_fields = operator.attrgetter(*_FIELD_NAMES)
+
+
+def _diagnostics_record(**values):
+    """``PointwiseDiagnostics(**values)`` for every field given, in field
+    order, without the dataclass's ``__init__`` (22 keyword arguments and
+    assignments at every logged SDRE step)."""
+    diag = object.__new__(PointwiseDiagnostics)
+    diag.__dict__.update(values)
+    return diag
 
 
 def _closed_loop_ok(max_cl_real, discrete):
@@ -1108,7 +1135,7 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
     ok = (stabilizable and detectable
           and not residual > residual_tol
           and _closed_loop_ok(max_cl, discrete))
-    return PointwiseDiagnostics(
+    return _diagnostics_record(
         controllable=controllable_dim == n,
         pbh_controllable=pbh_controllable,
         controllable_dim=controllable_dim,

@@ -286,4 +286,14 @@ class _Design:
                         validated=validated)
         if self.HtQ is not None and G is None:          # refgain
             G = reference_gain(A, B, R, sol.X, sol.K, self.HtQ, discrete)
-        return FrozenLaw(sol.K, G, sol, A, B, W, discrete)
+        return _frozen(sol.K, G, sol, A, B, W, discrete)
+
+
+def _frozen(K, G, solution, A, B, W, discrete):
+    """``FrozenLaw(K, G, solution, A, B, W, discrete)`` without the frozen
+    dataclass's ``__init__`` (one ``object.__setattr__`` per field), as
+    :func:`sdrectl.riccati._fast_solution` builds its solutions."""
+    law = object.__new__(FrozenLaw)
+    law.__dict__.update(K=K, G=G, solution=solution, A=A, B=B, W=W,
+                        discrete=discrete)
+    return law

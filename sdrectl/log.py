@@ -161,10 +161,15 @@ class DiagnosticsLog:
     True
     """
 
+    # the extra names of the last append, checked (a class default too, for
+    # logs pickled before it existed)
+    _last_extra = None
+
     def __init__(self):
         self._rows = []
         self._extra_names = []
         self._state_size = None
+        self._last_extra = None
 
     # The records as a list of dicts; ControllerLog overrides this with a
     # view, so every method below reads records through it.
@@ -202,13 +207,18 @@ class DiagnosticsLog:
             raise SDREDimensionError(
                 f"x must have {self._state_size} entries like the earlier "
                 f"records, got {x.size}")
-        if not _RESERVED.isdisjoint(extra):
-            raise SDREArgumentError(
-                f"extra field names {sorted(_RESERVED.intersection(extra))} "
-                f"clash with built-in columns")
-        for name in extra:
-            if name not in self._extra_names:
-                self._extra_names.append(name)
+        names = tuple(extra)
+        if names != self._last_extra:
+            # a controller gives the same extra names with every record
+            if not _RESERVED.isdisjoint(extra):
+                raise SDREArgumentError(
+                    f"extra field names "
+                    f"{sorted(_RESERVED.intersection(extra))} clash with "
+                    f"built-in columns")
+            for name in extra:
+                if name not in self._extra_names:
+                    self._extra_names.append(name)
+            self._last_extra = names
         record = diag.as_dict()             # a fresh dict: ours to extend
         record["t"] = float(t)
         record["x"] = x
@@ -221,6 +231,7 @@ class DiagnosticsLog:
         self._rows.clear()
         self._extra_names.clear()
         self._state_size = None
+        self._last_extra = None
 
     def _from_records(self, records):
         log = DiagnosticsLog()
