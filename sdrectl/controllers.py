@@ -345,6 +345,7 @@ class SDREController(ct.NonlinearIOSystem):
         self._outputs = ExactCache(cache_size)
         self._last_output = None            # (key, value) last got or put
         self._inputs_shape = (self.ninputs,)
+        self._freeze_slice = self._freezing_slice()
         self.log = ControllerLog()
         self.reset()
 
@@ -479,6 +480,8 @@ class SDREController(ct.NonlinearIOSystem):
         state.setdefault("_last_output", None)
         state.setdefault("_inputs_shape", (state["ninputs"],))
         self.__dict__.update(state)
+        if "_freeze_slice" not in state:
+            self._freeze_slice = self._freezing_slice()
         self._lock = threading.RLock()
         self._warm = self._warm_solver()        # warm-starts afresh
 
@@ -491,6 +494,16 @@ class SDREController(ct.NonlinearIOSystem):
         if self.pattern == "refgain":
             return inputs[self._p:], None, None, inputs[:self._p]
         return inputs, None, None, None
+
+    def _freezing_slice(self):
+        """Where the freezing state lies in the input vector."""
+        n, m = self._n, self._m
+        if self.pattern == "trajgen":
+            return slice(0, n) if self.freeze_at == "xd" else slice(n + m,
+                                                                    None)
+        if self.pattern == "refgain":
+            return slice(self._p, None)
+        return slice(0, None)
 
     def _integrator_error(self, x, xd, r):
         if self.pattern == "trajgen":
@@ -667,6 +680,11 @@ class SDREController(ct.NonlinearIOSystem):
         """
         return self._cached_output(t, xi, inputs, self._model_params).copy()
 
+    def _out(self, t, x, u):
+        # python-control's NonlinearIOSystem._out, without its
+        # asarray(...).reshape(-1) of what is a fresh 1-D array already
+        return self._cached_output(t, x, u, self._model_params).copy()
+
     def _update(self, t, xi, inputs, _params):
         """Integrator dynamics ``x_I' = e_I`` (or ``x_I + h e_I`` sampled).
 
@@ -746,8 +764,7 @@ class SDREController(ct.NonlinearIOSystem):
 
     def _law_for(self, t, inputs, params):
         """The law for these inputs, or None for interconnect's zero pass."""
-        x, xd, _, _ = self._split(inputs)
-        xf = self._freezing_state(x, xd)
+        xf = inputs[self._freeze_slice]     # _freezing_state(*_split(...))
         if xf.any():
             return self._law_at(t, xf, params)
         if self.pattern == "regulator":

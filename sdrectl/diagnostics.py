@@ -1096,21 +1096,20 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
     """
     A, B = _pair_unchanged(A, B)
     n = A.shape[0]
-    if (level is None and margin_tol is None and residual_tol is None
-            and damping_tol is None and balance is None):
-        # every SDRE step: the defaults, without five calls of _setting
-        defaults = config.defaults
-        level = defaults["diagnostics.level"]
-        margin_tol = defaults["diagnostics.margin_tol"]
-        residual_tol = defaults["diagnostics.residual_tol"]
-        damping_tol = defaults["diagnostics.damping_tol"]
-        balance = defaults["diagnostics.balance"]
-    else:
-        level = _setting("level", level)
-        margin_tol = _setting("margin_tol", margin_tol)
-        residual_tol = _setting("residual_tol", residual_tol)
-        damping_tol = _setting("damping_tol", damping_tol)
-        balance = _setting("balance", balance)
+    # every SDRE step: the defaults read without a call of _setting each
+    # (a controller gives level and residual_tol, the others None)
+    defaults = config.defaults
+    level = (defaults["diagnostics.level"] if level is None
+             else _setting("level", level))
+    margin_tol = (defaults["diagnostics.margin_tol"] if margin_tol is None
+                  else _setting("margin_tol", margin_tol))
+    residual_tol = (defaults["diagnostics.residual_tol"]
+                    if residual_tol is None
+                    else _setting("residual_tol", residual_tol))
+    damping_tol = (defaults["diagnostics.damping_tol"] if damping_tol is None
+                   else _setting("damping_tol", damping_tol))
+    balance = (defaults["diagnostics.balance"] if balance is None
+               else _setting("balance", balance))
     C, weight = _state_weight_factor(A, Qh_or_weight)
 
     full = level == "full"

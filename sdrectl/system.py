@@ -323,8 +323,12 @@ class SDRESystem(ct.NonlinearIOSystem):
         finiteness."""
         n, m = self.nstates, self.ninputs
         A, B, C = self.sdc_matrices(x, params)
-        A = _checked(A, (n, n), f"{self.name}: A(x)")
-        B = _checked(B, (n, m), f"{self.name}: B(x)")
+        if not (type(A) is np.ndarray and A.dtype == np.float64
+                and A.shape == (n, n)):
+            A = _checked(A, (n, n), f"{self.name}: A(x)")
+        if not (type(B) is np.ndarray and B.dtype == np.float64
+                and B.shape == (n, m)):
+            B = _checked(B, (n, m), f"{self.name}: B(x)")
         if need_C:
             C = _checked(C, (self._ny, n), f"{self.name}: C(x)")
         return A, B, C

@@ -491,9 +491,11 @@ class Elastic2RRR(ElasticJointPKM):
             W, Jsi, qd = np.empty((5, 3)), np.empty((2, 2)), np.empty(5)
             args = (c.model.p, c.model.geo, self._branch, self._NEWTON_TOL,
                     self.newton_maxiter, self.cond_max)
+            rows = np.ascontiguousarray(X.T)        # the states, contiguous
+            finite = np.isfinite(rows).all(axis=1)
             for i in range(X.shape[1]):
-                x = np.ascontiguousarray(X[:, i])
-                if not np.isfinite(x).all() or _rrr2_numba._assembly_kernel(
+                x = rows[i]
+                if not finite[i] or _rrr2_numba._assembly_kernel(
                         x, *args, Q[i], W, Jsi, qd) != _rrr2_numba.OK:
                     Q[i] = self.full_configuration(x)
         else:
