@@ -234,6 +234,48 @@ def test_changing_params_invalidates_cache():
     assert ctrl.nsolves == 2
 
 
+@pytest.mark.parametrize("sequence, solves", [
+    # cache_size 2 for the outputs (keyed by inputs) and for the laws
+    # (keyed by the state, used on an output miss only), least recently
+    # used first out; repeated keys in a row take the last-output fast
+    # path, which must not reorder the cache.  Counts as before it.
+    ("aaaa", 1),
+    ("aabba", 2),
+    ("aabbacb", 3),           # c evicts b's output; b's law is still there
+    ("abacb", 3),
+    ("abbbcab", 5),
+    ("abbacab", 3),
+    ("abcabc", 6),
+    ("aabbaaccba", 4),
+    ("abaabcbc", 3),
+])
+def test_the_output_cache_is_least_recently_used(sequence, solves):
+    ctrl = sdre_regulator(scalar_square(), [[1.0]], [[1.0]], cache_size=2,
+                          diagnostics=False, warm_start=False)
+    states = {"a": 1.0, "b": 2.0, "c": 3.0}
+    out = {}
+    for key in sequence:
+        u = ctrl.control([states[key]])
+        assert out.setdefault(key, u.tobytes()) == u.tobytes()
+    assert ctrl.nsolves == solves
+    assert ctrl.nevals == len(sequence)
+
+
+def test_the_last_output_is_forgotten_with_the_cache():
+    plant = sdresys(lambda x, p: [[p["a"]]], lambda x, p: [[1.0]],
+                    params={"a": 1.0}, states=1, inputs=1)
+    ctrl = sdre_regulator(plant, [[1.0]], [[1.0]])
+    u1 = ctrl._output(0.0, np.zeros(0), np.array([1.0]), None)
+    u2 = ctrl.control([1.0], params={"a": -1.0})      # same inputs
+    assert u1[0] == pytest.approx(-(1 + np.sqrt(2)))
+    assert u2[0] == pytest.approx(-(-1 + np.sqrt(2)))
+    ctrl.reset()
+    u3 = ctrl._out(0.0, np.zeros(0), np.array([1.0]))
+    assert u3.tobytes() == u1.tobytes() and ctrl.nsolves == 1
+    u3[0] = 7.0                                        # a fresh array
+    assert ctrl._out(0.0, [], [1.0]).tobytes() == u1.tobytes()
+
+
 def test_reset_clears_log_and_counters():
     ctrl = sdre_regulator(scalar_square(), [[1.0]], [[1.0]])
     ctrl.control([1.0])

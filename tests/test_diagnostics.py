@@ -954,3 +954,55 @@ def test_workers_precompile_the_diagnostics(monkeypatch):
     assert calls == [1]
     rrr2.precompile_for_workers(1, 3)           # no workers: nothing
     assert calls == [1]
+
+
+# --- the record and its settings, as the controllers use them ---------------
+@pytest.mark.parametrize("kwargs", [
+    {}, {"level": "full"}, {"residual_tol": 1e-6, "level": "lean"},
+    {"discrete": True, "damping_tol": 0.2, "balance": False},
+])
+def test_pointwise_record_is_the_dataclass_field_for_field(kwargs):
+    import dataclasses
+    A = np.array([[0.0, 1.0], [2.0, -1.0]])
+    B = np.array([[0.0], [1.0]])
+    if kwargs.get("discrete"):
+        A = 0.5 * A
+        sol = dare(A, B, np.eye(2), 1.0)
+    else:
+        sol = care(A, B, np.eye(2), 1.0)
+    d = pointwise_diagnostics(A, B, np.eye(2), X=sol.X, R=np.eye(1),
+                              cl_eigs=sol.eigenvalues,
+                              residual=sol.residual, **kwargs)
+    names = [f.name for f in dataclasses.fields(PointwiseDiagnostics)]
+    assert type(d) is PointwiseDiagnostics
+    assert list(vars(d)) == names
+    again = PointwiseDiagnostics(**dataclasses.asdict(d))
+    assert again == d and repr(again) == repr(d)
+    assert d.as_dict() == dataclasses.asdict(d)
+    assert list(d.as_dict()) == names
+
+
+@pytest.mark.parametrize("name, value, match", [
+    ("residual_tol", -1.0, "residual_tol must be a positive finite number"),
+    ("residual_tol", float("nan"), "positive finite"),
+    ("level", "fast", "level must be one of"),
+    ("balance", 1, "balance must be True or False"),
+    ("damping_tol", 2.0, r"damping_tol must be a number in \[0, 1\]"),
+])
+def test_a_refused_setting_is_refused_at_every_call(name, value, match):
+    A, B = np.array([[1.0]]), np.array([[1.0]])
+    pointwise_diagnostics(A, B, np.eye(1), residual_tol=1e-8, level="lean")
+    for _ in range(3):          # accepted values are remembered, not these
+        with pytest.raises(SDREArgumentError, match=match):
+            pointwise_diagnostics(A, B, np.eye(1), **{name: value})
+
+
+def test_an_accepted_setting_keeps_its_checked_value():
+    A, B = np.array([[1.0]]), np.array([[1.0]])
+    for value in (1, 1.0, np.float64(1.0), True):
+        if value is True:
+            with pytest.raises(SDREArgumentError):
+                pointwise_diagnostics(A, B, np.eye(1), residual_tol=value)
+            continue
+        d = pointwise_diagnostics(A, B, np.eye(1), residual_tol=value)
+        assert type(d.residual_tol) is float and d.residual_tol == 1.0

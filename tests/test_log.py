@@ -258,3 +258,23 @@ def test_diagnostics_off_is_said_plainly():
     assert summary["records"] == 0 and summary["all_stabilizable"] is None
     assert summary["solves"] == 3 == summary["unchecked_solves"]
     assert str(summary).startswith("3 Riccati solves, none checked")
+
+
+def test_extra_names_are_checked_whenever_they_change():
+    d = pointwise_diagnostics(np.array([[-1.0]]), np.array([[1.0]]),
+                              np.eye(1), residual=0.0)
+    log = DiagnosticsLog()
+    for _ in range(2):
+        log.append(0.0, [1.0], d, action="solved", nsolves=1)
+    log.append(0.1, [1.0], d, nsolves=2, action="held")    # reordered
+    log.append(0.2, [1.0], d, action="solved", cause="x")  # a new name
+    assert log.columns[-3:] == ("action", "nsolves", "cause")
+    assert log.cause.tolist() == ["", "", "", "x"]
+    with pytest.raises(SDREArgumentError, match="clash with built-in"):
+        log.append(0.3, [1.0], d, action="solved", ok=1)
+    with pytest.raises(SDREArgumentError, match="clash with built-in"):
+        log.append(0.3, [1.0], d, action="solved", ok=1)
+    assert len(log) == 4
+    log.clear()
+    with pytest.raises(SDREArgumentError, match="clash with built-in"):
+        log.append(0.0, [1.0], d, level="x")

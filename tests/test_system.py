@@ -245,6 +245,22 @@ def test_sdc_evaluation_error_is_a_domain_error_and_pickles():
     np.testing.assert_array_equal(back.state, [1.0, 2.0])
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+@pytest.mark.parametrize("A, B", [
+    ([[1e308, 1e308], [0.0, 1.0]], [[1e308], [0.0]]),   # sums overflow
+    ([[1e308, 0.0], [0.0, 1.0]], [[1e308], [1e308]]),
+    ([[-1e308, -1e308], [0.0, 0.0]], [[1e308], [1e308]]),  # inf - inf
+])
+def test_finite_sdc_whose_entries_overflow_a_sum_is_accepted(A, B):
+    # the controller entry tests the sum of the entries first: an overflow
+    # there must fall back to the exact test, not raise
+    sys = sdresys(lambda x, p: np.array(A), lambda x, p: np.array(B),
+                  states=2, inputs=1)
+    got = sys._evaluate(np.array([1.0, 2.0]), sys.params, need_C=False)
+    np.testing.assert_array_equal(got.A, A)
+    np.testing.assert_array_equal(got.B, B)
+
+
 def test_finite_sdc_still_passes_where_a_is_fine():
     sys = sdresys(_nan_at_large_x, _one, states=1, inputs=1)
     assert sys.dynamics(0, [0.5], [1.0]) == pytest.approx([0.5])
