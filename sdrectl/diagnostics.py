@@ -88,7 +88,6 @@ function is called.
 """
 
 import math
-import operator
 from dataclasses import dataclass, fields
 from typing import Optional
 
@@ -864,7 +863,10 @@ class PointwiseDiagnostics:
         Shallow (every field is a scalar): ``dataclasses.asdict`` deep-copies
         and cost a fifth of a logged SDRE step.
         """
-        return dict(zip(_FIELD_NAMES, _get_fields(self)))
+        values = self.__dict__
+        if tuple(values) == _FIELD_NAMES:   # the fields, in order, only
+            return dict(values)
+        return {name: getattr(self, name) for name in _FIELD_NAMES}
 
     def failed_checks(self) -> list[str]:
         """Describe, with figures, each check that makes ``ok`` False.
@@ -918,15 +920,15 @@ class PointwiseDiagnostics:
 
 
 _FIELD_NAMES = tuple(f.name for f in fields(PointwiseDiagnostics))
-_get_fields = operator.attrgetter(*_FIELD_NAMES)
 
 
-def _diagnostics_record(**values):
-    """``PointwiseDiagnostics(**values)`` for every field given, in field
-    order, without the dataclass's ``__init__`` (22 keyword arguments and
-    assignments at every logged SDRE step)."""
+def _diagnostics_record(values):
+    """``PointwiseDiagnostics(**values)`` for a dict of every field, in
+    field order, without the dataclass's ``__init__`` (22 keyword arguments
+    and assignments at every logged SDRE step): `values` becomes the
+    instance's ``__dict__``."""
     diag = object.__new__(PointwiseDiagnostics)
-    diag.__dict__.update(values)
+    diag.__dict__ = values
     return diag
 
 
@@ -1134,30 +1136,30 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
     ok = (stabilizable and detectable
           and not residual > residual_tol
           and _closed_loop_ok(max_cl, discrete))
-    return _diagnostics_record(
-        controllable=controllable_dim == n,
-        pbh_controllable=pbh_controllable,
-        controllable_dim=controllable_dim,
-        pbh_controllability_margin=pbh_margin,
-        naive_rank=naive_rank,
-        stabilizable=stabilizable,
-        stabilizability_margin=stab_margin,
-        detectable=detectable,
-        detectability_margin=det_margin,
-        riccati_residual=residual,
-        min_damping=min_damping,
-        max_cl_real=max_cl,
-        ok=bool(ok),
-        discrete=bool(discrete),
-        margin_tol=margin_tol,
-        residual_tol=residual_tol,
-        stabilizability_ratio=_ratio(stab_margin, margin_tol),
-        detectability_ratio=_ratio(det_margin, margin_tol),
-        lightly_damped=bool(min_damping < damping_tol),
-        damping_tol=damping_tol,
-        level=level,
-        nonstable_modes=nonstable_modes,
-    )
+    return _diagnostics_record({
+        "controllable": controllable_dim == n,
+        "pbh_controllable": pbh_controllable,
+        "controllable_dim": controllable_dim,
+        "pbh_controllability_margin": pbh_margin,
+        "naive_rank": naive_rank,
+        "stabilizable": stabilizable,
+        "stabilizability_margin": stab_margin,
+        "detectable": detectable,
+        "detectability_margin": det_margin,
+        "riccati_residual": residual,
+        "min_damping": min_damping,
+        "max_cl_real": max_cl,
+        "ok": bool(ok),
+        "discrete": bool(discrete),
+        "margin_tol": margin_tol,
+        "residual_tol": residual_tol,
+        "stabilizability_ratio": _ratio(stab_margin, margin_tol),
+        "detectability_ratio": _ratio(det_margin, margin_tol),
+        "lightly_damped": bool(min_damping < damping_tol),
+        "damping_tol": damping_tol,
+        "level": level,
+        "nonstable_modes": nonstable_modes,
+    })
 
 
 def _reference_figures(A, B, C, tol, discrete, balance, full):
