@@ -331,6 +331,20 @@ def _joint_array(q):
     return q
 
 
+_KERNELS = None
+
+
+def _kernels():
+    """:mod:`sdrectl.plants._rrr2_numba`, imported at first use (it imports
+    numba); a ``from . import`` in a method costs a call of importlib's
+    ``_handle_fromlist`` at every control step."""
+    global _KERNELS
+    if _KERNELS is None:
+        from . import _rrr2_numba
+        _KERNELS = _rrr2_numba
+    return _KERNELS
+
+
 def _floats(v):
     """Python floats for the generated code (much faster than numpy scalars)."""
     return v.tolist() if isinstance(v, np.ndarray) else [float(t) for t in v]
@@ -410,7 +424,7 @@ class Elastic2RRR(ElasticJointPKM):
         if self.compiled:
             c = self._consts(params)
             A = c.A0.copy()
-            from . import _rrr2_numba
+            _rrr2_numba = _kernels()
             status = _rrr2_numba.sdc_rows(
                 np.ascontiguousarray(x, dtype=float), c.model.p, c.model.geo,
                 c.k, c.d, self._branch, self._NEWTON_TOL, self.newton_maxiter,
@@ -433,7 +447,7 @@ class Elastic2RRR(ElasticJointPKM):
         """
         if not self.compiled or method != "rk4":
             return None
-        from . import _rrr2_numba
+        _rrr2_numba = _kernels()
         c = self._consts(params)
         out = np.empty(x.size)
         status = _rrr2_numba.rk4_kernel(
