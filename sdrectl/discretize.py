@@ -51,7 +51,6 @@ evaluates it, so threads sharing one system must use the same parameters
 """
 
 import logging
-import math
 import numbers
 import warnings
 
@@ -197,9 +196,7 @@ class ZOHUpdate:
         if self._lean and x.shape == (self.plant.nstates,) \
                 and u.shape == (self.plant.ninputs,):
             fast = getattr(self.plant, "_zoh_step", None)
-            # a finite sum means finite entries; the exact test if not
-            if fast is not None and (math.isfinite(x.sum())
-                                     or np.isfinite(x).all()):
+            if fast is not None and np.isfinite(x).all():
                 out = fast(self.method, np.ascontiguousarray(x),
                            np.ascontiguousarray(u), h, self.substeps, params)
                 if out is not None:

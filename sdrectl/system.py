@@ -40,7 +40,6 @@ parameters (or none) there.  :meth:`SDRESystem.sdc`,
 parameters explicitly and do not have that restriction.
 """
 
-import math
 from collections import namedtuple
 from typing import Any, Optional, Sequence, Union, cast
 
@@ -340,11 +339,8 @@ class SDRESystem(ct.NonlinearIOSystem):
         inf entries (naming the matrix and the state).
         """
         A, B, C = self._matrices(x, params, need_C)
-        # a finite sum means finite entries (NaN and inf propagate); the
-        # checks that name the culprit run only when it is not
-        if not math.isfinite(A.sum() + B.sum()):
-            _require_finite(A, self.name, "A(x)", x)
-            _require_finite(B, self.name, "B(x)", x)
+        _require_finite(A, self.name, "A(x)", x)
+        _require_finite(B, self.name, "B(x)", x)
         if need_C:
             _require_finite(C, self.name, "C(x)", x)
         return SDC(A, B, C)

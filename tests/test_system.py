@@ -245,18 +245,19 @@ def test_sdc_evaluation_error_is_a_domain_error_and_pickles():
     np.testing.assert_array_equal(back.state, [1.0, 2.0])
 
 
-@pytest.mark.filterwarnings("ignore:overflow encountered")
 @pytest.mark.parametrize("A, B", [
     ([[1e308, 1e308], [0.0, 1.0]], [[1e308], [0.0]]),   # sums overflow
     ([[1e308, 0.0], [0.0, 1.0]], [[1e308], [1e308]]),
     ([[-1e308, -1e308], [0.0, 0.0]], [[1e308], [1e308]]),  # inf - inf
 ])
 def test_finite_sdc_whose_entries_overflow_a_sum_is_accepted(A, B):
-    # the controller entry tests the sum of the entries first: an overflow
-    # there must fall back to the exact test, not raise
+    # the finiteness test at the controller entry must be exact and quiet:
+    # a cheaper sum of the entries would overflow here (and warn)
     sys = sdresys(lambda x, p: np.array(A), lambda x, p: np.array(B),
                   states=2, inputs=1)
-    got = sys._evaluate(np.array([1.0, 2.0]), sys.params, need_C=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = sys._evaluate(np.array([1.0, 2.0]), sys.params, need_C=False)
     np.testing.assert_array_equal(got.A, A)
     np.testing.assert_array_equal(got.B, B)
 
