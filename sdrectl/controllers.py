@@ -71,7 +71,8 @@ import control as ct
 
 from ._typing import ArrayLike, FloatArray, Params, Signals, Weight
 from .cache import ExactCache
-from .diagnostics import PointwiseDiagnostics, pointwise_diagnostics
+from .diagnostics import (PointwiseDiagnostics, _pointwise,
+                          pointwise_diagnostics)
 from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
                          SDREArgumentError, SDREDimensionError, SDREError,
                          SingularConfigurationError)
@@ -587,7 +588,9 @@ class SDREController(ct.NonlinearIOSystem):
             entry = _Entry(law, None)
             self._last_good = entry
             return entry
-        diag = self._diagnose(law, R)
+        # the model's own A(x), B(x) (not discretized or augmented) were
+        # checked by _evaluate: the diagnostics need not check them again
+        diag = self._diagnose(law, R, law.A is A and law.B is B)
         if not diag.ok:
             return self._fail(t, xf, "pointwise_check",
                               "; ".join(diag.failed_checks()), diag, None,
@@ -598,8 +601,12 @@ class SDREController(ct.NonlinearIOSystem):
         self._last_good = entry
         return entry
 
-    def _diagnose(self, law, R):
+    def _diagnose(self, law, R, checked=False):
         sol = law.solution
+        if checked:
+            return _pointwise(law.A, law.B, law.W, sol.X, R, sol.eigenvalues,
+                              sol.residual, law.discrete, None, None,
+                              self.rtol, None, self.diagnostics, None)
         return pointwise_diagnostics(
             law.A, law.B, law.W, R=R, X=sol.X, cl_eigs=sol.eigenvalues,
             residual=sol.residual, residual_tol=self.rtol,

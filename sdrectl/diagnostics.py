@@ -1097,6 +1097,16 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
     (2, True)
     """
     A, B = _pair_unchanged(A, B)
+    return _pointwise(A, B, Qh_or_weight, X, R, cl_eigs, residual, discrete,
+                      tol, margin_tol, residual_tol, damping_tol, level,
+                      balance)
+
+
+def _pointwise(A, B, Qh_or_weight, X, R, cl_eigs, residual, discrete, tol,
+               margin_tol, residual_tol, damping_tol, level, balance):
+    """:func:`pointwise_diagnostics` of a pair that :func:`_pair_unchanged`
+    would return as it is (finite float64 arrays, ``A`` square, ``B`` with
+    its rows): an SDRE controller's pair, checked when it was evaluated."""
     n = A.shape[0]
     # every SDRE step: the defaults read without a call of _setting each
     # (a controller gives level and residual_tol, the others None)
