@@ -71,7 +71,8 @@ import control as ct
 
 from ._typing import ArrayLike, FloatArray, Params, Signals, Weight
 from .cache import ExactCache
-from .diagnostics import PointwiseDiagnostics, pointwise_diagnostics
+from .diagnostics import (PointwiseDiagnostics, _pointwise,
+                          pointwise_diagnostics)
 from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
                          SDREArgumentError, SDREDimensionError, SDREError,
                          SingularConfigurationError)
@@ -343,6 +344,9 @@ class SDREController(ct.NonlinearIOSystem):
         self._warm = self._warm_solver()
         self._laws = ExactCache(cache_size)
         self._outputs = ExactCache(cache_size)
+        self._last_output = None            # (key, value) last got or put
+        self._inputs_shape = (self.ninputs,)
+        self._freeze_slice = self._freezing_slice()
         self.log = ControllerLog()
         self.reset()
 
@@ -449,6 +453,7 @@ class SDREController(ct.NonlinearIOSystem):
         self.log.clear()
         self._laws.clear()
         self._outputs.clear()
+        self._last_output = None
         self._params_in_cache = None
         self._last_good: Optional[_Entry] = None
         self._undefined_at_zero = False
@@ -473,7 +478,11 @@ class SDREController(ct.NonlinearIOSystem):
         return state
 
     def __setstate__(self, state):
+        state.setdefault("_last_output", None)
+        state.setdefault("_inputs_shape", (state["ninputs"],))
         self.__dict__.update(state)
+        if "_freeze_slice" not in state:
+            self._freeze_slice = self._freezing_slice()
         self._lock = threading.RLock()
         self._warm = self._warm_solver()        # warm-starts afresh
 
@@ -486,6 +495,16 @@ class SDREController(ct.NonlinearIOSystem):
         if self.pattern == "refgain":
             return inputs[self._p:], None, None, inputs[:self._p]
         return inputs, None, None, None
+
+    def _freezing_slice(self):
+        """Where the freezing state lies in the input vector."""
+        n, m = self._n, self._m
+        if self.pattern == "trajgen":
+            return slice(0, n) if self.freeze_at == "xd" else slice(n + m,
+                                                                    None)
+        if self.pattern == "refgain":
+            return slice(self._p, None)
+        return slice(0, None)
 
     def _integrator_error(self, x, xd, r):
         if self.pattern == "trajgen":
@@ -569,7 +588,9 @@ class SDREController(ct.NonlinearIOSystem):
             entry = _Entry(law, None)
             self._last_good = entry
             return entry
-        diag = self._diagnose(law, R)
+        # the model's own A(x), B(x) (not discretized or augmented) were
+        # checked by _evaluate: the diagnostics need not check them again
+        diag = self._diagnose(law, R, law.A is A and law.B is B)
         if not diag.ok:
             return self._fail(t, xf, "pointwise_check",
                               "; ".join(diag.failed_checks()), diag, None,
@@ -580,8 +601,12 @@ class SDREController(ct.NonlinearIOSystem):
         self._last_good = entry
         return entry
 
-    def _diagnose(self, law, R):
+    def _diagnose(self, law, R, checked=False):
         sol = law.solution
+        if checked:
+            return _pointwise(law.A, law.B, law.W, sol.X, R, sol.eigenvalues,
+                              sol.residual, law.discrete, None, None,
+                              self.rtol, None, self.diagnostics, None)
         return pointwise_diagnostics(
             law.A, law.B, law.W, R=R, X=sol.X, cl_eigs=sol.eigenvalues,
             residual=sol.residual, residual_tol=self.rtol,
@@ -631,6 +656,7 @@ class SDREController(ct.NonlinearIOSystem):
         if not _same_params(params, self._params_in_cache):
             self._laws.clear()
             self._outputs.clear()
+            self._last_output = None
             self._undefined_at_zero = False
         self._params_in_cache = params
 
@@ -660,6 +686,11 @@ class SDREController(ct.NonlinearIOSystem):
         Returns a fresh array: the caller may modify it.
         """
         return self._cached_output(t, xi, inputs, self._model_params).copy()
+
+    def _out(self, t, x, u):
+        # python-control's NonlinearIOSystem._out, without its
+        # asarray(...).reshape(-1) of what is a fresh 1-D array already
+        return self._cached_output(t, x, u, self._model_params).copy()
 
     def _update(self, t, xi, inputs, _params):
         """Integrator dynamics ``x_I' = e_I`` (or ``x_I + h e_I`` sampled).
@@ -710,19 +741,29 @@ class SDREController(ct.NonlinearIOSystem):
         with self._lock:
             self._direct = direct
             self.nevals += 1
-            inputs = self._checked_inputs(inputs)
+            if not (type(inputs) is np.ndarray
+                    and inputs.dtype == np.float64
+                    and inputs.shape == self._inputs_shape):
+                inputs = self._checked_inputs(inputs)
             if not (type(xi) is np.ndarray and xi.dtype == np.float64
                     and xi.ndim == 1):
                 xi = np.asarray(xi, dtype=float).reshape(-1)
             if params is not self._params_in_cache:
                 self._sync_cache(params)
             key = inputs.tobytes() + xi.tobytes()   # fixed sizes
-            hit = self._outputs.get(key)
-            if hit is None:
-                hit = self._evaluate_law(t, xi, inputs, params)
-                self._outputs.put(key, hit)
+            last = self._last_output
+            if last is not None and last[0] == key:
+                # the most recent entry of the LRU cache already: get()
+                # would not reorder it
+                hit = last[1]
+            else:
+                hit = self._outputs.get(key)
+                if hit is None:
+                    hit = self._evaluate_law(t, xi, inputs, params)
+                    self._outputs.put(key, hit)
+                self._last_output = (key, hit)
             u, index = hit
-            self.log.note_evaluation(t, index, direct=direct)
+            self.log.note_evaluation(t, index, direct)
             return u
 
     def _freezing_state(self, x, xd):
@@ -730,8 +771,7 @@ class SDREController(ct.NonlinearIOSystem):
 
     def _law_for(self, t, inputs, params):
         """The law for these inputs, or None for interconnect's zero pass."""
-        x, xd, _, _ = self._split(inputs)
-        xf = self._freezing_state(x, xd)
+        xf = inputs[self._freeze_slice]     # _freezing_state(*_split(...))
         if xf.any():
             return self._law_at(t, xf, params)
         if self.pattern == "regulator":
@@ -763,7 +803,7 @@ class SDREController(ct.NonlinearIOSystem):
 
     def _evaluate_law(self, t, xi, inputs, params):
         # a finite sum means finite entries (NaN and inf propagate)
-        if not (_finite(inputs) and _finite(xi)):
+        if not (_finite(inputs) and (not xi.size or _finite(xi))):
             bad = [self.input_labels[i]
                    for i in np.flatnonzero(~np.isfinite(inputs))]
             bad += [self.state_labels[i]

@@ -188,6 +188,12 @@ def _output_matrix(A, C):
     return C
 
 
+# Values given explicitly and accepted, by (name, type, value): a controller
+# passes the same residual_tol and level at every step.  The validators are
+# pure, and a refused value is never stored (nor is NaN, which is refused).
+_ACCEPTED: dict = {}
+
+
 def _setting(name, value):
     """`value`, checked, or the current default of ``diagnostics.<name>``
     (checked when it was set: :data:`sdrectl.config.defaults` refuses bad
@@ -195,7 +201,17 @@ def _setting(name, value):
     key = "diagnostics." + name
     if value is None:
         return config.defaults[key]
-    return config._ENTRIES[key][1](name, value)
+    try:
+        return _ACCEPTED[name, type(value), value]
+    except (KeyError, TypeError):       # not seen, or unhashable
+        pass
+    checked = config._ENTRIES[key][1](name, value)
+    if len(_ACCEPTED) < 64:
+        try:
+            _ACCEPTED[name, type(value), value] = checked
+        except TypeError:
+            pass
+    return checked
 
 
 _KERNELS = None
@@ -847,6 +863,9 @@ class PointwiseDiagnostics:
         Shallow (every field is a scalar): ``dataclasses.asdict`` deep-copies
         and cost a fifth of a logged SDRE step.
         """
+        values = self.__dict__
+        if tuple(values) == _FIELD_NAMES:   # the fields, in order, only
+            return dict(values)
         return {name: getattr(self, name) for name in _FIELD_NAMES}
 
     def failed_checks(self) -> list[str]:
@@ -901,6 +920,16 @@ class PointwiseDiagnostics:
 
 
 _FIELD_NAMES = tuple(f.name for f in fields(PointwiseDiagnostics))
+
+
+def _diagnostics_record(values):
+    """``PointwiseDiagnostics(**values)`` for a dict of every field, in
+    field order, without the dataclass's ``__init__`` (22 keyword arguments
+    and assignments at every logged SDRE step): `values` becomes the
+    instance's ``__dict__``."""
+    diag = object.__new__(PointwiseDiagnostics)
+    diag.__dict__ = values
+    return diag
 
 
 def _closed_loop_ok(max_cl_real, discrete):
@@ -1068,22 +1097,31 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
     (2, True)
     """
     A, B = _pair_unchanged(A, B)
+    return _pointwise(A, B, Qh_or_weight, X, R, cl_eigs, residual, discrete,
+                      tol, margin_tol, residual_tol, damping_tol, level,
+                      balance)
+
+
+def _pointwise(A, B, Qh_or_weight, X, R, cl_eigs, residual, discrete, tol,
+               margin_tol, residual_tol, damping_tol, level, balance):
+    """:func:`pointwise_diagnostics` of a pair that :func:`_pair_unchanged`
+    would return as it is (finite float64 arrays, ``A`` square, ``B`` with
+    its rows): an SDRE controller's pair, checked when it was evaluated."""
     n = A.shape[0]
-    if (level is None and margin_tol is None and residual_tol is None
-            and damping_tol is None and balance is None):
-        # every SDRE step: the defaults, without five calls of _setting
-        defaults = config.defaults
-        level = defaults["diagnostics.level"]
-        margin_tol = defaults["diagnostics.margin_tol"]
-        residual_tol = defaults["diagnostics.residual_tol"]
-        damping_tol = defaults["diagnostics.damping_tol"]
-        balance = defaults["diagnostics.balance"]
-    else:
-        level = _setting("level", level)
-        margin_tol = _setting("margin_tol", margin_tol)
-        residual_tol = _setting("residual_tol", residual_tol)
-        damping_tol = _setting("damping_tol", damping_tol)
-        balance = _setting("balance", balance)
+    # every SDRE step: the defaults read without a call of _setting each
+    # (a controller gives level and residual_tol, the others None)
+    defaults = config.defaults
+    level = (defaults["diagnostics.level"] if level is None
+             else _setting("level", level))
+    margin_tol = (defaults["diagnostics.margin_tol"] if margin_tol is None
+                  else _setting("margin_tol", margin_tol))
+    residual_tol = (defaults["diagnostics.residual_tol"]
+                    if residual_tol is None
+                    else _setting("residual_tol", residual_tol))
+    damping_tol = (defaults["diagnostics.damping_tol"] if damping_tol is None
+                   else _setting("damping_tol", damping_tol))
+    balance = (defaults["diagnostics.balance"] if balance is None
+               else _setting("balance", balance))
     C, weight = _state_weight_factor(A, Qh_or_weight)
 
     full = level == "full"
@@ -1108,30 +1146,30 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
     ok = (stabilizable and detectable
           and not residual > residual_tol
           and _closed_loop_ok(max_cl, discrete))
-    return PointwiseDiagnostics(
-        controllable=controllable_dim == n,
-        pbh_controllable=pbh_controllable,
-        controllable_dim=controllable_dim,
-        pbh_controllability_margin=pbh_margin,
-        naive_rank=naive_rank,
-        stabilizable=stabilizable,
-        stabilizability_margin=stab_margin,
-        detectable=detectable,
-        detectability_margin=det_margin,
-        riccati_residual=residual,
-        min_damping=min_damping,
-        max_cl_real=max_cl,
-        ok=bool(ok),
-        discrete=bool(discrete),
-        margin_tol=margin_tol,
-        residual_tol=residual_tol,
-        stabilizability_ratio=_ratio(stab_margin, margin_tol),
-        detectability_ratio=_ratio(det_margin, margin_tol),
-        lightly_damped=bool(min_damping < damping_tol),
-        damping_tol=damping_tol,
-        level=level,
-        nonstable_modes=nonstable_modes,
-    )
+    return _diagnostics_record({
+        "controllable": controllable_dim == n,
+        "pbh_controllable": pbh_controllable,
+        "controllable_dim": controllable_dim,
+        "pbh_controllability_margin": pbh_margin,
+        "naive_rank": naive_rank,
+        "stabilizable": stabilizable,
+        "stabilizability_margin": stab_margin,
+        "detectable": detectable,
+        "detectability_margin": det_margin,
+        "riccati_residual": residual,
+        "min_damping": min_damping,
+        "max_cl_real": max_cl,
+        "ok": bool(ok),
+        "discrete": bool(discrete),
+        "margin_tol": margin_tol,
+        "residual_tol": residual_tol,
+        "stabilizability_ratio": _ratio(stab_margin, margin_tol),
+        "detectability_ratio": _ratio(det_margin, margin_tol),
+        "lightly_damped": bool(min_damping < damping_tol),
+        "damping_tol": damping_tol,
+        "level": level,
+        "nonstable_modes": nonstable_modes,
+    })
 
 
 def _reference_figures(A, B, C, tol, discrete, balance, full):
