@@ -76,6 +76,7 @@ from .diagnostics import (PointwiseDiagnostics, _pointwise,
 from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
                          SDREArgumentError, SDREDimensionError, SDREError,
                          SingularConfigurationError)
+from .interconnect import interconnect
 from .laws import _Design, frozen_law
 from .log import ControllerLog, log_record
 from .policy import FailurePolicy
@@ -1336,7 +1337,9 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
     ctrl : SDREController
         The controller block.
     clsys : control.InterconnectedSystem
-        The closed loop.
+        The closed loop, joined by :func:`sdrectl.interconnect` (the system
+        ``ct.interconnect`` builds, evaluating each block half as often in
+        a discrete-time simulation).
 
     Raises
     ------
@@ -1385,7 +1388,7 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
                                substeps=substeps)
     states = set(model.state_labels)
     exogenous = [s for s in ctrl.input_labels if s not in states]
-    clsys = ct.interconnect(
+    clsys = interconnect(
         [sim_plant, ctrl], inputs=exogenous or None,
         outputs=list(sim_plant.output_labels) + list(ctrl.output_labels),
         name=f"{plant.name}_{ctrl.name}")

@@ -1051,9 +1051,10 @@ def test_warm_start_false_is_a_function_of_the_inputs():
 
 
 def test_a_warm_start_fallback_is_logged_not_silent(monkeypatch):
-    from sdrectl._linalg import HAVE_NUMBA
-    if not HAVE_NUMBA:
-        pytest.skip("numba missing")
+    from sdrectl import riccati
+    if not (riccati.HAVE_NUMBA and riccati.COMPILED):
+        pytest.skip("the compiled warm step is off (no numba, or "
+                    "SDRECTL_COMPILED=0): there is no kernel to make fail")
     from sdrectl import _numba_kernels as nk
     ctrl = sdre_regulator(pendulum(), np.eye(2), 1.0, warm_start=True)
     ctrl.control([0.2, 0.0])

@@ -166,3 +166,29 @@ def test_the_paper_loop_uses_it_and_the_tracker_solves_once_per_step():
     expected = ct.input_output_response(
         plain_system, timepts, X0=loop.initial_state(lp.plant, lp.reading))
     assert np.array_equal(response.outputs, expected.outputs)
+
+
+def test_create_sdre_iosystem_joins_its_loop_with_it():
+    plant = sdrectl.sdresys(pendulum_a, pendulum_b, states=["theta", "omega"],
+                            inputs=["tau"], name="pendulum")
+    ctrl, clsys = sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0, dt=0.05)
+    assert isinstance(clsys, ReusingInterconnectedSystem)
+    timepts = np.arange(0.0, 1.0, 0.05)
+    response = ct.input_output_response(clsys, timepts, X0=[0.4, 0.0])
+    solves = ctrl.nsolves
+    ctrl.reset()
+    plain = ct.interconnect([clsys.syslist[0], ctrl],
+                            outputs=clsys.output_labels)
+    expected = ct.input_output_response(plain, timepts, X0=[0.4, 0.0])
+    assert np.array_equal(response.outputs, expected.outputs)
+    assert solves == ctrl.nsolves == timepts.size
+
+
+def pendulum_a(x, params):
+    theta = x[0]
+    sinc = np.sin(theta) / theta if theta != 0.0 else 1.0
+    return [[0.0, 1.0], [9.81 * sinc, -0.1]]
+
+
+def pendulum_b(x, params):
+    return [[0.0], [1.0]]
