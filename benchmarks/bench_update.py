@@ -24,8 +24,10 @@ Contenders:
   on the previous Schur form, ``G`` in the same compiled call) + ``u``;
   "+ diagnostics" adds the default-level diagnostics;
 * the tracker block itself as the closed loop calls it: one control step
-  is six output evaluations with the same inputs (one solve, five cache
-  hits), with the cold SLICOT solve (``warm_start=False``) and warm.
+  of the paper's loop (joined by ``sdrectl.interconnect``) is three output
+  evaluations with the same inputs (one solve, two cache hits; six with
+  ``ct.interconnect``), with the cold SLICOT solve (``warm_start=False``)
+  and warm.
 
 It then reports the accuracy of the old and new fast updates against the
 verified cold solve (``care``, SLICOT) over the whole replay: the largest
@@ -53,6 +55,10 @@ from sdrectl import riccati, sdre_tracker                   # noqa: E402
 from sdrectl.diagnostics import pointwise_diagnostics       # noqa: E402
 from sdrectl.paper import cases, loop                       # noqa: E402
 from sdrectl.riccati import WarmRiccati, care               # noqa: E402
+
+EVALS_PER_STEP = 3
+"""Output evaluations of the tracker per control step in the paper's loop
+(``sdrectl.interconnect``; ``ct.interconnect`` makes six)."""
 
 
 def replay():
@@ -156,7 +162,7 @@ def contenders(slow, fast, Q, R, H, refs):
 
         def step(i, x):
             inputs = np.concatenate([refs[i], x])
-            for _ in range(6):          # as interconnect evaluates it
+            for _ in range(EVALS_PER_STEP):
                 u = block._output(0.01 * i, xi, inputs, None)
             return u
         return step
@@ -207,11 +213,11 @@ def contenders(slow, fast, Q, R, H, refs):
             with_diagnostics(old_full, False),
         "new fast update + default diagnostics":
             with_diagnostics(warm_full, True),
-        "tracker step (6 evals), cold care, no diag.":
+        f"tracker step ({EVALS_PER_STEP} evals), cold care, no diag.":
             block_step(blocks["cold"]),
-        "tracker step (6 evals), warm, no diag.":
+        f"tracker step ({EVALS_PER_STEP} evals), warm, no diag.":
             block_step(blocks["warm"]),
-        "tracker step (6 evals), warm, default diag.":
+        f"tracker step ({EVALS_PER_STEP} evals), warm, default diag.":
             block_step(blocks["warm_diag"]),
     }
     solvers = (old, old_full, warm, warm_full) + tuple(blocks.values())
