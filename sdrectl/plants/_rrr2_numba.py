@@ -191,13 +191,14 @@ def _sdc_rows_kernel(x, W, Jsi, terms, k, d, angle_min, norm_gravity, A):
     return OK
 
 
+@numba.njit(cache=True)
 def sdc_rows(x, p, geo, k, d, branch, newton_tol, maxiter, cond_max,
              angle_min, norm_gravity, A):
     """Fill rows 3:6 of the preset 12x12 ``A``; return the status.
 
-    Three compiled calls, not one kernel: numba would otherwise re-optimise
-    the large generated functions inside the caller, which costs seconds
-    of compile time for no measurable speed.
+    One compiled call: the arithmetic costs about 4 µs and each call from
+    Python about 3 µs more, so the three kernels are joined here (about
+    2 s more of one-time compilation).
     """
     q = np.empty(5)
     W = np.empty((5, 3))
