@@ -367,6 +367,19 @@ def _staircase_numpy(A, B, tol):
     return ncont
 
 
+def _rank_tol(tol):
+    """`tol` of :func:`controllability_staircase`, checked."""
+    try:
+        value = float(tol)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not 0.0 <= value < 1.0 or isinstance(tol, bool):
+        raise SDREArgumentError(
+            f"tol must be a number in [0, 1) (a reciprocal condition "
+            f"number); received {tol!r}")
+    return value
+
+
 def controllability_staircase(A: ArrayLike, B: ArrayLike, tol: Optional[float] = None
                               ) -> int:
     """Dimension of the controllable subspace by an orthogonal staircase.
@@ -381,12 +394,19 @@ def controllability_staircase(A: ArrayLike, B: ArrayLike, tol: Optional[float] =
         number (relative to ``||B||_F`` for the first block and ``||A||_F``
         after, both after scaling by the largest entry) exceeds ``tol``;
         without slycot, singular values above ``tol`` times that norm count.
-        Default ``n * n * eps``, SLICOT's default.
+        Default ``n * n * eps``, SLICOT's default.  A number in ``[0, 1)``:
+        a reciprocal condition number is at most 1 (and SLICOT ends the
+        process on a larger one).
 
     Returns
     -------
     int
         Dimension of the controllable subspace (``n`` iff controllable).
+
+    Raises
+    ------
+    SDREArgumentError
+        If `tol` is not a number in ``[0, 1)``.
 
     Examples
     --------
@@ -401,9 +421,9 @@ def controllability_staircase(A: ArrayLike, B: ArrayLike, tol: Optional[float] =
     A = _state_matrix(A)
     B = _input_matrix(A, B)
     n, m = B.shape
+    tol = n * n * _EPS if tol is None else _rank_tol(tol)
     if m == 0 or not np.any(B):
         return 0
-    tol = n * n * _EPS if tol is None else float(tol)
     if slycot is not None:
         return _staircase_slicot(A, B, tol)
     return _staircase_numpy(A, B, tol)

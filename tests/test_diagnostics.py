@@ -72,6 +72,20 @@ def test_staircase_dimension(A, B, expected):
     assert controllability_staircase(A, B) == expected
 
 
+@pytest.mark.parametrize("tol", [1.0, 2.0, -1e-9, float("nan"), float("inf"),
+                                 "small", True, None])
+def test_staircase_refuses_a_tolerance_outside_zero_one(tol):
+    A, B = np.diag([1.0, 2.0]), np.array([[1.0], [1.0]])
+    if tol is None:
+        assert controllability_staircase(A, B, tol=tol) == 2
+        return
+    # SLICOT's AB01ND ends the process (LAPACK xerbla) on tol > 1
+    for b in (B, np.zeros((2, 1))):
+        with pytest.raises(SDREArgumentError,
+                           match=r"tol must be a number in \[0, 1\)"):
+            controllability_staircase(A, b, tol=tol)
+
+
 @pytest.mark.parametrize("A, B", [
     diagonal_spread(12), scaled_chain(5), hidden_uncontrollable_system(1),
     (np.diag([2.0, 2.0]), np.ones((2, 1))),
