@@ -17,7 +17,8 @@ and, for the paper's 10 s nominal loop through ``ct.input_output_response``
   ``False``/``'lean'``/``'full'``, with and without ``warm_start``, for the
   plant step as it is (the compiled RK4 sample of the 2-RRR when numba is
   there) and as it was (python stages, each through ``SDRESystem._update``
-  with its checks, and the plant's output function);
+  with its checks, the plant's output function, and the blocks joined by
+  ``ct.interconnect`` instead of ``sdrectl.interconnect``);
 * the per-step pieces beside each other: the plant's RK4 sample (compiled
   kernel / lean python stages / checked python stages), the plant output,
   the reference lookup, and the interconnection's own cost (the first
@@ -61,22 +62,28 @@ def _median_us(fn, number, repeat=7):
 
 @contextlib.contextmanager
 def _as_before():
-    """The plant step and output as they were before the fast paths: every
-    RK4 stage through the plant's checked ``SDRESystem._update``, the output
-    through ``ZOHOutput``.  (Patches sdrectl's own classes only.)"""
+    """The plant step, its output and the loop as they were before the fast
+    paths: every RK4 stage through the plant's checked
+    ``SDRESystem._update``, the output through ``ZOHOutput``, the blocks
+    joined by ``ct.interconnect`` (which resolves the static signals twice
+    per step) instead of ``sdrectl.interconnect``.  (Patches sdrectl's own
+    classes and modules only.)"""
     import importlib
+    import control as ct
     dmod = importlib.import_module("sdrectl.discretize")   # not the function
+    from sdrectl.paper import loop
     from sdrectl.plants.rrr2 import Elastic2RRR
     saved = (dmod.ZOHUpdate._lean, dmod._output_function,
-             Elastic2RRR._zoh_step)
+             Elastic2RRR._zoh_step, loop.interconnect)
     dmod.ZOHUpdate._lean = property(lambda self: False)
     dmod._output_function = dmod.ZOHOutput
     Elastic2RRR._zoh_step = lambda self, *args: None
+    loop.interconnect = ct.interconnect
     try:
         yield
     finally:
         (dmod.ZOHUpdate._lean, dmod._output_function,
-         Elastic2RRR._zoh_step) = saved
+         Elastic2RRR._zoh_step, loop.interconnect) = saved
 
 
 def _loop_cpu(diagnostics, warm_start, before, t_final):
@@ -111,6 +118,7 @@ def loop_tables(t_final, repeat):
     from sdrectl.discretize import ZOHOutput, ZOHUpdate, _rk4
     from sdrectl.paper import loop
     from sdrectl.paper.reference import _no_update
+    import sdrectl
 
     configs = [(d, w) for w in (False, True) for d in (False, "lean", "full")]
     rows = {}
@@ -192,8 +200,9 @@ def loop_tables(t_final, repeat):
             fake = ct.nlsys(_no_update, _Replay(run.u, loop.PAPER_DT),
                             inputs=tr.input_labels, outputs=tr.output_labels,
                             states=0, dt=loop.PAPER_DT, name=tr.name)
-            system = ct.interconnect([lp.sim_plant, fake, lp.reference],
-                                     outputs=lp.system.output_labels)
+            join = ct.interconnect if before else sdrectl.interconnect
+            system = join([lp.sim_plant, fake, lp.reference],
+                          outputs=lp.system.output_labels)
             x0 = loop.initial_state(lp.plant, lp.reading)
             # the open loop is unstable (eigenvalues up to +7/s): over 1 s
             # the replayed torques keep it near the recorded run
