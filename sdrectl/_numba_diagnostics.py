@@ -511,19 +511,10 @@ def _prepared(M):
     reports it."""
     d, e = _bidiagonal(M)
     n = d.size
-    bound = _bound(d, e) * (1.0 + 4.0 * _EPS)
     bb = np.empty(max(2 * n - 1, 0))
     dd = np.empty(n)
     ee = np.empty(max(n - 1, 0))
-    unit = 1.0 / bound if bound > 0.0 else 1.0
-    singular = False
-    for i in range(n):
-        bb[2 * i] = d[i] * d[i]
-        dd[i] = (d[i] * unit) ** 2
-        singular = singular or d[i] == 0.0
-        if i < n - 1:
-            bb[2 * i + 1] = e[i] * e[i]
-            ee[i] = (e[i] * unit) ** 2
+    bound, singular = _prepare_into(d, e, bb, dd, ee)
     return bb, dd, ee, bound, singular
 
 
