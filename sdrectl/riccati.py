@@ -939,8 +939,8 @@ class WarmRiccati:
     residual by at least 10, and the single Schur form the solve computes
     is the one that verifies the returned iterate, which the next solve
     reuses.  On the 2-RRR replay that is 1.01 Schur forms per solve
-    instead of two or three.  Without numba it is Newton--Kleinman from the previous
-    solution (:func:`care` with ``X0``).
+    instead of two or three.  Without numba it is Newton--Kleinman from
+    the previous solution (:func:`care` with ``X0``).
 
     Parameters
     ----------
