@@ -27,8 +27,9 @@ times the pieces (eigenvalues by ``dgeev`` and by the plain-loop port
 the kernels use, staircase, the PBH pair, one real and one
 complex shifted singular value, the Krylov rank; the pair kernel of the
 figures, which shifts the pair itself in its workspace, against ``gesdd``
-of the shifted matrix), reference and compiled alternating, and a third the public functions (``stabilizability``,
-``detectability``, ``pbh_margins``, ``pbh_observability_margins``) per
+of the shifted matrix), reference and compiled alternating, and a third
+the public functions (``stabilizability``, ``detectability``,
+``pbh_margins``, ``pbh_observability_margins``) per
 replayed state, reference and compiled interleaved.  Nothing here asserts
 on timings.
 """
