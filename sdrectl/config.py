@@ -43,6 +43,12 @@ Settings
 ``diagnostics.balance`` : ``True``
     Normalise and balance the pair before the PBH test (see
     :mod:`sdrectl.diagnostics`); ``False`` gives the raw margins.
+``diagnostics.full_every`` : ``0``
+    A sample of the ``'full'`` checks in a ``'lean'`` run: an SDRE
+    controller whose level is ``'lean'`` runs the full checks instead at
+    its solves number 1, N + 1, 2N + 1, ... (``N`` this setting), so that
+    its log carries the naive rank and the PBH margin of every mode at
+    those states.  ``0``: never.
 ``riccati.rtol`` : ``1e-8``
     Relative residual a Riccati solution must reach (the default of
     ``rtol`` in :func:`sdrectl.care`, :func:`sdrectl.dare` and the
@@ -87,6 +93,14 @@ def _boolean(key, value):
     return bool(value)
 
 
+def _count(key, value):
+    if (isinstance(value, (bool, np.bool_))
+            or not isinstance(value, numbers.Integral) or value < 0):
+        raise SDREArgumentError(
+            f"{key} must be a whole number >= 0; received {value!r}")
+    return int(value)
+
+
 def _one_of(*choices):
     def check(key, value):
         if value not in choices:
@@ -103,6 +117,7 @@ _ENTRIES = {
     "diagnostics.residual_tol": (1e-8, _positive),
     "diagnostics.damping_tol": (0.05, _fraction),
     "diagnostics.balance": (True, _boolean),
+    "diagnostics.full_every": (0, _count),
     "riccati.rtol": (1e-8, _positive),
 }
 

@@ -80,6 +80,7 @@ from .interconnect import interconnect
 from .laws import _Design, frozen_law
 from .log import ControllerLog, log_record
 from .policy import FailurePolicy
+from . import config as _config
 from . import riccati as _riccati
 from .riccati import (_METHODS as RICCATI_METHODS, WarmRiccati,
                       validate_weights)
@@ -604,14 +605,20 @@ class SDREController(ct.NonlinearIOSystem):
 
     def _diagnose(self, law, R, checked=False):
         sol = law.solution
+        level = self.diagnostics
+        if level == "lean":
+            # a sample of the full checks: solves 1, N + 1, 2N + 1, ...
+            every = _config.defaults["diagnostics.full_every"]
+            if every and (self.nsolves - 1) % every == 0:
+                level = "full"
         if checked:
             return _pointwise(law.A, law.B, law.W, sol.X, R, sol.eigenvalues,
                               sol.residual, law.discrete, None, None,
-                              self.rtol, None, self.diagnostics, None)
+                              self.rtol, None, level, None)
         return pointwise_diagnostics(
             law.A, law.B, law.W, R=R, X=sol.X, cl_eigs=sol.eigenvalues,
             residual=sol.residual, residual_tol=self.rtol,
-            discrete=law.discrete, level=self.diagnostics)
+            discrete=law.discrete, level=level)
 
     def _append(self, t, x, diag, action, method, cause, fallback=False):
         """Log one raw record: the table, and the ``sdrectl`` logger.

@@ -17,7 +17,8 @@ def test_package_defaults():
     assert config.defaults == {
         "diagnostics.level": "lean", "diagnostics.margin_tol": 1e-8,
         "diagnostics.residual_tol": 1e-8, "diagnostics.damping_tol": 0.05,
-        "diagnostics.balance": True, "riccati.rtol": 1e-8}
+        "diagnostics.balance": True, "diagnostics.full_every": 0,
+        "riccati.rtol": 1e-8}
 
 
 def test_set_and_reset():
@@ -50,8 +51,8 @@ def test_context_manager_restores_even_on_error():
      r"\['diagnostics', 'riccati'\]"),
     (lambda: config.set_defaults("diagnostics", levle="full"),
      r"unknown diagnostics setting\(s\) \['levle'\]; the diagnostics "
-     r"settings are \['balance', 'damping_tol', 'level', 'margin_tol', "
-     r"'residual_tol'\]"),
+     r"settings are \['balance', 'damping_tol', 'full_every', 'level', "
+     r"'margin_tol', 'residual_tol'\]"),
     (lambda: config.set_defaults(3, level="full"), "module must be a str"),
     (lambda: config.set_defaults("diagnostics", level="often"),
      r"diagnostics.level must be one of \('lean', 'full'\)"),
@@ -59,6 +60,14 @@ def test_context_manager_restores_even_on_error():
      r"damping_tol must be a number in \[0, 1\]"),
     (lambda: config.set_defaults("diagnostics", balance=1),
      "diagnostics.balance must be True or False"),
+    (lambda: config.set_defaults("diagnostics", full_every=-1),
+     r"diagnostics.full_every must be a whole number >= 0; received -1"),
+    (lambda: config.set_defaults("diagnostics", full_every=2.5),
+     r"diagnostics.full_every must be a whole number >= 0; received 2.5"),
+    (lambda: config.set_defaults("diagnostics", full_every=True),
+     r"diagnostics.full_every must be a whole number >= 0; received True"),
+    (lambda: config.set_defaults("diagnostics", full_every="10"),
+     r"diagnostics.full_every must be a whole number >= 0; received '10'"),
     (lambda: config.defaults["diagnostics.lvl"],
      "unknown setting 'diagnostics.lvl'"),
     (lambda: config.defaults.__setitem__("x.y", 1), "unknown setting 'x.y'"),

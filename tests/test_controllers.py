@@ -1075,3 +1075,37 @@ def test_a_warm_start_fallback_is_logged_not_silent(monkeypatch):
     assert raw.fallback.tolist() == [False, False, True]
     assert ctrl.log.summary()["fallbacks"] == 1
     assert ctrl._warm.fallbacks == 1
+
+
+@pytest.mark.parametrize("every, full_at", [
+    (0, []),
+    (1, [0, 1, 2, 3, 4, 5, 6]),
+    (3, [0, 3, 6]),
+    (10, [0]),
+])
+def test_a_lean_run_samples_the_full_checks_every_n_solves(every, full_at):
+    from sdrectl import config
+    states = [[0.1 * (k + 1), 0.0] for k in range(7)]
+    with config.defaults({"diagnostics.full_every": every}):
+        ctrl = sdre_regulator(pendulum(), np.eye(2), 1.0)
+        for x in states + states[:2]:          # the repeats are cache hits
+            ctrl.control(x)
+    log = ctrl.log.raw                          # one record per solve
+    assert ctrl.nsolves == len(log) == 7
+    full = [i for i, level in enumerate(log.level) if level == "full"]
+    assert full == full_at
+    for i in range(7):
+        assert (log.naive_rank[i] >= 0) == (i in full_at)
+        assert (log.pbh_controllability_margin[i] > 0) == (i in full_at)
+    assert ctrl.log.summary()["all_stabilizable"] is True
+
+
+@pytest.mark.parametrize("diagnostics", ["full", False])
+def test_the_full_check_sample_leaves_other_levels_alone(diagnostics):
+    from sdrectl import config
+    with config.defaults({"diagnostics.full_every": 2}):
+        ctrl = sdre_regulator(pendulum(), np.eye(2), 1.0,
+                              diagnostics=diagnostics)
+        for k in range(4):
+            ctrl.control([0.1 * (k + 1), 0.0])
+    assert list(ctrl.log.raw.level) == (["full"] * 4 if diagnostics else [])
