@@ -41,7 +41,8 @@ import numpy as np
 from numba import types
 import slycot._wrapper
 
-from ._numba_kernels import _external, _ptr, frobenius as _frobenius, mm as _mm
+from ._numba_kernels import (_all_finite, _external, _ptr,
+                             frobenius as _frobenius, mm as _mm)
 from ._small_linalg import eigvals_balanced as _eigvals_port
 
 _PTR = types.CPointer(types.uint8)
@@ -998,15 +999,7 @@ def _smallest(margins):
 @numba.njit(cache=True)
 def all_finite(A, B):
     """No NaN or inf in ``A`` and ``B``."""
-    for i in range(A.shape[0]):
-        for j in range(A.shape[1]):
-            if not math.isfinite(A[i, j]):
-                return False
-    for i in range(B.shape[0]):
-        for j in range(B.shape[1]):
-            if not math.isfinite(B[i, j]):
-                return False
-    return True
+    return _all_finite(A) and _all_finite(B)
 
 
 @numba.njit(cache=True)

@@ -397,6 +397,7 @@ NOT_FINITE = 3
 
 @numba.njit(cache=True)
 def _all_finite(a):
+    """No NaN or inf in the matrix `a`."""
     for i in range(a.shape[0]):
         for j in range(a.shape[1]):
             if not np.isfinite(a[i, j]):
