@@ -266,46 +266,32 @@ def rk4_kernel(x0, u, h, substeps, p, geo, k, d, A0, B, branch, newton_tol,
     qd = np.empty(5)
     terms = np.empty(75)
     A = np.empty((n, n))
-    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    slopes = np.empty((4, n))               # k1 ... k4 of the stages
     xs = np.empty(n)
     x = x0.copy()
     half, sixth = 0.5 * h, h / 6.0
     for _ in range(substeps):
-        status = _derivative_kernel(x, u, p, geo, k, d, A0, B, branch,
-                                    newton_tol, maxiter, cond_max, angle_min,
-                                    norm_gravity, q, W, Jsi, qd, terms, A, k1)
-        if status != OK:
-            return status
+        # stage 0 at x, stage s > 0 at x + step * slopes[s - 1]
+        for s in range(4):
+            if s == 0:
+                stage = x
+            else:
+                step = half if s < 3 else h
+                for i in range(n):
+                    xs[i] = x[i] + step * slopes[s - 1, i]
+                if not _finite(xs):
+                    return NONFINITE
+                stage = xs
+            status = _derivative_kernel(stage, u, p, geo, k, d, A0, B,
+                                        branch, newton_tol, maxiter,
+                                        cond_max, angle_min, norm_gravity,
+                                        q, W, Jsi, qd, terms, A,
+                                        slopes[s])
+            if status != OK:
+                return status
         for i in range(n):
-            xs[i] = x[i] + half * k1[i]
-        if not _finite(xs):
-            return NONFINITE
-        status = _derivative_kernel(xs, u, p, geo, k, d, A0, B, branch,
-                                    newton_tol, maxiter, cond_max, angle_min,
-                                    norm_gravity, q, W, Jsi, qd, terms, A, k2)
-        if status != OK:
-            return status
-        for i in range(n):
-            xs[i] = x[i] + half * k2[i]
-        if not _finite(xs):
-            return NONFINITE
-        status = _derivative_kernel(xs, u, p, geo, k, d, A0, B, branch,
-                                    newton_tol, maxiter, cond_max, angle_min,
-                                    norm_gravity, q, W, Jsi, qd, terms, A, k3)
-        if status != OK:
-            return status
-        for i in range(n):
-            xs[i] = x[i] + h * k3[i]
-        if not _finite(xs):
-            return NONFINITE
-        status = _derivative_kernel(xs, u, p, geo, k, d, A0, B, branch,
-                                    newton_tol, maxiter, cond_max, angle_min,
-                                    norm_gravity, q, W, Jsi, qd, terms, A, k4)
-        if status != OK:
-            return status
-        for i in range(n):
-            x[i] = x[i] + sixth * (((k1[i] + 2.0 * k2[i]) + 2.0 * k3[i])
-                                   + k4[i])
+            x[i] = x[i] + sixth * (((slopes[0, i] + 2.0 * slopes[1, i])
+                                    + 2.0 * slopes[2, i]) + slopes[3, i])
         if not _finite(x):
             return NONFINITE
     out[:] = x
