@@ -1,5 +1,5 @@
 """sdrectl.interconnect: ct.interconnect whose static signals are computed
-once per (t, x, u), with bit-identical responses."""
+once per (t, x, u), in signal-flow order, with bit-identical responses."""
 
 import pickle
 
@@ -8,7 +8,8 @@ import pytest
 import control as ct
 
 import sdrectl
-from sdrectl.interconnect import ReusingInterconnectedSystem, interconnect
+from sdrectl.interconnect import (ReusingInterconnectedSystem,
+                                  _evaluation_order, interconnect)
 
 
 class CountingGain:
@@ -158,7 +159,9 @@ def test_the_paper_loop_uses_it_and_the_tracker_solves_once_per_step():
     response = ct.input_output_response(
         lp.system, timepts, X0=loop.initial_state(lp.plant, lp.reading))
     assert lp.tracker.nsolves == timepts.size
-    assert lp.tracker.nevals <= 3 * timepts.size
+    assert lp.tracker.nevals == timepts.size
+    names = [block.name for block, *_ in lp.system._order]
+    assert names == ["reference", "plant", lp.tracker.name]
     plain = loop.build_loop("nominal", diagnostics=False)
     plain_system = ct.interconnect(
         [plain.sim_plant, plain.tracker, plain.reference],
@@ -192,3 +195,127 @@ def pendulum_a(x, params):
 
 def pendulum_b(x, params):
     return [[0.0], [1.0]]
+
+
+class Recording:
+    """Static output ``scale * u + offset``, recording the inputs it sees."""
+
+    def __init__(self, scale=1.0, offset=0.0):
+        self.seen = []
+        self.scale, self.offset = scale, offset
+
+    def __call__(self, t, x, u, params):
+        self.seen.append(np.array(u, dtype=float))
+        return self.scale * np.asarray(u) + self.offset + 0.0 * t
+
+
+def static(name, inputs, outputs, fn, dt=0.1):
+    return ct.nlsys(None, fn, inputs=inputs, outputs=outputs, dt=dt,
+                    name=name)
+
+
+def reversed_chain(join, fns):
+    """c(b(a(v))) with the blocks listed c, b, a: python-control needs a
+    pass per block to propagate the signal."""
+    a = static("a", "v", "p", fns[0])
+    b = static("b", "p", "q", fns[1])
+    c = static("c", "q", "w", fns[2])
+    return join([c, b, a], inputs="v", outputs=["p", "q", "w"])
+
+
+def test_a_chain_listed_backwards_is_evaluated_once_per_block():
+    plain_fns = [Recording(2.0, 1.0) for _ in range(3)]
+    ours_fns = [Recording(2.0, 1.0) for _ in range(3)]
+    timepts = np.arange(0.0, 1.0, 0.1)
+    v = np.sin(timepts)
+    plain = ct.input_output_response(
+        reversed_chain(ct.interconnect, plain_fns), timepts, U=v)
+    ours = ct.input_output_response(
+        reversed_chain(interconnect, ours_fns), timepts, U=v)
+    assert np.array_equal(plain.outputs, ours.outputs)
+    points = len(ours_fns[0].seen)
+    assert [len(f.seen) for f in ours_fns] == [points] * 3
+    assert all(len(f.seen) > points for f in plain_fns)
+
+
+def test_no_block_sees_the_half_propagated_inputs_of_a_first_pass():
+    """python-control's first pass feeds every internal signal as zero; in
+    signal-flow order the controller only ever sees the plant's output."""
+    for join, expect_zeros in ((ct.interconnect, True), (interconnect, False)):
+        gain = Recording(-0.5)
+        respond(discrete_loop(join, gain), np.arange(0.0, 1.0, 0.1))
+        saw_zero = any(np.all(u == 0.0) for u in gain.seen)
+        assert saw_zero is expect_zeros
+
+
+def test_an_algebraic_loop_is_still_python_controls_error():
+    def loop(join):
+        f = static("f", "y", "u", Recording(0.5, 1.0))
+        g = static("g", "u", "y", Recording(0.5))
+        return join([f, g], outputs=["u", "y"])
+    with pytest.raises(RuntimeError, match="algebraic loop") as theirs:
+        ct.input_output_response(loop(ct.interconnect), [0.0, 0.1])
+    with pytest.raises(RuntimeError, match="algebraic loop") as ours:
+        ct.input_output_response(loop(interconnect), [0.0, 0.1])
+    assert str(ours.value) == str(theirs.value)
+
+
+@pytest.mark.parametrize("build", [discrete_loop, continuous_loop])
+def test_a_loop_is_cut_at_its_block_with_states(build):
+    system = build(interconnect, CountingGain())
+    order = [block.name for block, *_ in _evaluation_order(system)]
+    assert order == ["plant", "ctrl"]
+
+
+def feedthrough_loop(join, with_reference):
+    """A plant whose output reads its input (``y = x + u/4``), so the
+    one-sweep guess fails, and ``u = sign(y + r) / 10``, which settles
+    after a few passes."""
+    plant = ct.nlsys(logistic_step, lambda t, x, u, p: x + 0.25 * u[0],
+                     inputs="u", outputs="y", states="y", dt=0.1,
+                     name="plant")
+    gain = lambda t, x, u, p: 0.1 * np.sign([u[0] + u[-1]])  # noqa: E731
+    if not with_reference:
+        ctrl = static("ctrl", "y", "u", gain)
+        return join([plant, ctrl], outputs=["y", "u"])
+    ctrl = static("ctrl", ["y", "r"], "u", gain)
+    ref = static("ref", [], "r", lambda t, x, u, p: np.zeros(1))
+    return join([plant, ctrl, ref], outputs=["y", "u"])
+
+
+def test_a_cut_block_with_feedthrough_costs_evaluations_not_accuracy():
+    timepts = np.arange(0.0, 1.0, 0.1)
+    plain = respond(feedthrough_loop(ct.interconnect, True), timepts)
+    ours = respond(feedthrough_loop(interconnect, True), timepts)
+    assert np.array_equal(plain.outputs, ours.outputs)
+
+
+def test_sweeps_may_settle_where_python_controls_passes_give_up():
+    """Two blocks give python-control three passes, one short here; the
+    sweeps find the same fixed point (the three-block loop's answer)."""
+    timepts = np.arange(0.0, 1.0, 0.1)
+    with pytest.raises(RuntimeError, match="algebraic loop"):
+        respond(feedthrough_loop(ct.interconnect, False), timepts)
+    ours = respond(feedthrough_loop(interconnect, False), timepts)
+    plain = respond(feedthrough_loop(ct.interconnect, True), timepts)
+    assert np.array_equal(ours.outputs, plain.outputs)
+
+
+def test_a_junction_before_the_controller_is_resolved_first():
+    """plant -> sensor (static) -> controller: the controller sees each
+    point's finished signal once, where python-control's passes also show
+    it the half-propagated ones."""
+    def build(join, ctrl_fn):
+        plant = ct.nlsys(logistic_step, state_output, inputs="u",
+                         outputs="y", states="y", dt=0.1, name="plant")
+        sensor = static("sensor", "y", "m", Recording(1.0, 0.01))
+        ctrl = static("ctrl", "m", "u", ctrl_fn)
+        return join([ctrl, plant, sensor], outputs=["y", "u"])
+    timepts = np.arange(0.0, 1.0, 0.1)
+    plain_ctrl, ours_ctrl = Recording(-0.5), Recording(-0.5)
+    plain = respond(build(ct.interconnect, plain_ctrl), timepts)
+    ours = respond(build(interconnect, ours_ctrl), timepts)
+    assert np.array_equal(plain.outputs, ours.outputs)
+    finished = {float(m[0]) for m in ours_ctrl.seen}
+    assert len(ours_ctrl.seen) == len(finished) == timepts.size
+    assert len(plain_ctrl.seen) > len(ours_ctrl.seen)
