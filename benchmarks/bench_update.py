@@ -24,10 +24,10 @@ Contenders:
   on the previous Schur form, ``G`` in the same compiled call) + ``u``;
   "+ diagnostics" adds the default-level diagnostics;
 * the tracker block itself as the closed loop calls it: one control step
-  of the paper's loop (joined by ``sdrectl.interconnect``) is three output
-  evaluations with the same inputs (one solve, two cache hits; six with
-  ``ct.interconnect``), with the cold SLICOT solve (``warm_start=False``)
-  and warm.
+  of the paper's loop (joined by ``sdrectl.interconnect``) is one output
+  evaluation (``ct.interconnect`` makes six: one solve, five cache hits,
+  one of them at its first pass's zero inputs), with the cold SLICOT solve
+  (``warm_start=False``) and warm.
 
 It then reports the accuracy of the old and new fast updates against the
 verified cold solve (``care``, SLICOT) over the whole replay: the largest
@@ -56,7 +56,7 @@ from sdrectl.diagnostics import pointwise_diagnostics       # noqa: E402
 from sdrectl.paper import cases, loop                       # noqa: E402
 from sdrectl.riccati import WarmRiccati, care               # noqa: E402
 
-EVALS_PER_STEP = 3
+EVALS_PER_STEP = 1
 """Output evaluations of the tracker per control step in the paper's loop
 (``sdrectl.interconnect``; ``ct.interconnect`` makes six)."""
 
