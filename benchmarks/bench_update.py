@@ -25,9 +25,9 @@ Contenders:
   "+ diagnostics" adds the default-level diagnostics;
 * the tracker block itself as the closed loop calls it: one control step
   of the paper's loop (joined by ``sdrectl.interconnect``) is one output
-  evaluation (``ct.interconnect`` makes six: one solve, five cache hits,
-  one of them at its first pass's zero inputs), with the cold SLICOT solve
-  (``warm_start=False``) and warm.
+  evaluation (``ct.interconnect`` makes six, all but one answered from the
+  block's cache), with the cold SLICOT solve (``warm_start=False``) and
+  warm.
 
 It then reports the accuracy of the old and new fast updates against the
 verified cold solve (``care``, SLICOT) over the whole replay: the largest
