@@ -12,6 +12,14 @@ is true while that still holds and the cache files are there.
 It is only a hint: if it is wrong (say, a cache file was removed by hand),
 each worker compiles what it misses itself, which is slower but correct.
 It is off (never warm) when ``NUMBA_CACHE_DIR`` moves the cache elsewhere.
+
+numba's cache also has a blind spot: it checks each kernel against its own
+source file only, and a kernel that calls a kernel of another module has
+that one compiled into it.  Edit ``_small_linalg.py`` and the warm Riccati
+step of ``_numba_kernels.py`` would still load the old code from the cache.
+:func:`discard_stale`, which every kernel module calls as it is imported,
+records the kernel sources the cache files were compiled from and removes
+all of them (every kernel module's) when any source has changed since.
 """
 
 import importlib.metadata
@@ -39,6 +47,21 @@ that compiles (or loads) it; ``sdrectl precompile`` and
 :func:`sdrectl.plants.rrr2.precompile_for_workers` run them all."""
 
 _MARK = os.path.join(_PACKAGE, "__pycache__", "sdrectl-kernels-cached.json")
+_SOURCES_RECORD = os.path.join(_PACKAGE, "__pycache__",
+                               "sdrectl-kernel-sources.json")
+_checked = False
+
+
+def _sources():
+    """``{kernel source: [size, mtime_ns]}``, or None if one is missing."""
+    sources = {}
+    try:
+        for name in _KERNEL_SOURCES:
+            stat = os.stat(os.path.join(_PACKAGE, name))
+            sources[name] = [stat.st_size, stat.st_mtime_ns]
+    except OSError:
+        return None
+    return sources
 
 
 def _state():
@@ -47,29 +70,93 @@ def _state():
         return None
     try:
         numba_version = importlib.metadata.version("numba")
-        sources = {}
-        for name in _KERNEL_SOURCES:
-            stat = os.stat(os.path.join(_PACKAGE, name))
-            sources[name] = [stat.st_size, stat.st_mtime_ns]
-    except (importlib.metadata.PackageNotFoundError, OSError):
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    sources = _sources()
+    if sources is None:
         return None
     return {"numba": numba_version, "python": sys.version,
             "slycot": importlib.util.find_spec("slycot") is not None,
             "sources": sources}
 
 
+def _cache_files(name):
+    """numba's cache files (index and data) of kernel source `name`, or
+    None if its ``__pycache__`` folder cannot be read."""
+    folder, module = os.path.split(os.path.join(_PACKAGE, name))
+    stem = os.path.splitext(module)[0] + "."
+    cache = os.path.join(folder, "__pycache__")
+    try:
+        entries = os.listdir(cache)
+    except OSError:
+        return None
+    return [os.path.join(cache, e) for e in entries
+            if e.startswith(stem) and e.endswith((".nbi", ".nbc"))]
+
+
 def _cache_files_present():
     for name in _KERNEL_SOURCES:
-        folder, module = os.path.split(os.path.join(_PACKAGE, name))
-        stem = os.path.splitext(module)[0] + "."
-        try:
-            entries = os.listdir(os.path.join(folder, "__pycache__"))
-        except OSError:
-            return False
-        if not any(e.startswith(stem) and e.endswith(".nbi")
-                   for e in entries):
+        files = _cache_files(name)
+        if not files or not any(f.endswith(".nbi") for f in files):
             return False
     return True
+
+
+def _write_json(path, value):
+    """Write `value` to `path` atomically; False if the folder is
+    read-only."""
+    temporary = f"{path}.{os.getpid()}.tmp"
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(temporary, "w", encoding="utf-8") as f:
+            json.dump(value, f)
+        os.replace(temporary, path)
+    except OSError:
+        try:
+            os.remove(temporary)
+        except OSError:
+            pass
+        return False
+    return True
+
+
+def discard_stale():
+    """Remove numba's cache files of every kernel module if any kernel
+    source differs from the sources they were compiled from.
+
+    Checks once per process; what the files were compiled from is taken to
+    be the sources recorded at the last check (no record: unknown, so any
+    files are removed).  Returns the number of files removed.  Does nothing
+    when ``NUMBA_CACHE_DIR`` moves the cache elsewhere, or where the
+    package folder is read-only (there numba keeps its cache in a user
+    folder, and the sources do not change in place).
+    """
+    global _checked
+    if _checked:
+        return 0
+    _checked = True
+    sources = _sources()
+    if sources is None or os.environ.get("NUMBA_CACHE_DIR"):
+        return 0
+    try:
+        with open(_SOURCES_RECORD, encoding="utf-8") as f:
+            recorded = json.load(f)
+    except (OSError, ValueError):
+        recorded = None
+    if recorded == sources:
+        return 0
+    stale = []
+    for name in _KERNEL_SOURCES:
+        stale += _cache_files(name) or []
+    removed = 0
+    for path in stale:
+        try:
+            os.remove(path)
+            removed += 1
+        except OSError:
+            pass
+    _write_json(_SOURCES_RECORD, sources)
+    return removed
 
 
 def is_warm():
@@ -93,15 +180,4 @@ def mark_warm():
     state = _state()
     if state is None:
         return False
-    temporary = f"{_MARK}.{os.getpid()}.tmp"
-    try:
-        with open(temporary, "w", encoding="utf-8") as f:
-            json.dump(state, f)
-        os.replace(temporary, _MARK)
-    except OSError:
-        try:
-            os.remove(temporary)
-        except OSError:
-            pass
-        return False
-    return True
+    return _write_json(_MARK, state)

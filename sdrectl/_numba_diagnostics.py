@@ -44,6 +44,9 @@ import slycot._wrapper
 from ._numba_kernels import (_all_finite, _external, _ptr,
                              frobenius as _frobenius, mm as _mm)
 from ._small_linalg import eigvals_balanced as _eigvals_port
+from ._kernel_cache import discard_stale
+
+discard_stale()      # before numba loads a kernel of an edited source
 
 _PTR = types.CPointer(types.uint8)
 _EPS = np.finfo(float).eps

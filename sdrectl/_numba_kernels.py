@@ -15,6 +15,9 @@ from numba import types
 from numba.extending import get_cython_function_address
 
 from . import _small_linalg
+from ._kernel_cache import discard_stale
+
+discard_stale()      # before numba loads a kernel of an edited source
 
 
 @numba.njit(cache=True)

@@ -23,6 +23,10 @@ import math
 import numpy as np
 import numba
 
+from ._kernel_cache import discard_stale
+
+discard_stale()      # before numba loads a kernel of an edited source
+
 # error_model='numpy': a division by zero gives inf/nan as in Fortran
 # instead of raising (and costs no test per division).  'contract' lets
 # LLVM fuse multiply-adds (FMA) in the update loops: 10-15 % faster, and

@@ -18,6 +18,9 @@ def package(tmp_path, monkeypatch):
     monkeypatch.setattr(_kernel_cache, "_PACKAGE", str(tmp_path))
     monkeypatch.setattr(_kernel_cache, "_MARK", str(
         tmp_path / "__pycache__" / "sdrectl-kernels-cached.json"))
+    monkeypatch.setattr(_kernel_cache, "_SOURCES_RECORD", str(
+        tmp_path / "__pycache__" / "sdrectl-kernel-sources.json"))
+    monkeypatch.setattr(_kernel_cache, "_checked", False)
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     pytest.importorskip("numba")
     return tmp_path
@@ -67,3 +70,70 @@ def test_workers_precompile_is_skipped_only_when_warm(monkeypatch):
     monkeypatch.setattr(_kernel_cache, "is_warm", lambda: False)
     rrr2.precompile_for_workers(2, 2)
     assert calls == [1]
+
+
+def _cache_files(package):
+    return sorted(str(p.relative_to(package))
+                  for p in package.rglob("__pycache__/*.nb[ic]"))
+
+
+def _fill(package):
+    """One index and one data file per kernel module, as numba writes."""
+    for name in _kernel_cache._KERNEL_SOURCES:
+        path = package / name
+        for suffix in ("nbi", "1.nbc"):
+            (path.parent / "__pycache__"
+             / f"{path.stem}.f-1.py311.{suffix}").write_text("")
+
+
+def _check_again(monkeypatch):
+    monkeypatch.setattr(_kernel_cache, "_checked", False)
+    return _kernel_cache.discard_stale()
+
+
+def test_unknown_cache_files_are_discarded_once(package, monkeypatch):
+    _fill(package)
+    assert _kernel_cache.discard_stale() == 2 * len(
+        _kernel_cache._KERNEL_SOURCES)
+    assert _cache_files(package) == []
+    _fill(package)                        # numba compiles from these sources
+    assert _check_again(monkeypatch) == 0
+    assert len(_cache_files(package)) == 2 * len(
+        _kernel_cache._KERNEL_SOURCES)
+
+
+def test_an_edited_source_discards_every_modules_cache(package, monkeypatch):
+    """The blind spot: a kernel compiled into another module's kernel."""
+    _kernel_cache.discard_stale()
+    _fill(package)
+    (package / "_small_linalg.py").write_text("# kernels, edited twice\n")
+    assert _check_again(monkeypatch) == 2 * len(
+        _kernel_cache._KERNEL_SOURCES)
+    assert _cache_files(package) == []
+
+
+def test_a_process_checks_once(package, monkeypatch):
+    _kernel_cache.discard_stale()
+    _fill(package)
+    _edit(package)
+    assert _kernel_cache.discard_stale() == 0      # already checked
+    assert _check_again(monkeypatch) > 0
+
+
+def test_nothing_is_discarded_with_a_numba_cache_dir(package, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(package / "elsewhere"))
+    _fill(package)
+    assert _kernel_cache.discard_stale() == 0
+    assert len(_cache_files(package)) == 2 * len(
+        _kernel_cache._KERNEL_SOURCES)
+
+
+def test_the_kernel_modules_check_as_they_are_imported():
+    import inspect
+    pytest.importorskip("numba")
+    from sdrectl import _numba_diagnostics, _numba_kernels, _small_linalg
+    from sdrectl.plants import _rrr2_numba
+    for module in (_small_linalg, _numba_kernels, _numba_diagnostics,
+                   _rrr2_numba):
+        assert "\ndiscard_stale()" in inspect.getsource(module)
+    assert _kernel_cache._checked

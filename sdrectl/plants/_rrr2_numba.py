@@ -33,6 +33,9 @@ import numba
 
 from .._numba_kernels import mm as _mm, solve_small as _solve_small
 from . import _rrr2_generated as _gen
+from .._kernel_cache import discard_stale
+
+discard_stale()      # before numba loads a kernel of an edited source
 
 OK, NEWTON_FAILED, WRONG_BRANCH, SINGULAR, GRAVITY_DOMAIN, NONFINITE = range(6)
 
