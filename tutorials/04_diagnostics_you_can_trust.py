@@ -320,9 +320,10 @@ for policy, ctrl in trackers.items():
 # %% [markdown]
 # * `'raise'` (default) stops with `RiccatiError(cause='pointwise_check')`: right
 #   for design studies, where you want to know.
-# * `'hold'` keeps the last good gain: the control at $10^{-12}$ is the gain of
-#   $10^{-8}$ applied to the new state.  It rides through short excursions;
-#   the log says `held`.
+# * `'hold'` keeps the last good gain: the check already fails at $10^{-8}$
+#   (margin about 9e-9, just below the tolerance), so the controls at $10^{-8}$
+#   and $10^{-12}$ are the gain of $10^{-4}$ applied to the new state.  It
+#   rides through short excursions; the log says `held`.
 # * `'warn'` issues a `RuntimeWarning` and *uses* the dubious solution, with
 #   its large gain; the log says `warned`.
 #
