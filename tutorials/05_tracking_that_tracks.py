@@ -129,7 +129,7 @@ loop = ct.interconnect([sim_plant, trajgen, controller, saturation],
                        outputs=list(plant.state_labels) + list(plant.input_labels),
                        name="recommended")
 x0 = initial_state(plant)          # the paper's start: 135°, 85°, −90°, at rest
-resp = ct.input_output_response(loop, t, X0=np.concatenate([x0, np.zeros(3)]))
+resp = ct.input_output_response(loop, t, initial_state=np.concatenate([x0, np.zeros(3)]))
 x, u = resp.outputs[:12], resp.outputs[12:]
 
 # %% [markdown]
@@ -169,6 +169,17 @@ print(f"peak torque: ours {np.abs(u).max():.1f} Nm, paper's tracker "
 
 # %%
 print(controller.log.summary())
+
+# %% [markdown]
+# Some records are flagged `lightly_damped` (the count of records with damping
+# below `damping_tol`: about a quarter of the 10 s run, all of the test suite's
+# short run): the smallest closed-loop damping ratio, about 0.04, is below the
+# default `damping_tol` of 0.05.  It belongs to an elastic mode of
+# the transmissions near 90 rad/s, which the plant itself damps hardly at all
+# (ζ ≈ 3e-4 in the frozen `A(x)` of the model); the controller raises its
+# damping a hundredfold but not to 0.05.  The flag is a warning, not a failed
+# check (`ok` stays True), and the paper's tracker leaves the same modes far
+# less damped (ζ ≈ 0.003).
 
 # %% [markdown]
 # ## Where next
