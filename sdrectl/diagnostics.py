@@ -1004,8 +1004,8 @@ def _state_weight_factor(A, Qh_or_weight):
                 f"W = C'C, but {exc}; pass a factor C as C'C") from None
     elif M.shape[1] != n:
         raise SDREDimensionError(
-            f"Qh_or_weight must be an {n} x {n} weight or a p x {n} factor, "
-            f"got shape {M.shape}")
+            f"Qh_or_weight must be a weight of shape ({n}, {n}) or a factor "
+            f"of shape (p, {n}); received shape {M.shape}")
     else:
         C, W = M, M.T @ M
     C.setflags(write=False)

@@ -205,10 +205,11 @@ def _check_positive_definite(M, name):
     eigenvalues = np.linalg.eigvalsh(M)
     floor = M.shape[0] * _EPS * eigenvalues[-1]
     if not eigenvalues[0] > floor:
+        need = (f"need smallest > {M.shape[0]}*eps*largest"
+                if eigenvalues[-1] > 0 else "no eigenvalue is positive")
         raise SDREArgumentError(
             f"{name} must be positive definite: smallest eigenvalue "
-            f"{eigenvalues[0]:.6g}, largest {eigenvalues[-1]:.6g} "
-            f"(need smallest > {M.shape[0]}*eps*largest)")
+            f"{eigenvalues[0]:.6g}, largest {eigenvalues[-1]:.6g} ({need})")
 
 
 def validate_weights(Q: ArrayLike, R: ArrayLike, n: int, m: int, *,

@@ -285,7 +285,9 @@ def test_unknown_figures_are_nan_and_not_held_against_ok():
     (lambda: pointwise_diagnostics(np.eye(2), np.ones((3, 1)), np.eye(2)),
      SDREDimensionError, r"B must be 2 x m"),
     (lambda: pointwise_diagnostics(np.eye(2), np.ones((2, 1)), np.eye(3)),
-     SDREDimensionError, r"Qh_or_weight must be an 2 x 2 weight"),
+     SDREDimensionError,
+     r"Qh_or_weight must be a weight of shape \(2, 2\) or a factor of "
+     r"shape \(p, 2\); received shape \(3, 3\)"),
     (lambda: stabilizability([[np.nan, 0], [0, 1]], [[1], [1]]),
      SDREArgumentError, "A contains NaN"),
     (lambda: detectability(np.eye(2), np.ones((1, 3))),

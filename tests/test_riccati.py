@@ -333,10 +333,20 @@ BAD_INPUTS = [
      "Q contains NaN"),
     ("R", np.eye(2), SDREDimensionError,
      r"R must be 1x1 \(m x m input weight\), got shape \(2, 2\)"),
-    ("R", [[0.0]], SDREArgumentError, "R must be positive definite"),
+    ("R", [[0.0]], SDREArgumentError,
+     r"R must be positive definite.*\(no eigenvalue is positive\)"),
     ("R", [[-1.0]], SDREArgumentError,
-     "R must be positive definite: smallest eigenvalue -1"),
+     r"R must be positive definite: smallest eigenvalue -1, largest -1 "
+     r"\(no eigenvalue is positive\)"),
 ]
+
+
+def test_a_nearly_singular_input_weight_is_refused_with_its_floor():
+    with pytest.raises(SDREArgumentError,
+                       match=r"R must be positive definite: smallest "
+                             r"eigenvalue 1e-20, largest 1 \(need smallest "
+                             r"> 2\*eps\*largest\)"):
+        validate_weights(np.eye(2), np.diag([1.0, 1e-20]), 2, 2)
 
 
 @pytest.mark.parametrize("solver", [care, dare])
