@@ -118,7 +118,8 @@ def _evaluation_order(system):
     its state only.  Any order gives the same signals, only in more
     evaluations; this one needs one sweep where the blocks that are cut have
     no direct feedthrough."""
-    blocks, owner_of_output = [], []
+    blocks: list[tuple] = []
+    owner_of_output: list[int] = []
     state, inp, out = 0, 0, 0
     for index, sys in enumerate(system.syslist):
         blocks.append((sys, slice(state, state + sys.nstates),
@@ -129,7 +130,7 @@ def _evaluation_order(system):
         inp += sys.ninputs
         out += sys.noutputs
     connect = np.asarray(system.connect_map)
-    feeds = [set() for _ in blocks]       # feeds[k]: the blocks k reads
+    feeds: list[set[int]] = [set() for _ in blocks]   # the blocks k reads
     for k, (_, _, inputs, _) in enumerate(blocks):
         rows = connect[inputs]
         for j in np.flatnonzero(rows.any(axis=0)):
