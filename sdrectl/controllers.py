@@ -77,23 +77,19 @@ from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
                          SDREArgumentError, SDREDimensionError, SDREError,
                          SingularConfigurationError)
 from .interconnect import interconnect
-from .laws import _Design, frozen_law
+from .laws import frozen_law
 from .log import ControllerLog, log_record
-from .policy import FailurePolicy
 from . import config as _config
-from . import riccati as _riccati
-from .riccati import (_METHODS as RICCATI_METHODS, WarmRiccati,
-                      validate_weights)
+from ._controller_setup import (DESIGNS, PATTERNS, checked_frozen_weights,
+                                controller_spec, freezing_slice,
+                                user_inputs)
+from .riccati import WarmRiccati
 from .system import SDRESystem
 
 __all__ = ["SDREController", "sdre_regulator", "sdre_tracker",
            "create_sdre_iosystem", "PATTERNS", "DESIGNS"]
 
 logger = logging.getLogger("sdrectl")
-
-PATTERNS = ("refgain", "trajgen")
-DESIGNS = ("continuous", "sampled")
-_FREEZE_AT = ("x", "xd")
 
 # Errors of the model's own evaluation that the failure policy handles (the
 # SDC is outside its domain, the robot cannot be assembled or is at a drive
@@ -115,82 +111,6 @@ def _unavailable_diagnostics(discrete):
         stabilizability_margin=nan, detectable=False,
         detectability_margin=nan, riccati_residual=nan, min_damping=nan,
         max_cl_real=nan, ok=False, discrete=discrete, level="lean")
-
-
-def _labels(spec, default_fmt, size, what):
-    """Signal names from None, a ``'{i}'`` format string or a list."""
-    spec = default_fmt if spec is None else spec
-    if isinstance(spec, str):
-        if "{i}" not in spec:
-            raise SDREArgumentError(
-                f"{what} must be a list of {size} names or a format string "
-                f"with '{{i}}'; received {spec!r}")
-        return [spec.format(i=i) for i in range(size)]
-    names = [str(s) for s in spec]
-    if len(names) != size:
-        raise SDREDimensionError(
-            f"{what} must name {size} signals; received {len(names)}")
-    return names
-
-
-def _square_weight(W, label, size):
-    """A constant weight as a float ``(size, size)`` array (scalars if 1)."""
-    W = np.asarray(W)
-    if W.ndim == 0:
-        if size != 1:
-            raise SDREDimensionError(
-                f"a scalar {label} needs a problem of size 1; here {label} "
-                f"must be ({size}, {size}); received the scalar {W.item()!r}")
-        W = W.reshape(1, 1)
-    try:
-        W = np.asarray(W, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise SDREArgumentError(
-            f"{label} must be a real ({size}, {size}) array or a callable "
-            f"{label}(x, params); received {type(W).__name__}: {exc}") \
-            from None
-    if W.shape != (size, size):
-        raise SDREDimensionError(
-            f"{label} must be a ({size}, {size}) array or a callable "
-            f"{label}(x, params); received shape {W.shape}")
-    return W
-
-
-def _integral_matrix(C, n):
-    if C is None:
-        return None
-    C = np.atleast_2d(np.asarray(C, dtype=float))
-    if C.ndim != 2 or C.shape[1] != n or C.shape[0] < 1:
-        raise SDREDimensionError(
-            f"integral_action must be a (q, {n}) matrix: the integrators "
-            f"integrate C (x - x_d), a function of the model's {n} states; "
-            f"received shape {C.shape}")
-    if not np.all(np.isfinite(C)):
-        raise SDREArgumentError("integral_action must be finite")
-    return C
-
-
-def _limits(u_limits, m):
-    if u_limits is None:
-        return None
-    try:
-        lo, hi = u_limits
-    except (TypeError, ValueError):
-        raise SDREArgumentError(
-            f"u_limits must be a pair (lower, upper) of scalars or length-{m} "
-            f"arrays; received {u_limits!r}") from None
-    lo = np.broadcast_to(np.asarray(lo, dtype=float), (m,)).copy()
-    hi = np.broadcast_to(np.asarray(hi, dtype=float), (m,)).copy()
-    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo >= hi):
-        raise SDREArgumentError(
-            f"u_limits must have lower < upper in every input; received "
-            f"{lo.tolist()} and {hi.tolist()}")
-    return lo, hi
-
-
-def _is_discretized(model):
-    return (isinstance(getattr(model, "continuous", None), SDRESystem)
-            and hasattr(model, "integrator"))
 
 
 class _Entry:
@@ -240,214 +160,44 @@ class SDREController(ct.NonlinearIOSystem):
                  ref_labels: Signals = None, xd_labels: Signals = None,
                  ud_labels: Signals = None, outputs: Optional[Sequence[str]] = None,
                  name: Optional[str] = None, params: Params = None) -> None:
-        self._check_model(model)
-        if pattern not in ("regulator",) + PATTERNS:
-            raise SDREArgumentError(
-                f"feedfwd_pattern must be one of {PATTERNS}; received "
-                f"{pattern!r}")
-        if design not in DESIGNS:
-            raise SDREArgumentError(
-                f"design must be one of {DESIGNS}; received {design!r}")
-        if freeze_at not in _FREEZE_AT:
-            raise SDREArgumentError(
-                f"freeze_at must be one of {_FREEZE_AT}; received "
-                f"{freeze_at!r}")
-        if freeze_at == "xd" and pattern != "trajgen":
-            raise SDREArgumentError(
-                "freeze_at='xd' needs the desired state: use "
-                "feedfwd_pattern='trajgen'")
-        if method not in RICCATI_METHODS:
-            raise SDREArgumentError(
-                f"method must be one of {RICCATI_METHODS}; received "
-                f"{method!r}")
-        if not isinstance(cache_size, (int, np.integer)) or cache_size < 1:
-            raise SDREArgumentError(
-                f"cache_size must be a positive int; received {cache_size!r}")
-        if diagnostics not in (True, False, "lean", "full"):
-            raise SDREArgumentError(
-                "diagnostics must be True, False, 'lean' or 'full'; received "
-                f"{diagnostics!r}")
+        spec = controller_spec(
+            model, Q, R, H=H, pattern=pattern,
+            integral_action=integral_action, freeze_at=freeze_at,
+            design=design, u_limits=u_limits, dt=dt, on_failure=on_failure,
+            method=method, rtol=rtol, warm_start=warm_start,
+            diagnostics=diagnostics, cache_size=cache_size,
+            ref_labels=ref_labels, xd_labels=xd_labels, ud_labels=ud_labels,
+            outputs=outputs, name=name, params=params)
+        # copied onto the block: the per-step code reads its own attributes
         self.model = model
-        self.pattern = pattern
-        self.tracking = pattern != "regulator"
-        self.design = design
-        self.freeze_at = freeze_at
-        self.policy = FailurePolicy(on_failure)
-        self.method = method
-        self.rtol = float(rtol)
-        if warm_start is None:
-            # the compiled warm step pays (2.5x per control step on the
-            # 2-RRR); the numpy Newton and the discrete Hewer step do not
-            warm_start = (_riccati.COMPILED and _riccati.HAVE_NUMBA
-                          and design == "continuous" and method == "auto"
-                          and not ct.isdtime(model, strict=True))
-        self.warm_start = bool(warm_start)
-        self.diagnostics = ("lean" if diagnostics is True else diagnostics)
-        self._discrete_model = ct.isdtime(model, strict=True)
-        dt = self._check_dt(dt, design)
-
-        n, m = model.nstates, model.ninputs
-        self._n, self._m = n, m
-        self._C_int = _integral_matrix(integral_action, n)
-        self._q = 0 if self._C_int is None else self._C_int.shape[0]
-        if self._q and pattern == "regulator":
-            raise SDREArgumentError(
-                "integral_action needs a tracker: use sdre_tracker with "
-                "feedfwd_pattern='trajgen' (x_d = 0 regulates)")
-        self._H = self._output_map(H, model)
-        p = self._weighted_size(Q, ref_labels)
-        if self.pattern == "refgain" and self._q > p:
-            raise SDREDimensionError(
-                f"with feedfwd_pattern='refgain' the integrators integrate "
-                f"C x - r[:q], so integral_action can have at most {p} rows "
-                f"(one per reference); received {self._q}")
-        self._p = p
-        self._Q = self._weight(Q, "Q", p + self._q)
-        self._R = self._weight(R, "R", m)
-        if not callable(self._Q) and not callable(self._R):
-            self._Q, self._R = validate_weights(self._Q, self._R,
-                                                p + self._q, m)
-        self._limits = _limits(u_limits, m)
-        self._weights_vary = any(callable(W) for W in (self._Q, self._R,
-                                                       self._H))
-        # constant weights and output map: the design weight once
-        self._design = None
-        if not self._weights_vary and not (self._H is None
-                                           and pattern == "refgain"):
-            H = np.eye(n) if self._H is None else self._H
-            self._design = _Design(H, self._Q, self._C_int, pattern, design,
-                                   dt, self._discrete_model)
-
-        inputs = self._input_names(ref_labels, xd_labels, ud_labels)
-        if name is None:
-            name = "sdre_tracker" if self.tracking else "sdre_regulator"
-        if outputs is None:
-            outputs = list(model.input_labels)
-        elif len(outputs) != m:
-            raise SDREDimensionError(
-                f"outputs must name the model's {m} inputs; received "
-                f"{len(outputs)} names")
-        # The model's parameters live here, not in the block's ``params``:
-        # ct.interconnect merges every subsystem's params into one dict that
-        # overrides each subsystem's own, so a model sharing parameter names
-        # with the plant would silently become the plant (or the plant the
-        # model) and a deliberate model error would vanish.
-        self._model_params = dict(model.params)
-        if params:
-            self._model_params.update(params)
+        self.pattern, self.tracking = spec.pattern, spec.tracking
+        self.design, self.freeze_at = spec.design, spec.freeze_at
+        self.policy, self.method, self.rtol = spec.policy, spec.method, \
+            spec.rtol
+        self.warm_start, self.diagnostics = spec.warm_start, spec.diagnostics
+        self._discrete_model = spec.discrete_model
+        self._n, self._m, self._p, self._q = spec.n, spec.m, spec.p, spec.q
+        self._C_int, self._H, self._Q, self._R = (spec.C_int, spec.H,
+                                                  spec.Q, spec.R)
+        self._limits, self._weights_vary = spec.limits, spec.weights_vary
+        self._design = spec.design_weight
+        self._model_params = spec.model_params
         if self._q:
             updfcn, states = self._update, self._q
         else:
             updfcn, states = _no_state_update, 0
-        super().__init__(updfcn, self._output, inputs=inputs,
-                         outputs=list(outputs), states=states, dt=dt,
-                         name=name)
+        super().__init__(updfcn, self._output, inputs=spec.inputs,
+                         outputs=spec.outputs, states=states, dt=spec.dt,
+                         name=spec.name)
         self._lock = threading.RLock()
         self._warm = self._warm_solver()
         self._laws = ExactCache(cache_size)
         self._outputs = ExactCache(cache_size)
         self._last_output = None            # (key, value) last got or put
         self._inputs_shape = (self.ninputs,)
-        self._freeze_slice = self._freezing_slice()
+        self._freeze_slice = spec.freeze_slice
         self.log = ControllerLog()
         self.reset()
-
-    # --- construction helpers ---------------------------------------------
-    @staticmethod
-    def _check_model(model):
-        if isinstance(model, SDRESystem):
-            return
-        if _is_discretized(model):
-            raise SDREArgumentError(
-                "the controller model is a discretized system "
-                f"({model.name!r}, from sdrectl.discretize), which has no "
-                "SDC form; build the controller on its continuous model "
-                "(`model.continuous`) with dt=model.dt, and choose "
-                "design='sampled' (ZOH discretization of the frozen pair and "
-                "the discrete Riccati equation) or design='continuous' (the "
-                "paper's continuous Riccati equation, held between samples)")
-        raise SDREArgumentError(
-            "the controller model must be an sdrectl.SDRESystem (it "
-            f"supplies A(x) and B(x)); received {type(model).__name__}")
-
-    def _check_dt(self, dt, design):
-        if dt is True or dt is None:
-            raise SDREArgumentError(
-                f"dt must be 0 or a sample time in seconds; received {dt!r}")
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise SDREArgumentError(
-                f"dt must be 0 or a positive sample time in seconds; "
-                f"received {dt!r}") from None
-        if not np.isfinite(dt) or dt < 0:
-            raise SDREArgumentError(
-                f"dt must be 0 or a positive sample time in seconds; "
-                f"received {dt!r}")
-        if self._discrete_model and dt != self.model.dt:
-            dt = float(self.model.dt) if dt == 0 else dt
-        if design == "sampled" and not self._discrete_model and dt == 0:
-            raise SDREArgumentError(
-                "design='sampled' discretizes the frozen pair for the sample "
-                "time: give dt > 0")
-        return dt
-
-    def _output_map(self, H, model):
-        if H is None:
-            return None
-        if callable(H):
-            return H
-        H = np.asarray(H, dtype=float)
-        if H.ndim != 2 or H.shape[1] != model.nstates:
-            raise SDREDimensionError(
-                f"H must be a (p, {model.nstates}) array or a callable "
-                f"H(x, params); received shape {H.shape}")
-        return H
-
-    def _weighted_size(self, Q, ref_labels):
-        """Rows of the weighted output: states, rows of H or of C(x)."""
-        if self._H is None:
-            if self.pattern == "refgain":
-                return self.model.noutputs
-            return self._n
-        if not callable(self._H):
-            return self._H.shape[0]
-        if not callable(Q):
-            return np.shape(Q)[0] - self._q if np.ndim(Q) == 2 else 0
-        if ref_labels is None or isinstance(ref_labels, str):
-            raise SDREArgumentError(
-                "with callables for both H and Q the number of tracked "
-                "outputs is unknown; pass ref_labels as a list of names")
-        return len(ref_labels)
-
-    def _weight(self, W, label, size):
-        if callable(W):
-            return W
-        return _square_weight(W, label, size)
-
-    def _input_names(self, ref_labels, xd_labels, ud_labels):
-        states = list(self.model.state_labels)
-        if self.pattern == "trajgen":
-            if ref_labels is not None:
-                raise SDREArgumentError(
-                    "ref_labels belongs to feedfwd_pattern='refgain'; the "
-                    "trajgen pattern takes xd_labels and ud_labels")
-            self._xd_names = _labels(xd_labels, "xd[{i}]", self._n,
-                                     "xd_labels")
-            self._ud_names = _labels(ud_labels, "ud[{i}]", self._m,
-                                     "ud_labels")
-            return self._xd_names + self._ud_names + states
-        if xd_labels is not None or ud_labels is not None:
-            raise SDREArgumentError(
-                "xd_labels and ud_labels belong to feedfwd_pattern='trajgen'")
-        if self.pattern == "refgain":
-            self._ref_names = _labels(ref_labels, "r[{i}]", self._p,
-                                      "ref_labels")
-            return self._ref_names + states
-        if ref_labels is not None:
-            raise SDREArgumentError(
-                "ref_labels is only meaningful for a tracker")
-        return states
 
     # --- bookkeeping --------------------------------------------------------
     def reset(self) -> None:
@@ -484,7 +234,8 @@ class SDREController(ct.NonlinearIOSystem):
         state.setdefault("_inputs_shape", (state["ninputs"],))
         self.__dict__.update(state)
         if "_freeze_slice" not in state:
-            self._freeze_slice = self._freezing_slice()
+            self._freeze_slice = freezing_slice(
+                self.pattern, self.freeze_at, self._n, self._m, self._p)
         self._lock = threading.RLock()
         self._warm = self._warm_solver()        # warm-starts afresh
 
@@ -497,16 +248,6 @@ class SDREController(ct.NonlinearIOSystem):
         if self.pattern == "refgain":
             return inputs[self._p:], None, None, inputs[:self._p]
         return inputs, None, None, None
-
-    def _freezing_slice(self):
-        """Where the freezing state lies in the input vector."""
-        n, m = self._n, self._m
-        if self.pattern == "trajgen":
-            return slice(0, n) if self.freeze_at == "xd" else slice(n + m,
-                                                                    None)
-        if self.pattern == "refgain":
-            return slice(self._p, None)
-        return slice(0, None)
 
     def _integrator_error(self, x, xd, r):
         if self.pattern == "trajgen":
@@ -536,15 +277,8 @@ class SDREController(ct.NonlinearIOSystem):
             H = value(self._H, "H")
         if self._weights_vary:
             try:
-                Q = _square_weight(Q, "Q(x)", self._p + self._q)
-                R = _square_weight(R, "R(x)", self._m)
-                H = np.asarray(H, dtype=float)
-                if H.shape != (self._p, self._n):
-                    raise SDREDimensionError(
-                        f"H(x) must have shape ({self._p}, {self._n}) to "
-                        f"match Q; received {H.shape}")
-                Q, R = validate_weights(Q, R, self._p + self._q, self._m,
-                                        names=("Q(x)", "R(x)"))
+                Q, R, H = checked_frozen_weights(Q, R, H, self._p, self._q,
+                                                 self._n, self._m)
             except (SDREArgumentError, SDREDimensionError) as exc:
                 raise type(exc)(f"{self.name}: at x={xf.tolist()}: "
                                 f"{exc}") from exc
@@ -885,32 +619,8 @@ class SDREController(ct.NonlinearIOSystem):
         >>> round(float(ctrl.control([2.0])[0]), 6)      # -(x + sqrt(x^2+1)) x
         -8.472136
         """
-        x = self._user_vector(x, self._n, "x")
-        parts = {"z": z, "xd": xd, "ud": ud}
-        what = {"z": "the reference z", "xd": "the desired state xd",
-                "ud": "the desired input ud"}
-        wanted = {"regulator": (), "refgain": ("z",),
-                  "trajgen": ("xd", "ud")}[self.pattern]
-        for label, value in parts.items():
-            if label in wanted and value is None:
-                raise SDREArgumentError(
-                    f"{self.name}: the {self.pattern} pattern needs "
-                    f"{what[label]}")
-            if label not in wanted and value is not None:
-                raise SDREArgumentError(
-                    f"{self.name}: the {self.pattern} pattern takes no "
-                    f"{what[label]}")
-        if self.pattern == "trajgen":
-            inputs = np.concatenate([
-                self._user_vector(xd, self._n, "the desired state xd"),
-                self._user_vector(ud, self._m, "the desired input ud"), x])
-        elif self.pattern == "refgain":
-            inputs = np.concatenate([
-                self._user_vector(z, self._p, "the reference z"), x])
-        else:
-            inputs = x
-        xi = (np.zeros(self._q) if xi is None
-              else self._user_vector(xi, self._q, "the integrator state xi"))
+        inputs, xi = user_inputs(self.name, self.pattern, self._n, self._m,
+                                 self._p, self._q, x, z, xd, ud, xi)
         params = self._model_params_with(params)
         xf = self._freezing_state(*self._split(inputs)[:2])
         if self.pattern != "regulator" and not xf.any():
@@ -919,14 +629,6 @@ class SDREController(ct.NonlinearIOSystem):
                 self._direct = True
                 self._law_at(t, xf, params)
         return self._cached_output(t, xi, inputs, params, direct=True).copy()
-
-    def _user_vector(self, v, size, label):
-        v = np.asarray(v, dtype=float).reshape(-1)
-        if v.size != size:
-            raise SDREDimensionError(
-                f"{self.name}: {label} must have {size} entries; received "
-                f"{v.size}")
-        return v
 
     def frozen_gains(self, x: ArrayLike, t: float = 0.0, params: Params = None
                      ) -> tuple[FloatArray, Optional[FloatArray]]:

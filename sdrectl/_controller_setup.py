@@ -1,0 +1,435 @@
+"""Construction of an SDRE controller block: arguments, signals, weights.
+
+:func:`controller_spec` checks the arguments of
+:class:`sdrectl.SDREController` (raising the errors the block documents, in
+the order it always has), lays out its signals (the input names, the sizes
+``n, m, p, q`` and where the freezing state lies in the input vector) and
+sets up its weights and output map.  The result is a frozen
+:class:`ControllerSpec`, which the block copies onto its own attributes:
+the per-step code reads plain instance attributes, never the spec.
+
+:func:`user_inputs` checks the arguments of the block's ``control`` and
+assembles them into an input vector of that layout.
+:func:`square_weight` and :func:`checked_frozen_weights` are the weight
+checks, shared by the constant weights (here, once) and the values of
+callable weights (by the block, at each solve).
+
+This module must not import :mod:`sdrectl.controllers`.
+"""
+
+from dataclasses import dataclass
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+import control as ct
+
+from ._typing import ArrayLike, FloatArray, Params, Signals, Weight
+from .exceptions import SDREArgumentError, SDREDimensionError
+from .laws import _Design
+from .policy import FailurePolicy
+from . import riccati as _riccati
+from .riccati import _METHODS as RICCATI_METHODS, validate_weights
+from .system import SDRESystem
+
+__all__ = ["PATTERNS", "DESIGNS", "ControllerSpec", "controller_spec",
+           "freezing_slice", "user_inputs", "square_weight",
+           "checked_frozen_weights"]
+
+PATTERNS = ("refgain", "trajgen")
+DESIGNS = ("continuous", "sampled")
+_FREEZE_AT = ("x", "xd")
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerSpec:
+    """Everything an SDRE block fixes at construction.
+
+    ``H``, ``Q``, ``R`` are float arrays or the user's callables (``H`` None
+    for the default, the model's ``C(x)`` (refgain) or the identity);
+    ``design_weight`` is the precomputed :class:`sdrectl.laws._Design` of
+    constant weights, else None.
+    """
+
+    pattern: str
+    tracking: bool
+    design: str
+    freeze_at: str
+    policy: FailurePolicy
+    method: str
+    rtol: float
+    warm_start: bool
+    diagnostics: Union[bool, str]
+    discrete_model: bool
+    dt: float
+    n: int
+    m: int
+    C_int: Optional[FloatArray]
+    q: int
+    H: Any
+    p: int
+    Q: Any
+    R: Any
+    limits: Optional[tuple[FloatArray, FloatArray]]
+    weights_vary: bool
+    design_weight: Optional[_Design]
+    inputs: list[str]
+    outputs: list[str]
+    name: str
+    model_params: dict[str, Any]
+    freeze_slice: slice
+
+
+def controller_spec(model: Any, Q: Weight, R: Weight, *, H: Optional[Weight],
+                    pattern: str, integral_action: Optional[ArrayLike],
+                    freeze_at: str, design: str,
+                    u_limits: Optional[tuple[ArrayLike, ArrayLike]],
+                    dt: Any, on_failure: str, method: str, rtol: float,
+                    warm_start: Optional[bool],
+                    diagnostics: Union[bool, str], cache_size: Any,
+                    ref_labels: Signals, xd_labels: Signals,
+                    ud_labels: Signals, outputs: Optional[Sequence[str]],
+                    name: Optional[str], params: Params) -> ControllerSpec:
+    """Check the arguments of :class:`sdrectl.SDREController`, lay out its
+    signals and set up its weights (the parameters are the block's)."""
+    _check_model(model)
+    if pattern not in ("regulator",) + PATTERNS:
+        raise SDREArgumentError(
+            f"feedfwd_pattern must be one of {PATTERNS}; received "
+            f"{pattern!r}")
+    if design not in DESIGNS:
+        raise SDREArgumentError(
+            f"design must be one of {DESIGNS}; received {design!r}")
+    if freeze_at not in _FREEZE_AT:
+        raise SDREArgumentError(
+            f"freeze_at must be one of {_FREEZE_AT}; received "
+            f"{freeze_at!r}")
+    if freeze_at == "xd" and pattern != "trajgen":
+        raise SDREArgumentError(
+            "freeze_at='xd' needs the desired state: use "
+            "feedfwd_pattern='trajgen'")
+    if method not in RICCATI_METHODS:
+        raise SDREArgumentError(
+            f"method must be one of {RICCATI_METHODS}; received "
+            f"{method!r}")
+    if not isinstance(cache_size, (int, np.integer)) or cache_size < 1:
+        raise SDREArgumentError(
+            f"cache_size must be a positive int; received {cache_size!r}")
+    if diagnostics not in (True, False, "lean", "full"):
+        raise SDREArgumentError(
+            "diagnostics must be True, False, 'lean' or 'full'; received "
+            f"{diagnostics!r}")
+    policy = FailurePolicy(on_failure)
+    rtol = float(rtol)
+    discrete_model = ct.isdtime(model, strict=True)
+    if warm_start is None:
+        # the compiled warm step pays (2.5x per control step on the
+        # 2-RRR); the numpy Newton and the discrete Hewer step do not
+        warm_start = (_riccati.COMPILED and _riccati.HAVE_NUMBA
+                      and design == "continuous" and method == "auto"
+                      and not discrete_model)
+    dt = _check_dt(dt, design, model, discrete_model)
+
+    n, m = model.nstates, model.ninputs
+    C_int = _integral_matrix(integral_action, n)
+    q = 0 if C_int is None else C_int.shape[0]
+    if q and pattern == "regulator":
+        raise SDREArgumentError(
+            "integral_action needs a tracker: use sdre_tracker with "
+            "feedfwd_pattern='trajgen' (x_d = 0 regulates)")
+    H = _output_map(H, model)
+    p = _weighted_size(H, Q, ref_labels, pattern, model, q)
+    if pattern == "refgain" and q > p:
+        raise SDREDimensionError(
+            f"with feedfwd_pattern='refgain' the integrators integrate "
+            f"C x - r[:q], so integral_action can have at most {p} rows "
+            f"(one per reference); received {q}")
+    Q = _weight(Q, "Q", p + q)
+    R = _weight(R, "R", m)
+    if not callable(Q) and not callable(R):
+        Q, R = validate_weights(Q, R, p + q, m)
+    limits = _limits(u_limits, m)
+    weights_vary = any(callable(W) for W in (Q, R, H))
+    # constant weights and output map: the design weight once
+    design_weight = None
+    if not weights_vary and not (H is None and pattern == "refgain"):
+        design_weight = _Design(np.eye(n) if H is None else H, Q, C_int,
+                                pattern, design, dt, discrete_model)
+
+    inputs = _input_names(pattern, model, n, m, p, ref_labels, xd_labels,
+                         ud_labels)
+    tracking = pattern != "regulator"
+    if name is None:
+        name = "sdre_tracker" if tracking else "sdre_regulator"
+    if outputs is None:
+        outputs = list(model.input_labels)
+    elif len(outputs) != m:
+        raise SDREDimensionError(
+            f"outputs must name the model's {m} inputs; received "
+            f"{len(outputs)} names")
+    # The model's parameters live in the block, not in its ``params``:
+    # ct.interconnect merges every subsystem's params into one dict that
+    # overrides each subsystem's own, so a model sharing parameter names
+    # with the plant would silently become the plant (or the plant the
+    # model) and a deliberate model error would vanish.
+    model_params = dict(model.params)
+    if params:
+        model_params.update(params)
+    return ControllerSpec(
+        pattern=pattern, tracking=tracking, design=design,
+        freeze_at=freeze_at, policy=policy, method=method, rtol=rtol,
+        warm_start=bool(warm_start),
+        diagnostics="lean" if diagnostics is True else diagnostics,
+        discrete_model=discrete_model, dt=dt, n=n, m=m, C_int=C_int, q=q,
+        H=H, p=p, Q=Q, R=R, limits=limits, weights_vary=weights_vary,
+        design_weight=design_weight, inputs=inputs,
+        outputs=list(outputs), name=name, model_params=model_params,
+        freeze_slice=freezing_slice(pattern, freeze_at, n, m, p))
+
+
+def freezing_slice(pattern: str, freeze_at: str, n: int, m: int,
+                   p: int) -> slice:
+    """Where the freezing state lies in the block's input vector."""
+    if pattern == "trajgen":
+        return slice(0, n) if freeze_at == "xd" else slice(n + m, None)
+    if pattern == "refgain":
+        return slice(p, None)
+    return slice(0, None)
+
+
+def user_inputs(name: str, pattern: str, n: int, m: int, p: int, q: int,
+                x: ArrayLike, z: Optional[ArrayLike],
+                xd: Optional[ArrayLike], ud: Optional[ArrayLike],
+                xi: Optional[ArrayLike]) -> tuple[FloatArray, FloatArray]:
+    """The input vector and integrator state of a block named `name` from
+    the arguments of :meth:`sdrectl.SDREController.control`."""
+    x = _user_vector(x, n, "x", name)
+    parts = {"z": z, "xd": xd, "ud": ud}
+    what = {"z": "the reference z", "xd": "the desired state xd",
+            "ud": "the desired input ud"}
+    wanted = {"regulator": (), "refgain": ("z",),
+              "trajgen": ("xd", "ud")}[pattern]
+    for label, value in parts.items():
+        if label in wanted and value is None:
+            raise SDREArgumentError(
+                f"{name}: the {pattern} pattern needs {what[label]}")
+        if label not in wanted and value is not None:
+            raise SDREArgumentError(
+                f"{name}: the {pattern} pattern takes no {what[label]}")
+    if pattern == "trajgen":
+        inputs = np.concatenate([
+            _user_vector(xd, n, "the desired state xd", name),
+            _user_vector(ud, m, "the desired input ud", name), x])
+    elif pattern == "refgain":
+        inputs = np.concatenate([
+            _user_vector(z, p, "the reference z", name), x])
+    else:
+        inputs = x
+    xi = (np.zeros(q) if xi is None
+          else _user_vector(xi, q, "the integrator state xi", name))
+    return inputs, xi
+
+
+def _user_vector(v: ArrayLike, size: int, label: str, name: str
+                 ) -> FloatArray:
+    v = np.asarray(v, dtype=float).reshape(-1)
+    if v.size != size:
+        raise SDREDimensionError(
+            f"{name}: {label} must have {size} entries; received {v.size}")
+    return v
+
+
+def square_weight(W: ArrayLike, label: str, size: int) -> FloatArray:
+    """A constant weight as a float ``(size, size)`` array (scalars if 1)."""
+    W = np.asarray(W)
+    if W.ndim == 0:
+        if size != 1:
+            raise SDREDimensionError(
+                f"a scalar {label} needs a problem of size 1; here {label} "
+                f"must be ({size}, {size}); received the scalar {W.item()!r}")
+        W = W.reshape(1, 1)
+    try:
+        W = np.asarray(W, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SDREArgumentError(
+            f"{label} must be a real ({size}, {size}) array or a callable "
+            f"{label}(x, params); received {type(W).__name__}: {exc}") \
+            from None
+    if W.shape != (size, size):
+        raise SDREDimensionError(
+            f"{label} must be a ({size}, {size}) array or a callable "
+            f"{label}(x, params); received shape {W.shape}")
+    return W
+
+
+def checked_frozen_weights(Q: ArrayLike, R: ArrayLike, H: ArrayLike, p: int,
+                           q: int, n: int, m: int
+                           ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The values of callable weights at one state, checked: ``Q`` of size
+    ``p + q``, ``R`` of size ``m``, ``H`` of shape ``(p, n)``."""
+    Q = square_weight(Q, "Q(x)", p + q)
+    R = square_weight(R, "R(x)", m)
+    H = np.asarray(H, dtype=float)
+    if H.shape != (p, n):
+        raise SDREDimensionError(
+            f"H(x) must have shape ({p}, {n}) to match Q; received "
+            f"{H.shape}")
+    Q, R = validate_weights(Q, R, p + q, m, names=("Q(x)", "R(x)"))
+    return Q, R, H
+
+
+def _is_discretized(model: Any) -> bool:
+    return (isinstance(getattr(model, "continuous", None), SDRESystem)
+            and hasattr(model, "integrator"))
+
+
+def _check_model(model: Any) -> None:
+    if isinstance(model, SDRESystem):
+        return
+    if _is_discretized(model):
+        raise SDREArgumentError(
+            "the controller model is a discretized system "
+            f"({model.name!r}, from sdrectl.discretize), which has no "
+            "SDC form; build the controller on its continuous model "
+            "(`model.continuous`) with dt=model.dt, and choose "
+            "design='sampled' (ZOH discretization of the frozen pair and "
+            "the discrete Riccati equation) or design='continuous' (the "
+            "paper's continuous Riccati equation, held between samples)")
+    raise SDREArgumentError(
+        "the controller model must be an sdrectl.SDRESystem (it "
+        f"supplies A(x) and B(x)); received {type(model).__name__}")
+
+
+def _check_dt(dt: Any, design: str, model: SDRESystem,
+              discrete_model: bool) -> float:
+    if dt is True or dt is None:
+        raise SDREArgumentError(
+            f"dt must be 0 or a sample time in seconds; received {dt!r}")
+    try:
+        dt = float(dt)
+    except (TypeError, ValueError):
+        raise SDREArgumentError(
+            f"dt must be 0 or a positive sample time in seconds; "
+            f"received {dt!r}") from None
+    if not np.isfinite(dt) or dt < 0:
+        raise SDREArgumentError(
+            f"dt must be 0 or a positive sample time in seconds; "
+            f"received {dt!r}")
+    if discrete_model and dt != model.dt:
+        dt = float(model.dt) if dt == 0 else dt
+    if design == "sampled" and not discrete_model and dt == 0:
+        raise SDREArgumentError(
+            "design='sampled' discretizes the frozen pair for the sample "
+            "time: give dt > 0")
+    return dt
+
+
+def _integral_matrix(C: Optional[ArrayLike], n: int) -> Optional[FloatArray]:
+    if C is None:
+        return None
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    if C.ndim != 2 or C.shape[1] != n or C.shape[0] < 1:
+        raise SDREDimensionError(
+            f"integral_action must be a (q, {n}) matrix: the integrators "
+            f"integrate C (x - x_d), a function of the model's {n} states; "
+            f"received shape {C.shape}")
+    if not np.all(np.isfinite(C)):
+        raise SDREArgumentError("integral_action must be finite")
+    return C
+
+
+def _output_map(H: Optional[Weight], model: SDRESystem) -> Any:
+    if H is None:
+        return None
+    if callable(H):
+        return H
+    H = np.asarray(H, dtype=float)
+    if H.ndim != 2 or H.shape[1] != model.nstates:
+        raise SDREDimensionError(
+            f"H must be a (p, {model.nstates}) array or a callable "
+            f"H(x, params); received shape {H.shape}")
+    return H
+
+
+def _weighted_size(H: Any, Q: Weight, ref_labels: Signals, pattern: str,
+                   model: SDRESystem, q: int) -> int:
+    """Rows of the weighted output: states, rows of H or of C(x)."""
+    if H is None:
+        if pattern == "refgain":
+            return model.noutputs
+        return model.nstates
+    if not callable(H):
+        return H.shape[0]
+    if not callable(Q):
+        return np.shape(Q)[0] - q if np.ndim(Q) == 2 else 0
+    if ref_labels is None or isinstance(ref_labels, str):
+        raise SDREArgumentError(
+            "with callables for both H and Q the number of tracked "
+            "outputs is unknown; pass ref_labels as a list of names")
+    return len(ref_labels)          # type: ignore[arg-type]
+
+
+def _weight(W: Weight, label: str, size: int) -> Any:
+    if callable(W):
+        return W
+    return square_weight(W, label, size)
+
+
+def _limits(u_limits: Optional[tuple[ArrayLike, ArrayLike]], m: int
+            ) -> Optional[tuple[FloatArray, FloatArray]]:
+    if u_limits is None:
+        return None
+    try:
+        lo, hi = u_limits
+    except (TypeError, ValueError):
+        raise SDREArgumentError(
+            f"u_limits must be a pair (lower, upper) of scalars or length-{m} "
+            f"arrays; received {u_limits!r}") from None
+    lo = np.broadcast_to(np.asarray(lo, dtype=float), (m,)).copy()
+    hi = np.broadcast_to(np.asarray(hi, dtype=float), (m,)).copy()
+    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo >= hi):
+        raise SDREArgumentError(
+            f"u_limits must have lower < upper in every input; received "
+            f"{lo.tolist()} and {hi.tolist()}")
+    return lo, hi
+
+
+def _labels(spec: Signals, default_fmt: str, size: int, what: str
+            ) -> list[str]:
+    """Signal names from None, a ``'{i}'`` format string or a list."""
+    spec = default_fmt if spec is None else spec
+    if isinstance(spec, str):
+        if "{i}" not in spec:
+            raise SDREArgumentError(
+                f"{what} must be a list of {size} names or a format string "
+                f"with '{{i}}'; received {spec!r}")
+        return [spec.format(i=i) for i in range(size)]
+    names = [str(s) for s in spec]      # type: ignore[union-attr]
+    if len(names) != size:
+        raise SDREDimensionError(
+            f"{what} must name {size} signals; received {len(names)}")
+    return names
+
+
+def _input_names(pattern: str, model: SDRESystem, n: int, m: int, p: int,
+                 ref_labels: Signals, xd_labels: Signals, ud_labels: Signals
+                 ) -> list[str]:
+    """The block's input names: the exogenous signals of its pattern
+    (``r``, or ``xd`` and ``ud``), then the model's states."""
+    states = list(model.state_labels)
+    if pattern == "trajgen":
+        if ref_labels is not None:
+            raise SDREArgumentError(
+                "ref_labels belongs to feedfwd_pattern='refgain'; the "
+                "trajgen pattern takes xd_labels and ud_labels")
+        xd = _labels(xd_labels, "xd[{i}]", n, "xd_labels")
+        ud = _labels(ud_labels, "ud[{i}]", m, "ud_labels")
+        return xd + ud + states
+    if xd_labels is not None or ud_labels is not None:
+        raise SDREArgumentError(
+            "xd_labels and ud_labels belong to feedfwd_pattern='trajgen'")
+    if pattern == "refgain":
+        return _labels(ref_labels, "r[{i}]", p, "ref_labels") + states
+    if ref_labels is not None:
+        raise SDREArgumentError(
+            "ref_labels is only meaningful for a tracker")
+    return states
