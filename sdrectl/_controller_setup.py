@@ -229,8 +229,8 @@ def user_inputs(name: str, pattern: str, n: int, m: int, p: int, q: int,
     return inputs, xi
 
 
-def _user_vector(v: ArrayLike, size: int, label: str, name: str
-                 ) -> FloatArray:
+def _user_vector(v: Any, size: int, label: str, name: str) -> FloatArray:
+    # Any: user_inputs has checked that the parts its pattern needs are given
     v = np.asarray(v, dtype=float).reshape(-1)
     if v.size != size:
         raise SDREDimensionError(
