@@ -819,6 +819,48 @@ def test_bad_pattern_options(kwargs, error, match):
         sdre_tracker(ss_and_sdc(*lin2())[1], Q, 1.0, **kwargs)
 
 
+@pytest.mark.parametrize("kwargs, error, match", [
+    # several bad arguments: the first checked one is named
+    (dict(feedfwd_pattern="trajgen", design="zoh", on_failure="x"),
+     sdrectl.SDREArgumentError, "design must be one of"),
+    (dict(feedfwd_pattern="trajgen", method="lu", cache_size=0),
+     sdrectl.SDREArgumentError, "method must be one of"),
+    (dict(feedfwd_pattern="trajgen", cache_size=0, diagnostics="x"),
+     sdrectl.SDREArgumentError, "cache_size must be a positive int"),
+    (dict(feedfwd_pattern="trajgen", on_failure="x", dt=-1.0),
+     sdrectl.SDREArgumentError, "on_failure must be one of"),
+    (dict(feedfwd_pattern="trajgen", dt=-1.0, integral_action=np.ones((1, 3))),
+     sdrectl.SDREArgumentError, "dt must be 0 or a positive"),
+    (dict(feedfwd_pattern="trajgen", integral_action=np.ones((1, 3)),
+          H=np.ones((1, 3))), sdrectl.SDREDimensionError,
+     "integral_action must be a"),
+    (dict(feedfwd_pattern="trajgen", H=np.ones((1, 3)), u_limits=3),
+     sdrectl.SDREDimensionError, r"H must be a \(p, 2\) array"),
+    (dict(feedfwd_pattern="trajgen", u_limits=3, xd_labels=["a"]),
+     sdrectl.SDREArgumentError, "u_limits must be a pair"),
+    (dict(feedfwd_pattern="trajgen", xd_labels=["a"], outputs=["a", "b"]),
+     sdrectl.SDREDimensionError, "xd_labels must name 2 signals"),
+    (dict(feedfwd_pattern="trajgen", outputs=["a", "b"]),
+     sdrectl.SDREDimensionError, "outputs must name the model's 1 inputs"),
+])
+def test_the_first_bad_argument_is_named(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        sdre_tracker(ss_and_sdc(*lin2())[1], np.eye(2), 1.0, **kwargs)
+
+
+def test_controller_setup_does_not_import_controllers():
+    import ast
+    import sdrectl._controller_setup as setup
+    with open(setup.__file__, encoding="utf-8") as f:
+        tree = ast.parse(f.read())
+    imported = {node.module for node in ast.walk(tree)
+                if isinstance(node, ast.ImportFrom) and node.module}
+    imported |= {alias.name for node in ast.walk(tree)
+                 if isinstance(node, (ast.Import, ast.ImportFrom))
+                 for alias in node.names}
+    assert not {"controllers", "sdrectl.controllers"} & imported
+
+
 def test_wrong_size_Q_with_integral_action_names_the_augmented_size():
     with pytest.raises(sdrectl.SDREDimensionError,
                        match=r"Q must be a \(3, 3\) array"):
@@ -953,6 +995,30 @@ def test_controllers_pickle_and_give_identical_outputs():
     assert clone.control([0.3, 0.1], xd=[0.2, 0.0], ud=[0.4],
                          xi=[0.1]).tobytes() == u.tobytes()
     assert clone.nsolves == ctrl.nsolves
+
+
+@pytest.mark.parametrize("pattern, kwargs, call", [
+    ("regulator", {}, dict()),
+    ("refgain", dict(H=[[1.0, 0.0]]), dict(z=[0.5])),
+    ("trajgen", {}, dict(xd=[0.2, 0.0], ud=[0.4])),
+    ("trajgen", dict(freeze_at="xd"), dict(xd=[0.2, 0.0], ud=[0.4])),
+])
+def test_a_pickle_without_the_freezing_slice_still_loads(pattern, kwargs, call):
+    # states pickled before the block kept _freeze_slice get it recomputed
+    plant = sdresys(_lin_A, _lin_B, states=["x0", "x1"], inputs=["u"],
+                    name="lin")
+    Q = 1.0 if pattern == "refgain" else np.eye(2)
+    if pattern == "regulator":
+        ctrl = sdre_regulator(plant, Q, 1.0)
+    else:
+        ctrl = sdre_tracker(plant, Q, 1.0, feedfwd_pattern=pattern, **kwargs)
+    state = ctrl.__getstate__()
+    del state["_freeze_slice"]
+    clone = sdrectl.SDREController.__new__(sdrectl.SDREController)
+    clone.__setstate__(state)
+    assert clone._freeze_slice == ctrl._freeze_slice
+    u = ctrl.control([0.3, 0.1], **call)
+    assert clone.control([0.3, 0.1], **call).tobytes() == u.tobytes()
 
 
 def _lin_A(x, p):
