@@ -143,7 +143,7 @@ def controller_spec(model: Any, Q: Weight, R: Weight, *, H: Optional[Weight],
             f"with feedfwd_pattern='refgain' the integrators integrate "
             f"C x - r[:q], so integral_action can have at most {p} rows "
             f"(one per reference); received {q}")
-    Q = _weight(Q, "Q", p + q)
+    Q = _weight(Q, "Q", p + q, _q_size_note(p, q))
     R = _weight(R, "R", m)
     if not callable(Q) and not callable(R):
         Q, R = validate_weights(Q, R, p + q, m)
@@ -204,14 +204,14 @@ def user_inputs(name: str, pattern: str, n: int, m: int, p: int, q: int,
     the arguments of :meth:`sdrectl.SDREController.control`."""
     x = _user_vector(x, n, "x", name)
     parts = {"z": z, "xd": xd, "ud": ud}
-    what = {"z": "the reference z", "xd": "the desired state xd",
-            "ud": "the desired input ud"}
+    what = {"z": "reference z", "xd": "desired state xd",
+            "ud": "desired input ud"}
     wanted = {"regulator": (), "refgain": ("z",),
               "trajgen": ("xd", "ud")}[pattern]
     for label, value in parts.items():
         if label in wanted and value is None:
             raise SDREArgumentError(
-                f"{name}: the {pattern} pattern needs {what[label]}")
+                f"{name}: the {pattern} pattern needs the {what[label]}")
         if label not in wanted and value is not None:
             raise SDREArgumentError(
                 f"{name}: the {pattern} pattern takes no {what[label]}")
@@ -238,26 +238,33 @@ def _user_vector(v: Any, size: int, label: str, name: str) -> FloatArray:
     return v
 
 
-def square_weight(W: ArrayLike, label: str, size: int) -> FloatArray:
-    """A constant weight as a float ``(size, size)`` array (scalars if 1)."""
+def square_weight(W: ArrayLike, label: str, size: int, *, note: str = "",
+                  frozen: bool = False) -> FloatArray:
+    """A constant weight as a float ``(size, size)`` array (scalars if 1).
+
+    `note` says where `size` comes from; `frozen`: `W` is a callable's
+    value at one state (``label`` is then ``'Q(x)'`` or ``'R(x)'``), so the
+    messages do not offer a callable instead.
+    """
+    alternative = "" if frozen else f" or a callable {label}(x, params)"
     W = np.asarray(W)
     if W.ndim == 0:
         if size != 1:
             raise SDREDimensionError(
                 f"a scalar {label} needs a problem of size 1; here {label} "
-                f"must be ({size}, {size}); received the scalar {W.item()!r}")
+                f"must be ({size}, {size}){note}; received the scalar "
+                f"{W.item()!r}")
         W = W.reshape(1, 1)
     try:
         W = np.asarray(W, dtype=float)
     except (TypeError, ValueError) as exc:
         raise SDREArgumentError(
-            f"{label} must be a real ({size}, {size}) array or a callable "
-            f"{label}(x, params); received {type(W).__name__}: {exc}") \
-            from None
+            f"{label} must be a real ({size}, {size}) array{alternative}"
+            f"{note}; received {type(W).__name__}: {exc}") from None
     if W.shape != (size, size):
         raise SDREDimensionError(
-            f"{label} must be a ({size}, {size}) array or a callable "
-            f"{label}(x, params); received shape {W.shape}")
+            f"{label} must be a ({size}, {size}) array{alternative}{note}; "
+            f"received shape {W.shape}")
     return W
 
 
@@ -266,8 +273,8 @@ def checked_frozen_weights(Q: ArrayLike, R: ArrayLike, H: ArrayLike, p: int,
                            ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The values of callable weights at one state, checked: ``Q`` of size
     ``p + q``, ``R`` of size ``m``, ``H`` of shape ``(p, n)``."""
-    Q = square_weight(Q, "Q(x)", p + q)
-    R = square_weight(R, "R(x)", m)
+    Q = square_weight(Q, "Q(x)", p + q, note=_q_size_note(p, q), frozen=True)
+    R = square_weight(R, "R(x)", m, frozen=True)
     H = np.asarray(H, dtype=float)
     if H.shape != (p, n):
         raise SDREDimensionError(
@@ -368,10 +375,16 @@ def _weighted_size(H: Any, Q: Weight, ref_labels: Signals, pattern: str,
     return len(ref_labels)          # type: ignore[arg-type]
 
 
-def _weight(W: Weight, label: str, size: int) -> Any:
+def _weight(W: Weight, label: str, size: int, note: str = "") -> Any:
     if callable(W):
         return W
-    return square_weight(W, label, size)
+    return square_weight(W, label, size, note=note)
+
+
+def _q_size_note(p: int, q: int) -> str:
+    """Where Q's size comes from, when integral action enlarges it."""
+    return (f" (size p + q = {p} + {q}: the weight of [H x; x_I], with {p} "
+            f"weighted outputs and {q} integrators)" if q else "")
 
 
 def _limits(u_limits: Optional[tuple[ArrayLike, ArrayLike]], m: int
@@ -384,13 +397,27 @@ def _limits(u_limits: Optional[tuple[ArrayLike, ArrayLike]], m: int
         raise SDREArgumentError(
             f"u_limits must be a pair (lower, upper) of scalars or length-{m} "
             f"arrays; received {u_limits!r}") from None
-    lo = np.broadcast_to(np.asarray(lo, dtype=float), (m,)).copy()
-    hi = np.broadcast_to(np.asarray(hi, dtype=float), (m,)).copy()
+    lo, hi = _bound(lo, "lower", m), _bound(hi, "upper", m)
     if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo >= hi):
         raise SDREArgumentError(
             f"u_limits must have lower < upper in every input; received "
             f"{lo.tolist()} and {hi.tolist()}")
     return lo, hi
+
+
+def _bound(value: ArrayLike, which: str, m: int) -> FloatArray:
+    """One side of ``u_limits``: a scalar or m numbers, as m floats."""
+    try:
+        bound = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise SDREArgumentError(
+            f"the {which} u_limits must be numbers; received {value!r}"
+        ) from None
+    if bound.ndim > 1 or bound.size not in (1, m):
+        raise SDREDimensionError(
+            f"the {which} u_limits must be a scalar or {m} numbers (one "
+            f"per input); received shape {bound.shape}")
+    return np.broadcast_to(bound.reshape(-1), (m,)).copy()
 
 
 def _labels(spec: Signals, default_fmt: str, size: int, what: str
@@ -406,7 +433,8 @@ def _labels(spec: Signals, default_fmt: str, size: int, what: str
     names = [str(s) for s in spec]      # type: ignore[union-attr]
     if len(names) != size:
         raise SDREDimensionError(
-            f"{what} must name {size} signals; received {len(names)}")
+            f"{what} must name {size} signal{'' if size == 1 else 's'}; "
+            f"received {len(names)}: {names}")
     return names
 
 
@@ -428,7 +456,8 @@ def _input_names(pattern: str, model: SDRESystem, n: int, m: int, p: int,
         raise SDREArgumentError(
             "xd_labels and ud_labels belong to feedfwd_pattern='trajgen'")
     if pattern == "refgain":
-        return _labels(ref_labels, "r[{i}]", p, "ref_labels") + states
+        return _labels(ref_labels, "r[{i}]", p,
+                       "ref_labels (alias reference_names)") + states
     if ref_labels is not None:
         raise SDREArgumentError(
             "ref_labels is only meaningful for a tracker")

@@ -790,7 +790,7 @@ def test_discrete_integrator_of_the_held_continuous_design_scales_with_dt():
     (dict(feedfwd_pattern="trajgen", xd_labels=["a"]),
      sdrectl.SDREDimensionError, "xd_labels must name 2 signals"),
     (dict(feedfwd_pattern="trajgen", ud_labels=["a", "b"]),
-     sdrectl.SDREDimensionError, "ud_labels must name 1 signals"),
+     sdrectl.SDREDimensionError, "ud_labels must name 1 signal;"),
     (dict(feedfwd_pattern="trajgen", xd_labels="xd"),
      sdrectl.SDREArgumentError, "format string with"),
     (dict(feedfwd_pattern="trajgen", ref_labels=["r"]),
@@ -808,6 +808,17 @@ def test_discrete_integrator_of_the_held_continuous_design_scales_with_dt():
           u_limits=(1.0, -1.0)), sdrectl.SDREArgumentError,
      "u_limits must have lower < upper"),
     (dict(dt=-0.1), sdrectl.SDREArgumentError, "dt must be 0 or a positive"),
+    (dict(feedfwd_pattern="trajgen", u_limits=([-1.0, -1.0], [1.0, 1.0])),
+     sdrectl.SDREDimensionError,
+     r"the lower u_limits must be a scalar or 1 numbers \(one per input\); "
+     r"received shape \(2,\)"),
+    (dict(feedfwd_pattern="trajgen", u_limits=(-1.0, "big")),
+     sdrectl.SDREArgumentError, "the upper u_limits must be numbers; "
+     "received 'big'"),
+    (dict(feedfwd_pattern="refgain", ref_labels=["r", "s"]),
+     sdrectl.SDREDimensionError,
+     r"ref_labels \(alias reference_names\) must name 1 signal; received 2: "
+     r"\['r', 's'\]"),
 ])
 def test_bad_pattern_options(kwargs, error, match):
     Q = np.eye(2) if kwargs.get("feedfwd_pattern") == "trajgen" else 1.0
@@ -848,6 +859,27 @@ def test_the_first_bad_argument_is_named(kwargs, error, match):
         sdre_tracker(ss_and_sdc(*lin2())[1], np.eye(2), 1.0, **kwargs)
 
 
+def test_a_wrong_q_with_integral_action_says_where_its_size_comes_from():
+    with pytest.raises(sdrectl.SDREDimensionError,
+                       match=r"Q must be a \(3, 3\) array or a callable "
+                             r"Q\(x, params\) \(size p \+ q = 2 \+ 1: the "
+                             r"weight of \[H x; x_I\], with 2 weighted "
+                             r"outputs and 1 integrators\); received shape "
+                             r"\(2, 2\)"):
+        sdre_tracker(ss_and_sdc(*lin2())[1], np.eye(2), 1.0,
+                     feedfwd_pattern="trajgen", integral_action=[[1.0, 0.0]])
+
+
+def test_a_bad_callable_weight_value_is_not_offered_a_callable():
+    ctrl = sdre_tracker(ss_and_sdc(*lin2())[1], lambda x, p: np.eye(3), 1.0,
+                        feedfwd_pattern="trajgen")
+    with pytest.raises(sdrectl.SDREDimensionError) as info:
+        ctrl.control([0.1, 0.2], xd=[0.0, 0.0], ud=[0.0])
+    message = str(info.value)
+    assert "Q(x) must be a (2, 2) array; received shape (3, 3)" in message
+    assert "callable" not in message
+
+
 def test_controller_setup_does_not_import_controllers():
     import ast
     import sdrectl._controller_setup as setup
@@ -881,7 +913,7 @@ def test_refgain_integrators_at_most_one_per_reference():
     (lambda c: c.control([0.1, 0.0], xd=[0, 0], ud=[0, 0]),
      "the desired input ud must have 1 entries; received 2"),
     (lambda c: c.control([0.1, 0.0], [1.0], xd=[0, 0], ud=[0]),
-     "takes no the reference z|takes no reference"),
+     "the trajgen pattern takes no reference z"),
 ])
 def test_trajgen_control_call_errors(call, match):
     ctrl = sdre_tracker(ss_and_sdc(*lin2())[1], np.eye(2), 1.0,
