@@ -183,7 +183,8 @@ class SDREController(ct.NonlinearIOSystem):
         self._design = spec.design_weight
         self._model_params = spec.model_params
         if self._q:
-            updfcn, states = self._update, self._q
+            # the integrators x_I, named apart from the plant's states x
+            updfcn, states = self._update, [f"xI[{i}]" for i in range(self._q)]
         else:
             updfcn, states = _no_state_update, 0
         super().__init__(updfcn, self._output, inputs=spec.inputs,

@@ -1207,3 +1207,15 @@ def test_the_full_check_sample_leaves_other_levels_alone(diagnostics):
         for k in range(4):
             ctrl.control([0.1 * (k + 1), 0.0])
     assert list(ctrl.log.raw.level) == (["full"] * 4 if diagnostics else [])
+
+
+@pytest.mark.parametrize("pattern, C", [("trajgen", [[1.0, 0.0]]),
+                                        ("refgain", [[1.0, 0.0]]),
+                                        ("trajgen", np.eye(2))])
+def test_the_integrators_are_named_apart_from_the_plant_states(pattern, C):
+    q = np.shape(C)[0]
+    p = 2 if pattern == "trajgen" else 1
+    kwargs = {"H": [[1.0, 0.0]]} if pattern == "refgain" else {}
+    ctrl = sdre_tracker(ss_and_sdc(*lin2())[1], np.eye(p + q), 1.0,
+                        feedfwd_pattern=pattern, integral_action=C, **kwargs)
+    assert ctrl.state_labels == [f"xI[{i}]" for i in range(q)]
