@@ -5,13 +5,14 @@ accepted as anything NumPy converts (``ArrayLike``) and returned as float
 arrays (``FloatArray``); parameters are python-control's plain dicts.
 """
 
+import os
 from typing import Any, Callable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["ArrayLike", "FloatArray", "Params", "MatrixFunction", "Weight",
-           "Signals"]
+           "Signals", "StrPath"]
 
 #: A float array returned by sdrectl.
 FloatArray = NDArray[np.float64]
@@ -28,3 +29,6 @@ Weight = Union[ArrayLike, MatrixFunction]
 #: Signal names as python-control takes them: a count, a format string such
 #: as ``'x[{i}]'``, a list of names, or None for the default.
 Signals = Union[int, str, Sequence[str], None]
+
+#: A file or directory name: a str or a path object such as pathlib.Path.
+StrPath = Union[str, os.PathLike[str]]

@@ -80,17 +80,25 @@ import uuid
 import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import (TYPE_CHECKING, Any, Callable, Mapping, Optional, Sequence,
+                    Union)
 
 import numpy as np
 import control as ct
 
 from ._io import atomic_write_json
+from ._typing import ArrayLike, StrPath
 from .exceptions import SDREArgumentError, SDREError
 
-try:                    # Dask is an optional extra: workers=0 runs without it
+if TYPE_CHECKING:
+    import pandas as pd
+    from distributed import Client
     from distributed import WorkerPlugin as _WorkerPlugin
-except ImportError:     # pragma: no cover
-    _WorkerPlugin = object
+else:
+    try:                # Dask is an optional extra: workers=0 runs without it
+        from distributed import WorkerPlugin as _WorkerPlugin
+    except ImportError:     # pragma: no cover
+        _WorkerPlugin = object
 
 __all__ = ["Trial", "montecarlo", "draw_samples", "sample_rng", "run_sample",
            "SweepError", "SchedulerUnreachableError", "CheckpointError",
@@ -107,6 +115,13 @@ RESERVED_COLUMNS = ("sample_id", "seed", "ok", "failure_type",
 them)."""
 
 _CHECKPOINT_FORMAT = "sdrectl-montecarlo/1"
+
+# build(sample) -> Trial (or anything with run()); reduce(trial, response)
+# -> outputs; a sampler(rng) -> sample values.
+_Build = Callable[[dict[str, Any]], Any]
+_Reduce = Callable[[Any, Any], Mapping[str, Any]]
+_Samples = Union[Callable[[np.random.Generator], dict[str, Any]],
+                 Sequence[Mapping[str, Any]], "pd.DataFrame"]
 
 
 class SweepError(SDREError, RuntimeError):
@@ -143,14 +158,14 @@ class Trial:
         sample, ...).
     """
 
-    system: object
-    timepts: np.ndarray
-    X0: object = 0.0
-    U: object = 0.0
-    options: dict = field(default_factory=dict)
-    context: object = None
+    system: ct.InputOutputSystem
+    timepts: ArrayLike
+    X0: ArrayLike = 0.0
+    U: ArrayLike = 0.0
+    options: dict[str, Any] = field(default_factory=dict)
+    context: Any = None
 
-    def run(self):
+    def run(self) -> ct.TimeResponseData:
         """Simulate: ``ct.input_output_response`` of the loop."""
         return ct.input_output_response(self.system, self.timepts, self.U,
                                         self.X0, **self.options)
@@ -158,7 +173,7 @@ class Trial:
 
 # --- samples ---------------------------------------------------------------
 
-def sample_rng(seed, sample_id):
+def sample_rng(seed: int, sample_id: int) -> np.random.Generator:
     """The random generator of one sample: a function of seed and id only.
 
     Examples
@@ -201,7 +216,8 @@ def _check_names(mapping, what):
     return {str(k): _plain(v) for k, v in mapping.items()}
 
 
-def draw_samples(samples, n=None, seed=0):
+def draw_samples(samples: _Samples, n: Optional[int] = None, seed: int = 0
+                 ) -> list[dict[str, Any]]:
     """The sweep's samples: dicts with ``sample_id``, ``seed`` and the values.
 
     Parameters
@@ -237,22 +253,24 @@ def draw_samples(samples, n=None, seed=0):
         if n is None:
             raise SDREArgumentError("n (the number of samples) is required "
                                     "with a sampler")
-        table = None
+        sampler = samples
+        table: list[Mapping[str, Any]] = []
     else:
+        sampler = None
         table = (samples.to_dict("records") if hasattr(samples, "to_dict")
                  else list(samples))
         n = len(table) if n is None else n
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise SDREArgumentError(
             f"n must be a positive integer; received {n!r}")
-    if table is not None and n > len(table):
+    if sampler is None and n > len(table):
         raise SDREArgumentError(
             f"n ({n}) exceeds the number of samples in the table "
             f"({len(table)})")
     out = []
     for i in range(int(n)):
-        values = (samples(sample_rng(seed, i)) if table is None
-                  else table[i])
+        values = (table[i] if sampler is None
+                  else sampler(sample_rng(seed, i)))
         if not isinstance(values, dict):
             raise SDREArgumentError(
                 f"a sample must be a dict of scalars; sample {i} is a "
@@ -277,7 +295,8 @@ def _worker_name():
         return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def run_sample(sample, build, reduce):
+def run_sample(sample: Mapping[str, Any], build: _Build, reduce: _Reduce
+               ) -> dict[str, Any]:
     """Build, run and reduce one sample; never raises an ``Exception``.
 
     Returns the sample's row: the sample, the outputs of `reduce`, ``ok``,
@@ -572,9 +591,14 @@ def _collect(rows, todo, build, reduce, client, store, bar, total):
         store.save(rows.values(), status, total, force=True)
 
 
-def montecarlo(build, samples, *, reduce, n=None, seed=0, client=None,
-               workers=None, checkpoint=None, resume=False, settings=None,
-               progress=True, checkpoint_interval=5.0, connect_timeout=5.0):
+def montecarlo(build: _Build, samples: _Samples, *, reduce: _Reduce,
+               n: Optional[int] = None, seed: int = 0,
+               client: Union["Client", str, None] = None,
+               workers: Optional[int] = None,
+               checkpoint: Optional[StrPath] = None, resume: bool = False,
+               settings: Optional[Mapping[str, Any]] = None,
+               progress: bool = True, checkpoint_interval: float = 5.0,
+               connect_timeout: float = 5.0) -> "pd.DataFrame":
     """Run a Monte Carlo sweep: one closed-loop run, and one row, per sample.
 
     Parameters
@@ -670,7 +694,7 @@ def montecarlo(build, samples, *, reduce, n=None, seed=0, client=None,
 
 # --- a small example: the inverted pendulum ------------------------------
 
-def pendulum_sampler(rng):
+def pendulum_sampler(rng: np.random.Generator) -> dict[str, float]:
     """Sample of the pendulum example: input-gain error and initial angle."""
     return {"gain": float(rng.uniform(0.5, 1.5)),
             "theta0": float(rng.uniform(-1.0, 1.0))}
@@ -685,7 +709,8 @@ def _pendulum(gain, name):
         inputs=["tau"], name=name)
 
 
-def pendulum_trial(sample, t_final=2.0, dt=0.01):
+def pendulum_trial(sample: Mapping[str, Any], t_final: float = 2.0,
+                   dt: float = 0.01) -> Trial:
     """Closed loop of the pendulum example: SDRE regulator, model-gain error.
 
     The plant's input gain is 1; the controller's model has
@@ -706,7 +731,8 @@ def pendulum_trial(sample, t_final=2.0, dt=0.01):
                  context=ctrl)
 
 
-def pendulum_outputs(trial, response):
+def pendulum_outputs(trial: Trial, response: ct.TimeResponseData
+                     ) -> dict[str, float]:
     """Outputs of the pendulum example: final angle, peak torque, solves."""
     theta, tau = np.asarray(response.outputs)
     return {"final_abs_theta": float(abs(theta[-1])),
