@@ -18,11 +18,15 @@ evaluation at each time of the latest simulation pass (see
 :class:`ControllerLog` for the rule).
 """
 
+import logging
 import math
 from dataclasses import fields
+from typing import Any, Optional
 
 import numpy as np
+from numpy.typing import NDArray
 
+from ._typing import ArrayLike
 from .diagnostics import PointwiseDiagnostics
 from .exceptions import SDREArgumentError, SDREDimensionError
 
@@ -163,12 +167,12 @@ class DiagnosticsLog:
 
     # the extra names of the last append, checked (a class default too, for
     # logs pickled before it existed)
-    _last_extra = None
+    _last_extra: Optional[tuple[str, ...]] = None
 
-    def __init__(self):
-        self._rows = []
-        self._extra_names = []
-        self._state_size = None
+    def __init__(self) -> None:
+        self._rows: list[dict[str, Any]] = []
+        self._extra_names: list[str] = []
+        self._state_size: Optional[int] = None
         self._last_extra = None
 
     # The records as a list of dicts; ControllerLog overrides this with a
@@ -178,7 +182,8 @@ class DiagnosticsLog:
         return self._rows
 
     # -- building
-    def append(self, t, x, diag, **extra):
+    def append(self, t: float, x: ArrayLike, diag: PointwiseDiagnostics,
+               **extra: Any) -> int:
         """Add the record of one solve and return its index.
 
         Parameters
@@ -226,7 +231,7 @@ class DiagnosticsLog:
         self._rows.append(record)
         return len(self._rows) - 1
 
-    def clear(self):
+    def clear(self) -> None:
         """Remove every record."""
         self._rows.clear()
         self._extra_names.clear()
@@ -243,7 +248,7 @@ class DiagnosticsLog:
 
     # -- access
     @property
-    def columns(self):
+    def columns(self) -> tuple[str, ...]:
         """Names of all columns, in order."""
         return ("t", "x") + _DIAG_FIELDS + tuple(self._extra_names)
 
@@ -273,7 +278,7 @@ class DiagnosticsLog:
         raise AttributeError(
             f"{type(self).__name__!r} object has no attribute {name!r}")
 
-    def column(self, name):
+    def column(self, name: str) -> NDArray[Any]:
         """Return one column as a NumPy array (``x`` is 2-D)."""
         if name not in self.columns:
             raise KeyError(f"no column {name!r}; columns are {self.columns}")
@@ -287,18 +292,18 @@ class DiagnosticsLog:
             return np.array(values, dtype=float)
         return _column_array(values)
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, NDArray[Any]]:
         """Return ``{column name: array}`` for every column."""
         return {name: self.column(name) for name in self.columns}
 
-    def as_array(self):
+    def as_array(self) -> NDArray[np.void]:
         """Return the log as a NumPy structured array, one row per record.
 
         ``x`` is a sub-array field of shape ``(n,)``.
         """
         columns = self.to_dict()
         n_state = self._state_size or 0
-        dtype = []
+        dtype: list[tuple[Any, ...]] = []
         for name, values in columns.items():
             if name == "x":
                 dtype.append(("x", float, (n_state,)))
@@ -311,7 +316,7 @@ class DiagnosticsLog:
         return table
 
     # -- derived logs
-    def sorted(self):
+    def sorted(self) -> "DiagnosticsLog":
         """New log sorted by ``t`` with exact duplicates (same t and x) removed.
 
         The sort is stable, so of several records with the same ``t`` and
@@ -330,11 +335,11 @@ class DiagnosticsLog:
                 kept.append(record)
         return self._from_records(kept)
 
-    def failures(self):
+    def failures(self) -> "DiagnosticsLog":
         """New log holding only the records whose ``ok`` is False."""
         return self._from_records([r for r in self._records if not r["ok"]])
 
-    def summary(self):
+    def summary(self) -> LogSummary:
         """Counts and extreme figures over all records.
 
         Returns
@@ -446,31 +451,43 @@ class ControllerLog(DiagnosticsLog):
         Solves made with the diagnostics off (they leave no record).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         # No DiagnosticsLog.__init__: the rows, extra names and state size
         # are those of `raw` (the properties below), not a table of its own.
         self.raw = DiagnosticsLog()
         self.solves = 0
         self.unchecked_solves = 0
-        self._trace_t = []
-        self._trace_index = []
-        self._trace_direct = []
-        self._view = None
+        self._trace_t: list[float] = []
+        self._trace_index: list[Optional[int]] = []
+        self._trace_direct: list[bool] = []
+        self._view: Optional[tuple[list[int], list[dict[str, Any]]]] = None
 
     @property
     def _records(self):
         return self._accepted_view()[1]
 
+    # Read-only: those of `raw` (the setters say so to whoever assigns).
     @property
-    def _extra_names(self):
+    def _extra_names(self) -> list[str]:
         return self.raw._extra_names
 
+    @_extra_names.setter
+    def _extra_names(self, value: list[str]) -> None:
+        raise AttributeError("a ControllerLog's extra names are those of "
+                             "its raw log")
+
     @property
-    def _state_size(self):
+    def _state_size(self) -> Optional[int]:
         return self.raw._state_size
 
+    @_state_size.setter
+    def _state_size(self, value: Optional[int]) -> None:
+        raise AttributeError("a ControllerLog's state size is that of its "
+                             "raw log")
+
     # -- building (used by the controller)
-    def append(self, t, x, diag, **extra):
+    def append(self, t: float, x: ArrayLike, diag: PointwiseDiagnostics,
+               **extra: Any) -> int:
         """Record a solve in :attr:`raw` and return its index.
 
         Call :meth:`note_evaluation` with the index to make it the answer
@@ -479,15 +496,16 @@ class ControllerLog(DiagnosticsLog):
         self._view = None
         return self.raw.append(t, x, diag, **extra)
 
-    def note_solve(self):
+    def note_solve(self) -> None:
         """Count a Riccati solve."""
         self.solves += 1
 
-    def note_unchecked_solve(self):
+    def note_unchecked_solve(self) -> None:
         """Count a solve made with the diagnostics off."""
         self.unchecked_solves += 1
 
-    def note_evaluation(self, t, index, direct=False):
+    def note_evaluation(self, t: float, index: Optional[int],
+                        direct: bool = False) -> None:
         """The block's output at time `t` came from raw record `index`.
 
         ``index`` is None for an evaluation with no record (diagnostics
@@ -500,7 +518,7 @@ class ControllerLog(DiagnosticsLog):
         self._trace_index.append(index)
         self._trace_direct.append(bool(direct))
 
-    def clear(self):
+    def clear(self) -> None:
         """Remove every record and the evaluation trace."""
         self.raw.clear()
         self.solves = 0
@@ -543,11 +561,11 @@ class ControllerLog(DiagnosticsLog):
             self._view = (sorted({index for _, index in accepted}), records)
         return self._view
 
-    def accepted_indices(self):
+    def accepted_indices(self) -> list[int]:
         """Indices into :attr:`raw` of the records of the accepted view."""
         return list(self._accepted_view()[0])
 
-    def summary(self):
+    def summary(self) -> LogSummary:
         """As :meth:`DiagnosticsLog.summary`, over the accepted time points,
         plus ``solves`` (all Riccati solves), ``unchecked_solves``,
         ``fallbacks`` (solves whose Riccati layer abandoned a solver before
@@ -567,7 +585,8 @@ class ControllerLog(DiagnosticsLog):
         return out
 
 
-def log_record(logger, t, diag):
+def log_record(logger: logging.Logger, t: float, diag: PointwiseDiagnostics
+               ) -> None:
     """Emit one diagnostics record to a :mod:`logging` logger.
 
     ``DEBUG`` for a record whose ``ok`` is True, ``WARNING`` naming every
