@@ -42,6 +42,7 @@ import os
 import signal
 import sys
 import tempfile
+from typing import Callable, Optional, Sequence
 
 __all__ = ["main", "build_parser", "MAX_STEPS_PER_RUN"]
 
@@ -111,7 +112,7 @@ class _LazyParser(argparse.ArgumentParser):
     its help is shown keeps ``sdrectl --help`` fast.
     """
 
-    populate = None
+    populate: Optional[Callable[[argparse.ArgumentParser], None]] = None
 
     def _populate(self):
         if self.populate is not None:
@@ -248,7 +249,7 @@ def _version():
     return __version__
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of the ``sdrectl`` command.
 
     Examples
@@ -753,7 +754,7 @@ def _install_signal_handlers():
     return previous
 
 
-def main(argv=None):
+def main(argv: Optional[Sequence[str]] = None) -> int:
     """Entry point of the ``sdrectl`` console script.
 
     Parameters
