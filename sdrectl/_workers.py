@@ -46,6 +46,11 @@ import traceback
 import warnings
 from contextlib import contextmanager
 from multiprocessing.connection import wait as _wait_for
+from typing import (Callable, Iterable, Iterator, Optional, Sequence, TypeVar,
+                    cast)
+
+_Task = TypeVar("_Task")
+_Result = TypeVar("_Result")
 
 __all__ = ["run_tasks", "start_workers", "WorkerPool", "WorkerError",
            "log_warnings", "log_to_stderr", "BLAS_THREAD_VARIABLES"]
@@ -93,7 +98,7 @@ class _StderrHandler(logging.StreamHandler):
         pass
 
 
-def log_to_stderr():
+def log_to_stderr() -> None:
     """Give the ``sdrectl`` logger a stderr handler, unless logging is set up.
 
     Does nothing if the ``sdrectl`` logger or the root logger already has a
@@ -109,7 +114,7 @@ def log_to_stderr():
         logger.setLevel(logging.INFO)
 
 
-def log_warnings():
+def log_warnings() -> None:
     """Send :mod:`warnings` to the ``sdrectl`` logger, one line per warning.
 
     Replaces :func:`warnings.showwarning` (so no source line is printed) and
@@ -213,7 +218,7 @@ class _Worker:
             daemon=True, name="sdrectl-worker")
         self.process.start()
         child.close()
-        self.index = None               # the task it is running
+        self.index: Optional[int] = None    # the task it is running
 
     def stop(self, graceful):
         if graceful and self.process.is_alive() and self.index is None:
@@ -255,7 +260,7 @@ class WorkerPool:
     interrupted), its workers are stopped and the pool cannot be used again.
     """
 
-    def __init__(self, workers):
+    def __init__(self, workers: list["_Worker"]) -> None:
         self._workers = workers
         self.stopped = False
 
@@ -269,7 +274,8 @@ class WorkerPool:
 
 
 @contextmanager
-def start_workers(jobs, preload=()):
+def start_workers(jobs: int, preload: Sequence[str] = ()
+                  ) -> Iterator[WorkerPool]:
     """Start `jobs` worker processes now, for :func:`run_tasks` calls to come.
 
     So that their start-up (a Python process and the import of `preload`,
@@ -312,8 +318,12 @@ def _raise_remote(exc, remote_traceback, label):
     raise exc
 
 
-def run_tasks(function, tasks, jobs=1, on_result=None, label=str,
-              prepare=None, workers=None):
+def run_tasks(function: Callable[[_Task], _Result], tasks: Iterable[_Task],
+              jobs: int = 1,
+              on_result: Optional[Callable[[int, _Result], object]] = None,
+              label: Callable[[_Task], object] = str,
+              prepare: Optional[Callable[[], object]] = None,
+              workers: Optional[WorkerPool] = None) -> list[_Result]:
     """``[function(t) for t in tasks]``, in up to `jobs` worker processes.
 
     Parameters
@@ -373,29 +383,32 @@ def run_tasks(function, tasks, jobs=1, on_result=None, label=str,
         raise RuntimeError("the worker pool was stopped by an earlier "
                            "failure")
     count = min(jobs, len(tasks))
-    workers, results, graceful = [], [None] * len(tasks), False
+    started: list[_Worker] = []
+    # every slot is filled before the return
+    results = cast("list[_Result]", [None] * len(tasks))
+    graceful = False
     try:
         if pool is None:
-            workers = _start(count, (function.__module__,))
+            started = _start(count, (function.__module__,))
         else:
-            workers = pool._workers[:count]
+            started = pool._workers[:count]
         if prepare is not None:
             prepare()
         queue = iter(range(len(tasks)))
         done = 0
-        for worker in workers:
+        for worker in started:
             worker.index = next(queue, None)
             if worker.index is not None:
                 worker.conn.send((function, tasks[worker.index]))
         while done < len(tasks):
-            busy = [w for w in workers if w.index is not None]
+            busy = [w for w in started if w.index is not None]
             ready = _wait_for([w.conn for w in busy]
                               + [w.process.sentinel for w in busy])
             for worker in busy:
-                if worker.conn not in ready and \
-                        worker.process.sentinel not in ready:
-                    continue
                 index = worker.index
+                if index is None or (worker.conn not in ready and
+                                     worker.process.sentinel not in ready):
+                    continue
                 try:
                     message = worker.conn.recv()
                 except (EOFError, OSError):
@@ -418,7 +431,7 @@ def run_tasks(function, tasks, jobs=1, on_result=None, label=str,
         return results
     finally:
         if pool is None:
-            for worker in workers:
+            for worker in started:
                 worker.stop(graceful)
         elif not graceful:
             pool._stop(False)
