@@ -27,11 +27,18 @@ import os
 import shutil
 import tempfile
 from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any, Callable, Iterator
 
-try:
+if TYPE_CHECKING:
     import fcntl
-except ImportError:             # pragma: no cover - Windows: no locking
-    fcntl = None
+    from matplotlib.figure import Figure
+
+    from ._typing import StrPath        # for mypy only: _io imports no numpy
+else:
+    try:
+        import fcntl
+    except ImportError:         # pragma: no cover - Windows: no locking
+        fcntl = None
 
 __all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes",
            "atomic_write_json", "atomic_savefig", "locked_directory",
@@ -50,7 +57,7 @@ def _current_umask():
 
 
 @contextmanager
-def atomic_path(path):
+def atomic_path(path: "StrPath") -> Iterator[str]:
     """Yield a temporary path beside `path`; move it into place on success.
 
     The temporary name starts with ``.`` and ends like `path` (so tools that
@@ -89,31 +96,32 @@ def atomic_path(path):
         raise
 
 
-def atomic_write_bytes(path, data):
+def atomic_write_bytes(path: "StrPath", data: bytes) -> None:
     """Write `data` (bytes) to `path` atomically."""
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
             fh.write(data)
 
 
-def atomic_write_text(path, text, encoding="utf-8"):
+def atomic_write_text(path: "StrPath", text: str, encoding: str = "utf-8"
+                      ) -> None:
     """Write `text` to `path` atomically."""
     atomic_write_bytes(path, text.encode(encoding))
 
 
-def atomic_write_json(path, document, **kwargs):
+def atomic_write_json(path: "StrPath", document: Any, **kwargs: Any) -> None:
     """Serialise `document` first, then write it atomically (indent 2)."""
     kwargs.setdefault("indent", 2)
     atomic_write_text(path, json.dumps(document, **kwargs) + "\n")
 
 
-def atomic_savefig(fig, path, **kwargs):
+def atomic_savefig(fig: "Figure", path: "StrPath", **kwargs: Any) -> None:
     """``fig.savefig(path, **kwargs)`` through a temporary file."""
     with atomic_path(path) as tmp:
         fig.savefig(tmp, **kwargs)
 
 
-_held = {}
+_held: dict[str, int] = {}
 """Directories this process holds locked: real path -> nesting depth."""
 
 
@@ -122,7 +130,7 @@ class DirectoryBusyError(BlockingIOError):
 
 
 @contextmanager
-def locked_directory(path):
+def locked_directory(path: "StrPath") -> Iterator[None]:
     """Hold an exclusive lock on the existing directory `path`; fail fast.
 
     The lock is an ``flock`` on ``path/.sdrectl.lock``, which records the
@@ -211,7 +219,9 @@ def _commit(stage, out_dir, record, is_output):
 
 
 @contextmanager
-def staged_outputs(out_dir, record, is_output=lambda name: False):
+def staged_outputs(out_dir: "StrPath", record: str,
+                   is_output: Callable[[str], bool] = lambda name: False
+                   ) -> Iterator[str]:
     """Yield a staging directory; move its files into `out_dir` on success.
 
     Hold :func:`locked_directory` on `out_dir` around this.
