@@ -545,6 +545,8 @@ def _cmd_diagnose(args):
                        t_final=args.t_final, dt=args.dt,
                        substeps=args.substeps, on_failure="warn")
         log = run.log
+        if log is None:     # pragma: no cover - simulate's tracker keeps one
+            raise RuntimeError("the simulation kept no diagnostics log")
         print(f"# case {case}, reading {args.reading}, method "
               f"{args.method}: {len(log)} pointwise checks, "
               f"{run.nsolves} Riccati solves")

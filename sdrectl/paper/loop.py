@@ -29,16 +29,20 @@ evaluation of the right-hand side) integrated by ``solve_ivp``.
 
 import time
 from dataclasses import dataclass, field
+from typing import Any, Callable, Optional, Union
 
 import numpy as np
 import control as ct
 
-from ..controllers import sdre_tracker
+from .._typing import ArrayLike, FloatArray, MatrixFunction
+from ..controllers import SDREController, sdre_tracker
 from ..discretize import discretize
 from ..exceptions import SDREArgumentError
 from ..interconnect import interconnect
+from ..log import DiagnosticsLog
 from ..plants import PAPER_PRINTED_POSE, elastic_2rrr, scaled_params
-from .cases import get_case, get_reading, weights
+from ..plants.rrr2 import Elastic2RRR
+from .cases import Case, Reading, get_case, get_reading, weights
 from .metrics import tracking_errors
 from .reference import (MOTION_PERIOD, START_POSE, reference_block,
                         reference_pose)
@@ -69,7 +73,8 @@ TASK_REFERENCE_NAMES = ["xP_ref", "yP_ref", "th135_ref",
                         "dxP_ref", "dyP_ref", "dth135_ref"]
 
 
-def make_plant(reading=None, **kwargs):
+def make_plant(reading: Union[str, Reading, None] = None, **kwargs: Any
+               ) -> Elastic2RRR:
     """The simulated robot, with the paper's parameters (and the reading's I5zz).
 
     Examples
@@ -83,7 +88,9 @@ def make_plant(reading=None, **kwargs):
     return elastic_2rrr(params, name="plant", **kwargs)
 
 
-def make_model(case, reading=None, **kwargs):
+def make_model(case: Union[str, Case],
+               reading: Union[str, Reading, None] = None, **kwargs: Any
+               ) -> Elastic2RRR:
     """The controller's model: the plant's parameters times ``case.model_scale``.
 
     In the model-error case the link masses and inertias, the rotor
@@ -106,7 +113,8 @@ def make_model(case, reading=None, **kwargs):
     return elastic_2rrr(params, name="model", **kwargs)
 
 
-def task_output_map(model, scale=None):
+def task_output_map(model: Elastic2RRR, scale: Optional[ArrayLike] = None
+                    ) -> MatrixFunction:
     """SDC output map ``H(x)`` of the task-space reading, ``y = H(x) x``.
 
     ``y = [L(q), L̇]`` with the pose ``L = (x_P, y_P, θ135)`` of Eqs.
@@ -159,7 +167,9 @@ def task_output_map(model, scale=None):
     return H
 
 
-def tracked_output(reading, model):
+def tracked_output(reading: Union[str, Reading, None], model: Elastic2RRR
+                   ) -> tuple[Union[FloatArray, MatrixFunction], list[str],
+                              FloatArray]:
     """Tracked output map, reference names and output scale of a reading.
 
     Returns
@@ -182,7 +192,9 @@ def tracked_output(reading, model):
     return task_output_map(model, scale), list(TASK_REFERENCE_NAMES), scale
 
 
-def initial_state(plant, reading=None, on_reference=False):
+def initial_state(plant: Elastic2RRR,
+                  reading: Union[str, Reading, None] = None,
+                  on_reference: bool = False) -> FloatArray:
     """Initial state: the paper's angles (or the reference's start), at rest.
 
     Parameters
@@ -220,13 +232,13 @@ class Loop:
     """The blocks of one closed loop (see :func:`build_loop`)."""
 
     system: ct.InterconnectedSystem
-    plant: object
+    plant: Elastic2RRR
     sim_plant: ct.NonlinearIOSystem
-    model: object
-    tracker: object
+    model: Elastic2RRR
+    tracker: SDREController
     reference: ct.NonlinearIOSystem
-    case: object
-    reading: object
+    case: Case
+    reading: Reading
     method: str
     dt: float
     substeps: int
@@ -271,9 +283,14 @@ def _controlled_plant(case, reading, method, dt, on_failure, diagnostics,
     return plant, model, tracker, names, scale
 
 
-def build_loop(case="nominal", reading=None, *, method="rk4", dt=PAPER_DT,
-               substeps=DEFAULT_SUBSTEPS, progress=None, T=MOTION_PERIOD,
-               on_failure="raise", diagnostics="full", warm_start=None):
+def build_loop(case: Union[str, Case] = "nominal",
+               reading: Union[str, Reading, None] = None, *,
+               method: str = "rk4", dt: float = PAPER_DT,
+               substeps: int = DEFAULT_SUBSTEPS,
+               progress: Optional[Callable[[float], object]] = None,
+               T: float = MOTION_PERIOD, on_failure: str = "raise",
+               diagnostics: Union[bool, str] = "full",
+               warm_start: Optional[bool] = None) -> Loop:
     """Build the closed loop of one case of the paper.
 
     Parameters
@@ -349,16 +366,18 @@ class SimulationResult:
         Actual and reference ``(x_P, y_P, θ135)``, m, m, rad.
     deflection : ndarray (3, N)
         ``q_p − φ``, rad.
-    log : DiagnosticsLog
-        Pointwise diagnostics of every solve, time-sorted.
+    log : DiagnosticsLog or None
+        Pointwise diagnostics of every solve, time-sorted (None for a
+        controller that keeps no log: the LQR and PD baselines of
+        :mod:`sdrectl.paper.compare`).
     nsolves, nevals, nsteps : int
         Riccati solves, controller evaluations, time points.
     wall_time : float
         Seconds spent in ``ct.input_output_response``.
     """
 
-    case: object
-    reading: object
+    case: Case
+    reading: Reading
     method: str
     dt: float
     substeps: int
@@ -369,16 +388,16 @@ class SimulationResult:
     pose: np.ndarray
     pose_ref: np.ndarray
     deflection: np.ndarray
-    log: object
+    log: Optional[DiagnosticsLog]
     nsolves: int
     nevals: int
     nsteps: int
     wall_time: float
-    x0: np.ndarray = field(default=None)
+    x0: Optional[np.ndarray] = field(default=None)
     on_reference: bool = False
 
     @property
-    def real_time_factor(self):
+    def real_time_factor(self) -> float:
         """Simulated seconds per wall-clock second."""
         return float(self.t[-1] - self.t[0]) / max(self.wall_time, 1e-12)
 
@@ -425,10 +444,13 @@ def _time_grid(t_final, dt):
     return np.arange(nsteps + 1) * dt
 
 
-def simulate(case="nominal", reading=None, *, t_final=DEFAULT_T_FINAL,
-             method="rk4", dt=PAPER_DT, substeps=DEFAULT_SUBSTEPS,
-             progress=None, on_reference=False, rtol=1e-7, atol=1e-9,
-             **kwargs):
+def simulate(case: Union[str, Case] = "nominal",
+             reading: Union[str, Reading, None] = None, *,
+             t_final: float = DEFAULT_T_FINAL, method: str = "rk4",
+             dt: float = PAPER_DT, substeps: int = DEFAULT_SUBSTEPS,
+             progress: Optional[Callable[[float], object]] = None,
+             on_reference: bool = False, rtol: float = 1e-7,
+             atol: float = 1e-9, **kwargs: Any) -> SimulationResult:
     """Run one case of the paper and return its time histories.
 
     Parameters
