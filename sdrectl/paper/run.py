@@ -28,17 +28,19 @@ import re
 import sys
 import tempfile
 import time
+from typing import Any, Callable, Mapping, Optional, Sequence, TextIO, Union
 
 import numpy as np
 
 from .._io import (atomic_write_bytes, atomic_write_json, locked_directory,
                    staged_outputs)
-from .._workers import BLAS_THREAD_VARIABLES, run_tasks
-from .cases import (DEFAULT_READING, PAPER_RESULTS, get_case, get_reading,
-                    weights)
+from .._typing import StrPath
+from .._workers import BLAS_THREAD_VARIABLES, WorkerPool, run_tasks
+from .cases import (DEFAULT_READING, PAPER_RESULTS, Case, Reading, get_case,
+                    get_reading, weights)
 from .figures import save_case_figures
-from .loop import (DEFAULT_SUBSTEPS, DEFAULT_T_FINAL, PAPER_DT, simulate,
-                   steady_state_offset)
+from .loop import (DEFAULT_SUBSTEPS, DEFAULT_T_FINAL, PAPER_DT,
+                   SimulationResult, simulate, steady_state_offset)
 from .metrics import compute_metrics
 from .reference import MOTION_PERIOD
 from .report import (METRICS_FILE, TABLE_FILE, _json_ready, closeness,
@@ -75,14 +77,15 @@ class Progress:
     [demo] 100% (t = 1.00 / 1.00 s)
     """
 
-    def __init__(self, label, t_final, stream=None, step=10):
+    def __init__(self, label: str, t_final: float,
+                 stream: Optional[TextIO] = None, step: int = 10) -> None:
         self.label, self.t_final = label, float(t_final)
         self.stream = sys.stderr if stream is None else stream
         self.step = int(step)
         self._next = 0
         self._t = -np.inf
 
-    def __call__(self, t):
+    def __call__(self, t: float) -> None:
         self._t = max(self._t, float(t))
         percent = (min(100.0, 100.0 * self._t / self.t_final)
                    if self.t_final > 0 else 100.0)
@@ -94,7 +97,7 @@ class Progress:
             self.stream.flush()
             self._next += self.step
 
-    def finish(self):
+    def finish(self) -> None:
         """Print the remaining lines up to 100 %."""
         self(self.t_final)
 
@@ -120,7 +123,9 @@ def _precompile(jobs, ntasks):
     return prepare
 
 
-def run_simulations(tasks, jobs=1, workers=None):
+def run_simulations(tasks: Sequence[Mapping[str, Any]], jobs: int = 1,
+                    workers: Optional[WorkerPool] = None
+                    ) -> list[SimulationResult]:
     """Run simulation tasks (dicts of :func:`simulate` keywords), maybe in parallel.
 
     Each task also holds ``label`` and ``show_progress``.  Returns the
@@ -141,7 +146,8 @@ def _tasks(case, reading, method, t_final, dt, substeps, progress):
                  show_progress=progress, on_reference=True)]
 
 
-def case_entry(case, run, companion):
+def case_entry(case: Union[str, Case], run: SimulationResult,
+               companion: SimulationResult) -> dict[str, Any]:
     """The metrics.json entry of one case (metrics, paper, comparison).
 
     It holds no wall time (:func:`case_timing`), so that it is the same for
@@ -171,14 +177,15 @@ def case_entry(case, run, companion):
     }
 
 
-def case_timing(run, companion):
+def case_timing(run: SimulationResult, companion: SimulationResult
+                ) -> dict[str, float]:
     """The ``timing.json`` entry of one case: wall times, real-time factor."""
     return {"wall_time_s": run.wall_time,
             "companion_wall_time_s": companion.wall_time,
             "real_time_factor": run.real_time_factor}
 
 
-def is_reproduction_output(name):
+def is_reproduction_output(name: str) -> bool:
     """True for the file names ``sdrectl reproduce`` writes into ``--out``.
 
     Examples
@@ -193,9 +200,12 @@ def is_reproduction_output(name):
             or _OUTPUT_NAME.fullmatch(name) is not None)
 
 
-def run_case(case="nominal", reading=None, *, method="rk4",
-             t_final=DEFAULT_T_FINAL, dt=PAPER_DT,
-             substeps=DEFAULT_SUBSTEPS, progress=False, jobs=1):
+def run_case(case: Union[str, Case] = "nominal",
+             reading: Union[str, Reading, None] = None, *,
+             method: str = "rk4", t_final: float = DEFAULT_T_FINAL,
+             dt: float = PAPER_DT, substeps: int = DEFAULT_SUBSTEPS,
+             progress: bool = False, jobs: int = 1
+             ) -> tuple[dict[str, Any], SimulationResult]:
     """Simulate one case (run + companion) and return ``(entry, run)``.
 
     Examples
@@ -224,10 +234,15 @@ def _settings(method, dt, substeps, t_final):
                            else "solve_ivp RK45, continuous loop")}
 
 
-def reproduce(cases=("nominal", "model-error"), out_dir="reproduction", *,
-              reading=None, method="rk4", t_final=DEFAULT_T_FINAL,
-              dt=PAPER_DT, substeps=DEFAULT_SUBSTEPS, progress=True, jobs=2,
-              figures=True, formats=("png",), log=None, workers=None):
+def reproduce(cases: Sequence[Union[str, Case]] = ("nominal", "model-error"),
+              out_dir: StrPath = "reproduction", *,
+              reading: Union[str, Reading, None] = None, method: str = "rk4",
+              t_final: float = DEFAULT_T_FINAL, dt: float = PAPER_DT,
+              substeps: int = DEFAULT_SUBSTEPS, progress: bool = True,
+              jobs: int = 2, figures: bool = True,
+              formats: Sequence[str] = ("png",),
+              log: Optional[Callable[[str], object]] = None,
+              workers: Optional[WorkerPool] = None) -> dict[str, Any]:
     """Reproduce the paper's Section 4 and write metrics, table and figures.
 
     Parameters
@@ -353,7 +368,7 @@ def _reproduce_locked(cases, out_dir, reading, method, t_final, dt, substeps,
         "files": {"metrics": METRICS_FILE, "comparison": TABLE_FILE,
                   "timing": TIMING_FILE},
     }
-    timing = {"cases": {}}
+    timing: dict[str, Any] = {"cases": {}}
     if per_case:
         case_tasks = [dict(simulations=tasks[2 * i:2 * i + 2],
                            figures=figures, formats=formats)
