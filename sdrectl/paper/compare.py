@@ -46,20 +46,22 @@ import json
 import os
 import time
 from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 import control as ct
 
 from .._io import (atomic_savefig, atomic_write_json, atomic_write_text,
                    locked_directory, staged_outputs)
+from .._typing import StrPath
 from .._workers import run_tasks
 from ..controllers import sdre_tracker
 from ..discretize import discretize
 from ..exceptions import SDREArgumentError, SDREError
 from ..interconnect import interconnect
-from ..plants.rrr2 import precompile_for_workers
+from ..plants.rrr2 import Elastic2RRR, precompile_for_workers
 from ..plants.trajectory import feedforward_block
-from .cases import PAPER_RESULTS, get_case, get_reading, weights
+from .cases import PAPER_RESULTS, Case, get_case, get_reading, weights
 from .loop import (DEFAULT_T_FINAL, PAPER_DT, SimulationResult, build_loop,
                    initial_state, make_model, make_plant, tracked_output)
 from .metrics import compute_metrics, tracking_errors
@@ -87,7 +89,7 @@ PD_GAINS = (300.0, 30.0)
 critically damped loop on the reflected rotor inertia ``I^r r² ≈ 0.7-0.9
 kg m²``."""
 
-SPECS = {
+SPECS: dict[str, dict[str, Any]] = {
     "paper": dict(kind="paper"),
     "sdre-trajgen": dict(kind="sdre", integral=False, design="continuous",
                          q_factor=Q_FACTOR),
@@ -123,6 +125,9 @@ _LEGENDS = {
 }
 
 _ACTUATED_ANGLES = np.hstack([np.eye(3), np.zeros((3, 9))])
+
+# progress(index, total, task, failure message or None), as each run ends
+_Progress = Callable[[int, int, dict[str, Any], Optional[str]], object]
 
 
 class _MotorPD:
@@ -191,6 +196,10 @@ def _controller_blocks(name, spec, case, model, sim_plant, xd0):
         return [ctrl] + ([] if u_max is None else [_saturation(u_max, names)])
     if kind == "lqr":
         Q, R = _weights(case, spec)
+        if callable(H):
+            raise SDREArgumentError(
+                "the LQR baseline weighs a constant output map, that of a "
+                "joint-space default reading; this one is task-space")
         A, B, _ = model.sdc(xd0)
         K, _, _ = ct.lqr(A, B, H.T @ Q @ H, R)
         ctrl, _ = ct.create_statefbk_iosystem(
@@ -201,7 +210,8 @@ def _controller_blocks(name, spec, case, model, sim_plant, xd0):
         inputs = ([f"xd[{i}]" for i in range(4 * n)]
                   + [f"ud[{i}]" for i in range(n)]
                   + list(model.state_labels))
-        return [ct.nlsys(_no_update, _MotorPD(*spec["gains"], n=n),
+        kp, kd = spec["gains"]
+        return [ct.nlsys(_no_update, _MotorPD(kp, kd, n=n),
                          inputs=inputs, outputs=list(model.input_labels),
                          states=0, dt=PAPER_DT, name="controller")]
     raise SDREArgumentError(f"unknown controller kind {kind!r}")
@@ -214,8 +224,12 @@ def _spec(name, overrides=None):
     return dict(SPECS[name], **(overrides or {}))
 
 
-def build_compare_loop(name, case="nominal", t_final=DEFAULT_T_FINAL,
-                       overrides=None, model=None):
+def build_compare_loop(name: str, case: Union[str, Case] = "nominal",
+                       t_final: float = DEFAULT_T_FINAL,
+                       overrides: Optional[Mapping[str, Any]] = None,
+                       model: Optional[Elastic2RRR] = None
+                       ) -> tuple[ct.InterconnectedSystem, Elastic2RRR,
+                                  ct.InputOutputSystem]:
     """The closed loop of controller `name` on one case of the paper.
 
     Parameters
@@ -268,8 +282,11 @@ class _Run:
     failed: str
 
 
-def run_controller(name, case="nominal", *, on_reference=False,
-                   t_final=DEFAULT_T_FINAL, overrides=None):
+def run_controller(name: str, case: Union[str, Case] = "nominal", *,
+                   on_reference: bool = False,
+                   t_final: float = DEFAULT_T_FINAL,
+                   overrides: Optional[Mapping[str, Any]] = None
+                   ) -> tuple[Optional[SimulationResult], Optional[str]]:
     """Simulate one controller on one case; a failure is reported, not raised.
 
     Returns
@@ -343,8 +360,13 @@ def _label(task):
         " (companion)" if task["on_reference"] else "")
 
 
-def compare_case(case, controllers=CONTROLLERS, *, t_final=DEFAULT_T_FINAL,
-                 jobs=1, progress=None, overrides=None):
+def compare_case(case: Union[str, Case],
+                 controllers: Sequence[str] = CONTROLLERS, *,
+                 t_final: float = DEFAULT_T_FINAL, jobs: int = 1,
+                 progress: Optional[_Progress] = None,
+                 overrides: Optional[Mapping[str, Mapping[str, Any]]] = None
+                 ) -> tuple[dict[str, dict[str, Any]],
+                            dict[str, Optional[SimulationResult]]]:
     """Run every controller (and its companion) on one case.
 
     Returns
@@ -395,9 +417,11 @@ def _factors(entry, printed):
     return [abs(p) / abs(o) if o != 0 else None for p, o in zip(paper, ours)]
 
 
-def compare(cases=("nominal", "model-error"), out_dir="compare", *,
-            controllers=CONTROLLERS, t_final=DEFAULT_T_FINAL, jobs=1,
-            progress=None):
+def compare(cases: Sequence[str] = ("nominal", "model-error"),
+            out_dir: StrPath = "compare", *,
+            controllers: Sequence[str] = CONTROLLERS,
+            t_final: float = DEFAULT_T_FINAL, jobs: int = 1,
+            progress: Optional[_Progress] = None) -> dict[str, Any]:
     """Run the comparison and write ``compare.md``, ``compare.json``, plots.
 
     Returns
@@ -405,7 +429,7 @@ def compare(cases=("nominal", "model-error"), out_dir="compare", *,
     dict
         The ``compare.json`` document.
     """
-    document = {"recommended": RECOMMENDED,
+    document: dict[str, Any] = {"recommended": RECOMMENDED,
                 "settings": {"dt": PAPER_DT, "integrator": "rk4",
                              "t_final": t_final,
                              "controllers": {n: SPECS[n] for n in controllers}},
@@ -512,7 +536,9 @@ def _error_figure(runs, case, path):
     plt.close(fig)
 
 
-def write_compare(document, runs, out_dir):
+def write_compare(document: Mapping[str, Any],
+                  runs: Mapping[str, Mapping[str, Optional[SimulationResult]]],
+                  out_dir: StrPath) -> None:
     """Write ``compare.md``, the error plots and ``compare.json`` (last).
 
     The directory is locked while it is written and the files appear
