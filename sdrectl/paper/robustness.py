@@ -37,12 +37,14 @@ import math
 import os
 from dataclasses import asdict, dataclass
 from functools import partial
+from typing import TYPE_CHECKING, Any, Mapping, Optional, Union
 
 import numpy as np
 import control as ct
 
 from .._io import (DirectoryBusyError, atomic_path, atomic_savefig,
                    atomic_write_text, locked_directory)
+from .._typing import FloatArray, StrPath
 from ..controllers import sdre_tracker
 from ..exceptions import SDREArgumentError
 from ..interconnect import interconnect
@@ -54,6 +56,10 @@ from .loop import (DEFAULT_T_FINAL, PAPER_DT, build_loop, make_plant, initial_st
                    tracked_output)
 from .metrics import tracking_errors
 from .reference import MOTION_PERIOD, reference_pose
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from distributed import Client
 
 __all__ = ["ModelErrorFamily", "CONTROLLERS", "DEFAULT_CONTROLLER",
            "FACTOR_NAMES", "METRICS", "sample_family", "build_trial",
@@ -153,7 +159,7 @@ class ModelErrorFamily:
     settle: float = 1.0
     on_failure: str = "raise"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         get_case(self.case)
         get_reading(self.reading)
         spread = self.spread
@@ -180,18 +186,19 @@ class ModelErrorFamily:
                 f"({self.dt:g} s)")
 
     @property
-    def centre(self):
+    def centre(self) -> float:
         """The case's model factor (0.9 for the model-error case)."""
         return get_case(self.case).model_scale
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, Any]:
         """The settings as a JSON-ready ``dict``."""
         return {k: (float(v) if isinstance(v, (int, float))
                     and not isinstance(v, bool) else v)
                 for k, v in asdict(self).items()}
 
 
-def sample_family(family, rng):
+def sample_family(family: ModelErrorFamily, rng: np.random.Generator
+                  ) -> dict[str, float]:
     """One sample of the family: model factors and initial-error factors.
 
     Examples
@@ -233,7 +240,7 @@ def _initial_state(plant, reading, sample):
     return plant.initial_state(preload=preload, q_p=qp)
 
 
-def build_trial(family, sample):
+def build_trial(family: ModelErrorFamily, sample: Mapping[str, Any]) -> Trial:
     """The closed loop of one sample, ready to run (in a worker).
 
     The plant, its RK4 discretization and the reference block are those of
@@ -305,7 +312,8 @@ def _histories(trial, response):
     return t, e, u, x
 
 
-def reduce_run(trial, response):
+def reduce_run(trial: Trial, response: ct.TimeResponseData
+               ) -> dict[str, float]:
     """The figures of one finished run (:data:`METRICS`).
 
     Errors are ``e = z - y`` of the pose (Eq. (47)), in magnitude.
@@ -340,7 +348,9 @@ def reduce_run(trial, response):
     }
 
 
-def run_sample_history(family, sample):
+def run_sample_history(family: ModelErrorFamily, sample: Mapping[str, Any]
+                       ) -> tuple[FloatArray, FloatArray, FloatArray,
+                                  dict[str, float]]:
     """Rerun one sample here and return ``(t, errors, torques, metrics)``.
 
     Used for the worst run's time history: the runs are deterministic, so
@@ -358,9 +368,14 @@ TABLE_NAME = "runs.csv"
 CHECKPOINT_NAME = "checkpoint.json"
 
 
-def run_robustness(family=None, n=200, seed=0, out_dir="robustness", *,
-                   client=None, workers=None, resume=False, progress=True,
-                   plots=True, checkpoint_interval=5.0, connect_timeout=5.0):
+def run_robustness(family: Optional[ModelErrorFamily] = None, n: int = 200,
+                   seed: int = 0, out_dir: StrPath = "robustness", *,
+                   client: Union["Client", str, None] = None,
+                   workers: Optional[int] = None, resume: bool = False,
+                   progress: bool = True, plots: bool = True,
+                   checkpoint_interval: float = 5.0,
+                   connect_timeout: float = 5.0
+                   ) -> tuple["pd.DataFrame", dict[str, str]]:
     """Sweep the model-error family and write the table, summary and plots.
 
     Parameters
@@ -412,7 +427,9 @@ def _progress_of(checkpoint):
         return "unreadable checkpoint"
 
 
-def write_outputs(table, family, out_dir, *, seed=None, plots=True):
+def write_outputs(table: "pd.DataFrame", family: ModelErrorFamily,
+                  out_dir: StrPath, *, seed: Optional[int] = None,
+                  plots: bool = True) -> dict[str, str]:
     """Write ``runs.csv`` (and ``runs.parquet``), ``summary.md``, the plots."""
     paths = {"table": os.path.join(out_dir, TABLE_NAME)}
     with atomic_path(paths["table"]) as tmp:
@@ -447,7 +464,10 @@ def _table_md(header, rows):
     return lines
 
 
-def summary_markdown(table, family, *, seed=None, worst=None, top=5):
+def summary_markdown(table: "pd.DataFrame", family: ModelErrorFamily, *,
+                     seed: Optional[int] = None,
+                     worst: Optional[Mapping[str, Any]] = None, top: int = 5
+                     ) -> str:
     """``summary.md``: success rate, percentiles, worst and failed samples.
 
     Examples
@@ -616,7 +636,9 @@ def plot_history(t, e, u, sample, path):
     return path
 
 
-def save_plots(table, family, out_dir, metric="final_position_error"):
+def save_plots(table: "pd.DataFrame", family: ModelErrorFamily,
+               out_dir: StrPath, metric: str = "final_position_error"
+               ) -> tuple[Optional[dict[str, Any]], dict[str, str]]:
     """Write ``ecdf.png``, ``scatter.png`` and ``worst_run.png``.
 
     The worst successful run (largest `metric`) is simulated again here for
