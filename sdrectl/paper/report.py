@@ -14,11 +14,13 @@ always counts as at least a factor of 2 off, and as a miss);
 
 import math
 import os
+from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
 
 from .._io import atomic_write_json, atomic_write_text
-from .cases import PAPER_RESULTS, get_case
+from .._typing import StrPath
+from .cases import PAPER_RESULTS, Case, get_case
 from .metrics import COORDINATES
 
 __all__ = ["comparison_rows", "factor_off", "agrees", "closeness",
@@ -32,6 +34,9 @@ TABLE_FILE = "comparison.md"
 _UNITS = {"x": "m", "y": "m", "orientation_deg": "deg"}
 _LABELS = {"x": "x_P", "y": "y_P", "orientation_deg": "θ135"}
 
+# (quantity, unit, ours, paper, ratio = ours / paper)
+_Row = tuple[str, str, float, float, float]
+
 
 def _ratio(ours, paper):
     if paper == 0 or not np.isfinite(ours):
@@ -39,7 +44,8 @@ def _ratio(ours, paper):
     return float(ours) / float(paper)
 
 
-def comparison_rows(case, metrics):
+def comparison_rows(case: Union[str, Case], metrics: Mapping[str, Any]
+                    ) -> list[_Row]:
     """Rows ``(quantity, unit, ours, paper, ratio)`` for one case.
 
     Examples
@@ -53,7 +59,7 @@ def comparison_rows(case, metrics):
     ('peak start-up torque', 'Nm', 35.0, 70.0, 0.5)
     """
     case = get_case(case)
-    paper = PAPER_RESULTS[case.name]
+    paper: Mapping[str, Any] = PAPER_RESULTS[case.name]
     rows = []
     for kind, label in (("max_error_after_settling", "max error after "
                          "settling"), ("final_error", "final error")):
@@ -68,7 +74,7 @@ def comparison_rows(case, metrics):
     return rows
 
 
-def factor_off(ratio):
+def factor_off(ratio: float) -> float:
     """Factor by which a figure is off the paper, from ``r = ours / paper``.
 
     ``max(|r|, 1/|r|)`` if the signs agree, twice that if they do not, and
@@ -90,7 +96,7 @@ def factor_off(ratio):
     return factor if ratio > 0 else 2.0 * factor
 
 
-def agrees(ratio):
+def agrees(ratio: float) -> bool:
     """True if the figure has the paper's sign and is within a factor of 2.
 
     Examples
@@ -103,7 +109,7 @@ def agrees(ratio):
     return bool(0.5 <= ratio <= 2.0)
 
 
-def closeness(rows):
+def closeness(rows: Sequence[_Row]) -> dict[str, Any]:
     """Factor-off summary of comparison rows.
 
     Returns
@@ -137,7 +143,7 @@ def closeness(rows):
             "n": len(kept)}
 
 
-def verdict(closeness):
+def verdict(closeness: Mapping[str, Any]) -> str:
     """One plain sentence on how close a case gets to the paper.
 
     Examples
@@ -187,7 +193,8 @@ def _fmt(value):
     return f"{value:.4e}"
 
 
-def comparison_table(case, metrics):
+def comparison_table(case: Union[str, Case], metrics: Mapping[str, Any]
+                     ) -> str:
     """Markdown table of one case: quantity, ours, paper, ratio.
 
     Examples
@@ -227,7 +234,7 @@ def _json_ready(value):
     return value
 
 
-def write_metrics_json(document, out_dir):
+def write_metrics_json(document: Mapping[str, Any], out_dir: StrPath) -> str:
     """Write `document` (a dict) as ``metrics.json``; return the path.
 
     Non-finite numbers become ``null`` so the file is strict JSON.
@@ -314,7 +321,7 @@ def _figure_lines(figures):
     return lines
 
 
-def write_comparison(document, out_dir):
+def write_comparison(document: Mapping[str, Any], out_dir: StrPath) -> str:
     """Write ``comparison.md`` (tables for every case in `document`)."""
     lines = ["# Reproduction of the paper's Section 4: our figures beside "
              "the printed ones", ""]
