@@ -24,6 +24,7 @@ or PDF (``formats``), each file atomically
 """
 
 import os
+from typing import TYPE_CHECKING, Any, Mapping, Optional, Sequence
 
 import numpy as np
 # Figure objects without pyplot: no backend is selected or changed, so
@@ -31,8 +32,13 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .._io import atomic_savefig
+from .._typing import StrPath
 from ..exceptions import SDREArgumentError
+from .cases import Case
 from .metrics import tracking_errors
+
+if TYPE_CHECKING:
+    from .loop import SimulationResult
 
 __all__ = ["save_case_figures", "FIGURE_KINDS", "FORMATS", "DPI"]
 
@@ -236,7 +242,9 @@ def _diagnostics_figure(run, title):
     return fig
 
 
-def save_case_figures(run, case, out_dir, metrics=None, formats=("png",)):
+def save_case_figures(run: "SimulationResult", case: Case, out_dir: StrPath,
+                      metrics: Optional[Mapping[str, Any]] = None,
+                      formats: Sequence[str] = ("png",)) -> dict[str, str]:
     """Write the figures of one case and return their paths.
 
     Parameters
@@ -289,7 +297,8 @@ def save_case_figures(run, case, out_dir, metrics=None, formats=("png",)):
         "errors": _error_figure(
             run, metrics, f"Cartesian pose errors e = z − y — {case.name}"),
     }
-    if getattr(run, "log", None) is not None and len(run.log):
+    log = getattr(run, "log", None)
+    if log is not None and len(log):
         figures["diagnostics"] = _diagnostics_figure(
             run, f"Pointwise checks along the run — {case.name}")
     for i, kind in enumerate(FIGURE_KINDS):
