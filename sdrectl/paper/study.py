@@ -30,14 +30,16 @@ import math
 import os
 import time
 import warnings
+from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
 from .._io import (atomic_write_json, atomic_write_text, locked_directory,
                    staged_outputs)
+from .._typing import StrPath
 from .._workers import log_to_stderr, run_tasks
 from ..exceptions import SDREArgumentError, SDREError
-from .cases import CASES, READINGS, STUDY_VARIANTS, get_reading
+from .cases import CASES, READINGS, STUDY_VARIANTS, Reading, get_reading
 from .loop import DEFAULT_T_FINAL
 from .report import _fmt, _json_ready, comparison_rows, factor_off
 from .run import case_entry
@@ -64,7 +66,8 @@ Q_SCALES = (10.0, 30.0, 100.0)
 """Factors on Q of the weight scan (evidence for the verdict, not readings)."""
 
 
-def study_readings(variants=True, i5zz=True, q_scan=True):
+def study_readings(variants: bool = True, i5zz: bool = True,
+                   q_scan: bool = True) -> list[Reading]:
     """The list of readings the study runs.
 
     The four main readings, each with the variants of
@@ -111,7 +114,7 @@ def _study_task(task):
     def record(t):
         reached[0] = max(reached[0], float(t))
 
-    out = {"run": None, "failure": None}
+    out: dict[str, Any] = {"run": None, "failure": None}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -121,7 +124,7 @@ def _study_task(task):
             out["failure"] = {"failed": True,
                               "error": f"{type(exc).__name__}: {exc}",
                               "t_failed": reached[0]}
-    distinct = []
+    distinct: list[str] = []
     for w in caught:
         text = f"{w.category.__name__}: {w.message}"
         if text not in distinct and len(distinct) < _KEPT_WARNINGS:
@@ -176,7 +179,7 @@ def _entry_or_failure(case, pair):
                 "t_failed": float(pair[0]["run"].t[-1])}
 
 
-def score(entries):
+def score(entries: Mapping[str, Mapping[str, Any]]) -> float:
     """Geometric-mean factor off the paper over all printed figures.
 
     Parameters
@@ -211,8 +214,10 @@ def score(entries):
     return float(math.exp(np.mean(logs))) if logs else math.inf
 
 
-def run_study(readings=None, cases=tuple(CASES), t_final=DEFAULT_T_FINAL,
-              jobs=2, progress=True):
+def run_study(readings: Optional[Sequence[Union[str, Reading]]] = None,
+              cases: Sequence[str] = tuple(CASES),
+              t_final: float = DEFAULT_T_FINAL, jobs: int = 2,
+              progress: bool = True) -> dict[str, Any]:
     """Simulate every reading for every case and score it.
 
     Parameters
@@ -255,7 +260,8 @@ def run_study(readings=None, cases=tuple(CASES), t_final=DEFAULT_T_FINAL,
     results = run_tasks(_study_task, tasks, jobs, on_result=tracker,
                         label=lambda task: task["label"])
     (logger.warning if tracker.failed else logger.info)(tracker.summary())
-    records, k = [], 0
+    records: list[dict[str, Any]] = []
+    k = 0
     for reading in readings:
         entries = {}
         for case in cases:
@@ -295,7 +301,7 @@ def _score_key(record):
     return math.inf if value is None else value
 
 
-def study_table(study, case):
+def study_table(study: Mapping[str, Any], case: str) -> str:
     """Markdown table of one case: a row per reading, ``ours (ratio)`` cells."""
     header = ["reading", "max e_x", "max e_y", "max e_θ [deg]", "final e_x",
               "final e_y", "final e_θ [deg]", "start-up τ [Nm]",
@@ -398,7 +404,7 @@ def _check_structure(study, path):
                     _require(row, dict, f"{here}['comparison'] row")
 
 
-def load_study(path):
+def load_study(path: StrPath) -> dict[str, Any]:
     """Read and check a ``study.json`` written by :func:`write_study`.
 
     Raises
@@ -428,7 +434,8 @@ def is_study_output(name):
     return name in (STUDY_FILE, STUDY_TABLE_FILE)
 
 
-def write_study(study, out_dir, doc=None):
+def write_study(study: Mapping[str, Any], out_dir: StrPath,
+                doc: Optional[StrPath] = None) -> list[StrPath]:
     """Write ``study.md`` and ``study.json`` (and the document `doc`).
 
     Everything is rendered before anything is written; the document is
