@@ -5,8 +5,10 @@ around them states the definitions and what the numbers show.
 """
 
 import os
+from typing import Any, Mapping
 
 from .._io import atomic_write_text
+from .._typing import StrPath
 from .cases import CASES, DEFAULT_READING
 from .report import _fmt, comparison_table, verdict
 from .study import study_markdown
@@ -104,7 +106,7 @@ def _scan_lines(study):
     return lines + [""]
 
 
-def write_document(study, path):
+def write_document(study: Mapping[str, Any], path: StrPath) -> StrPath:
     """Write the reproduction document to `path` and return the path."""
     best, best_main = study["best"], study.get("best_main", study["best"])
     rec_best = _record(study, best)
