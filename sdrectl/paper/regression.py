@@ -13,6 +13,7 @@ model or the controller) with::
 import json
 import os
 import sys
+from typing import Any, Mapping
 
 __all__ = ["KEYS", "TOLERANCE", "expected_values", "EXPECTED_PATH"]
 
@@ -55,7 +56,7 @@ def _lookup(document, dotted):
     return value
 
 
-def expected_values(document):
+def expected_values(document: Mapping[str, Any]) -> dict[str, Any]:
     """The regression reference built from a metrics.json document.
 
     Examples
