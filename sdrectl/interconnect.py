@@ -129,7 +129,8 @@ def _evaluation_order(system):
         inp += sys.ninputs
         out += sys.noutputs
     connect = np.asarray(system.connect_map)
-    feeds = [set() for _ in blocks]       # feeds[k]: the blocks k reads
+    # feeds[k]: the blocks k reads
+    feeds: list[set[int]] = [set() for _ in blocks]
     for k, (_, _, inputs, _) in enumerate(blocks):
         rows = connect[inputs]
         for j in np.flatnonzero(rows.any(axis=0)):
