@@ -42,6 +42,7 @@ import os
 import signal
 import sys
 import tempfile
+from typing import Callable, Optional, Sequence
 
 __all__ = ["main", "build_parser", "MAX_STEPS_PER_RUN"]
 
@@ -111,7 +112,7 @@ class _LazyParser(argparse.ArgumentParser):
     its help is shown keeps ``sdrectl --help`` fast.
     """
 
-    populate = None
+    populate: Optional[Callable[[argparse.ArgumentParser], None]] = None
 
     def _populate(self):
         if self.populate is not None:
@@ -248,7 +249,7 @@ def _version():
     return __version__
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of the ``sdrectl`` command.
 
     Examples
@@ -544,6 +545,8 @@ def _cmd_diagnose(args):
                        t_final=args.t_final, dt=args.dt,
                        substeps=args.substeps, on_failure="warn")
         log = run.log
+        if log is None:     # pragma: no cover - simulate's tracker keeps one
+            raise RuntimeError("the simulation kept no diagnostics log")
         print(f"# case {case}, reading {args.reading}, method "
               f"{args.method}: {len(log)} pointwise checks, "
               f"{run.nsolves} Riccati solves")
@@ -753,7 +756,7 @@ def _install_signal_handlers():
     return previous
 
 
-def main(argv=None):
+def main(argv: Optional[Sequence[str]] = None) -> int:
     """Entry point of the ``sdrectl`` console script.
 
     Parameters
