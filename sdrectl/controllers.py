@@ -59,6 +59,7 @@ Threads: a block serialises its own evaluations with a lock, so one block
 may be shared between threads; its log then interleaves their evaluations.
 """
 
+import inspect
 import logging
 import math
 import threading
@@ -758,6 +759,21 @@ _TRACKER = _COMMON | {"integral_action", "freeze_at", "u_limits",
                       "xd_labels", "ud_labels", "ref_labels"}
 
 
+def _show_options(factory, allowed):
+    """Give `factory` (whose options arrive as ``**kwargs``) the signature
+    that lists them, with :class:`SDREController`'s defaults and
+    annotations, for ``help()``, ``inspect.signature`` and the API pages;
+    the call still goes through :func:`_checked_kwargs`."""
+    own = inspect.signature(factory)
+    init = inspect.signature(SDREController.__init__).parameters
+    fixed = [p for p in own.parameters.values()
+             if p.kind is not inspect.Parameter.VAR_KEYWORD]
+    options = [init[name] for name in init
+               if name in allowed and name not in own.parameters]
+    factory.__signature__ = own.replace(parameters=fixed + options)
+    return factory
+
+
 def _checked_kwargs(kwargs, allowed):
     unknown = sorted(set(kwargs) - allowed)
     if unknown:
@@ -877,6 +893,9 @@ def sdre_regulator(plant: SDRESystem, Q: Weight, R: Weight, **kwargs: Any
     return SDREController(plant, Q, R, pattern="regulator", **kwargs)
 
 
+_show_options(sdre_regulator, _COMMON)
+
+
 def sdre_tracker(plant: SDRESystem, Q: Weight, R: Weight, H: Optional[Weight] = None, *,
                  feedfwd_pattern: str = "refgain",
                  reference_names: Optional[Sequence[str]] = None, **kwargs: Any
@@ -945,10 +964,10 @@ def sdre_tracker(plant: SDRESystem, Q: Weight, R: Weight, H: Optional[Weight] = 
         (trajgen).
     reference_names : list of str, optional
         Alias of ``ref_labels``.
-    **kwargs
-        ``dt``, ``design``, ``on_failure``, ``method``, ``rtol``,
-        ``warm_start``, ``diagnostics``, ``cache_size``, ``outputs``,
-        ``name``, ``params``: as for :func:`sdre_regulator`.
+    dt, design, on_failure, method, rtol, warm_start
+        As for :func:`sdre_regulator`.
+    diagnostics, cache_size, outputs, name, params
+        As for :func:`sdre_regulator`.
 
     Returns
     -------
@@ -994,6 +1013,9 @@ def sdre_tracker(plant: SDRESystem, Q: Weight, R: Weight, H: Optional[Weight] = 
             f"{feedfwd_pattern!r}")
     return SDREController(plant, Q, R, H=H, pattern=feedfwd_pattern,
                           **kwargs)
+
+
+_show_options(sdre_tracker, _TRACKER)
 
 
 def _plant_states_are_outputs(plant):

@@ -1219,3 +1219,22 @@ def test_the_integrators_are_named_apart_from_the_plant_states(pattern, C):
     ctrl = sdre_tracker(ss_and_sdc(*lin2())[1], np.eye(p + q), 1.0,
                         feedfwd_pattern=pattern, integral_action=C, **kwargs)
     assert ctrl.state_labels == [f"xI[{i}]" for i in range(q)]
+
+
+@pytest.mark.parametrize("factory, options", [
+    (sdrectl.sdre_regulator, sdrectl.controllers._COMMON),
+    (sdre_tracker, sdrectl.controllers._TRACKER),
+])
+def test_the_factories_signatures_list_their_options(factory, options):
+    import inspect
+    shown = inspect.signature(factory).parameters
+    init = inspect.signature(sdrectl.SDREController.__init__).parameters
+    assert options <= set(shown)
+    for name in options:
+        assert shown[name].kind is inspect.Parameter.KEYWORD_ONLY
+        assert shown[name].default == init[name].default
+    assert not any(p.kind is inspect.Parameter.VAR_KEYWORD
+                   for p in shown.values())
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=r"unknown keyword argument\(s\) \['gain'\]"):
+        factory(ss_and_sdc(*lin2())[1], np.eye(2), 1.0, gain=2.0)
