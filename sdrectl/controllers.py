@@ -362,12 +362,14 @@ class SDREController(ct.NonlinearIOSystem):
         ``fallback`` records that the Riccati layer abandoned a solver
         (warm start, SLICOT) before the one that succeeded.
         """
-        if diag is None:
+        checked = diag is not None
+        if not checked:
             diag = _unavailable_diagnostics(self._discrete_model)
         index = self.log.append(t, x, diag, nsolves=self.nsolves,
                                 action=action, method=method, cause=cause,
                                 fallback=fallback)
-        log_record(logger, t, diag)
+        if checked:             # else no check ran; _fail says what failed
+            log_record(logger, t, diag)
         return index
 
     def _fail(self, t, x, cause, reason, diag, exc, candidate=None):

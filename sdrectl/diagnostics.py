@@ -897,14 +897,21 @@ class PointwiseDiagnostics:
             Empty if ``ok``.
         """
         failed = []
+        # a NaN margin: no test ran (the record of a state at which the
+        # frozen pair could not be formed); a computed margin is a number
+        # or inf
         if not self.stabilizable:
-            failed.append(f"not stabilizable (PBH margin "
-                          f"{self.stabilizability_margin:.3g} <= "
-                          f"{self.margin_tol:.3g})")
+            failed.append(
+                "stabilizability not tested (no frozen pair)"
+                if math.isnan(self.stabilizability_margin) else
+                f"not stabilizable (PBH margin "
+                f"{self.stabilizability_margin:.3g} <= {self.margin_tol:.3g})")
         if not self.detectable:
-            failed.append(f"not detectable (PBH margin "
-                          f"{self.detectability_margin:.3g} <= "
-                          f"{self.margin_tol:.3g})")
+            failed.append(
+                "detectability not tested (no frozen pair)"
+                if math.isnan(self.detectability_margin) else
+                f"not detectable (PBH margin "
+                f"{self.detectability_margin:.3g} <= {self.margin_tol:.3g})")
         if self.riccati_residual > self.residual_tol:
             failed.append(f"Riccati residual {self.riccati_residual:.3g} > "
                           f"{self.residual_tol:.3g}")

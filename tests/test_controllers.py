@@ -489,6 +489,31 @@ def test_model_failure_goes_through_policy(policy, action):
     assert rec["cause"] == "SingularConfigurationError" and rec["t"] == 2.0
 
 
+def test_a_model_failure_is_not_reported_as_a_failed_check(caplog):
+    """No check ran at a state whose A(x) could not be formed: the warning
+    names the model's failure, and the record says 'not tested'."""
+    ctrl = sdre_regulator(singular_model(), np.eye(2), [[1.0]],
+                          on_failure="hold")
+    ctrl.control([0.5, 0.0])
+    with caplog.at_level("WARNING", logger="sdrectl"):
+        ctrl.control([1.0, 0.0], t=2.0)
+    warnings_ = [r.getMessage() for r in caplog.records
+                 if r.levelname == "WARNING"]
+    assert len(warnings_) == 1
+    assert "SingularConfigurationError" in warnings_[0]
+    assert "stabilizable" not in warnings_[0]
+    failed = ctrl.log.raw[-1]
+    assert failed["cause"] == "SingularConfigurationError"
+    assert failed["action"] == "held"
+
+
+def test_an_untested_record_says_so():
+    from sdrectl.controllers import _unavailable_diagnostics
+    assert _unavailable_diagnostics(False).failed_checks() == [
+        "stabilizability not tested (no frozen pair)",
+        "detectability not tested (no frozen pair)"]
+
+
 def test_model_failure_raises_its_own_error_type():
     ctrl = sdre_regulator(singular_model(), np.eye(2), [[1.0]])
     with pytest.raises(sdrectl.SingularConfigurationError, match="near x = 1"):
