@@ -516,3 +516,12 @@ def test_full_reproduction_matches_stored_values(tmp_path):
         for k in ("x", "y", "orientation_deg"):   # settled onto the offset
             assert metrics["steady_state_offset"][k] == pytest.approx(
                 metrics["final_error"][k], rel=1e-3), (case, k)
+
+
+@pytest.mark.parametrize("study, text", [
+    ({"jobs": 1}, " (--jobs 1)"), ({"jobs": 2}, " (--jobs 2)"),
+    ({}, ""),                      # a study.json from before it said
+])
+def test_the_document_quotes_the_studys_own_jobs(study, text):
+    from sdrectl.paper import document
+    assert document._jobs(study) == text

@@ -238,7 +238,7 @@ def run_study(readings: Optional[Sequence[Union[str, Reading]]] = None,
     dict
         ``readings`` (list of per-reading records with ``reading``,
         ``cases`` and ``score``), ``best`` (name of the best-scoring
-        reading), ``t_final``, ``wall_time_s``.
+        reading), ``t_final``, ``wall_time_s``, ``jobs``.
     """
     readings = study_readings() if readings is None else [
         get_reading(r) for r in readings]
@@ -285,7 +285,8 @@ def run_study(readings: Optional[Sequence[Union[str, Reading]]] = None,
     best_main = min(main, key=lambda r: r["score"]) if main else best
     return {"readings": records, "best": best["reading"]["name"],
             "best_main": best_main["reading"]["name"],
-            "t_final": t_final, "wall_time_s": time.perf_counter() - start}
+            "t_final": t_final, "wall_time_s": time.perf_counter() - start,
+            "jobs": jobs}
 
 
 def _case_cells(entry):
