@@ -22,7 +22,11 @@ Contenders:
   three Schur forms per solve) + ``G`` with numpy; "new fast" = compiled
   SDC + ``WarmRiccati`` through the controllers' lean entry (chord steps
   on the previous Schur form, ``G`` in the same compiled call) + ``u``;
-  "+ diagnostics" adds the default-level diagnostics;
+  "+ diagnostics" adds the default-level diagnostics; "floor" is the
+  compiled work of that update alone (the SDC, the warm step's kernel and
+  the diagnostics kernel called directly, without the Python layer that
+  verifies, falls back, records and logs): no update with these
+  algorithms can cost less;
 * the tracker block itself as the closed loop calls it: one control step
   of the paper's loop (joined by ``sdrectl.interconnect``) is one output
   evaluation (``ct.interconnect`` makes six, all but one answered from the
@@ -51,7 +55,7 @@ import scipy.linalg                                         # noqa: E402
 import slycot                                               # noqa: E402
 import control as ct                                        # noqa: E402
 
-from sdrectl import riccati, sdre_tracker                   # noqa: E402
+from sdrectl import diagnostics, riccati, sdre_tracker      # noqa: E402
 from sdrectl.diagnostics import pointwise_diagnostics       # noqa: E402
 from sdrectl.paper import cases, loop                       # noqa: E402
 from sdrectl.riccati import WarmRiccati, care               # noqa: E402
@@ -157,6 +161,33 @@ def contenders(slow, fast, Q, R, H, refs):
         A, B, _ = slow.sdc_matrices(x, p_slow)
         return ct.lqr(A, B, Qx, R)
 
+    floor = WarmRiccati()
+    n, m = Qx.shape[0], R.shape[0]
+    Ct = np.ascontiguousarray(
+        diagnostics._state_weight_factor(np.zeros((n, n)), Qx)[0].T)
+    S, empty = np.zeros((n, m)), np.zeros((0, 0))
+
+    def kernels_only(i, x):
+        """The floor of the fast update with diagnostics: the compiled SDC,
+        the warm step's kernel and the diagnostics kernel, called with no
+        Python layer around them (no verification bookkeeping, fallback,
+        records or log)."""
+        A, B, _ = fast.sdc_matrices(x, p_fast)
+        if floor._state is None:             # the first (cold) solve
+            return floor._solve_lean(A, B, Qx, R, HtQ)
+        X0, T0, U0 = floor._state
+        out = riccati._kernels().warm_care_step(
+            A, B, Qx, R, S, X0, empty if T0 is None else T0,
+            empty if U0 is None else U0, HtQ, floor._target,
+            riccati.NEWTON_MAX_ITER, riccati._CHORD_GAIN_COMPILED,
+            riccati._NEWTON_PATIENCE)
+        if out[0] != 0:
+            frozen["floor_failures"] = frozen.get("floor_failures", 0) + 1
+        floor._state = (out[1], out[5], out[6])
+        figures = diagnostics._kernels().figures(
+            A, B, Ct, 0.0, True, False, True, False)
+        return out, figures, -out[2] @ x + out[7] @ refs[i]
+
     def block_step(block):
         xi = np.zeros(0)
 
@@ -213,6 +244,7 @@ def contenders(slow, fast, Q, R, H, refs):
             with_diagnostics(old_full, False),
         "new fast update + default diagnostics":
             with_diagnostics(warm_full, True),
+        "floor: the kernels of the above alone": kernels_only,
         f"tracker step ({EVALS_PER_STEP} evals), cold care, no diag.":
             block_step(blocks["cold"]),
         f"tracker step ({EVALS_PER_STEP} evals), warm, no diag.":
@@ -220,7 +252,8 @@ def contenders(slow, fast, Q, R, H, refs):
         f"tracker step ({EVALS_PER_STEP} evals), warm, default diag.":
             block_step(blocks["warm_diag"]),
     }
-    solvers = (old, old_full, warm, warm_full) + tuple(blocks.values())
+    solvers = ((old, old_full, warm, warm_full, floor)
+               + tuple(blocks.values()))
     return pieces, updates, frozen, solvers, Qx, R, HtQ
 
 
@@ -328,7 +361,13 @@ def main():
           f"{len(states) * args.passes} calls")
     print(f"WarmRiccati: {warm.calls} solves, methods {warm.methods}, "
           f"{warm.fallbacks} fallbacks")
-    for block in solvers[4:]:
+    print(f"floor row: {frozen.get('floor_failures', 0)} kernel steps not "
+          f"verified (the full path would have fallen back)")
+    budget = naive / 4
+    print(f"4x the naive update is {budget:.0f} µs; the floor of the fast "
+          f"update with diagnostics is "
+          f"{medians['floor: the kernels of the above alone']:.0f} µs")
+    for block in solvers[5:]:
         print(f"tracker block {block.name!r}: {block.nsolves} solves for "
               f"{block.nevals} evaluations")
     print(f"warm start, same state after two histories: max rel. gap of P "
