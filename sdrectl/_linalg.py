@@ -60,19 +60,19 @@ def _as_real_matrix(value, name):
         array = np.asarray(value)
     except Exception as exc:  # e.g. ragged nested lists
         raise SDREArgumentError(
-            f"{name} must be a real 2-D array, got {type(value).__name__}: {exc}"
+            f"{name} must be a real 2-D array; received {type(value).__name__}: {exc}"
         ) from None
     if array.dtype == object or not (
             np.issubdtype(array.dtype, np.number) or array.dtype == bool):
         raise SDREArgumentError(
-            f"{name} must be a real numeric array, got dtype {array.dtype}")
+            f"{name} must be a real numeric array; received dtype {array.dtype}")
     if np.iscomplexobj(array):
-        raise SDREArgumentError(f"{name} must be real, got complex values")
+        raise SDREArgumentError(f"{name} must be real; received complex values")
     if array.ndim == 0:
         array = array.reshape(1, 1)
     if array.ndim != 2:
         raise SDREDimensionError(
-            f"{name} must be a 2-D array, got {array.ndim}-D array with "
+            f"{name} must be a 2-D array; received {array.ndim}-D array with "
             f"shape {array.shape}")
     array = np.array(array, dtype=float)
     if not np.isfinite(array).all():

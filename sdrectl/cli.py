@@ -76,10 +76,10 @@ def _positive_float(text):
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected a positive number, got {text!r}") from None
+            f"expected a positive number; received {text!r}") from None
     if not math.isfinite(value) or value <= 0:
         raise argparse.ArgumentTypeError(
-            f"expected a positive number, got {text!r}")
+            f"expected a positive number; received {text!r}")
     return value
 
 
@@ -88,10 +88,10 @@ def _positive_int(text):
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected a positive integer, got {text!r}") from None
+            f"expected a positive integer; received {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(
-            f"expected a positive integer, got {text!r}")
+            f"expected a positive integer; received {text!r}")
     return value
 
 
@@ -100,7 +100,7 @@ def _formats(text):
     bad = [f for f in formats if f not in ("png", "svg", "pdf")]
     if bad or not formats:
         raise argparse.ArgumentTypeError(
-            f"expected a comma-separated list of png, svg, pdf, got {text!r}")
+            f"expected a comma-separated list of png, svg, pdf; received {text!r}")
     return tuple(dict.fromkeys(formats))
 
 

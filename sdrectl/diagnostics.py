@@ -164,7 +164,7 @@ def _state_matrix(A):
     A = _as_real_matrix(A, "A")
     if A.shape[0] != A.shape[1] or A.shape[0] == 0:
         raise SDREDimensionError(
-            f"A must be square n x n with n >= 1, got shape {A.shape}")
+            f"A must be square n x n with n >= 1; received shape {A.shape}")
     return A
 
 
@@ -174,7 +174,7 @@ def _input_matrix(A, B):
     if B.shape[0] != n:
         raise SDREDimensionError(
             f"B must be {n} x m (rows = number of states of A), "
-            f"got shape {B.shape}")
+            f"received shape {B.shape}")
     return B
 
 
@@ -184,7 +184,7 @@ def _output_matrix(A, C):
     if C.shape[1] != n:
         raise SDREDimensionError(
             f"C must be p x {n} (columns = number of states of A), "
-            f"got shape {C.shape}")
+            f"received shape {C.shape}")
     return C
 
 
@@ -768,7 +768,7 @@ def symmetric_sqrt(W: ArrayLike) -> FloatArray:
     """
     W = _as_real_matrix(W, "W")
     if W.shape[0] != W.shape[1]:
-        raise SDREDimensionError(f"W must be square, got shape {W.shape}")
+        raise SDREDimensionError(f"W must be square; received shape {W.shape}")
     size = np.linalg.norm(W)
     if np.linalg.norm(W - W.T) > _WEIGHT_RTOL * size:
         raise SDREArgumentError(
@@ -1030,7 +1030,7 @@ def _closed_loop_figures(A, B, weight, X, R, cl_eigs, residual, discrete):
         n, m = B.shape
         if R.shape != (m, m) or X.shape != (n, n):
             raise SDREDimensionError(
-                f"R must be {m}x{m} and X {n}x{n}, got {R.shape} and "
+                f"R must be {m}x{m} and X {n}x{n}; received {R.shape} and "
                 f"{X.shape}")
         problem = _Problem(A, B, weight, R, np.zeros((n, m)), discrete)
         candidate = _gain_and_residual(problem, X)

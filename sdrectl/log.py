@@ -203,7 +203,7 @@ class DiagnosticsLog:
         """
         if not isinstance(diag, PointwiseDiagnostics):
             raise SDREArgumentError(
-                f"diag must be a PointwiseDiagnostics, got "
+                f"diag must be a PointwiseDiagnostics; received "
                 f"{type(diag).__name__}")
         x = np.array(x, dtype=float).ravel()
         if self._state_size is None:
@@ -211,7 +211,7 @@ class DiagnosticsLog:
         elif x.size != self._state_size:
             raise SDREDimensionError(
                 f"x must have {self._state_size} entries like the earlier "
-                f"records, got {x.size}")
+                f"records; received {x.size}")
         names = tuple(extra)
         if names != self._last_extra:
             # a controller gives the same extra names with every record

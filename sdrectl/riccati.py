@@ -179,7 +179,7 @@ def _check_shape(array, expected, name, meaning):
     if array.shape != expected:
         raise SDREDimensionError(
             f"{name} must be {expected[0]}x{expected[1]} ({meaning}), "
-            f"got shape {array.shape}")
+            f"received shape {array.shape}")
 
 
 def _check_symmetric(M, name):
@@ -272,13 +272,13 @@ def _validate_problem(A, B, Q, R, S, discrete, validated=False):
     A = _as_real_matrix(A, "A")
     if A.shape[0] != A.shape[1] or A.shape[0] == 0:
         raise SDREDimensionError(
-            f"A must be square n x n with n >= 1, got shape {A.shape}")
+            f"A must be square n x n with n >= 1; received shape {A.shape}")
     n = A.shape[0]
     B = _as_real_matrix(B, "B")
     if B.shape[0] != n or B.shape[1] == 0:
         raise SDREDimensionError(
             f"B must be {n} x m with m >= 1 (rows = number of states of A), "
-            f"got shape {B.shape}")
+            f"received shape {B.shape}")
     m = B.shape[1]
     if validated:
         # the caller vouches for symmetry and definiteness (the output of
@@ -300,11 +300,11 @@ def _validate_problem(A, B, Q, R, S, discrete, validated=False):
 def _validate_options(method, rtol, X0, n):
     if method not in _METHODS:
         raise SDREArgumentError(
-            f"method must be one of {_METHODS}, got {method!r}")
+            f"method must be one of {_METHODS}; received {method!r}")
     if not (isinstance(rtol, (int, float, np.floating, np.integer))
             and np.isfinite(rtol) and rtol > 0):
-        raise SDREArgumentError(f"rtol must be a positive finite number, "
-                                f"got {rtol!r}")
+        raise SDREArgumentError(f"rtol must be a positive finite number; "
+                                f"received {rtol!r}")
     if X0 is None:
         return None
     X0 = _as_real_matrix(X0, "X0")

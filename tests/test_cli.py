@@ -31,14 +31,14 @@ def test_help(argv, capsys):
     (["reproduce", "--case", "bogus"], "argument --case: invalid choice: 'bogus'"),
     (["reproduce", "--method", "euler"], "argument --method: invalid choice: 'euler'"),
     (["reproduce", "--reading", "joint-furlongs"], "argument --reading: invalid choice"),
-    (["reproduce", "--t-final", "-1"], "argument --t-final: expected a positive number, got '-1'"),
-    (["reproduce", "--t-final", "ten"], "argument --t-final: expected a positive number, got 'ten'"),
+    (["reproduce", "--t-final", "-1"], "argument --t-final: expected a positive number; received '-1'"),
+    (["reproduce", "--t-final", "ten"], "argument --t-final: expected a positive number; received 'ten'"),
     (["reproduce", "--dt", "0"], "argument --dt: expected a positive number"),
-    (["reproduce", "--substeps", "0"], "argument --substeps: expected a positive integer, got '0'"),
+    (["reproduce", "--substeps", "0"], "argument --substeps: expected a positive integer; received '0'"),
     (["reproduce", "--jobs", "two"], "argument --jobs: expected a positive integer"),
     (["reproduce", "--frobnicate"], "unrecognized arguments: --frobnicate"),
     (["reproduce", "--formats", "png,gif"], "argument --formats: expected a "
-     "comma-separated list of png, svg, pdf, got 'png,gif'"),
+     "comma-separated list of png, svg, pdf; received 'png,gif'"),
     (["diagnose", "--case", "bogus"], "argument --case: invalid choice: 'bogus'"),
     (["diagnose", "--every", "0"], "argument --every: expected a positive number"),
 ])

@@ -540,7 +540,7 @@ def test_unknown_damping_is_not_flagged():
                            r"eigenvalue is -1 \(largest magnitude 4\)"),
     (np.array([[1.0, 2.0], [2.0, 1.0]]), "smallest eigenvalue is -1"),
     (np.array([[1.0, 1.0], [0.0, 1.0]]), "W must be symmetric"),
-    (np.ones((2, 3)), r"W must be square, got shape \(2, 3\)"),
+    (np.ones((2, 3)), r"W must be square; received shape \(2, 3\)"),
 ])
 def test_symmetric_sqrt_refuses_what_it_cannot_root(W, message):
     with pytest.raises((SDREArgumentError, SDREDimensionError),

@@ -419,7 +419,7 @@ def test_robustness_outputs(cluster, tmp_path):
 # --- the command line -------------------------------------------------------
 
 @pytest.mark.parametrize("argv, message", [
-    (["--n", "0"], "argument --n: expected a positive integer, got '0'"),
+    (["--n", "0"], "argument --n: expected a positive integer; received '0'"),
     (["--workers", "0"], "argument --workers: expected a positive integer"),
     (["--case", "bogus"], "argument --case: invalid choice: 'bogus'"),
 ])
