@@ -531,20 +531,22 @@ class SDREController(ct.NonlinearIOSystem):
             return None
 
     def _apply(self, law, xi, inputs):
+        # ndarray.dot: the same BLAS product as @, without the ufunc
+        # dispatch that costs a microsecond on arrays this small
         if law.G is not None and not self._q:
             # refgain, inputs = [r; x]: u = G r - K x
             p = self._p
-            return law.G @ inputs[:p] - law.K @ inputs[p:]
+            return law.G.dot(inputs[:p]) - law.K.dot(inputs[p:])
         x, xd, ud, r = self._split(inputs)
         n = self._n
         if self.pattern == "trajgen":
-            u = ud - law.K[:, :n] @ (x - xd)
+            u = ud - law.K[:, :n].dot(x - xd)
         else:
-            u = -law.K[:, :n] @ x
+            u = -law.K[:, :n].dot(x)
             if law.G is not None:
-                u = u + law.G @ r
+                u = u + law.G.dot(r)
         if self._q:
-            u = u - law.K[:, n:] @ xi
+            u = u - law.K[:, n:].dot(xi)
         return u
 
     def _evaluate_law(self, t, xi, inputs, params):
