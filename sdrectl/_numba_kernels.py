@@ -75,22 +75,6 @@ def frobenius(a):
 
 
 @numba.njit(cache=True)
-def care_gain_and_residual(A, B, Q, R, S, X):
-    """Continuous-time ``(X_sym, K, relative residual, residual matrix)``;
-    the formulas of ``sdrectl._linalg._gain_and_residual``."""
-    Xs = 0.5 * (X + X.T)
-    cross = mm(B.T.copy(), Xs) + S.T                # B'X + S'
-    K = solve_small(R, cross)
-    AtX = mm(A.T.copy(), Xs)
-    coupling = mm(cross.T.copy(), K)
-    res = AtX + AtX.T - coupling + Q
-    scale = frobenius(Q) + 2.0 * frobenius(AtX) + frobenius(coupling)
-    absolute = frobenius(res)
-    residual = absolute / scale if scale > 0 else absolute
-    return Xs, K, residual, res
-
-
-@numba.njit(cache=True)
 def closed_loop(A, B, K):
     """``A - B K``."""
     return A - mm(B, K)
@@ -340,62 +324,8 @@ def lyapunov_quasi_triangular(T, C):
     return Y, info
 
 
-OK, NOT_STABILIZING, LAPACK_FAILED = range(3)
-
-
-@numba.njit(cache=True)
-def warm_care(A, B, Q, R, S, X0, target, max_iter, chord_gain, patience):
-    """Newton from ``X0`` for the CARE: the algorithm of
-    ``sdrectl.riccati._kleinman`` in one compiled call.
-
-    Returns ``(status, X, K, residual, wr, wi, iterations)`` of the best
-    iterate whose closed loop ``A - B K`` was verified stable (eigenvalues
-    ``wr + i wi``).
-    """
-    X, K, r, res = care_gain_and_residual(A, B, Q, R, S, X0)
-    T, U, wr, wi, info = schur(closed_loop(A, B, K), r > target)
-    if info != 0:
-        return LAPACK_FAILED, X, K, r, wr, wi, 0
-    if wr.max() >= 0.0:
-        return NOT_STABILIZING, X, K, r, wr, wi, 0
-    vX, vK, vr, vwr, vwi = X, K, r, wr, wi
-    current_verified = True
-    iterations = 0
-    stalled = 0
-    fresh = True
-    while r > target and iterations < max_iter and stalled < patience:
-        Y, info = lyapunov_on_schur(T, mm(U.T.copy(), mm(res, U)))
-        if info < 0:
-            break
-        Xn, Kn, rn, resn = care_gain_and_residual(
-            A, B, Q, R, S, X - mm(U, mm(Y, U.T.copy())))
-        iterations += 1
-        if not fresh and not rn * chord_gain <= r:
-            if rn < r:
-                X, K, r, res = Xn, Kn, rn, resn
-                current_verified = False
-            T, U, wr, wi, info = schur(closed_loop(A, B, K), True)
-            if info != 0 or wr.max() >= 0.0:
-                break
-            if not current_verified and r < vr:
-                vX, vK, vr, vwr, vwi = X, K, r, wr, wi
-            current_verified = True
-            fresh = True
-            continue
-        if not np.isfinite(rn):
-            break
-        stalled = stalled + 1 if rn >= r else 0
-        X, K, r, res = Xn, Kn, rn, resn
-        current_verified = False
-        fresh = False
-    if not current_verified and r < vr:
-        _, _, wr, wi, info = schur(closed_loop(A, B, K), False)
-        if info == 0 and wr.max() < 0.0:
-            vX, vK, vr, vwr, vwi = X, K, r, wr, wi
-    return OK, vX, vK, vr, vwr, vwi, iterations
-
-
-NOT_FINITE = 3
+#: The statuses of :func:`warm_care_step`.
+OK, NOT_STABILIZING, LAPACK_FAILED, NOT_FINITE = range(4)
 
 
 @numba.njit(cache=True)
@@ -413,7 +343,8 @@ def _schur_near(M, U0):
     """Real Schur form of ``M`` through ``U0' M U0`` when ``U0`` (``n x n``)
     nearly triangularizes it (the previous closed loop's Schur vectors):
     dgees then needs fewer QR sweeps.  Same result as ``schur(M, True)``
-    to rounding: ``(T, U0 V, wr, wi, info)``."""
+    to rounding: ``(T, U0 V, wr, wi, info)``; ``schur(M, True)`` itself if
+    ``U0`` is ``0 x 0``."""
     if U0.shape[0] != M.shape[0]:
         return schur(M, True)
     T, V, wr, wi, info = schur(mm(U0.T.copy(), mm(M, U0)), True)
@@ -617,6 +548,25 @@ def _reference_gain(B, LU, piv, T, U, HtQ, G):
 
 
 @numba.njit(cache=True)
+def _iterate_arrays(n, m):
+    """Uninitialised ``(X, K, res)`` for one Newton iterate."""
+    return np.empty((n, n)), np.empty((m, n)), np.empty((n, n))
+
+
+@numba.njit(cache=True)
+def _schur_basis(T, U, starts, Tt, Ut):
+    """``Tt = T'``, ``Ut = U'`` and the block starts of ``T`` for the
+    Lyapunov solves on ``U T U'`` (:func:`_lyapunov_blocks`); returns the
+    number of blocks."""
+    n = T.shape[0]
+    for i in range(n):
+        for j in range(n):
+            Tt[i, j] = T[j, i]
+            Ut[i, j] = U[j, i]
+    return _block_starts(T, starts)
+
+
+@numba.njit(cache=True)
 def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
                    chord_gain, patience):
     """One warm-started step of a sequence of nearby CAREs, gains included.
@@ -625,10 +575,10 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
     ``0 x 0`` for none) is the real Schur form of the previous problem's
     closed loop, the first corrections are chord steps on it: no Schur
     form until a chord step divides the residual by less than
-    `chord_gain`.  From then on it is :func:`warm_care`'s algorithm.
-    Whatever the path, the iterate returned is verified by the eigenvalues
-    of its *own* closed loop (one Schur form with vectors, kept for the
-    next call), and the start itself need not stabilize.
+    `chord_gain`; the start itself need not stabilize.  From then on it is
+    :func:`warm_care`'s algorithm.  Whatever the path, the iterate
+    returned is verified by the eigenvalues of its *own* closed loop (one
+    Schur form with vectors, kept for the next call).
 
     The iterates, their gains and residuals stay in the problem's
     coordinates: only the correction's Lyapunov equation is solved in the
@@ -653,6 +603,45 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
     ``LAPACK_FAILED`` or ``NOT_FINITE`` (``A`` or ``B`` has NaN/inf:
     nothing was computed).
     """
+    return _newton_care(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
+                        chord_gain, patience, False)
+
+
+@numba.njit(cache=True)
+def warm_care(A, B, Q, R, S, X0, target, max_iter, chord_gain, patience):
+    """Newton from ``X0`` for the CARE: the algorithm of
+    ``sdrectl.riccati._kleinman`` in one compiled call.
+
+    Each correction solves ``Acl'D + D Acl = Res(X)`` on a real Schur form
+    ``Acl = U T U'``: with the current iterate's loop a Newton--Kleinman
+    step, with an older one a chord step, kept while it divides the
+    residual by at least `chord_gain`.  Stops at residual ``<= target``,
+    after `patience` steps without progress or after `max_iter` steps.
+    The iteration is :func:`warm_care_step`'s without a previous Schur
+    form (``X0``'s loop must be stable), on the numpy path's solvers:
+    LAPACK's dtrsyl for the corrections and every Schur form computed
+    afresh, so that ``care`` from an ``X0`` agrees with the numpy path to
+    rounding.  (With the warm step's block solver and Schur forms its
+    results on the 2-RRR replay move by up to 1e-9 relative: far below
+    their error at the residual they stop at, but not rounding.)
+
+    Returns ``(status, X, K, residual, eigenvalues, iterations)`` of the
+    best iterate whose closed loop ``A - B K`` was verified stable (its
+    eigenvalues, complex); ``status`` as for :func:`warm_care_step`.
+    """
+    none = np.zeros((0, 0))
+    out = _newton_care(A, B, Q, R, S, X0, none, none,
+                       np.zeros((A.shape[0], 0)), target, max_iter,
+                       chord_gain, patience, True)
+    return out[0], out[1], out[2], out[3], out[4], out[8]
+
+
+@numba.njit(cache=True)
+def _newton_care(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
+                 chord_gain, patience, lapack_steps):
+    """The iteration of :func:`warm_care_step` (`lapack_steps` False) and
+    of :func:`warm_care` (True: dtrsyl for the corrections, cold Schur
+    forms)."""
     n = A.shape[0]
     m = B.shape[1]
     empty = np.zeros((0, 0))
@@ -666,22 +655,15 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
     _lu_factor(R, LU, piv)
     normQ = frobenius(Q)
     cross = np.empty((m, n))
-    W = np.empty((n, n))
     AtX = np.empty((n, n))
     # the current iterate (X, K, res, r) and the candidate (Xn, Kn, resn)
-    X = np.empty((n, n))
-    K = np.empty((m, n))
-    res = np.empty((n, n))
-    Xn = np.empty((n, n))
-    Kn = np.empty((m, n))
-    resn = np.empty((n, n))
-    C = np.empty((n, n))
-    Y = np.empty((n, n))
-    Tt = np.empty((n, n))
-    Ut = np.empty((n, n))
+    X, K, res = _iterate_arrays(n, m)
+    Xn, Kn, resn = _iterate_arrays(n, m)
+    # the correction's workspaces; T', U' and T's block starts
+    W, C, Y = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
+    Tt, Ut = np.empty((n, n)), np.empty((n, n))
     starts = np.empty(n + 1, dtype=np.int64)
-    M4 = np.empty((4, 4))
-    rhs4 = np.empty(4)
+    M4, rhs4 = np.empty((4, 4)), np.empty(4)
     r = _gain_residual(A, B, Q, LU, piv, S, X1, normQ, X, cross, K, AtX,
                        res)
     iterations = 0
@@ -703,20 +685,28 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
                 empty, G, 0, schurs
         own = True
         vX, vK, vr, vwr, vwi, vT, vU = X.copy(), K.copy(), r, wr, wi, T, U
-    nb = _block_starts(T, starts)
-    for i in range(n):
-        for j in range(n):
-            Tt[i, j] = T[j, i]
-            Ut[i, j] = U[j, i]
+    nb = _schur_basis(T, U, starts, Tt, Ut)
     stalled = 0
     while r > target and iterations < max_iter and stalled < patience:
         # Xn = X - D with Acl'D + D Acl = Res(X) on Acl = U T U'
-        _mm_into(Ut, res, W)
-        _mm_into(W, U, C)
-        if _lyapunov_blocks(T, Tt, C, starts, nb, Y, M4, rhs4) != 0:
-            break
-        _mm_into(U, Y, W)
-        _mm_into(W, Ut, Xn)
+        if lapack_steps:
+            # U' (res U), dtrsyl, U (Y U'): the operations that keep care's
+            # compiled Newton equal to the numpy path's to rounding;
+            # dtrsyl's info = 1 (a perturbed solve) is not a failure
+            _mm_into(res, U, W)
+            _mm_into(Ut, W, C)
+            Yl, info = lyapunov_on_schur(T, C)
+            if info < 0:
+                break
+            _mm_into(Yl, Ut, W)
+            _mm_into(U, W, Xn)
+        else:
+            _mm_into(Ut, res, W)
+            _mm_into(W, U, C)
+            if _lyapunov_blocks(T, Tt, C, starts, nb, Y, M4, rhs4) != 0:
+                break
+            _mm_into(U, Y, W)
+            _mm_into(W, Ut, Xn)
         for i in range(n):
             for j in range(n):
                 Xn[i, j] = X[i, j] - Xn[i, j]
@@ -731,7 +721,8 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
                 K, Kn = Kn, K
                 res, resn = resn, res
                 r = rn
-            T, U, wr, wi, info = _schur_near(closed_loop(A, B, K), U)
+            T, U, wr, wi, info = _schur_near(closed_loop(A, B, K),
+                                             empty if lapack_steps else U)
             schurs += 1
             own = True
             if info != 0 or not wr.max() < 0.0:
@@ -739,11 +730,7 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
             if r < vr:
                 vX, vK, vr, vwr, vwi, vT, vU = X.copy(), K.copy(), r, wr, \
                     wi, T, U
-            nb = _block_starts(T, starts)
-            for i in range(n):
-                for j in range(n):
-                    Tt[i, j] = T[j, i]
-                    Ut[i, j] = U[j, i]
+            nb = _schur_basis(T, U, starts, Tt, Ut)
             continue
         if not np.isfinite(rn):
             break
@@ -754,7 +741,8 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
         r = rn
         own = False
     if not own and r < vr:
-        T, U, wr, wi, info = _schur_near(closed_loop(A, B, K), U)
+        T, U, wr, wi, info = _schur_near(closed_loop(A, B, K),
+                                         empty if lapack_steps else U)
         schurs += 1
         if info == 0 and wr.max() < 0.0:
             vX, vK, vr, vwr, vwi, vT, vU = X, K, r, wr, wi, T, U
@@ -770,9 +758,9 @@ def warm_care_step(A, B, Q, R, S, X1, T0, U0, HtQ, target, max_iter,
 
 
 def precompile():
-    """Compile (or load from numba's cache) :func:`warm_care` now, e.g. in
-    a parent process before it starts workers (see
-    :func:`sdrectl.plants._rrr2_numba.precompile`)."""
+    """Compile (or load from numba's cache) :func:`warm_care_step` and
+    :func:`warm_care` now, e.g. in a parent process before it starts
+    workers (see :func:`sdrectl.plants._rrr2_numba.precompile`)."""
     A = np.array([[0.0, 1.0], [0.0, 0.0]])
     B = np.array([[0.0], [1.0]])
     X = np.array([[1.8, 1.0], [1.0, 1.8]])

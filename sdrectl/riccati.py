@@ -467,14 +467,13 @@ def _closed_loop(problem, K):
 
 
 def _kleinman_compiled(problem, X0, target):
-    """:func:`_kleinman` as one numba kernel (LAPACK dgees/dtrsyl called
-    from compiled code); same algorithm, results equal to rounding."""
+    """:func:`_kleinman` as one numba kernel (LAPACK dtrsyl called from
+    compiled code); same algorithm, results equal to rounding."""
     from . import _numba_kernels as nk
-    status, X, K, residual, wr, wi, iterations = nk.warm_care(
+    status, X, K, residual, eigenvalues, iterations = nk.warm_care(
         problem.A, problem.B, problem.Q, problem.R, problem.S,
         np.ascontiguousarray(X0), target, NEWTON_MAX_ITER, _CHORD_GAIN,
         _NEWTON_PATIENCE)
-    eigenvalues = wr + 1j * wi
     if status == nk.NOT_STABILIZING:
         raise _NotStabilizing(eigenvalues)
     if status == nk.LAPACK_FAILED:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sdrectl import riccati
-from sdrectl._linalg import HAVE_NUMBA
+from sdrectl._linalg import HAVE_NUMBA, _Problem, _gain_and_residual
 from sdrectl.exceptions import RiccatiError, SDREArgumentError
 from sdrectl.plants import elastic_2rrr
 from sdrectl.riccati import WarmRiccati, care
@@ -515,7 +515,9 @@ def test_workspace_residual_agrees_with_the_reference_formula(n, m, seed):
     R = R0 @ R0.T + np.eye(m)
     S = 0.1 * rng.standard_normal((n, m))
     X = rng.standard_normal((n, n))                 # not symmetric
-    Xs, K, r, res = nk.care_gain_and_residual(A, B, Q, R, S, X)
+    reference, res = _gain_and_residual(_Problem(A, B, Q, R, S, False), X,
+                                        with_matrix=True)
+    Xs, K, r = reference.X, reference.K, reference.residual
     LU, piv = np.empty((m, m)), np.empty(m, dtype=np.int64)
     nk._lu_factor(R, LU, piv)
     work = [np.empty((n, n)), np.empty((m, n)), np.empty((m, n)),
@@ -551,7 +553,8 @@ def test_warm_step_verifies_what_it_returns(replayed_problems):
         status, X, K, residual, eigenvalues, T, U, G, iterations, n = out
         schurs += n
         assert status == nk.OK and residual <= 1e-12
-        Xs, K_ref, r_ref, _ = nk.care_gain_and_residual(A, B, Q, R, S, X)
+        reference = _gain_and_residual(_Problem(A, B, Q, R, S, False), X)
+        K_ref, r_ref = reference.K, reference.residual
         assert np.array_equal(X, X.T)
         assert relative(K, K_ref) < 1e-12 and r_ref <= 2e-12
         loop = A - B @ K
