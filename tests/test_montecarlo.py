@@ -226,13 +226,20 @@ def test_cli_help(capsys):
 
 _DRIVER = textwrap.dedent("""
     import sys
-    from functools import partial
+    import time
     from sdrectl.montecarlo import (montecarlo, pendulum_outputs,
                                     pendulum_sampler, pendulum_trial)
+
+    def slow_trial(*args, **kwargs):
+        # BUILD's trial, held back so that the sweep is still running when
+        # the test interrupts it (a trial alone takes well under 0.1 s)
+        time.sleep(0.25)
+        return pendulum_trial(*args, t_final=2.0, **kwargs)
+
     if __name__ == "__main__":
         address, path = sys.argv[1], sys.argv[2]
         n, seed = int(sys.argv[3]), int(sys.argv[4])
-        montecarlo(partial(pendulum_trial, t_final=2.0), pendulum_sampler,
+        montecarlo(slow_trial, pendulum_sampler,
                    n=n, seed=seed, reduce=pendulum_outputs, client=address,
                    checkpoint=path, checkpoint_interval=0, progress=False)
 """)
@@ -263,6 +270,7 @@ def test_an_interrupted_sweep_resumes(local_table, cluster, client,
         if doc and len(doc["rows"]) >= 3:
             break
         time.sleep(0.05)
+    assert proc.poll() is None, "the sweep ended before it was interrupted"
     proc.send_signal(signal.SIGINT)                  # Ctrl-C
     _, err = proc.communicate(timeout=60)
     assert proc.returncode != 0 and "KeyboardInterrupt" in err
