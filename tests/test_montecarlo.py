@@ -225,6 +225,7 @@ def test_cli_help(capsys):
 
 
 _DRIVER = textwrap.dedent("""
+    import signal
     import sys
     import time
     from sdrectl.montecarlo import (montecarlo, pendulum_outputs,
@@ -237,6 +238,9 @@ _DRIVER = textwrap.dedent("""
         return pendulum_trial(*args, t_final=2.0, **kwargs)
 
     if __name__ == "__main__":
+        # the test's Ctrl-C must reach the sweep even where this process
+        # inherits SIGINT ignored (a shell's background job does)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         address, path = sys.argv[1], sys.argv[2]
         n, seed = int(sys.argv[3]), int(sys.argv[4])
         montecarlo(slow_trial, pendulum_sampler,
@@ -273,7 +277,7 @@ def test_an_interrupted_sweep_resumes(local_table, cluster, client,
     assert proc.poll() is None, "the sweep ended before it was interrupted"
     proc.send_signal(signal.SIGINT)                  # Ctrl-C
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode != 0 and "KeyboardInterrupt" in err
+    assert proc.returncode != 0 and "KeyboardInterrupt" in err, err
     partial_doc = _rows_in(checkpoint)
     assert partial_doc["status"] == "interrupted"
     finished = pd.DataFrame(partial_doc["rows"])
