@@ -38,7 +38,13 @@ python-control's repeated evaluation already assumes of a block (a
 function of ``(t, x, u, params)`` only, the same bits for the same
 inputs).  Where a loop of direct feedthrough has several fixed points the
 two orders could settle on different ones; python-control's answer is
-then an accident of its order too.  New parameters (``_update_params``,
+then an accident of its order too.  A warm-started SDRE block is a function
+of its inputs only up to its warm start: where python-control's passes make
+it solve at half-propagated inputs, its later answers differ at the 1e-10
+level of the warm solves, and the response by as much as the loop
+magnifies that (tutorial 02).  With
+cold solves (``warm_start=False``), or where those passes only hit the
+block's cache (the paper's loop), the responses are the same bits.  New parameters (``_update_params``,
 called by :func:`control.input_output_response` at its start) forget the
 remembered signals.
 """

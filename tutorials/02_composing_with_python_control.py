@@ -203,7 +203,47 @@ print(f"{phantom.sum()} of {len(raw)} solves ({phantom.mean():.0%}) were at phan
 
 
 # %% [markdown]
-# **The fix:** let the block that feeds the tracker compute its outputs from
+# **Or resolve the signals in order.** `sdrectl.interconnect` takes the
+# arguments of `ct.interconnect` and builds the same system, but it evaluates
+# each block after the blocks that feed it, re-evaluating a block only where
+# its inputs changed: here the sensors before the tracker, so the tracker
+# only ever sees finished measurements.  (The one "phantom" solve left is at
+# t = 0, where the pendulum really is at rest at x = 0.)
+
+# %%
+def phantoms(ctrl):
+    """How many of the tracker's solves were at x = 0 + noise, and of how many."""
+    raw = ctrl.log.raw.sorted()
+    noise_at = np.column_stack([np.interp(raw.t, t, n) for n in noise])
+    return int(np.all(np.abs(raw.x - noise_at) < 1e-9, axis=1).sum()), len(raw)
+
+# cold solves: the tracker's answer is then a function of its inputs alone
+cold = sdrectl.sdre_tracker(pend, Q=[[100.0]], R=[[1.0]], H=[[1.0, 0.0]],
+                            reference_names=["theta_ref"], outputs=["v"],
+                            warm_start=False)
+joined = {}
+for name, join in (("ct.interconnect", ct.interconnect),
+                   ("sdrectl.interconnect", sdrectl.interconnect)):
+    system = join([pend_true, cold, ref_filter, saturation, *sensors],
+                  inputs=["r", "n_theta", "n_omega"],
+                  outputs=["theta_true", "theta_ref", "v", "tau"])
+    cold.reset()
+    joined[name] = (ct.input_output_response(system, t, np.vstack([r, noise])),
+                    phantoms(cold))
+for name, (_, (bad, total)) in joined.items():
+    print(f"{name:20s} {total:5d} solves, {bad:5d} at phantom states")
+(a, _), (b, _) = joined.values()
+print("the same response, bit for bit:", np.array_equal(a.outputs, b.outputs))
+
+# %% [markdown]
+# With the default warm start the tracker's answers also depend on its own
+# history, at the 1e-10 level of the warm solves: the phantom solves of
+# `ct.interconnect` shift the later answers by that much, and this noisy,
+# saturated loop's adaptive integrator magnifies such differences (warm
+# against cold solves, through the same `ct.interconnect`, differ by up to
+# 0.4 N m in `v`).  Compare joins with cold solves, as here.
+#
+# **The other fix:** let the block that feeds the tracker compute its outputs from
 # its own state and the external inputs only.  Here: fold the sensor into the
 # simulated plant.  The plant's outputs are then the measured states, under the
 # state names the tracker expects.  (The controller's model `pend` is not
