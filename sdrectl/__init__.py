@@ -13,7 +13,7 @@ The package extends python-control with
   action, sampled-data design);
 * :func:`discretize`: the paper's RK4 sample-and-hold plant;
 * :func:`interconnect`: ``ct.interconnect`` for loops whose simulation
-  evaluates each block's output half as often;
+  evaluates each block's output about once per point;
 * :mod:`sdrectl.plants`: the elastic-joint parallel robot of the paper.
 
 The names are imported on first use (PEP 562), so that ``import sdrectl``

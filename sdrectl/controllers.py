@@ -1074,8 +1074,8 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
         The controller block.
     clsys : control.InterconnectedSystem
         The closed loop, joined by :func:`sdrectl.interconnect` (the system
-        ``ct.interconnect`` builds, evaluating each block half as often in
-        a discrete-time simulation).
+        ``ct.interconnect`` builds, evaluating each block about once per
+        point of a simulation).
 
     Raises
     ------
