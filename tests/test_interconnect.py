@@ -206,7 +206,7 @@ class Recording:
 
     def __call__(self, t, x, u, params):
         self.seen.append(np.array(u, dtype=float))
-        return self.scale * np.asarray(u) + self.offset + 0.0 * t
+        return self.scale * np.asarray(u) + self.offset
 
 
 def static(name, inputs, outputs, fn, dt=0.1):
