@@ -532,6 +532,7 @@ def test_study_progress_counts_total_failures_and_summarises_warnings(
     entry = study["readings"][0]["cases"]["nominal"]
     assert entry["failed"] and entry["t_failed"] == 0.03
     assert entry["n_warnings"] == 4 and len(entry["warnings"]) == 2
+    assert study["jobs"] == 1           # the document quotes it
 
 
 def test_study_round_trip_through_from_json(tmp_path, capsys):
@@ -545,8 +546,9 @@ def test_study_round_trip_through_from_json(tmp_path, capsys):
     assert status == 0
     assert ((tmp_path / "b" / "study.md").read_text()
             == (tmp_path / "a" / "study.md").read_text())
-    assert "# Reproduction of the paper's Section 4" in \
-        (tmp_path / "doc.md").read_text()
+    doc = (tmp_path / "doc.md").read_text()
+    assert "# Reproduction of the paper's Section 4" in doc
+    assert "s of wall time (--jobs 1); a loaded" in doc
     # a structurally valid file with a broken entry deep inside
     broken = json.load(open(paths[0]))
     del broken["readings"][0]["cases"]["nominal"]["metrics"]["settling"]
