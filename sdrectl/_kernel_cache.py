@@ -145,7 +145,7 @@ def discard_stale():
         recorded = None
     if recorded == sources:
         return 0
-    stale = []
+    stale: list[str] = []
     for name in _KERNEL_SOURCES:
         stale += _cache_files(name) or []
     removed = 0

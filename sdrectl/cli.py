@@ -42,7 +42,7 @@ import os
 import signal
 import sys
 import tempfile
-from typing import Callable, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 __all__ = ["main", "build_parser", "MAX_STEPS_PER_RUN"]
 
@@ -731,7 +731,11 @@ def _error_message(exc, args):
 
 
 _raised = None
-"""The signal :func:`_on_signal` raised for, until :func:`main` returns."""
+"""The signal :func:`_on_signal` saw, until :func:`main` returns."""
+
+_settled = False
+"""True once :func:`main` has its exit status: a signal is then recorded,
+not raised, since nothing is left to stop."""
 
 
 def _on_signal(signum, frame):
@@ -741,19 +745,78 @@ def _on_signal(signum, frame):
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     _raised = signum
-    raise _Interrupted(signum)
+    if not _settled:
+        raise _Interrupted(signum)
 
 
-def _install_signal_handlers():
-    """Handlers that turn SIGINT and SIGTERM into :class:`_Interrupted`."""
+def _install_signal_handlers(previous):
+    """Handlers that turn SIGINT and SIGTERM into :class:`_Interrupted`;
+    the handlers they replace go into the dict `previous` one by one, so
+    that a signal landing in between still finds them recorded."""
     if sys.modules.get("threading") is not None:
         import threading
         if threading.current_thread() is not threading.main_thread():
-            return {}
-    previous = {}
+            return
     for signum in (signal.SIGINT, signal.SIGTERM):
-        previous[signum] = signal.signal(signum, _on_signal)
-    return previous
+        previous[signum] = signal.getsignal(signum)
+        signal.signal(signum, _on_signal)
+
+
+def _restore_signal_handlers(previous):
+    for signum, handler in previous.items():
+        if handler is not None:         # None: installed outside Python
+            signal.signal(signum, handler)
+
+
+def _interrupted(signum, cause=None):
+    """Report an interrupted run on stderr; its exit status."""
+    because = (f" (it surfaced as {type(cause).__name__}: {cause})"
+               if cause is not None else "")
+    print(f"sdrectl: interrupted by {signal.Signals(signum).name}: the run "
+          "was stopped, its workers ended and its unfinished files "
+          f"discarded{because}", file=sys.stderr, flush=True)
+    return 128 + int(signum)
+
+
+def _interrupted_too_late(signum):
+    """Report a signal that could not stop the command; its exit status."""
+    print(f"sdrectl: interrupted by {signal.Signals(signum).name} at a point "
+          "where it could not stop the command, which finished",
+          file=sys.stderr, flush=True)
+    return 128 + int(signum)
+
+
+def _dispatch(argv):
+    """Parse `argv`, run its command; the exit status (see :func:`main`)."""
+    args = None
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        from ._workers import log_warnings
+        log_warnings()
+        handlers = {"reproduce": _cmd_reproduce, "diagnose": _cmd_diagnose,
+                    "compare": _cmd_compare, "precompile": _cmd_precompile,
+                    "study": _cmd_study, "robustness": _cmd_robustness}
+        status = handlers[args.command](args)
+    except (_Interrupted, KeyboardInterrupt) as exc:
+        return _interrupted(getattr(exc, "signum", signal.SIGINT))
+    except Exception as exc:
+        if _raised is not None:
+            # The handler's exception was swallowed where Python ignores
+            # exceptions (a finalizer, a weakref callback) and left the
+            # code it interrupted half done: this error is its consequence.
+            return _interrupted(_raised, exc)
+        known = _error_message(exc, args)
+        if known is None:
+            raise
+        status, message = known
+        print(f"sdrectl: error: {message}", file=sys.stderr, flush=True)
+        return status
+    if _raised is not None:
+        # The handler's exception was swallowed (as above), and the
+        # signals were then ignored: the command ran to its end.
+        return _interrupted_too_late(_raised)
+    return status
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -770,46 +833,29 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         Exit status: 0 on success; 2 on bad arguments, an unusable or locked
         output directory, a failed simulation or write (one line on
         stderr); 1 if ``diagnose`` found a step that was not stabilizable or
-        a worker died; 130 or 143 after SIGINT or SIGTERM.
+        a worker died; 130 or 143 after SIGINT or SIGTERM, wherever the
+        signal lands before this function returns.
     """
-    global _raised
-    _raised = None
-    previous = _install_signal_handlers()
-    args = None
+    global _raised, _settled
+    _raised, _settled = None, False
+    status: Optional[int] = None
+    previous: dict[int, Any] = {}
     try:
-        parser = build_parser()
-        args = parser.parse_args(argv)
-        from ._workers import log_warnings
-        log_warnings()
-        handlers = {"reproduce": _cmd_reproduce, "diagnose": _cmd_diagnose,
-                    "compare": _cmd_compare, "precompile": _cmd_precompile,
-                    "study": _cmd_study, "robustness": _cmd_robustness}
-        status = handlers[args.command](args)
-        if _raised is not None:
-            # The handler's exception was swallowed where Python ignores
-            # exceptions (a finalizer, say), and the signals were then
-            # ignored: the command ran to its end, but it was interrupted.
-            print(f"sdrectl: interrupted by {signal.Signals(_raised).name} "
-                  "at a point where it could not stop the command, which "
-                  "finished", file=sys.stderr, flush=True)
-            return 128 + int(_raised)
-        return status
-    except (_Interrupted, KeyboardInterrupt) as exc:
-        signum = getattr(exc, "signum", signal.SIGINT)
-        print(f"sdrectl: interrupted by {signal.Signals(signum).name}: the "
-              "run was stopped, its workers ended and its unfinished files "
-              "discarded", file=sys.stderr, flush=True)
-        return 128 + int(signum)
-    except Exception as exc:
-        known = _error_message(exc, args)
-        if known is None:
-            raise
-        status, message = known
-        print(f"sdrectl: error: {message}", file=sys.stderr, flush=True)
-        return status
+        try:
+            _install_signal_handlers(previous)
+            status = _dispatch(argv)
+        finally:
+            _settled = True
+    except _Interrupted as exc:
+        # raised while _dispatch reported its outcome, or just after it
+        status = (_interrupted(exc.signum) if status is None
+                  else _interrupted_too_late(exc.signum))
     finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+        _restore_signal_handlers(previous)
+    if _raised is not None and status != 128 + int(_raised):
+        status = _interrupted_too_late(_raised)
+    _raised, _settled = None, False
+    return status
 
 
 if __name__ == "__main__":      # pragma: no cover

@@ -153,7 +153,8 @@ def test_signal_while_writing_leaves_no_partial_result(signum, status,
                 "--jobs", "1", "--out", "out"], tmp_path)
     run.wait_for(r"^writing the results into")
     code = run.finish(signum)
-    assert code in (0, status)      # 0: the run finished before the signal
+    # 0: the run finished before the signal
+    assert code in (0, status), "".join(run.lines)
     _assert_consistent(tmp_path / "out")
     if code == 0:
         assert "metrics.json" in _leftovers(tmp_path / "out")
@@ -194,3 +195,79 @@ def test_a_signal_whose_exception_was_swallowed_still_sets_the_status(
             signal.getsignal(signal.SIGTERM)) == before
     monkeypatch.setattr(cli, "_cmd_precompile", lambda args: 0)
     assert cli.main(["precompile"]) == 0        # the next call starts clean
+
+
+def _signals():
+    return signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130),
+                                            (signal.SIGTERM, 143)])
+def test_an_error_after_a_swallowed_signal_is_reported_as_the_signal(
+        signum, status, monkeypatch, capsys):
+    """The code a swallowed signal interrupted (a finalizer) is left half
+    done, and the command fails later because of it: that failure is the
+    interruption's, not a bug to print a traceback for."""
+    from sdrectl import cli
+
+    class SignalledInFinalizer:
+        def __del__(self):
+            os.kill(os.getpid(), signum)
+
+    def command(args):
+        SignalledInFinalizer()
+        raise RuntimeError("state left half updated")
+
+    monkeypatch.setattr(cli, "_cmd_precompile", command)
+    before = _signals()
+    assert cli.main(["precompile"]) == status
+    err = capsys.readouterr().err
+    assert (f"sdrectl: interrupted by {signal.Signals(signum).name}: the run "
+            "was stopped, its workers ended and its unfinished files "
+            "discarded (it surfaced as RuntimeError: state left half "
+            "updated)") in err
+    assert _signals() == before
+
+
+def test_a_signal_while_an_error_is_reported_sets_the_status(monkeypatch,
+                                                            capsys):
+    from sdrectl import cli
+
+    def command(args):
+        raise OSError(28, "No space left on device")
+
+    def message(exc, args):
+        os.kill(os.getpid(), signal.SIGTERM)
+        return 2, "never printed"
+
+    monkeypatch.setattr(cli, "_cmd_precompile", command)
+    monkeypatch.setattr(cli, "_error_message", message)
+    before = _signals()
+    assert cli.main(["precompile"]) == 143
+    err = capsys.readouterr().err
+    assert "never printed" not in err
+    assert "sdrectl: interrupted by SIGTERM: the run was stopped" in err
+    assert _signals() == before
+
+
+def test_a_signal_after_the_command_finished_still_sets_the_status(
+        monkeypatch, capsys):
+    """A signal that lands while main restores the caller's handlers is
+    recorded, not raised out of main (which would exit with status 1)."""
+    from sdrectl import cli
+    restore = cli._restore_signal_handlers
+
+    def signalled_then_restore(previous):
+        os.kill(os.getpid(), signal.SIGTERM)
+        restore(previous)
+
+    monkeypatch.setattr(cli, "_cmd_precompile", lambda args: 0)
+    monkeypatch.setattr(cli, "_restore_signal_handlers",
+                        signalled_then_restore)
+    before = _signals()
+    assert cli.main(["precompile"]) == 143
+    assert ("interrupted by SIGTERM at a point where it could not stop the "
+            "command, which finished") in capsys.readouterr().err
+    assert _signals() == before
+    monkeypatch.setattr(cli, "_restore_signal_handlers", restore)
+    assert cli.main(["precompile"]) == 0
