@@ -1006,6 +1006,9 @@ def test_output_is_a_fresh_array():
     assert reg.control([0.3, -0.2])[0] != 999.0
 
 
+# numpy warns as the overflow happens; the test is about what follows it
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning",
+                            "ignore:invalid value encountered:RuntimeWarning")
 @pytest.mark.parametrize("policy", ["raise", "hold"])
 def test_non_finite_control_goes_through_the_policy(policy):
     plant = sdresys(lambda x, p: [[-1.0]], lambda x, p: [[1.0]],

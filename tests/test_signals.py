@@ -123,7 +123,8 @@ def test_signal_during_start_up(signum, status, tmp_path):
     run = _Run(["reproduce", "--t-final", "0.1", "--out", "out"], tmp_path)
     time.sleep(0.3)                 # the parent is importing python-control
     code = run.finish(signum)
-    assert code in (status, -signum)    # the handler may not be installed yet
+    # -signum: the handler may not be installed yet
+    assert code in (status, -signum), "".join(run.lines)
     _assert_consistent(tmp_path / "out")
 
 
@@ -136,7 +137,7 @@ def test_signal_mid_simulation_ends_every_worker(signum, status, tmp_path):
                 "--out", "out"], tmp_path)
     run.wait_for(r"^\[(nominal|model-error)[a-z ]*\]\s+\d+%")
     assert len(_tagged(run.tag)) >= 3       # the parent and two workers
-    assert run.finish(signum) == status
+    assert run.finish(signum) == status, "".join(run.lines)
     if signum != signal.SIGKILL:
         name = signal.Signals(signum).name
         assert run.lines[-1] == (f"sdrectl: interrupted by {name}: the run "
@@ -164,7 +165,7 @@ def test_sigterm_ends_a_study_and_its_workers(tmp_path):
     run = _Run(["study", "--t-final", "0.05", "--jobs", "2", "--out", "s"],
                 tmp_path)
     run.wait_for(r"^\[study\] 1 of 92 done \(0 failed\)")
-    assert run.finish(signal.SIGTERM) == 143
+    assert run.finish(signal.SIGTERM) == 143, "".join(run.lines)
     assert _leftovers(tmp_path / "s") == []
 
 
