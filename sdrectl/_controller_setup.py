@@ -321,8 +321,8 @@ def _check_dt(dt: Any, design: str, model: SDRESystem,
         raise SDREArgumentError(
             f"dt must be 0 or a positive sample time in seconds; "
             f"received {dt!r}")
-    if discrete_model and dt != model.dt:
-        dt = float(model.dt) if dt == 0 else dt
+    if discrete_model and dt == 0:      # the discrete model's sample time
+        dt = float(model.dt)
     if design == "sampled" and not discrete_model and dt == 0:
         raise SDREArgumentError(
             "design='sampled' discretizes the frozen pair for the sample "

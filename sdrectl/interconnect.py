@@ -42,10 +42,10 @@ then an accident of its order too.  A warm-started SDRE block is a function
 of its inputs only up to its warm start: where python-control's passes make
 it solve at half-propagated inputs, its later answers differ at the 1e-10
 level of the warm solves, and the response by as much as the loop
-magnifies that (tutorial 02).  With
-cold solves (``warm_start=False``), or where those passes only hit the
-block's cache (the paper's loop), the responses are the same bits.  New parameters (``_update_params``,
-called by :func:`control.input_output_response` at its start) forget the
+magnifies that (tutorial 02).  With cold solves (``warm_start=False``), or
+where those passes only hit the block's cache (the paper's loop), the
+responses are the same bits.  New parameters (``_update_params``, called
+by :func:`control.input_output_response` at its start) forget the
 remembered signals.
 """
 

@@ -429,11 +429,12 @@ def compare(cases: Sequence[str] = ("nominal", "model-error"),
     dict
         The ``compare.json`` document.
     """
-    document: dict[str, Any] = {"recommended": RECOMMENDED,
-                "settings": {"dt": PAPER_DT, "integrator": "rk4",
-                             "t_final": t_final,
-                             "controllers": {n: SPECS[n] for n in controllers}},
-                "cases": {}}
+    document: dict[str, Any] = {
+        "recommended": RECOMMENDED,
+        "settings": {"dt": PAPER_DT, "integrator": "rk4",
+                     "t_final": t_final,
+                     "controllers": {n: SPECS[n] for n in controllers}},
+        "cases": {}}
     all_runs = {}
     for case in cases:
         entries, runs = compare_case(case, controllers, t_final=t_final,
