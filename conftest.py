@@ -8,8 +8,14 @@
   OpenBLAS makes those 3-10x slower on a 2-core machine, so the suite (and
   the notebook kernels it starts) runs BLAS single-threaded.  This must be
   set before numpy is first imported.
+* ``--doctest-modules`` imports every module of ``sdrectl``.  The modules of
+  the compiled fast path import numba at their top, so where the ``fast``
+  extra is not installed they are not collected; the run says so in its
+  header and its closing summary (``.ci/run`` installs the extras and runs
+  what they enable in its second stage).
 """
 
+import importlib.util
 import os
 
 os.environ.setdefault("SDRECTL_QUICK", "1")
@@ -24,3 +30,31 @@ matplotlib.use("Agg")
 # sources, not modules: --doctest-modules would import them and run the
 # notebooks a second time.  nbmake runs the .ipynb files.
 collect_ignore_glob = ["tutorials/*.py"]
+
+# module needed -> (the extra that provides it, files that import it at import time)
+NEEDS_EXTRA = {
+    "numba": ("fast", ["sdrectl/_numba_kernels.py", "sdrectl/_numba_diagnostics.py",
+                       "sdrectl/plants/_rrr2_numba.py"]),
+}
+MISSING_EXTRAS = {module: extra for module, (extra, _) in NEEDS_EXTRA.items()
+                  if importlib.util.find_spec(module) is None}
+collect_ignore = [path for module in MISSING_EXTRAS
+                  for path in NEEDS_EXTRA[module][1]]
+
+
+def _missing_extras_line():
+    return "; ".join(
+        f"{module} missing: {', '.join(NEEDS_EXTRA[module][1])} not collected "
+        f"(python -m pip install -e \".[{extra}]\" adds them)"
+        for module, extra in MISSING_EXTRAS.items())
+
+
+def pytest_report_header(config):
+    if MISSING_EXTRAS:
+        return "optional extras: " + _missing_extras_line()
+    return None
+
+
+def pytest_terminal_summary(terminalreporter):
+    if MISSING_EXTRAS:
+        terminalreporter.write_line("optional extras: " + _missing_extras_line())

@@ -39,12 +39,53 @@ def test_the_offset_the_readme_states_for_the_plain_tracker():
     assert np.pi / 2 - theta[-1] == pytest.approx(claimed, abs=5e-5)
 
 
-def test_quick_start_is_two_commands_matching_ci():
-    text = README.read_text(encoding="utf-8")
+def quick_start_commands(text):
     block = re.search(r"## Quick start.*?```bash\n(.*?)```", text,
                       re.S).group(1)
-    commands = [line for line in block.splitlines() if line.strip()]
+    return [line for line in block.splitlines() if line.strip()]
+
+
+def ci_commands(text):
+    """The commands .ci/run executes, in order (no comments, no echo)."""
+    return [line.strip() for line in text.splitlines()
+            if line.strip() and not line.lstrip().startswith(("#", "echo "))]
+
+
+CI = (README.parent / ".ci" / "run").read_text(encoding="utf-8")
+
+
+def test_quick_start_is_two_commands():
+    commands = quick_start_commands(README.read_text(encoding="utf-8"))
     assert len(commands) == 2
-    ci = (README.parent / ".ci" / "run").read_text(encoding="utf-8")
-    for command in commands:
-        assert command in ci
+    assert "sdrectl reproduce" in commands[0]
+    assert "python -m pytest" in commands[1]
+
+
+def test_ci_runs_the_quick_start_first_in_a_fresh_venv():
+    """Stage 1 is the README's two commands verbatim, back to back, in a
+    virtual environment .ci/run has just created: nothing is installed
+    before or between them that the README does not install."""
+    readme = quick_start_commands(README.read_text(encoding="utf-8"))
+    ci = ci_commands(CI)
+    first = ci.index(readme[0])
+    assert ci[first + 1] == readme[1], "something runs between the two commands"
+    before = ci[:first]
+    assert any(re.search(r"-m venv ", c) for c in before)
+    assert any(c.startswith("source ") and "/bin/activate" in c for c in before)
+    assert not [c for c in before if "pip install" in c or c.startswith("pip ")]
+
+
+def test_ci_adds_the_extras_only_after_the_quick_start():
+    readme = quick_start_commands(README.read_text(encoding="utf-8"))
+    ci = ci_commands(CI)
+    after = ci[ci.index(readme[1]) + 1:]
+    extras = [i for i, c in enumerate(after) if re.search(r"pip install .*\[fast", c)]
+    assert extras, "stage 2 does not install the fast extra"
+    assert any("python -m pytest" in c for c in after[extras[0]:])
+
+
+def test_ci_order_check_catches_an_install_between_the_commands():
+    readme = quick_start_commands(README.read_text(encoding="utf-8"))
+    bad = CI.replace(readme[1], 'python -m pip install -e ".[fast]"\n' + readme[1])
+    ci = ci_commands(bad)
+    assert ci[ci.index(readme[0]) + 1] != readme[1]
