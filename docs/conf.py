@@ -1,13 +1,21 @@
 """Sphinx configuration of the sdrectl documentation.
 
 Build with ``python -m sphinx -W -b html docs docs/_build/html`` after
-``python -m pip install -e ".[docs]"``.  The tutorial notebooks are rendered
-from ``tutorials/`` as committed, without executing them
-(``nb_execution_mode = "off"``): they are executed by the test suite.
+``python -m pip install -e ".[docs]"``.
+
+* The tutorials are rendered from their executed copies,
+  ``docs/tutorials/NN_*.ipynb``, with their outputs and plots; the build
+  does not execute them (``nb_execution_mode = "off"``; the test suite
+  already runs each tutorial once).  ``python tools/execute_tutorials.py``
+  writes the copies, and ``tests/test_tutorials.py`` fails while a copy's
+  cells differ from its tutorial, so published outputs cannot go stale
+  silently.
+* The maths is typeset by MathJax 3 served from the site itself
+  (``sphinx-mathjax-offline`` copies it into ``_static/mathjax``), so the
+  site works offline; it never loads a script from a CDN.
 """
 
 import os
-import shutil
 import sys
 from pathlib import Path
 
@@ -29,6 +37,8 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
+    # MathJax from the site's own _static/ instead of a CDN (sets mathjax_path)
+    "sphinx-mathjax-offline",
     "numpydoc",
     "myst_nb",
 ]
@@ -37,22 +47,9 @@ source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-n
 exclude_patterns = ["_build", "**.ipynb_checkpoints", "Thumbs.db", ".DS_Store"]
 templates_path = ["_templates"]
 
-# --- tutorials: rendered as committed (no outputs), never executed here ---------
+# --- tutorials: their executed copies in docs/tutorials/, never executed here --
 nb_execution_mode = "off"
-TUTORIALS = HERE / "tutorials"
-
-
-def _copy_tutorials():
-    """Copy ``tutorials/NN_*.ipynb`` into the source tree (git-ignored):
-    Sphinx only reads documents below its source directory."""
-    TUTORIALS.mkdir(exist_ok=True)
-    for stale in TUTORIALS.glob("*.ipynb"):
-        stale.unlink()
-    for nb in sorted((ROOT / "tutorials").glob("[0-9][0-9]_*.ipynb")):
-        shutil.copy2(nb, TUTORIALS / nb.name)
-
-
-_copy_tutorials()
+nb_execution_raise_on_error = True
 
 # --- MyST -------------------------------------------------------------------
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
@@ -75,8 +72,19 @@ html_theme_options = {
     "navigation_with_keys": False,
     "show_toc_level": 2,
     "secondary_sidebar_items": ["page-toc"],
+    # the header holds this many top-level pages, the rest go under "More":
+    # with the short titles of index.md's toctree it stays on one row
+    "header_links_before_dropdown": 6,
 }
-html_static_path = []
+# Pages without sub-pages get no left sidebar: it would only hold an empty
+# "Section Navigation" box and take 230 px from wide tables.
+LEAF_PAGES = ["index", "getting_started", "user_guide", "modelling",
+              "robustness", "performance", "contributing", "changelog",
+              "compare/compare"]
+html_sidebars = {page: [] for page in LEAF_PAGES}
+html_static_path = ["_static"]
+# long code lines in the tutorials wrap instead of being cut off
+html_css_files = ["sdrectl.css"]
 
 
 # --- data without a docstring of its own ----------------------------------------

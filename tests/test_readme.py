@@ -1,4 +1,10 @@
-"""The README's code must stay true: run its ten-line example."""
+"""The README stays a true front page.
+
+* Its ten-line example runs, tracks and says so; the getting-started page
+  opens with the same example.
+* It stays short (at most 170 lines) and its links resolve.
+* CI runs its two quick-start commands verbatim, first, in a fresh venv.
+"""
 
 import pathlib
 import re
@@ -8,18 +14,43 @@ import pytest
 README = pathlib.Path(__file__).resolve().parents[1] / "README.md"
 
 
-def test_ten_line_example_runs_and_reads_back_diagnostics(capsys):
-    text = README.read_text(encoding="utf-8")
-    code = re.search(r"## SDRE in ten lines\n\n```python\n(.*?)```", text,
+def first_example(text, heading):
+    """The first ```python block after `heading`."""
+    return re.search(re.escape(heading) + r"\n.*?```python\n(.*?)```", text,
                      re.S).group(1)
+
+
+def test_ten_line_example_tracks_and_says_so(capsys):
+    code = first_example(README.read_text(encoding="utf-8"), "## SDRE in ten lines")
+    assert len([line for line in code.splitlines() if line.strip()]) <= 12
     namespace = {}
     exec(compile(code, str(README), "exec"), namespace)
     out = capsys.readouterr().out
+    assert "reached pi/2: True" in out
     assert re.search(r"stabilizable at every record\s+True", out)
-    ctrl, table, t = namespace["ctrl"], namespace["table"], namespace["t"]
-    assert len(table) == t.size and ctrl.nsolves >= t.size
+    ctrl, t = namespace["ctrl"], namespace["t"]
+    assert len(ctrl.log) == t.size and ctrl.nsolves >= t.size
     theta = namespace["resp"].outputs[0]
     assert abs(theta[-1] - 3.141592653589793 / 2) < 1e-4
+
+
+def test_getting_started_opens_with_the_readme_example():
+    guide = (README.parent / "docs" / "getting_started.md").read_text(encoding="utf-8")
+    readme = README.read_text(encoding="utf-8")
+    assert first_example(guide, "## A first SDRE loop") == \
+        first_example(readme, "## SDRE in ten lines")
+
+
+def test_readme_is_a_front_page():
+    lines = README.read_text(encoding="utf-8").splitlines()
+    assert len(lines) <= 170, f"README.md has {len(lines)} lines; move details to docs/"
+
+
+def test_readme_links_resolve():
+    text = README.read_text(encoding="utf-8")
+    targets = [t for t in re.findall(r"\]\(([^)#]+)", text) if "://" not in t]
+    assert len(targets) >= 8
+    assert [t for t in targets if not (README.parent / t).exists()] == []
 
 
 def test_the_offset_the_readme_states_for_the_plain_tracker():

@@ -105,3 +105,123 @@ def test_script_is_not_collected_by_pytest(py):
     root = TUTORIALS.parent
     patterns = runpy.run_path(str(root / "conftest.py")).get("collect_ignore_glob", [])
     assert any(fnmatch.fnmatch(str(py), str(root / pattern)) for pattern in patterns), patterns
+
+
+# ------------------------------------------- the executed copies of the site
+EXECUTED = TUTORIALS.parent / "docs" / "tutorials"
+
+
+def executed_copy_problems(executed, py):
+    """Why the site's executed copy of a tutorial is stale or incomplete."""
+    if not executed.exists():
+        return [f"{executed.name} has no executed copy in docs/tutorials/"]
+    problems = pair_differences(executed, py)
+    nb = nbformat.read(executed, as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    problems += [f"code cell {i} was not executed" for i, c in enumerate(code)
+                 if c.execution_count is None]
+    problems += [f"code cell {i} raised {o.get('ename')}" for i, c in enumerate(code)
+                 for o in c.outputs if o.output_type == "error"]
+    if not any(c.outputs for c in code):
+        problems.append("no cell has an output")
+    return problems
+
+
+@pytest.mark.parametrize("py", SCRIPTS, ids=lambda p: p.stem)
+def test_the_site_shows_an_up_to_date_executed_copy(py):
+    problems = executed_copy_problems(EXECUTED / py.with_suffix(".ipynb").name, py)
+    assert problems == [], (
+        f"{problems}: run `python tools/execute_tutorials.py {py.stem[:2]}` "
+        "and commit docs/tutorials/")
+
+
+def test_a_stale_executed_copy_is_detected(tmp_path):
+    py = SCRIPTS[0]
+    edited = tmp_path / py.name
+    edited.write_text(py.read_text().replace("# %%\n", "# %%\nx_edited = 1\n", 1))
+    assert executed_copy_problems(EXECUTED / py.with_suffix(".ipynb").name, edited)
+    nb = nbformat.read(EXECUTED / py.with_suffix(".ipynb").name, as_version=4)
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            cell.outputs, cell.execution_count = [], None
+    unexecuted = tmp_path / py.with_suffix(".ipynb").name
+    nbformat.write(nb, unexecuted)
+    assert "no cell has an output" in executed_copy_problems(unexecuted, py)
+    assert executed_copy_problems(tmp_path / "missing.ipynb", py)
+
+
+# ------------------------------- the notebooks extra covers what they import
+def imported_modules(py):
+    """Top-level names of the modules a tutorial imports (not the stdlib's,
+    not sdrectl's)."""
+    import ast
+    import sys
+    names = set()
+    for node in ast.walk(ast.parse(py.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names |= {alias.name.split(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0:
+            names.add(node.module.split(".")[0])
+    return names - set(sys.stdlib_module_names) - {"sdrectl"}
+
+
+def extra_distributions(extra, extras=None):
+    """Canonical names of the distributions ``pip install -e ".[extra]"``
+    installs: sdrectl's dependencies, the extra's (sdrectl[...] expanded),
+    and, through the installed metadata, their dependencies in turn."""
+    import importlib.metadata as md
+    import tomllib
+    from packaging.requirements import Requirement
+    from packaging.utils import canonicalize_name
+    project = tomllib.loads((TUTORIALS.parent / "pyproject.toml").read_text(
+        encoding="utf-8"))["project"]
+    extras = project["optional-dependencies"] if extras is None else extras
+    todo = [Requirement(r) for r in project["dependencies"] + extras[extra]]
+    seen = set()
+    while todo:
+        req = todo.pop()
+        if req.name == "sdrectl":
+            todo += [Requirement(r) for e in req.extras for r in extras[e]]
+            continue
+        name = canonicalize_name(req.name)
+        if (name, tuple(sorted(req.extras))) in seen:
+            continue
+        seen.add((name, tuple(sorted(req.extras))))
+        try:
+            requires = md.requires(name) or []
+        except md.PackageNotFoundError:
+            continue                     # not installed here: no further metadata
+        for dep in map(Requirement, requires):
+            if dep.marker is None or any(dep.marker.evaluate({"extra": e})
+                                         for e in ("", *req.extras)):
+                todo.append(dep)
+    return {name for name, _ in seen}
+
+
+def modules_not_provided(py, distributions):
+    import importlib.metadata as md
+    from packaging.utils import canonicalize_name
+    providers = md.packages_distributions()
+    return sorted(m for m in imported_modules(py)
+                  if not {canonicalize_name(d) for d in providers.get(m, [])}
+                  & distributions)
+
+
+def test_tutorials_import_third_party_modules():
+    assert {"numpy", "control", "matplotlib", "pandas", "IPython",
+            "distributed"} <= set().union(*map(imported_modules, SCRIPTS))
+
+
+@pytest.mark.parametrize("py", SCRIPTS, ids=lambda p: p.stem)
+def test_the_notebooks_extra_provides_what_the_tutorial_imports(py):
+    assert modules_not_provided(py, extra_distributions("notebooks")) == [], \
+        "add the distribution to the notebooks extra in pyproject.toml"
+
+
+def test_an_extra_missing_an_import_is_detected():
+    """The notebooks extra as it was (JupyterLab and jupytext only) lacks the
+    Monte Carlo tools tutorial 06 imports."""
+    narrow = {"notebooks": ["jupyterlab>=4", "jupytext>=1.16"]}
+    tutorial_06 = next(p for p in SCRIPTS if p.name.startswith("06_"))
+    missing = modules_not_provided(tutorial_06, extra_distributions("notebooks", narrow))
+    assert {"pandas", "distributed"} <= set(missing)

@@ -6,6 +6,7 @@ Run from the repository root after a change that alters them::
     python tools/docs_figures.py               # all of them
     python tools/docs_figures.py guide         # the user guide's two drawings
     python tools/docs_figures.py reproduction  # the paper-style figures
+    python tools/docs_figures.py reproduction --from results  # of a finished run
 
 * ``guide``: ``docs/images/sdre_loop.png`` (the SDRE loop's block diagram)
   and ``docs/images/integral_action.png`` (the pendulum of the README
@@ -142,18 +143,29 @@ def integral_action(path):
 
 
 # ----------------------------------------------------------- reproduction
-def reproduction(dest):
-    """Run ``sdrectl reproduce`` and copy :data:`REPRODUCTION_FIGURES`."""
+def _copy_figures(results, dest):
+    if not (results / "metrics.json").exists():
+        raise SystemExit(f"{results} holds no finished `sdrectl reproduce` run "
+                         "(no metrics.json)")
+    for name in REPRODUCTION_FIGURES:
+        shutil.copyfile(results / name, dest / name)
+
+
+def reproduction(dest, results=None):
+    """Copy :data:`REPRODUCTION_FIGURES` from the run in `results`, or from
+    a run of ``sdrectl reproduce`` made here (both cases, the defaults)."""
     dest.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "results"
-        env = dict(os.environ, PYTHONPATH=str(ROOT))
-        subprocess.run([sys.executable, "-c",
-                        "import sys; from sdrectl.cli import main; "
-                        "sys.exit(main())", "reproduce", "--out", str(out)],
-                       check=True, env=env, cwd=ROOT)
-        for name in REPRODUCTION_FIGURES:
-            shutil.copyfile(out / name, dest / name)
+    if results is not None:
+        _copy_figures(Path(results), dest)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "results"
+            env = dict(os.environ, PYTHONPATH=str(ROOT))
+            subprocess.run([sys.executable, "-c",
+                            "import sys; from sdrectl.cli import main; "
+                            "sys.exit(main())", "reproduce", "--out", str(out)],
+                           check=True, env=env, cwd=ROOT)
+            _copy_figures(out, dest)
     for stale in set(p.name for p in dest.glob("*.png")) - set(REPRODUCTION_FIGURES):
         (dest / stale).unlink()
 
@@ -162,12 +174,17 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("which", nargs="*", choices=["guide", "reproduction"],
                         help="which figures (default: all)")
-    which = parser.parse_args(argv).which or ["guide", "reproduction"]
+    parser.add_argument("--from", dest="results", metavar="DIR",
+                        help="copy the reproduction figures from this finished "
+                             "`sdrectl reproduce --out DIR` run instead of "
+                             "running it (about 15 s on an idle 2-core machine)")
+    args = parser.parse_args(argv)
+    which = args.which or ["guide", "reproduction"]
     if "guide" in which:
         block_diagram(IMAGES / "sdre_loop.png")
         integral_action(IMAGES / "integral_action.png")
     if "reproduction" in which:
-        reproduction(IMAGES / "reproduction")
+        reproduction(IMAGES / "reproduction", args.results)
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -52,7 +52,8 @@ plt.rcParams.update({"figure.dpi": 90, "axes.grid": True})
 # Eqs. (50)–(52) give `u = −K(x) x + G(x) z`.  At rest the loop settles where
 # `A(x) x + B(x) u(x, z) = 0`, and for a robot holding its pose against
 # gravity that point is not `y = z`: the law has no term that knows how much
-# torque holding the pose takes.  A pendulum shows it in two lines.
+# torque holding the pose takes.  A pendulum shows it: the same tracker
+# with and without integral action, told to hold θ = π/2.
 
 # %%
 pend = sdrectl.sdresys(
@@ -105,15 +106,20 @@ t = np.arange(int(round(T_FINAL / PAPER_DT)) + 1) * PAPER_DT
 xd, ud = paper_feedforward(model, t, sampling="zoh")
 trajgen = feedforward_block(t, xd, ud, dt=PAPER_DT, name="trajgen")
 
+# The weights and the limit of the recommended controller, as
+# `sdrectl compare` sets them (`sdrectl.paper.compare.SPECS`):
 from sdrectl.paper.compare import RECOMMENDED, SPECS
+q_factor, q_integral, u_max = 100.0, 1e6, 60.0
 spec = SPECS[RECOMMENDED]
-print(RECOMMENDED, spec)
-Q, R = weights(case)                              # the paper's Q of this case
-Qa = np.block([[spec["q_factor"] * Q, np.zeros((6, 3))],
-               [np.zeros((3, 6)), spec["q_integral"] * np.eye(3)]])
+assert (q_factor, q_integral, u_max) == (spec["q_factor"], spec["q_integral"],
+                                         spec["u_max"])
+Q, R = weights(case)                              # the paper's Q and R of this case
+Qa = np.block([[q_factor * Q, np.zeros((6, 3))],
+               [np.zeros((3, 6)), q_integral * np.eye(3)]])
 C = np.hstack([np.eye(3), np.zeros((3, 9))])      # integrate the joint-angle errors
 H = np.hstack([np.eye(6), np.zeros((6, 6))])      # weigh [q_p, q̇_p] as the paper does
-u_max = spec["u_max"]
+print(f"{RECOMMENDED}: Q = {q_factor:g} × the paper's on [q_p, q̇_p], "
+      f"{q_integral:g} on each integral, R = the paper's, |u| ≤ {u_max:g} Nm")
 commands = [f"{name}_cmd" for name in plant.input_labels]
 controller = sdrectl.sdre_tracker(
     model, Qa, R, H=H, feedfwd_pattern="trajgen", integral_action=C,
@@ -124,19 +130,27 @@ saturation = ct.nlsys(None, lambda t, x, u, p: np.clip(u, -u_max, u_max),
                       dt=PAPER_DT, name="saturation")
 print(controller)
 
+# %% [markdown]
+# The loop's state is the plant's 12 states (`q_p`, `q̇_p`, `φ`, `φ̇`) followed
+# by the controller's own: the three integrators `xI[0..2]` of the
+# joint-angle errors that `integral_action=C` adds.  The paper's initial
+# state covers the plant; the integrators start empty, hence the
+# `np.zeros(3)` appended to it.
+
 # %%
 loop = ct.interconnect([sim_plant, trajgen, controller, saturation],
                        outputs=list(plant.state_labels) + list(plant.input_labels),
                        name="recommended")
 x0 = initial_state(plant)          # the paper's start: 135°, 85°, −90°, at rest
-resp = ct.input_output_response(loop, t, initial_state=np.concatenate([x0, np.zeros(3)]))
+xI0 = np.zeros(3)                  # the controller's integrators start at zero
+resp = ct.input_output_response(loop, t, initial_state=np.concatenate([x0, xI0]))
 x, u = resp.outputs[:12], resp.outputs[12:]
 
 # %% [markdown]
 # ## 3. Against the paper's tracker
 #
-# The same plant, model and initial state with the paper's tracker, built by
-# `sdrectl.paper.build_loop` (the loop `sdrectl reproduce` runs).
+# The same plant, model and initial state with the paper's tracker, run by
+# `sdrectl.paper.simulate` (the loop `sdrectl reproduce` runs).
 
 # %%
 from sdrectl.paper import simulate
@@ -171,21 +185,31 @@ print(f"peak torque: ours {np.abs(u).max():.1f} Nm, paper's tracker "
 print(controller.log.summary())
 
 # %% [markdown]
-# Some records are flagged `lightly_damped` (the count of records with damping
-# below `damping_tol`: about a quarter of the 10 s run, all of the test suite's
-# short run): the smallest closed-loop damping ratio, about 0.04, is below the
-# default `damping_tol` of 0.05.  It belongs to an elastic mode of
-# the transmissions near 90 rad/s, which the plant itself damps hardly at all
+# The summary counts the records whose smallest closed-loop damping ratio is
+# below `damping_tol` (default 0.05): about a quarter of the 10 s run, all of
+# the test suite's short run.  In the log's table those records have
+# `lightly_damped = True`:
+
+# %%
+records = controller.log.as_array()
+print(f"{int(records['lightly_damped'].sum())} of {len(records)} records "
+      f"lightly damped; smallest closed-loop damping ratio "
+      f"{np.nanmin(records['min_damping']):.3f}")
+
+# %% [markdown]
+# The smallest damping ratio, about 0.04, belongs to an elastic mode of the
+# transmissions near 90 rad/s, which the plant itself damps hardly at all
 # (ζ ≈ 3e-4 in the frozen `A(x)` of the model); the controller raises its
-# damping a hundredfold but not to 0.05.  The flag is a warning, not a failed
-# check (`ok` stays True), and the paper's tracker leaves the same modes far
-# less damped (ζ ≈ 0.003).
+# damping a hundredfold but not to 0.05.  The flag is a warning, not a
+# failed check (`ok` stays True), and the paper's tracker leaves the same
+# modes far less damped (ζ ≈ 0.003).
 
 # %% [markdown]
 # ## Where next
 #
 # * `sdrectl compare --out compare` runs every controller (the paper's, the
 #   SDRE variants, an LQR designed once and a motor-side PD) on both cases and
-#   writes the tables that the README's *Beyond the paper* section quotes.
+#   writes the tables that the documentation's *The paper, reproduced* page
+#   quotes (*Beyond the paper*).
 # * Tutorial 02 explains the `interconnect` passes behind the log's
 #   "accepted time points"; tutorial 04 what the margins mean.

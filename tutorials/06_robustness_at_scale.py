@@ -6,7 +6,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -22,12 +22,16 @@
 # spread of parameters I expect, how often does the loop stay stabilizable,
 # away from drive singularities, and within its accuracy and torque limits?*
 # Answering it takes hundreds or thousands of closed-loop runs.  This
-# notebook runs a 200-run Monte Carlo sweep of the paper's model-error family
-# with `sdrectl.montecarlo` on this machine, reads the table and the plots,
-# and shows how the same code runs on a Dask cluster.
+# notebook sets accuracy and torque limits, runs a 200-run Monte Carlo sweep
+# of the paper's model-error family with `sdrectl.montecarlo` on this
+# machine, reports how many runs meet the limits, reads the table and the
+# plots, and shows how the same code runs on a Dask cluster.
 #
 # Under the test suite (`SDRECTL_QUICK=1`) it runs a small sweep with short
-# horizons; open it in Jupyter for the full one (about 200 × 4 s of CPU).
+# horizons; open it in Jupyter for the full one.  Each 10 s run takes about
+# 4 s of CPU with the `fast` extra (numba) installed and about 6.8 s
+# without it, so the full sweep takes about 200 × 4 s = 13 min of CPU
+# (23 min without numba), divided by the number of cores.
 
 # %%
 import os
@@ -40,7 +44,7 @@ import numpy as np
 import pandas as pd
 from IPython.display import Image, Markdown, display
 
-from sdrectl.montecarlo import montecarlo
+from sdrectl.montecarlo import draw_samples, montecarlo
 from sdrectl.paper.compare import RECOMMENDED
 from sdrectl.paper.robustness import (ModelErrorFamily, build_trial,
                                       reduce_run, run_robustness,
@@ -52,13 +56,34 @@ T_FINAL = 0.3 if QUICK else 10.0
 out_dir = tempfile.mkdtemp(prefix="robustness-")
 
 # %% [markdown]
+# The requirements a run must meet to count as a success: it finishes with
+# every pointwise check passed (stabilizable at every solve, away from drive
+# singularities), and it meets an accuracy and a torque limit.
+
+# %%
+LIMITS = {
+    "max_position_error": 1e-3,      # m, after the 1 s settling window starts
+    "final_position_error": 1e-4,    # m, at the end of the run
+    "peak_torque": 70.0,             # Nm, the paper's printed start-up peak
+}
+
+
+def meets_limits(table):
+    """True for the rows that finished, passed every check, and met LIMITS."""
+    met = table.ok & (table.check_failures == 0)
+    for column, limit in LIMITS.items():
+        met &= table[column] <= limit
+    return met
+
+# %% [markdown]
 # ## 1. The family
 #
 # A sample draws six independent uniform factors: three on the controller's
 # model (inertias, stiffnesses, dampings), centred on the case's own factor
-# (0.9 for the model-error case) and `spread` wide on either side, and three
-# on the initial error of each driven joint, in units of the paper's initial
-# error.  The controller under test is the one `sdrectl compare`
+# (0.9 for the model-error case) and uniform within ±`spread` of it,
+# relatively: with `spread = 0.1` each model factor lies in
+# 0.9 × (1 ± 0.1) = 0.81–0.99.  Three more scale the initial error of each
+# driven joint, uniform in 1 ± `spread` times the paper's initial error.  The controller under test is the one `sdrectl compare`
 # recommends (trajectory feedforward from the *sampled* model, SDRE with
 # integral action, sampled-data design, saturation; tutorial 05).  With the
 # paper's tracker (`controller='sdre_tracker'`) and `spread = 0` every sample
@@ -84,13 +109,14 @@ pd.DataFrame([sample_family(family, rng) for _ in range(3)])
 #   it seeds each sample from `(seed, sample_id)` alone, so a row never
 #   depends on which worker ran it nor on how many samples there are.
 #
-# One run, by hand:
+# One run, by hand: `draw_samples` gives the samples exactly as the sweep
+# draws them, so this is the sweep's sample 0 (seed 0) below.
 
 # %%
-sample = {"sample_id": 0, "seed": 0, **sample_family(family, rng)}
+sample = draw_samples(partial(sample_family, family), n=1, seed=0)[0]
 trial = build_trial(family, sample)
 row = reduce_run(trial, trial.run())
-{k: round(v, 6) for k, v in row.items() if k.startswith(("final", "peak"))}
+{k: f"{v:.3g}" for k, v in row.items() if k.startswith(("final", "peak"))}
 
 # %% [markdown]
 # ## 3. The sweep
@@ -113,7 +139,16 @@ table.head()
 # is a row with `ok == False` and the exception's type and message.
 
 # %%
-print(f"{int(table.ok.sum())} of {len(table)} runs succeeded")
+print(f"{int(table.ok.sum())} of {len(table)} runs finished without an error")
+met = meets_limits(table)
+print(f"success rate against the limits: {met.mean():.0%} "
+      f"({int(met.sum())} of {len(table)} runs)")
+for column, limit in LIMITS.items():
+    print(f"  {column} <= {limit:g}: {(table[column] <= limit).mean():.0%} of runs, "
+          f"worst {table[column].max():.3g}")
+by_hand = table.loc[table.sample_id == 0, list(row)].iloc[0]
+print("sample 0 of the sweep is the run by hand:",
+      bool(np.allclose(by_hand.to_numpy(float), list(row.values()), rtol=1e-9, atol=0)))
 table[["final_position_error", "final_error_orientation_deg", "peak_torque",
        "rms_torque", "min_stabilizability_margin", "max_drive_condition"]] \
     .describe(percentiles=[0.05, 0.5, 0.95]).T[["5%", "50%", "95%", "max"]]
@@ -145,6 +180,9 @@ paper_table, paper_paths = run_robustness(paper_family, n=max(N // 4, 4),
 print("final position error, 95th percentile: recommended "
       f"{table.final_position_error.quantile(0.95):.2e} m, paper's tracker "
       f"{paper_table.final_position_error.quantile(0.95):.2e} m")
+print("success rate against the limits: recommended "
+      f"{meets_limits(table).mean():.0%}, paper's tracker "
+      f"{meets_limits(paper_table).mean():.0%}")
 display(Image(paper_paths["scatter"]))
 
 # %% [markdown]
@@ -221,3 +259,5 @@ print("identical to the local sweep's first rows:",
 #   sweep resumes.
 # * The controller is a parameter of the family (`controller=`), so the
 #   same sweep compares trackers.
+# * The requirements are yours: `meets_limits` turns the table into a
+#   success rate against them.
