@@ -464,7 +464,8 @@ _COLUMNS = ("max e_x after settling [m]", "max e_y after settling [m]",
 def _cell(v):
     if v is None:
         return "exact (0 error)"
-    return f"{v:.3g}" if isinstance(v, float) else str(v)
+    # a bare | (an error message's max|psi|) would split the table's row
+    return f"{v:.3g}" if isinstance(v, float) else str(v).replace("|", "\\|")
 
 
 def _row(label, values):
@@ -494,7 +495,7 @@ def compare_markdown(document):
             label = f"`{name}`" + (" (recommended)"
                                   if name == document["recommended"] else "")
             if e["failed"]:
-                lines.append(f"| {label} | failed: {e['failed']} |")
+                lines.append(f"| {label} | {_cell('failed: ' + e['failed'])} |")
                 continue
             lines.append(_row(label, e["max_error_after_settling"]
                               + e["final_error"]
