@@ -154,3 +154,34 @@ def test_test_extra_installs_what_the_docs_build_needs():
     extras = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))[
         "project"]["optional-dependencies"]
     assert set(extras["docs"]) <= set(extras["test"]) or "sdrectl[docs]" in extras["test"]
+
+
+# ------------------------------------------------------------ page tables
+def table_rows_wider_than_header(text):
+    """Rows of the Markdown tables in `text` with more cells than their
+    header (an unescaped | in a cell splits it)."""
+    bad, header = [], None
+    for line in text.splitlines():
+        if not line.startswith("|"):
+            header = None
+            continue
+        cells = len(re.findall(r"(?<!\\)\|", line)) - 1
+        if header is None:
+            header = cells
+        elif cells > header:
+            bad.append(line[:80])
+    return bad
+
+
+def test_tables_of_the_pages_keep_their_columns():
+    pages = sorted((ROOT / "docs").rglob("*.md")) + [ROOT / "README.md"]
+    bad = {str(p.relative_to(ROOT)): rows for p in pages
+           if "_build" not in p.parts
+           and (rows := table_rows_wider_than_header(p.read_text(encoding="utf-8")))}
+    assert bad == {}
+
+
+def test_a_split_table_row_is_detected():
+    text = "| a | b |\n|---|---|\n| x | failed: max|psi| = 1 |\n"
+    assert table_rows_wider_than_header(text) == ["| x | failed: max|psi| = 1 |"]
+    assert table_rows_wider_than_header(text.replace("max|psi|", r"max\|psi\|")) == []
