@@ -165,10 +165,9 @@ def table_rows_wider_than_header(text):
         if not line.startswith("|"):
             header = None
             continue
-        cells = len(re.findall(r"(?<!\\)\|", line)) - 1
         if header is None:
-            header = cells
-        elif cells > header:
+            header = cells(line)
+        elif cells(line) > header:
             bad.append(line[:80])
     return bad
 
@@ -179,6 +178,20 @@ def test_tables_of_the_pages_keep_their_columns():
            if "_build" not in p.parts
            and (rows := table_rows_wider_than_header(p.read_text(encoding="utf-8")))}
     assert bad == {}
+
+
+def cells(row):
+    return len(re.findall(r"(?<!\\)\|", row)) - 1
+
+
+def test_a_failed_controller_is_one_cell_of_the_compare_table():
+    """``sdrectl compare`` writes a failed run as its label and one cell with
+    the error, whose own | (``max|psi|``) must not split the row."""
+    from sdrectl.paper.compare import _cell
+    assert cells("| x | " + _cell("failed: max|psi| = 1") + " |") == 2
+    text = (ROOT / "docs" / "compare" / "compare.md").read_text(encoding="utf-8")
+    failed = [row for row in text.splitlines() if row.startswith("|") and "failed:" in row]
+    assert failed and all(cells(row) == 2 for row in failed), failed
 
 
 def test_a_split_table_row_is_detected():
