@@ -531,7 +531,8 @@ def _error_figure(runs, case, path):
     handles, names = axes[0].get_legend_handles_labels()
     fig.legend(handles, names, loc="lower center", ncol=2, fontsize=8)
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle(f"Tracking error of every controller: {get_case(case).title}",
+    # the case's title is long: on a line of its own it fits the figure
+    fig.suptitle(f"Tracking error of every controller\n{get_case(case).title}",
                  fontsize=10)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
     atomic_savefig(fig, path, dpi=200)
