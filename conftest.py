@@ -17,6 +17,8 @@
 
 import importlib.util
 import os
+import pathlib
+import re
 
 os.environ.setdefault("SDRECTL_QUICK", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -31,12 +33,21 @@ matplotlib.use("Agg")
 # notebooks a second time.  nbmake runs the .ipynb files.
 collect_ignore_glob = ["tutorials/*.py"]
 
-# module needed -> (the extra that provides it, files that import it at import time)
-NEEDS_EXTRA = {
-    "numba": ("fast", ["sdrectl/_numba_kernels.py", "sdrectl/_numba_diagnostics.py",
-                       "sdrectl/plants/_rrr2_numba.py"]),
-}
-MISSING_EXTRAS = {module: extra for module, (extra, _) in NEEDS_EXTRA.items()
+# The optional packages some modules import at import time, and the extra
+# that provides each: those modules are found by their top-level import line.
+EXTRAS = {"numba": "fast"}
+ROOT = pathlib.Path(__file__).resolve().parent
+
+
+def _importing(module):
+    pattern = re.compile(rf"^(import|from) {module}\b", re.M)
+    return sorted(str(path.relative_to(ROOT))
+                  for path in (ROOT / "sdrectl").rglob("*.py")
+                  if pattern.search(path.read_text(encoding="utf-8")))
+
+
+NEEDS_EXTRA = {module: (extra, _importing(module)) for module, extra in EXTRAS.items()}
+MISSING_EXTRAS = {module: extra for module, extra in EXTRAS.items()
                   if importlib.util.find_spec(module) is None}
 collect_ignore = [path for module in MISSING_EXTRAS
                   for path in NEEDS_EXTRA[module][1]]
