@@ -4,7 +4,13 @@
   point at a renamed or deleted test.
 * No file of the repository refers to notes that are not part of it.
 * ``python -m sphinx -W -b html docs <tmp>`` builds the site with warnings
-  as errors (the ``docs`` extra installs what it needs).
+  as errors (the ``docs`` extra installs what it needs), once for all the
+  checks of the built site: every tutorial page shows its outputs, the
+  reproduction page the figures of ``sdrectl reproduce``, the user guide
+  its three figures; no page loads a script from elsewhere (MathJax is
+  served by the site); pages without sub-pages have no left sidebar.
+* Every image a page refers to exists; every Markdown table row keeps the
+  columns of its header.
 """
 
 import ast
@@ -137,16 +143,135 @@ def test_api_entries_resolve():
 
 
 # ------------------------------------------------------------ the site
-@pytest.mark.slow
-def test_sphinx_builds_without_warnings(tmp_path):
+REPRODUCTION_PAGE = "paper"        # docs/paper.md, "Reproduction" in the header
+LEAF_PAGES = ["index", "getting_started", "user_guide", "robustness", "performance",
+              "modelling", "changelog", "compare/compare"]
+
+
+def reproduction_figures():
+    import runpy
+    return runpy.run_path(str(ROOT / "tools" / "docs_figures.py"))["REPRODUCTION_FIGURES"]
+
+
+def tutorial_pages_without_outputs(html):
+    return [p.name for p in sorted((html / "tutorials").glob("[0-9][0-9]_*.html"))
+            if 'class="cell_output' not in p.read_text(encoding="utf-8")]
+
+
+def images_shown(page):
+    return re.findall(r'<img[^>]*src="([^"]+)"', page.read_text(encoding="utf-8"))
+
+
+def external_scripts(page):
+    return re.findall(r'<script[^>]*src="((?:https?:)?//[^"]+)"',
+                      page.read_text(encoding="utf-8"))
+
+
+def primary_sidebar_shown(page):
+    """True where the left sidebar is shown on a wide screen."""
+    tag = re.search(r'<div[^>]*class="bd-sidebar-primary[^"]*"',
+                    page.read_text(encoding="utf-8"))
+    return tag is not None and "hide-on-wide" not in tag.group(0)
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """The site, built once for the tests below (warnings are errors)."""
+    html = tmp_path_factory.mktemp("site") / "html"
     out = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html",
-         str(ROOT / "docs"), str(tmp_path / "html")],
+         str(ROOT / "docs"), str(html)],
         cwd=ROOT, capture_output=True, text=True)
+    return html, out
+
+
+@pytest.mark.slow
+def test_sphinx_builds_without_warnings(site):
+    html, out = site
     assert out.returncode == 0, out.stderr[-5000:]
-    for page in ("index", "getting_started", "user_guide", "reproduction", "errata",
-                 "modelling", "changelog", "api/index", "tutorials/04_diagnostics_you_can_trust"):
-        assert (tmp_path / "html" / f"{page}.html").exists(), page
+    for page in ("index", "getting_started", "user_guide", REPRODUCTION_PAGE,
+                 "reproduction", "errata", "modelling", "robustness", "performance",
+                 "contributing", "changelog", "api/index",
+                 "tutorials/04_diagnostics_you_can_trust"):
+        assert (html / f"{page}.html").exists(), page
+
+
+@pytest.mark.slow
+def test_every_tutorial_page_shows_its_outputs(site):
+    html, _ = site
+    pages = sorted((html / "tutorials").glob("[0-9][0-9]_*.html"))
+    assert len(pages) == len(list((ROOT / "tutorials").glob("[0-9][0-9]_*.ipynb")))
+    assert tutorial_pages_without_outputs(html) == []
+
+
+@pytest.mark.slow
+def test_the_reproduction_page_shows_the_figures_of_sdrectl_reproduce(site):
+    html, _ = site
+    shown = [Path(src).name for src in images_shown(html / f"{REPRODUCTION_PAGE}.html")]
+    assert set(reproduction_figures()) <= set(shown)
+    assert all((html / "_images" / name).exists() for name in shown)
+
+
+@pytest.mark.slow
+def test_the_user_guide_shows_one_figure_per_concept(site):
+    html, _ = site
+    shown = {Path(src).name for src in images_shown(html / "user_guide.html")}
+    assert {"sdre_loop.png", "integral_action.png",
+            "fig_nominal_diagnostics.png"} <= shown
+
+
+@pytest.mark.slow
+def test_the_site_works_offline(site):
+    html, _ = site
+    pages = sorted(html.rglob("*.html"))
+    assert [(p.name, s) for p in pages for s in external_scripts(p)] == []
+    assert (html / "_static" / "mathjax" / "tex-chtml.js").exists()
+    assert 'src="_static/mathjax/tex-chtml.js"' in (html / "user_guide.html").read_text(
+        encoding="utf-8")
+
+
+@pytest.mark.slow
+def test_leaf_pages_have_no_left_sidebar(site):
+    html, _ = site
+    assert [p for p in LEAF_PAGES if primary_sidebar_shown(html / f"{p}.html")] == []
+    assert primary_sidebar_shown(html / "tutorials.html")      # it has sub-pages
+
+
+def test_the_site_checks_detect_what_they_look_for(tmp_path):
+    (tmp_path / "tutorials").mkdir()
+    (tmp_path / "tutorials" / "01_a.html").write_text('<div class="cell docutils">')
+    (tmp_path / "tutorials" / "02_b.html").write_text('<div class="cell_output docutils">')
+    assert tutorial_pages_without_outputs(tmp_path) == ["01_a.html"]
+    page = tmp_path / "p.html"
+    page.write_text('<script src="https://cdn.example/tex.js"></script>'
+                    '<script src="_static/x.js"></script><img alt="a" src="_images/f.png"/>'
+                    '<div id="s" class="bd-sidebar-primary bd-sidebar">')
+    assert external_scripts(page) == ["https://cdn.example/tex.js"]
+    assert images_shown(page) == ["_images/f.png"] and primary_sidebar_shown(page)
+
+
+def test_every_image_a_page_refers_to_exists():
+    pages = sorted((ROOT / "docs").rglob("*.md")) + [ROOT / "README.md", ROOT / "CONTRIBUTING.md"]
+    missing = [(str(p.relative_to(ROOT)), src) for p in pages if "_build" not in p.parts
+               for src in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", p.read_text(encoding="utf-8"))
+               if "://" not in src and not (p.parent / src).exists()]
+    assert missing == []
+
+
+def test_the_reproduction_figures_are_those_sdrectl_reproduce_writes():
+    """Each committed figure has the name ``save_case_figures`` gives it, so
+    ``tools/docs_figures.py reproduction`` copies it from a fresh run."""
+    from sdrectl.paper.cases import CASES
+    from sdrectl.paper.figures import FIGURE_KINDS
+    written = {f"fig{n:02d}_{case.name}_{kind}.png"
+               for case in CASES.values() for n, kind in zip(case.figures, FIGURE_KINDS)}
+    written |= {f"fig_{case.name}_{kind}.png" for case in CASES.values()
+                for kind in ("errors", "diagnostics")}
+    figures = reproduction_figures()
+    assert set(figures) <= written
+    assert all((ROOT / "docs" / "images" / "reproduction" / f).exists() for f in figures)
+    page = (ROOT / "docs" / f"{REPRODUCTION_PAGE}.md").read_text(encoding="utf-8")
+    assert all(f"images/reproduction/{f}" in page for f in figures)
 
 
 def test_test_extra_installs_what_the_docs_build_needs():

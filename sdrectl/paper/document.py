@@ -128,7 +128,8 @@ def write_document(study: Mapping[str, Any], path: StrPath) -> StrPath:
         "2-core machine took 598 s: plan for 10 to 30 min)."
         "  `sdrectl reproduce` writes the same "
         "figures for the default reading into `metrics.json` and "
-        "`comparison.md`, with the PNG figures in the style of Figs. 2–11.",
+        "`comparison.md`, with the PNG figures in the style of Figs. 2–11 "
+        "([The paper, reproduced](paper.md) shows them).",
         "",
         "## Definitions", "",
         "- Error e = z − y (Eq. 47), x_P and y_P in m, θ135 in deg; a "
