@@ -9,7 +9,9 @@ Build with ``python -m sphinx -W -b html docs docs/_build/html`` after
   already runs each tutorial once).  ``python tools/execute_tutorials.py``
   writes the copies, and ``tests/test_tutorials.py`` fails while a copy's
   cells differ from its tutorial, so published outputs cannot go stale
-  silently.
+  silently.  (Stored outputs rather than myst-nb's ``cache`` mode: the
+  site shows the full versions, not the quick ones, and CI's build of the
+  site does not execute every notebook a second time.)
 * The maths is typeset by MathJax 3 served from the site itself
   (``sphinx-mathjax-offline`` copies it into ``_static/mathjax``), so the
   site works offline; it never loads a script from a CDN.
@@ -49,7 +51,6 @@ templates_path = ["_templates"]
 
 # --- tutorials: their executed copies in docs/tutorials/, never executed here --
 nb_execution_mode = "off"
-nb_execution_raise_on_error = True
 
 # --- MyST -------------------------------------------------------------------
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
