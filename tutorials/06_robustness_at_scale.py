@@ -154,6 +154,11 @@ table[["final_position_error", "final_error_orientation_deg", "peak_torque",
     .describe(percentiles=[0.05, 0.5, 0.95]).T[["5%", "50%", "95%", "max"]]
 
 # %% [markdown]
+# (In the short version the test suite runs, each run lasts 0.3 s and ends
+# before the loop has settled, so no run meets the final accuracy limit
+# there; the full 10 s runs do.)
+
+# %% [markdown]
 # ## 4. The plots
 #
 # ECDFs of the errors and torques: the fraction of runs below each value,
