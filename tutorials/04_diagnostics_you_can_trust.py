@@ -6,7 +6,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -243,8 +243,13 @@ for eps in np.logspace(-1, -14, 14):
         print(f"eps = {eps:.0e}: the plant refuses: cond(J_s) = {exc.cond:.2e}")
         break
     A, B, _ = robot.sdc(x)
+    try:
+        sol = sdrectl.care(A, B, H.T @ Q @ H, R)
+    except sdrectl.RiccatiError as exc:                  # the solver's own check
+        print(f"eps = {eps:.0e}: no stabilizing solution: {exc.cause}, stabilizability "
+              f"margin {dg.stabilizability(A, B)[1]:.1e}")
+        break
     epsilons.append(eps)
-    sol = sdrectl.care(A, B, H.T @ Q @ H, R)
     rows.append((robot.drive_condition(robot.full_configuration(x)),
                  dg.stabilizability(A, B)[1], np.linalg.norm(sol.K), sol.residual,
                  dg.controllability_staircase(A, B)))
