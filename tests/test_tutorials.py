@@ -225,3 +225,27 @@ def test_an_extra_missing_an_import_is_detected():
     tutorial_06 = next(p for p in SCRIPTS if p.name.startswith("06_"))
     missing = modules_not_provided(tutorial_06, extra_distributions("notebooks", narrow))
     assert {"pandas", "distributed"} <= set(missing)
+
+
+def test_a_text_only_refresh_refuses_changed_code(tmp_path):
+    import runpy
+    tool = runpy.run_path(str(TUTORIALS.parent / "tools" / "execute_tutorials.py"))
+    source = NOTEBOOKS[0]
+    executed = EXECUTED / source.name
+    nb = nbformat.read(source, as_version=4)
+    text = next(c for c in nb.cells if c.cell_type == "markdown")
+    text.source += "\n\nA new sentence."
+    edited_text = tmp_path / "text.ipynb"
+    nbformat.write(nb, edited_text)
+    refreshed = tool["refresh_text"](edited_text, executed)
+    assert any(c.source.endswith("A new sentence.") for c in refreshed.cells)
+    assert all(
+        c.outputs == r.outputs for c, r in zip(
+            [c for c in refreshed.cells if c.cell_type == "code"],
+            [c for c in nbformat.read(executed, as_version=4).cells if c.cell_type == "code"]))
+    code = next(c for c in nb.cells if c.cell_type == "code")
+    code.source += "\nx_edited = 1"
+    edited_code = tmp_path / "code.ipynb"
+    nbformat.write(nb, edited_code)
+    with pytest.raises(SystemExit, match="code cells changed"):
+        tool["refresh_text"](edited_code, executed)

@@ -8,6 +8,7 @@ once, with nbmake); it renders the executed copies this script writes::
     python tools/execute_tutorials.py                 # all, full versions
     python tools/execute_tutorials.py 05 06           # some of them
     python tools/execute_tutorials.py --quick 06      # SDRECTL_QUICK=1 versions
+    python tools/execute_tutorials.py --text-only 06  # after a change to text only
 
 Each ``tutorials/NN_*.ipynb`` (committed without outputs) is executed top to
 bottom in a fresh kernel, in ``tutorials/`` as its working directory, and
@@ -57,6 +58,24 @@ def execute(source, quick, timeout):
     return nb
 
 
+def refresh_text(source, executed):
+    """The executed copy with the text cells of `source`: only when every
+    code cell is unchanged, so the outputs still belong to the code."""
+    import nbformat
+    nb = nbformat.read(source, as_version=4)
+    old = nbformat.read(executed, as_version=4)
+    new_code = [c for c in nb.cells if c.cell_type == "code"]
+    old_code = [c for c in old.cells if c.cell_type == "code"]
+    if [c.source for c in new_code] != [c.source for c in old_code]:
+        raise SystemExit(f"{source.name}: code cells changed since it was executed; "
+                         "run it again (without --text-only)")
+    for new, ran in zip(new_code, old_code):
+        new.outputs, new.execution_count = ran.outputs, ran.execution_count
+        new.metadata = ran.metadata
+    nb.metadata = old.metadata          # the kernel's and how it was run
+    return nb
+
+
 def main(argv=None):
     import nbformat
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -64,6 +83,10 @@ def main(argv=None):
                         help="tutorial numbers or names (default: all)")
     parser.add_argument("--quick", action="store_true",
                         help="run the short versions the test suite runs")
+    parser.add_argument("--text-only", action="store_true",
+                        help="take the text cells of the tutorials into their "
+                             "executed copies without running them (refused "
+                             "if a code cell changed)")
     parser.add_argument("--timeout", type=float, default=3600,
                         help="seconds per cell (default 3600)")
     args = parser.parse_args(argv)
@@ -76,9 +99,11 @@ def main(argv=None):
     EXECUTED.mkdir(exist_ok=True)
     for source in sources:
         start = time.perf_counter()
-        nb = execute(source, args.quick, args.timeout)
+        nb = (refresh_text(source, EXECUTED / source.name) if args.text_only
+              else execute(source, args.quick, args.timeout))
         nbformat.write(nb, EXECUTED / source.name)
-        print(f"{source.name}: executed in {time.perf_counter() - start:.0f} s "
+        done = "text refreshed" if args.text_only else "executed"
+        print(f"{source.name}: {done} in {time.perf_counter() - start:.0f} s "
               f"-> {(EXECUTED / source.name).relative_to(ROOT)}")
 
 
