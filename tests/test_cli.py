@@ -229,9 +229,10 @@ def test_precompile_compiles_or_loads_every_kernel_group(capsys):
 def test_precompile_without_the_compiled_path_says_so(flag, message,
                                                       monkeypatch, capsys):
     from sdrectl import _linalg
-    monkeypatch.setattr(_linalg, flag, False)
-    if flag == "HAVE_NUMBA":
-        monkeypatch.setattr(_linalg, "COMPILED_DEFAULT", False)
+    # Either switch alone turns the compiled path off: the other one is set
+    # to what it would be on a machine with numba.
+    monkeypatch.setattr(_linalg, "HAVE_NUMBA", flag != "HAVE_NUMBA")
+    monkeypatch.setattr(_linalg, "COMPILED_DEFAULT", False)
     assert main(["precompile"]) == 0
     out = capsys.readouterr().out
     assert len(out.splitlines()) == 1 and message in out

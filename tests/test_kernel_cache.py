@@ -57,6 +57,7 @@ def test_a_corrupt_mark_is_not_warm(package):
 
 
 def test_workers_precompile_is_skipped_only_when_warm(monkeypatch):
+    pytest.importorskip("numba")
     from sdrectl import _linalg
     from sdrectl.plants import _rrr2_numba, rrr2
     if not _linalg.COMPILED_DEFAULT:
