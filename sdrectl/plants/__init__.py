@@ -8,6 +8,11 @@
   (:class:`FourBarModel`), the worked example of the modelling guide;
 * :mod:`sdrectl.plants.dae` -- an independent Lagrange-multiplier model used
   to validate the SDC plant;
+* :func:`rigid_robot`, :func:`elastic_joint_robot` -- any serial robot
+  from a URDF (a :class:`pinocchio.Model`), rigid or with elastic joints,
+  and its inverse dynamics :func:`robot_feedforward`
+  (:mod:`sdrectl.plants.robot`; Pinocchio is imported only when a robot is
+  built: ``pip install sdrectl[robots]``);
 * :mod:`sdrectl.plants.trajectory` -- feedforward (desired state and motor
   torque) from a link-side reference, and its python-control block.
 """
@@ -20,6 +25,9 @@ from .rrr2 import (PAPER_INITIAL_QP, PAPER_PRINTED_POSE, RRR2_DEFAULTS,
                    RRR2_UNITS, Elastic2RRR, RRR2Model, default_params,
                    elastic_2rrr, initial_pose_readings, rrr2_dae,
                    scaled_params)
+from .robot import (ElasticJointRobot, RigidRobot, RobotSystem,
+                    elastic_joint_robot, rest_to_rest, rigid_robot,
+                    robot_feedforward, scaled_robot_model)
 from .trajectory import (FD_STEP, feedforward_block, link_torque,
                          link_torque_rates, pkm_feedforward)
 
@@ -31,4 +39,6 @@ __all__ = ["ElasticJointPKM", "OpenTreeModel", "LagrangeDAE", "PlanarBody",
            "link_torque_rates", "pkm_feedforward", "feedforward_block",
            "FD_STEP", "FourBarModel", "elastic_fourbar",
            "fourbar_configuration", "fourbar_dae", "FOURBAR_DEFAULTS",
-           "FOURBAR_UNITS"]
+           "FOURBAR_UNITS", "RobotSystem", "RigidRobot", "ElasticJointRobot",
+           "rigid_robot", "elastic_joint_robot", "robot_feedforward",
+           "rest_to_rest", "scaled_robot_model"]
