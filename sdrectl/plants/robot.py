@@ -107,7 +107,8 @@ torque ``τ_L = M q̈ + C q̇ + g`` from Pinocchio's RNEA, its rate from
 ``computeRNEADerivatives``, and, for the elastic robot, the motor angles
 from ``K δ + D δ̇ = τ_L`` (``δ = θ - q``, algebraic when ``D = 0``: ``θ_d =
 q_d + K⁻¹ τ_L``) and the torque from the motor equation, which needs the
-reference up to its fourth derivative (:func:`rest_to_rest` gives one).
+reference up to its fourth derivative (:func:`rest_to_rest` gives a smooth
+one).
 
 Scratch data and threads
 ------------------------
@@ -421,6 +422,11 @@ class RobotSystem(SDRESystem):
         """Gravity torque ``g(q)`` [Nm] at the physical link pose `q`."""
         return self._dyn.gravity(self._q(q))
 
+    def potential_energy(self, q: ArrayLike) -> float:
+        """Gravitational potential energy [J] at the physical link pose `q`
+        (Pinocchio's, zero at the height of the world frame)."""
+        return self._dyn.potential(self._q(q))
+
     def _q(self, q):
         return _finite_vector(q, self._dyn.n, "link pose q", self.joint_names)
 
@@ -690,12 +696,14 @@ def scaled_robot_model(model: Any, factor: float) -> Any:
 # ------------------------------------------------------------ references
 def rest_to_rest(t: ArrayLike, q_start: ArrayLike, q_end: ArrayLike,
                  duration: float, t_start: float = 0.0) -> list[FloatArray]:
-    """Septic rest-to-rest motion and its first four derivatives.
+    """Rest-to-rest motion (degree 9) and its first four derivatives.
 
     ``q(t) = q_start + (q_end - q_start) s(τ)``, ``τ = (t - t_start) /
-    duration`` clipped to ``[0, 1]``, ``s = 35τ⁴ - 84τ⁵ + 70τ⁶ - 20τ⁷``: rate,
-    acceleration and jerk vanish at both ends; the fourth derivative jumps
-    there (the values at ``τ = 0`` and ``τ = 1`` are the inner limits).
+    duration`` clipped to ``[0, 1]``, ``s = 126τ⁵ - 420τ⁶ + 540τ⁷ - 315τ⁸ +
+    70τ⁹``: every derivative up to the fourth vanishes at both ends, so the
+    motion is smooth enough for the elastic robot's feedforward (its motor
+    torque, which contains ``q⁗``, is continuous; only the fifth derivative
+    jumps at the ends).
 
     Returns
     -------
@@ -708,7 +716,7 @@ def rest_to_rest(t: ArrayLike, q_start: ArrayLike, q_end: ArrayLike,
     >>> from sdrectl.plants.robot import rest_to_rest
     >>> q, dq, *_ = rest_to_rest([0.0, 0.5, 1.0], [0.0], [1.0], 1.0)
     >>> q.tolist(), dq.tolist()
-    ([[0.0, 0.5, 1.0]], [[0.0, 2.1875, 0.0]])
+    ([[0.0, 0.5, 1.0]], [[0.0, 2.4609375, 0.0]])
     """
     t = np.asarray(t, dtype=float).reshape(-1)
     q0 = np.asarray(q_start, dtype=float).reshape(-1)
@@ -722,7 +730,7 @@ def rest_to_rest(t: ArrayLike, q_start: ArrayLike, q_end: ArrayLike,
             f"duration must be finite and > 0 seconds; received {duration!r}")
     tau = np.clip((t - t_start) / duration, 0.0, 1.0)
     inside = ((t - t_start) >= 0) & ((t - t_start) <= duration)
-    c = [0, 0, 0, 0, 35.0, -84.0, 70.0, -20.0]
+    c = [0, 0, 0, 0, 0, 126.0, -420.0, 540.0, -315.0, 70.0]
     poly = np.polynomial.Polynomial(c)
     out = []
     for k in range(5):

@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<!-- 7-joint arm with UR5-like proportions, written for sdrectl's tests (not a model of any real robot; cylinder inertias); the UR5-like chain with an extra upper-arm roll joint -->
+<!-- 7-joint arm with UR5-like proportions, written for sdrectl's tests (not a model of any real robot): link masses and cylinder inertias as in ur_description's UR5 (whose wrist cylinders have a 0.6 m radius); the UR5-like chain with an extra upper-arm roll joint -->
 <robot name="arm7">
   <link name="base_link">
     <inertial>
@@ -75,7 +75,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="1.219"/>
-      <inertia ixx="0.0019504" ixy="0" ixz="0" iyy="0.0019504" iyz="0" izz="0.0009752"/>
+      <inertia ixx="0.1111728" ixy="0" ixz="0" iyy="0.1111728" iyz="0" izz="0.21942"/>
     </inertial>
   </link>
   <joint name="wrist_2_joint" type="revolute">
@@ -89,7 +89,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="1.219"/>
-      <inertia ixx="0.0019504" ixy="0" ixz="0" iyy="0.0019504" iyz="0" izz="0.0009752"/>
+      <inertia ixx="0.1111728" ixy="0" ixz="0" iyy="0.1111728" iyz="0" izz="0.21942"/>
     </inertial>
   </link>
   <joint name="wrist_3_joint" type="revolute">
@@ -103,7 +103,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.1879"/>
-      <inertia ixx="8.47e-05" ixy="0" ixz="0" iyy="8.47e-05" iyz="0" izz="0.00013212"/>
+      <inertia ixx="0.01692964" ixy="0" ixz="0" iyy="0.01692964" iyz="0" izz="0.033822"/>
     </inertial>
   </link>
 </robot>
