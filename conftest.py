@@ -24,3 +24,24 @@ matplotlib.use("Agg")
 # sources, not modules: --doctest-modules would import them and run the
 # notebooks a second time.  nbmake runs the .ipynb files.
 collect_ignore_glob = ["tutorials/*.py"]
+
+# Notebooks that need an optional extra: where its module is missing (the
+# suite's first CI stage), they are skipped with the reason in the report,
+# never failed and never silently dropped; where it is installed they run.
+OPTIONAL_NOTEBOOKS = {
+    "08_your_robot_from_a_urdf.ipynb": ("pinocchio", "the 'robots' extra"),
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    import importlib.util
+
+    import pytest
+
+    for item in items:
+        need = OPTIONAL_NOTEBOOKS.get(item.path.name)
+        if need and item.path.suffix == ".ipynb" \
+                and importlib.util.find_spec(need[0]) is None:
+            item.add_marker(pytest.mark.skip(
+                reason=f"{item.path.name} needs {need[0]} ({need[1]}: "
+                       f"pip install -e '.[robots]')"))
