@@ -493,3 +493,19 @@ def test_elastic_arm_tracks_a_rest_to_rest_motion(error, bound):
     # the torque stays close to the feedforward's
     assert np.abs(u - ud).max() <= 0.05 * np.abs(
         ud + plant.equilibrium_input[:, None]).max()
+
+
+def test_the_example_of_the_robots_page_runs(capsys, monkeypatch):
+    """docs/robots.md, "A first example" (the module's runnable example)."""
+    import re
+    page = Path(__file__).resolve().parents[1] / "docs" / "robots.md"
+    code = re.search(r"## A first example\n.*?```python\n(.*?)```",
+                     page.read_text(encoding="utf-8"), re.S).group(1)
+    monkeypatch.chdir(page.parents[1])
+    namespace = {}
+    exec(compile(code, str(page), "exec"), namespace)
+    out = capsys.readouterr().out
+    assert "['q_joint1', 'q_joint2'] ['tau_joint1', 'tau_joint2']" in out
+    assert namespace["error"] < 1e-5
+    assert namespace["arm"].check_sdc(np.full(8, 0.3)) < 1e-10
+    assert namespace["ctrl"].nsolves <= namespace["t"].size
