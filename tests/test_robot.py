@@ -509,3 +509,23 @@ def test_the_example_of_the_robots_page_runs(capsys, monkeypatch):
     assert namespace["error"] < 1e-5
     assert namespace["arm"].check_sdc(np.full(8, 0.3)) < 1e-10
     assert namespace["ctrl"].nsolves <= namespace["t"].size
+
+
+@pytest.mark.parametrize("make", [
+    lambda: rigid_robot(load("planar2"), damping=0.05, equilibrium=[0.3, 0.2]),
+    lambda: elastic("planar2", equilibrium=[0.3, 0.2])], ids=["rigid", "elastic"])
+def test_the_sdre_regulator_holds_the_equilibrium_pose(make):
+    """The origin of the system is the pose q_e held at rest, so the plain
+    regulator brings the robot there, against gravity."""
+    plant = make()
+    n = plant.njoints
+    Q = np.diag(np.r_[np.full(n, 100.0), np.ones(plant.nstates - n)])
+    ctrl, loop = sdrectl.create_sdre_iosystem(plant, Q, np.eye(n), dt=0.02,
+                                             design="sampled", substeps=4)
+    x0 = np.zeros(plant.nstates)
+    x0[:n] = [0.4, -0.3]
+    t = np.arange(151) * 0.02
+    resp = ct.input_output_response(loop, t, X0=x0)
+    xp = plant.to_physical(resp.states[:, -1])
+    np.testing.assert_allclose(xp[:n], [0.3, 0.2], atol=1e-4)
+    assert np.abs(resp.states[:, -1]).max() <= 1e-3 * np.abs(x0).max()
