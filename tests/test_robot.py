@@ -50,6 +50,12 @@ def elastic(name, **kw):
     return elastic_joint_robot(model, **args)
 
 
+def with_armature(name):
+    model = load(name)
+    model.armature = np.linspace(0.1, 0.3, model.nv)   # rotor inertias
+    return model
+
+
 def reference_rhs(plant, x, u):
     """Independent right-hand side: Pinocchio's ABA for the links, the
     motor equation written out here (physical coordinates)."""
@@ -84,6 +90,7 @@ ROBOTS = {
     "rigid planar2": lambda: rigid_robot(load("planar2"), damping=0.1),
     "rigid arm6": lambda: rigid_robot(load("arm6"), equilibrium=ARM_POSE),
     "rigid cartpole": lambda: rigid_robot(load("cartpole")),
+    "rigid planar3 with armature": lambda: rigid_robot(with_armature("planar3")),
     "elastic planar2": lambda: elastic("planar2"),
     "elastic planar3": lambda: elastic("planar3", equilibrium=[0.3, -0.2, 0.1]),
     "elastic arm6": lambda: elastic("arm6"),

@@ -128,6 +128,9 @@ from scipy.linalg import lapack
 from .._typing import ArrayLike, FloatArray, Params
 from ..exceptions import SDREArgumentError, SDREDimensionError
 from ..system import SDRESystem, _finite_vector
+# the PKM feedforward's checks and its closed-form transmission solver
+from .trajectory import (FD_STEP, _check_sampling, _fd_step, _signal,
+                         _time_grid, _transmission_ode)
 
 __all__ = ["RobotSystem", "RigidRobot", "ElasticJointRobot", "rigid_robot",
            "elastic_joint_robot", "robot_feedforward", "rest_to_rest",
@@ -743,7 +746,6 @@ def rest_to_rest(t: ArrayLike, q_start: ArrayLike, q_end: ArrayLike,
 
 
 def _reference(arrays, n, N):
-    from .trajectory import _signal
     names = ("q", "dq", "ddq", "dddq", "ddddq")
     return [None if a is None else _signal(a, nm, n, N)
             for a, nm in zip(arrays, names)]
@@ -796,7 +798,6 @@ def robot_feedforward(plant: RobotSystem, t: ArrayLike, q: ArrayLike,
     ud : (n, N) ndarray
     dxd : (nstates, N) ndarray, only with ``derivative=True``
     """
-    from .trajectory import FD_STEP, _check_sampling, _fd_step, _time_grid
     if not isinstance(plant, RobotSystem):
         raise SDREArgumentError(
             "robot_feedforward needs a robot from rigid_robot() or "
@@ -835,7 +836,6 @@ def _torque_rate(dyn, q, dq, ddq, dddq):
 
 
 def _elastic_feedforward(plant, t, ref, tau, sampling, step, derivative):
-    from .trajectory import _transmission_ode
     q, dq, ddq, dddq, ddddq = ref
     dyn = plant._dyn
     dtau = _torque_rate(dyn, q, dq, ddq, dddq)
