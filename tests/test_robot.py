@@ -536,3 +536,61 @@ def test_the_sdre_regulator_holds_the_equilibrium_pose(make):
     xp = plant.to_physical(resp.states[:, -1])
     np.testing.assert_allclose(xp[:n], [0.3, 0.2], atol=1e-4)
     assert np.abs(resp.states[:, -1]).max() <= 1e-3 * np.abs(x0).max()
+
+
+# ------------------------------------------- stretch: the 2-RRR from a URDF
+def rrr2_from_urdf():
+    """The paper's 2-RRR as an open tree (tests/data/rrr2_open_tree.urdf,
+    RRR2_DEFAULTS) closed at S by one of Pinocchio's rigid constraints."""
+    from sdrectl.plants import RRR2_DEFAULTS
+    p = RRR2_DEFAULTS
+    model = load("rrr2_open_tree")
+    model.gravity.linear = np.array([0.0, -p["g"], 0.0])
+    at = lambda a: pin.SE3(np.eye(3), np.array([a, 0.0, 0.0]))  # noqa: E731
+    closure = pin.RigidConstraintModel(
+        pin.ContactType.CONTACT_3D, model, model.getJointId("theta5"),
+        at(p["a5"]), model.getJointId("theta4"), at(p["a4"]),
+        pin.ReferenceFrame.LOCAL)
+    models = pin.StdVec_RigidConstraintModel()
+    models.append(closure)
+    datas = pin.StdVec_RigidConstraintData()
+    datas.append(closure.createData())
+    data = model.createData()
+    pin.initConstraintDynamics(model, data, models, datas)
+    order = [list(model.names).index(f"theta{i}") - 1 for i in range(1, 6)]
+    return model, data, models, datas, order
+
+
+def test_the_2rrr_from_a_urdf_agrees_with_the_hand_built_plant():
+    """Pinocchio's constraint dynamics of the URDF open tree, fed with the
+    transmission torques, gives the 2-RRR plant's link accelerations
+    (sdrectl.plants.rrr2, paper Section 2 machinery) to 1e-8 relative.
+    The closure is a 3-D point contact whose z row is void (a planar
+    robot); the proximal solver handles the redundancy."""
+    from sdrectl.plants import RRR2_DEFAULTS, elastic_2rrr
+    p = RRR2_DEFAULTS
+    model, data, models, datas, order = rrr2_from_urdf()
+    prox = pin.ProximalSettings(1e-14, 1e-12, 50)
+    plant = elastic_2rrr()
+    k = np.array([p[f"k{i}"] for i in (1, 2, 3)])
+    d = np.array([p[f"d{i}"] for i in (1, 2, 3)])
+    x0 = plant.initial_state()
+    for _ in range(10):
+        x = x0.copy()
+        x[:3] += RNG.uniform(-0.05, 0.05, 3)
+        x[3:6] = RNG.uniform(-1, 1, 3)
+        x[6:9] = x[:3] + RNG.uniform(-1e-3, 1e-3, 3)
+        x[9:] = x[3:6] + RNG.uniform(-0.1, 0.1, 3)
+        q, v, tau = np.zeros(5), np.zeros(5), np.zeros(5)
+        q[order] = plant.full_configuration(x)
+        v[order] = plant.full_velocity(x)
+        tau[order[:3]] = k * (x[6:9] - x[:3]) + d * (x[9:] - x[3:6])
+        # the hand-built plant's configuration closes the URDF's loop
+        pin.forwardKinematics(model, data, q)
+        S5 = data.oMi[model.getJointId("theta5")].act(np.array([p["a5"], 0, 0]))
+        S4 = data.oMi[model.getJointId("theta4")].act(np.array([p["a4"], 0, 0]))
+        assert np.abs(S5 - S4).max() < 1e-12
+        ddq = np.asarray(pin.constraintDynamics(model, data, q, v, tau,
+                                                models, datas, prox))
+        ref = plant.dynamics(0.0, x, np.zeros(3))[3:6]
+        assert np.abs(ddq[order[:3]] - ref).max() <= 1e-8 * np.abs(ref).max()
