@@ -335,6 +335,10 @@ BAD = [
      SDREArgumentError, r"factor must be a finite number > 0"),
     (lambda: rest_to_rest([0.0, 1.0], [0.0], [1.0, 2.0], 1.0),
      SDREDimensionError, "same length"),
+    (lambda: rigid_robot(load("planar2")).to_physical(np.zeros(3)),
+     SDREDimensionError, r"x must have 4 rows"),
+    (lambda: rigid_robot(load("planar2")).from_physical(np.zeros(4), 1.0),
+     SDREDimensionError, r"u must have 2 rows"),
     (lambda: rest_to_rest([0.0, 1.0], [0.0], [1.0], 0.0),
      SDREArgumentError, "duration must be finite and > 0"),
 ]

@@ -96,8 +96,8 @@ quadrature error ``ρ`` exceeds rounding, so that the identity, and with it
 ``A(x) x + B(x) u = f(x, u)``, holds to rounding whatever the number of
 nodes.  ``G`` is smooth, equals ``∂g/∂q(q_e)`` at ``q = q_e`` and needs no
 division by a joint angle.  On the 6-joint test arm 5 nodes leave a
-quadrature error below 1e-9 of ``|g|`` for ``|q̃| <= 1`` rad, so the
-correction is a rounding-level touch-up there.
+quadrature error of about 4e-12 of ``|g|`` for ``|q̃| <= 1`` rad, so the
+correction is a touch-up near rounding there.
 
 Inverse dynamics
 ----------------
@@ -441,7 +441,7 @@ class RobotSystem(SDRESystem):
 
 def _columns(a, size, what):
     a = np.asarray(a, dtype=float)
-    if a.shape[0] != size or a.ndim > 2:
+    if a.ndim not in (1, 2) or a.shape[0] != size:
         raise SDREDimensionError(
             f"{what} must have {size} rows (one state or columns of states); "
             f"received shape {a.shape}")
