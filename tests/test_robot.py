@@ -191,19 +191,19 @@ def test_free_undamped_elastic_robot_conserves_energy():
     plant = elastic("planar3", damping=0.0, motor_damping=0.0,
                     equilibrium=[0.2, 0.1, -0.1])
     x0 = plant.to_physical(random_state(plant))
-    u = plant.equilibrium_input * 0.0              # no motor torque at all
+    u = np.zeros(3)                                # no motor torque at all
     sol = solve_ivp(lambda t, x: plant.physical_dynamics(x, u), (0.0, 2.0),
                     x0, method="DOP853", rtol=1e-12, atol=1e-12,
                     dense_output=True)
     assert sol.success
     E = [plant.energy(x) for x in sol.sol(np.linspace(0, 2, 201)).T]
-    n = 3
+    # relative to the sum of the magnitudes of the four energies at the start
+    # (the potential's zero, the world frame's height, is arbitrary)
     q, v, th, w = np.split(x0, 4)
     scale = (0.5 * v @ plant.mass_matrix(q) @ v
              + abs(plant.potential_energy(q))
              + 0.5 * np.sum(plant.stiffness * (th - q) ** 2)
              + 0.5 * np.sum(plant.motor_inertia * w ** 2))
-    assert n == plant.njoints
     assert np.ptp(E) <= 1e-8 * scale
     assert np.ptp(E) > 0.0                         # it did move
 
