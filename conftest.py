@@ -35,7 +35,7 @@ collect_ignore_glob = ["tutorials/*.py"]
 
 # The optional packages some modules import at import time, and the extra
 # that provides each: those modules are found by their top-level import line.
-EXTRAS = {"numba": "fast"}
+EXTRAS = {"numba": "fast", "pinocchio": "robots"}
 ROOT = pathlib.Path(__file__).resolve().parent
 
 
@@ -69,3 +69,21 @@ def pytest_report_header(config):
 def pytest_terminal_summary(terminalreporter):
     if MISSING_EXTRAS:
         terminalreporter.write_line("optional extras: " + _missing_extras_line())
+
+
+# Notebooks that need an optional extra: where its module is missing (the
+# suite's first CI stage), they are skipped with the reason in the report,
+# never failed and never silently dropped; where it is installed they run.
+OPTIONAL_NOTEBOOKS = {"08_your_robot_from_a_urdf.ipynb": "pinocchio"}
+
+
+def pytest_collection_modifyitems(config, items):
+    import pytest
+
+    for item in items:
+        module = OPTIONAL_NOTEBOOKS.get(item.path.name)
+        if item.path.suffix == ".ipynb" and module in MISSING_EXTRAS:
+            extra = MISSING_EXTRAS[module]
+            item.add_marker(pytest.mark.skip(
+                reason=f"{item.path.name} needs {module} (the {extra!r} extra: "
+                       f"python -m pip install -e \".[{extra}]\")"))
