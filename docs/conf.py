@@ -79,7 +79,7 @@ html_theme_options = {
 }
 # Pages without sub-pages get no left sidebar: it would only hold an empty
 # "Section Navigation" box and take 230 px from wide tables.
-LEAF_PAGES = ["index", "getting_started", "user_guide", "modelling",
+LEAF_PAGES = ["index", "getting_started", "user_guide", "modelling", "robots",
               "robustness", "performance", "contributing", "changelog",
               "compare/compare"]
 html_sidebars = {page: [] for page in LEAF_PAGES}
