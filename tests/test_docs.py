@@ -144,8 +144,8 @@ def test_api_entries_resolve():
 
 # ------------------------------------------------------------ the site
 REPRODUCTION_PAGE = "paper"        # docs/paper.md, "Reproduction" in the header
-LEAF_PAGES = ["index", "getting_started", "user_guide", "robustness", "performance", "robots",
-              "modelling", "changelog", "compare/compare"]
+LEAF_PAGES = ["index", "getting_started", "user_guide", "robustness", "performance",
+              "robots", "modelling", "changelog", "compare/compare"]
 
 
 def reproduction_figures():
