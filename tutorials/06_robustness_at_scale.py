@@ -83,11 +83,12 @@ def meets_limits(table):
 # (0.9 for the model-error case) and uniform within ±`spread` of it,
 # relatively: with `spread = 0.1` each model factor lies in
 # 0.9 × (1 ± 0.1) = 0.81–0.99.  Three more scale the initial error of each
-# driven joint, uniform in 1 ± `spread` times the paper's initial error.  The controller under test is the one `sdrectl compare`
-# recommends (trajectory feedforward from the *sampled* model, SDRE with
-# integral action, sampled-data design, saturation; tutorial 05).  With the
-# paper's tracker (`controller='sdre_tracker'`) and `spread = 0` every sample
-# *is* the paper's model-error case.
+# driven joint, uniform in 1 ± `spread` times the paper's initial error.
+# The controller under test is the one `sdrectl compare` recommends
+# (trajectory feedforward from the *sampled* model, SDRE with integral
+# action, sampled-data design, saturation; tutorial 05).  With the paper's
+# tracker (`controller='sdre_tracker'`) and `spread = 0` every sample *is*
+# the paper's model-error case.
 
 # %%
 family = ModelErrorFamily(case="model-error", spread=0.1, t_final=T_FINAL,
