@@ -29,9 +29,11 @@
 #
 # Under the test suite (`SDRECTL_QUICK=1`) it runs a small sweep with short
 # horizons; open it in Jupyter for the full one.  Each 10 s run takes about
-# 4 s of CPU with the `fast` extra (numba) installed and about 6.8 s
-# without it, so the full sweep takes about 200 × 4 s = 13 min of CPU
-# (23 min without numba), divided by the number of cores.
+# 2.4 s of CPU with the `fast` extra (numba) installed, once its kernels are
+# compiled (`sdrectl precompile`), and about 4.2 s without it (measured on
+# the project's 2-core machine), so the full sweep takes about
+# 200 × 2.4 s ≈ 8 min of CPU (14 min without numba), divided by the number
+# of cores.
 
 # %%
 import os
