@@ -4,6 +4,8 @@ The package extends python-control with
 
 * :class:`SDRESystem` / :func:`sdresys`: nonlinear systems in
   state-dependent coefficient form ``xdot = A(x) x + B(x) u``;
+* :func:`sdresys_from_nlsys`: the SDC form of a control-affine
+  ``ct.nlsys``, automatically (mean-value factorization);
 * :func:`care` / :func:`dare`: verified Riccati solvers (SLICOT first);
 * :func:`sdre_regulator`, :func:`sdre_tracker`,
   :func:`create_sdre_iosystem`: SDRE controllers as I/O blocks;
@@ -33,6 +35,7 @@ _EXPORTS = {
                     "RiccatiError", "SDCDomainError", "SDCEvaluationError",
                     "AssemblyError", "SingularConfigurationError"),
     ".system": ("SDC", "SDRESystem", "sdresys"),
+    ".autosdc": ("sdresys_from_nlsys",),
     ".riccati": ("RiccatiSolution", "care", "dare"),
     ".diagnostics": ("PointwiseDiagnostics",),
     ".log": ("DiagnosticsLog", "ControllerLog"),
@@ -43,7 +46,7 @@ _EXPORTS = {
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items()
               for name in names}
-_SUBMODULES = ("cache", "cli", "config", "controllers", "diagnostics",
+_SUBMODULES = ("autosdc", "cache", "cli", "config", "controllers", "diagnostics",
                "discretize", "exceptions", "interconnect", "laws", "log",
                "paper", "plants", "policy", "riccati", "system")
 """The public submodules (listed by ``dir(sdrectl)``)."""

@@ -76,3 +76,483 @@ def test_secant_correction_rejects_mismatched_shapes():
     with pytest.raises(SDREDimensionError,
                        match=r"M has shape \(2, 2\); .* must be \(3, 2\)"):
         secant_correction(np.eye(2), [1.0, 0.0], [1.0, 2.0, 3.0])
+
+
+# --- the factorization ----------------------------------------------------------
+import pickle
+import math
+
+import control as ct
+
+import sdrectl
+from sdrectl import SDCEvaluationError, sdresys, sdresys_from_nlsys
+from sdrectl.autosdc import MeanValueSDRESystem
+
+PENDULUM_PARAMS = {"g": 9.81, "l": 1.0, "c": 0.1}
+
+
+def pendulum_update(t, x, u, params):
+    """theta'' = -(g/l) sin(theta) - c omega + u."""
+    g, l, c = params["g"], params["l"], params["c"]
+    return np.array([x[1], -g / l * np.sin(x[0]) - c * x[1] + u[0]])
+
+
+def pendulum_nlsys(**kwargs):
+    return ct.nlsys(pendulum_update, None, states=["theta", "omega"],
+                    inputs=["tau"], params=PENDULUM_PARAMS, name="pendulum",
+                    **kwargs)
+
+
+def pendulum_sinc_A(x, p):
+    """The hand-made SDC: sin(theta) = sinc(theta / pi) theta."""
+    return [[0.0, 1.0], [-p["g"] / p["l"] * np.sinc(x[0] / np.pi), -p["c"]]]
+
+
+def pendulum_by_hand():
+    return sdresys(pendulum_sinc_A, lambda x, p: [[0.0], [1.0]],
+                   states=["theta", "omega"], inputs=["tau"],
+                   params=PENDULUM_PARAMS, name="pendulum_by_hand")
+
+
+def vdp_update(t, x, u, params):
+    mu = params["mu"]
+    return [x[1], -x[0] + mu * (1 - x[0] ** 2) * x[1] + u[0]]
+
+
+def vdp_nlsys():
+    return ct.nlsys(vdp_update, states=["x1", "x2"], inputs=["u"],
+                    params={"mu": 1.5}, name="vdp")
+
+
+def vdp_mean_value_A(x, mu):
+    """int_0^1 of the Jacobian at s x: the blend alpha = 1/3 of the damping
+    and stiffness readings of mu x1^2 x2 (tutorial 01)."""
+    return np.array([[0.0, 1.0], [-1 - 2 / 3 * mu * x[0] * x[1],
+                                  mu - mu * x[0] ** 2 / 3]])
+
+
+STATES = np.random.default_rng(7).uniform(-3, 3, size=(25, 2))
+
+
+@pytest.mark.parametrize("nodes", [8, 12])
+def test_pendulum_reproduces_the_hand_sinc_form(nodes):
+    pend, hand = sdresys_from_nlsys(pendulum_nlsys(), nodes=nodes), \
+        pendulum_by_hand()
+    for x in STATES:
+        A, B, C = pend.sdc(x)
+        A_hand, B_hand, _ = hand.sdc(x)
+        np.testing.assert_allclose(A, A_hand, rtol=2e-15, atol=2e-15)
+        # b(x) from a difference of f: exact but for the rounding of f
+        np.testing.assert_allclose(B, B_hand, rtol=0, atol=4e-15)
+        np.testing.assert_array_equal(C, np.eye(2))
+
+
+def test_polynomial_dynamics_are_exact_once_there_are_enough_nodes():
+    sys = vdp_nlsys()
+    # the Jacobian is quadratic along a ray: two nodes are exact
+    exact = sdresys_from_nlsys(sys, nodes=2)
+    for x in STATES:
+        np.testing.assert_allclose(exact.sdc(x).A, vdp_mean_value_A(x, 1.5),
+                                   rtol=1e-14, atol=1e-14)
+    # the midpoint rule is not the mean value, but the correction still
+    # makes it an exact factorization
+    midpoint = sdresys_from_nlsys(sys, nodes=1)
+    x = np.array([2.0, -1.5])
+    assert np.abs(midpoint.sdc(x).A - vdp_mean_value_A(x, 1.5)).max() > 0.01
+    assert midpoint.check_sdc(x) < 1e-14
+
+
+def cubic_update(t, x, u, params):
+    """A third-degree polynomial drift with a state-dependent input."""
+    return [x[1] * x[2] - x[0] ** 3, x[0] ** 2 - x[2],
+            x[0] * x[1] * x[2] + (1 + x[0] ** 2) * u[0]]
+
+
+def test_polynomial_exactness_about_an_equilibrium_off_the_origin():
+    sys = ct.nlsys(cubic_update, states=3, inputs=1, name="cubic")
+    x_e = np.array([1.0, 1.0, 1.0])             # x1 x2 x3 = -u_e (1 + 1)
+    u_e = np.array([-0.5])
+    auto = sdresys_from_nlsys(sys, x_e, u_e, nodes=2)
+    reference = sdresys_from_nlsys(sys, x_e, u_e, nodes=20)
+    for x in np.random.default_rng(2).normal(size=(10, 3)):
+        np.testing.assert_allclose(auto.sdc(x).A, reference.sdc(x).A,
+                                   rtol=1e-13, atol=1e-13)
+        F = np.asarray(cubic_update(0, x, u_e, {}))
+        np.testing.assert_allclose(auto.sdc(x).A @ (x - x_e), F,
+                                   rtol=0, atol=1e-13)
+        np.testing.assert_allclose(auto.sdc(x).B, [[0], [0], [1 + x[0] ** 2]],
+                                   rtol=1e-15)
+    # at the equilibrium, A is the Jacobian there
+    J = np.array([[-3.0, 1.0, 1.0], [2.0, 0.0, -1.0], [0.0, 1.0, 1.0]])
+    np.testing.assert_allclose(auto.sdc(x_e).A, J, rtol=1e-15)
+
+
+def wild_update(t, x, u, params):
+    return [np.exp(x[0]) * np.sin(3 * x[1]) - np.sin(3 * x[1]),
+            np.tanh(x[0] * x[1]) + np.cosh(x[1]) - 1 + u[0]]
+
+
+@pytest.mark.parametrize("nodes", [1, 2, 8])
+@pytest.mark.parametrize("derivative", ["complex", "central"])
+def test_identity_holds_to_rounding_whatever_the_quadrature(nodes, derivative):
+    sys = ct.nlsys(wild_update, states=2, inputs=1, name="wild")
+    auto = sdresys_from_nlsys(sys, nodes=nodes, derivative=derivative)
+    for x in STATES:
+        F = np.abs(wild_update(0, x, [0.0], {})).max()
+        assert auto.check_sdc(x) <= 4e-16 * max(1.0, F)
+        u = np.array([0.7])
+        A, B, _ = auto.sdc(x)
+        np.testing.assert_allclose(A @ x + B @ u, auto.dynamics(0, x, u),
+                                   rtol=0, atol=4e-15 * max(1.0, F))
+
+
+def test_the_correction_keeps_the_jacobian_at_the_equilibrium():
+    # with one node the correction is large away from x_e, and vanishes
+    # (continuously) as x approaches it
+    auto = sdresys_from_nlsys(pendulum_nlsys(), nodes=1)
+    J = np.array([[0.0, 1.0], [-9.81, -0.1]])
+    np.testing.assert_allclose(auto.sdc([0.0, 0.0]).A, J, rtol=1e-15)
+    direction = np.array([0.6, -0.8])
+    gaps = [np.abs(auto.sdc(t * direction).A - J).max()
+            for t in (1e-1, 1e-2, 1e-3)]
+    assert gaps[0] > 1e-3 and gaps[1] < gaps[0] / 50 and gaps[2] < gaps[1] / 50
+
+
+def state_dependent_input(t, x, u, params):
+    return [x[1], -np.sin(x[0]) + np.cos(x[0]) * u[0] + x[1] * u[1]]
+
+
+def test_B_is_b_of_x_and_the_inputs_enter_affinely():
+    sys = ct.nlsys(state_dependent_input, states=2, inputs=["u1", "u2"])
+    auto = sdresys_from_nlsys(sys)
+    for x in STATES:
+        np.testing.assert_allclose(auto.sdc(x).B,
+                                   [[0, 0], [np.cos(x[0]), x[1]]],
+                                   rtol=1e-15, atol=1e-16)
+
+
+def output_update(t, x, u, params):
+    return [x[1], -np.sin(x[0]) + u[0]]
+
+
+def output_function(t, x, u, params):
+    return [np.cos(x[0]) + x[1] ** 2, x[0]]
+
+
+def test_C_is_the_mean_value_factorization_of_the_output():
+    sys = ct.nlsys(output_update, output_function, states=["th", "w"],
+                   inputs=["u"], outputs=["y", "th_out"])
+    auto = sdresys_from_nlsys(sys, [np.pi, 0.0], [0.0])
+    assert auto.output_labels == ["y", "th_out"]
+    np.testing.assert_array_equal(auto.yeq, [-1.0, np.pi])
+    x_e = auto.xeq
+    for x in STATES:
+        C = auto.sdc(x).C
+        y = np.asarray(output_function(0, x, [0.0], {}))
+        np.testing.assert_allclose(C @ (x - x_e), y - auto.yeq, rtol=0,
+                                   atol=5e-14)
+        np.testing.assert_array_equal(auto.output(0, x, [0.3]), y)
+    assert auto.output_derivative == "complex"
+
+
+def test_same_signals_params_and_timebase():
+    sys = pendulum_nlsys()
+    auto = sdresys_from_nlsys(sys)
+    assert isinstance(auto, MeanValueSDRESystem)
+    assert (auto.state_labels, auto.input_labels, auto.output_labels) == \
+        (sys.state_labels, sys.input_labels, sys.output_labels)
+    assert auto.params == sys.params and auto.name == "pendulum"
+    assert auto.output_derivative is None and auto.dt == sys.dt
+    assert sdresys_from_nlsys(sys, name="other").name == "other"
+    # parameters reach the user's function
+    x = np.array([1.0, 0.0])
+    assert auto.sdc(x, {"g": 2 * 9.81}).A[1, 0] == \
+        pytest.approx(2 * auto.sdc(x).A[1, 0], rel=1e-14)
+    assert "about x_e = [0., 0.], u_e = [0.]" in str(auto)
+
+
+def test_dynamics_and_output_are_the_source_functions():
+    auto = sdresys_from_nlsys(pendulum_nlsys())
+    x, u = np.array([0.4, -0.2]), np.array([0.3])
+    np.testing.assert_array_equal(
+        auto.dynamics(0, x, u), pendulum_update(0, x, u, PENDULUM_PARAMS))
+    np.testing.assert_array_equal(auto.output(0, x, u), x)
+
+
+def test_a_converted_system_pickles():
+    auto = sdresys_from_nlsys(pendulum_nlsys())
+    back = pickle.loads(pickle.dumps(auto))
+    x = np.array([1.2, 0.3])
+    np.testing.assert_array_equal(back.sdc(x).A, auto.sdc(x).A)
+
+
+# --- derivatives ---------------------------------------------------------------
+def math_update(t, x, u, params):
+    # math.sin refuses a complex argument
+    return [x[1], -math.sin(x[0]) + u[0]]
+
+
+def abs_update(t, x, u, params):
+    # abs() of a complex number is its modulus: a wrong complex step
+    return [x[1], -np.sin(x[0]) - abs(x[1]) * x[1] + u[0]]
+
+
+def float_array_update(t, x, u, params):
+    dx = np.zeros(2)                # casts a complex state to float
+    dx[0] = x[1]
+    dx[1] = -np.sin(x[0]) + u[0]
+    return dx
+
+
+@pytest.mark.parametrize("update", [math_update, abs_update,
+                                    float_array_update])
+def test_auto_falls_back_to_central_differences(update):
+    sys = ct.nlsys(update, states=2, inputs=1, name="plain")
+    auto = sdresys_from_nlsys(sys)
+    assert auto.derivative == "central"
+    for x in STATES[:5]:
+        assert auto.check_sdc(x) < 1e-14
+        J = auto.sdc(x).A
+        assert np.isfinite(J).all()
+
+
+@pytest.mark.parametrize("update, match", [
+    # math.sin(complex128) warns and drops the imaginary part
+    (math_update, r"it raised ComplexWarning"),
+    (abs_update, r"it differs from central differences by"),
+    (float_array_update, r"it raised ComplexWarning"),
+])
+def test_complex_is_refused_where_it_cannot_work(update, match):
+    sys = ct.nlsys(update, states=2, inputs=1, name="plain")
+    with pytest.raises(SDREArgumentError,
+                       match=r"plain: derivative='complex' cannot "
+                             r"differentiate the update function: .*" + match):
+        sdresys_from_nlsys(sys, derivative="complex")
+
+
+def test_complex_and_central_agree_to_their_accuracy():
+    sys = ct.nlsys(wild_update, states=2, inputs=1, name="wild")
+    exact = sdresys_from_nlsys(sys, derivative="complex")
+    central = sdresys_from_nlsys(sys, derivative="central")
+    assert (exact.derivative, central.derivative) == ("complex", "central")
+    for x in STATES[:8]:
+        np.testing.assert_allclose(central.sdc(x).A, exact.sdc(x).A,
+                                   rtol=1e-7, atol=1e-7)
+
+
+def test_unknown_or_unavailable_derivative():
+    with pytest.raises(SDREArgumentError,
+                       match=r"derivative must be one of \('auto', "
+                             r"'complex', 'central', 'jax'\); received 'fd'"):
+        sdresys_from_nlsys(pendulum_nlsys(), derivative="fd")
+    try:
+        import jax  # noqa: F401
+    except ImportError:
+        with pytest.raises(SDREArgumentError,
+                           match=r"derivative='jax' needs JAX, which is not "
+                                 r"installed"):
+            sdresys_from_nlsys(pendulum_nlsys(), derivative="jax")
+
+
+# --- errors ------------------------------------------------------------------------
+def saturated_update(t, x, u, params):
+    return [x[1], -np.sin(x[0]) + np.clip(u[0], -1.0, 1.0)]
+
+
+def tan_input_update(t, x, u, params):
+    return [x[1], np.tan(u[0])]
+
+
+def bilinear_inputs(t, x, u, params):
+    return [x[1], u[0] * u[1]]
+
+
+@pytest.mark.parametrize("update, inputs, states", [
+    (saturated_update, 1, "['x[1]']"),
+    (tan_input_update, 1, "['x[1]']"),
+    (bilinear_inputs, 2, "['x[1]']"),
+])
+def test_not_control_affine(update, inputs, states):
+    sys = ct.nlsys(update, states=2, inputs=inputs, name="nonaffine")
+    with pytest.raises(SDREArgumentError,
+                       match=r"nonaffine is not control-affine: "
+                             r"f\(x, u_e \+ du1 \+ du2\) - .* in "
+                             + re_escape(states) + r" at x = .*needs "
+                             r"f\(x, u\) = a\(x\) \+ b\(x\) u"):
+        sdresys_from_nlsys(sys)
+
+
+def re_escape(text):
+    import re
+    return re.escape(text)
+
+
+def test_not_an_equilibrium():
+    sys = pendulum_nlsys()
+    with pytest.raises(SDREArgumentError,
+                       match=r"pendulum: \(x_e, u_e\) = \(\[1\., 0\.\], "
+                             r"\[0\.\]\) is not an equilibrium: "
+                             r"f\(x_e, u_e\) = \[ 0\. *, -8\.25.*\], "
+                             r"non-zero in \['omega'\]; .*ct\.find_eqpt"):
+        sdresys_from_nlsys(sys, [1.0, 0.0])
+    # the torque that holds it there makes it one
+    held = sdresys_from_nlsys(sys, [1.0, 0.0], [9.81 * np.sin(1.0)])
+    np.testing.assert_array_equal(held.xeq, [1.0, 0.0])
+    x = np.array([0.2, 0.5])
+    u = np.array([2.0])
+    A, B, _ = held.sdc(x)
+    np.testing.assert_allclose(A @ (x - held.xeq) + B @ (u - held.ueq),
+                               held.dynamics(0, x, u), rtol=0, atol=1e-14)
+
+
+@pytest.mark.filterwarnings("ignore:number of constraints")
+def test_an_equilibrium_from_find_eqpt_is_accepted():
+    sys = pendulum_nlsys()
+    x_e, u_e = ct.find_eqpt(sys, [2.0, 0.3], [5.0], ix=[0])
+    assert x_e[0] == 2.0 and 0 < abs(x_e[1]) < 1e-7
+    auto = sdresys_from_nlsys(sys, x_e, u_e)
+    assert auto.check_sdc([1.0, 1.0]) < 1e-14
+
+
+def time_varying(t, x, u, params):
+    return [x[1], -np.sin(x[0]) + np.cos(t) * u[0]]
+
+
+def feedthrough_output(t, x, u, params):
+    return [x[0] + u[0]]
+
+
+def raising_update(t, x, u, params):
+    if np.real(x[0]) > 1.5:
+        raise ZeroDivisionError("out of the model's domain")
+    return [x[1], -np.sin(x[0]) + u[0]]
+
+
+def nan_update(t, x, u, params):
+    return [x[1], np.log(np.real(x[0]) + 1.5) * 0 - np.sin(x[0]) + u[0]]
+
+
+def short_update(t, x, u, params):
+    return [x[1]]
+
+
+@pytest.mark.parametrize("make, error, match", [
+    (lambda: ct.nlsys(time_varying, states=2, inputs=1, name="tv"),
+     SDREArgumentError,
+     r"tv: the update function depends on the time t \(at x = .* it "
+     r"changes by .* from t = 0 to t = 1\)"),
+    (lambda: ct.nlsys(output_update, feedthrough_output, states=2, inputs=1,
+                      outputs=1, name="ft"),
+     SDREArgumentError,
+     r"ft: the output function depends on the input u .*no direct "
+     r"feedthrough"),
+    (lambda: ct.nlsys(short_update, states=2, inputs=1, name="short"),
+     SDREDimensionError,
+     r"short: the update function must return 2 values \['x\[0\]', "
+     r"'x\[1\]'\]; received 1"),
+    (lambda: ct.ss([[0.0]], [[1.0]], [[1.0]], [[1.0]]), SDREArgumentError,
+     r"the output function depends on the input u"),
+    (lambda: ct.tf([1.0], [1.0, 1.0]), SDREArgumentError,
+     r"needs a control.NonlinearIOSystem; received TransferFunction "
+     r"\(convert it with ct.ss\(sys\)\)"),
+    (lambda: ct.interconnect([pendulum_nlsys()], inputs=["tau"],
+                             outputs=["theta", "omega"]),
+     SDREArgumentError, r"is InterconnectedSystem without one"),
+    (lambda: ct.nlsys(None, output_function, inputs=1, outputs=2,
+                      name="static"),
+     SDREArgumentError, r"needs states and inputs; 'static' has 0 states"),
+])
+def test_bad_systems(make, error, match):
+    with pytest.raises(error, match=match):
+        sdresys_from_nlsys(make())
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(xeq=[0.0]), SDREDimensionError,
+     r"`xeq` must have 2 entries \['theta', 'omega'\]; received 1"),
+    (dict(ueq=[np.nan]), SDREArgumentError, r"`ueq` must be finite"),
+    (dict(nodes=0), SDREArgumentError, r"`nodes` must be an int >= 1"),
+    (dict(samples=0), SDREArgumentError, r"`samples` must be an int >= 1"),
+    (dict(radius=-1.0), SDREArgumentError,
+     r"`radius` must be a finite number > 0; received -1.0"),
+])
+def test_bad_arguments(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        sdresys_from_nlsys(pendulum_nlsys(), **kwargs)
+
+
+def test_a_function_that_raises_is_named_with_the_point():
+    sys = ct.nlsys(raising_update, states=["a", "b"], inputs=1, name="dom")
+    with pytest.raises(SDCEvaluationError,
+                       match=r"dom: the update function raised "
+                             r"ZeroDivisionError at x = \[.*\], u = \[.*\]: "
+                             r"out of the model's domain"):
+        sdresys_from_nlsys(sys, samples=16)     # a check point is beyond 1.5
+    auto = sdresys_from_nlsys(sys, radius=0.3)  # checks stay in the domain
+    with pytest.raises(SDCEvaluationError,
+                       match=r"dom: the update function raised "
+                             r"ZeroDivisionError at x = \[3\., +0\.\]"
+                       ) as info:
+        auto.sdc([3.0, 0.0])
+    np.testing.assert_array_equal(info.value.state, [3.0, 0.0])
+    assert info.value.callable_name == "update function"
+
+
+def test_a_function_that_returns_nan_is_named_with_the_point():
+    sys = ct.nlsys(nan_update, states=["a", "b"], inputs=1, name="nan")
+    auto = sdresys_from_nlsys(sys, radius=0.2)
+    with np.errstate(invalid="ignore"), pytest.raises(SDCEvaluationError,
+                       match=r"nan: the update function returned NaN or inf "
+                             r"in \['b'\] at x = \[-2\., +0\.\], "
+                             r"u = \[0\.\]"):
+        auto.sdc([-2.0, 0.0])
+    with np.errstate(invalid="ignore"), \
+            pytest.raises(SDCEvaluationError, match=r"returned NaN or inf"):
+        auto.dynamics(0, [-2.0, 0.0], [0.0])
+
+
+# --- discrete time -----------------------------------------------------------
+DT = 0.05
+
+
+def euler_pendulum(t, x, u, params):
+    return np.asarray(x) + DT * pendulum_update(t, x, u, PENDULUM_PARAMS)
+
+
+def test_discrete_time_by_the_same_construction():
+    sys = ct.nlsys(euler_pendulum, states=["theta", "omega"], inputs=["tau"],
+                   dt=DT, name="euler")
+    auto = sdresys_from_nlsys(sys)
+    assert ct.isdtime(auto, strict=True) and auto.dt == DT
+    for x in STATES[:5]:
+        A, B, _ = auto.sdc(x)
+        np.testing.assert_allclose(
+            A, np.eye(2) + DT * np.array(pendulum_sinc_A(x, PENDULUM_PARAMS)),
+            rtol=1e-14, atol=1e-15)
+    with pytest.raises(SDREArgumentError,
+                       match=r"is not an equilibrium: f\(x_e, u_e\) - x_e"):
+        sdresys_from_nlsys(sys, [1.0, 0.0])
+    hand = sdresys(
+        lambda x, p: np.eye(2) + DT * np.array(pendulum_sinc_A(x, p)),
+        lambda x, p: [[0.0], [DT]], states=["theta", "omega"],
+        inputs=["tau"], params=PENDULUM_PARAMS, dt=DT, name="hand")
+    t = np.arange(0, 8, DT)
+    runs = []
+    for model in (auto, hand):
+        ctrl = sdrectl.sdre_regulator(model, Q=np.diag([10.0, 10.0]),
+                                      R=0.01, dt=DT)
+        runs.append(ct.input_output_response(
+            ct.interconnect([sys, ctrl], outputs=["theta", "tau"]), t,
+            initial_state=[2.5, 0.0]).outputs)
+    np.testing.assert_allclose(runs[0], runs[1], rtol=0, atol=1e-10)
+    theta = runs[0][0]
+    assert np.all(np.diff(theta) <= 0) and theta[-1] < 2e-3
+
+
+def test_a_state_space_system_is_its_own_factorization():
+    lin = ct.ss([[0.0, 1.0], [-2.0, -3.0]], [[0.0], [1.0]], [[1.0, 0.5]], 0)
+    auto = sdresys_from_nlsys(lin)
+    A, B, C = auto.sdc([0.3, -4.0])
+    np.testing.assert_allclose(A, lin.A, atol=1e-15)
+    np.testing.assert_allclose(B, lin.B, atol=1e-15)
+    np.testing.assert_allclose(C, lin.C, atol=1e-15)
