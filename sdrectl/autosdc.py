@@ -154,18 +154,35 @@ def mean_value_jacobian(fun_jac: Callable[[FloatArray], ArrayLike],
 
 def secant_correction(M: ArrayLike, dx: ArrayLike, df: ArrayLike,
                       df_scale: Optional[ArrayLike] = None) -> FloatArray:
-    """Make ``M dx = df`` hold to rounding by a rank-one correction.
+    r"""Make ``M dx = df`` hold to rounding, keeping the zeros of `M`.
 
-    Returns ``M + r dx^T / (dx^T dx)`` with ``r = df - M dx``, which
-    satisfies ``(M + r dx^T / dx^T dx) dx = df`` exactly in exact
-    arithmetic.  The correction is skipped (`M` is returned as it is) when
-    every entry of ``r`` is already at rounding level,
-    ``|r_i| <= 8 eps (df_scale_i + (|M| |dx|)_i)``: it would only amplify
-    the rounding noise of `df` by ``1 / |dx|`` near ``dx = 0``.  For a
-    smooth ``F`` and the mean-value matrix of :func:`mean_value_jacobian`,
-    ``r = O(|dx|^(2 nodes + 1))``, so the correction is continuous, vanishes
-    at ``dx = 0`` (``M(x_e)`` stays the Jacobian there) and changes ``M`` by
-    no more than the quadrature error.
+    With ``r = df - M dx``, each row ``i`` whose residual is above rounding,
+    ``|r_i| > 8 eps (df_scale_i + (|M| |dx|)_i)``, gets the smallest change
+    within its own nonzero pattern ``S_i`` that makes it exact:
+
+    .. math::
+
+        M_i \leftarrow M_i + \frac{r_i}{\sum_{j \in S_i} dx_j^2}
+        \,(dx_j)_{j \in S_i},
+
+    (over all columns if ``dx`` vanishes on ``S_i``).  With every entry of
+    `M` nonzero this is the rank-one update ``M + r dx^T / (dx^T dx)``.
+    Two reasons for the differences:
+
+    * the zeros of a mean Jacobian are structural (the dynamics do not
+      depend on that state), and filling them with the quadrature or
+      differencing error changes the structure: on the PVTOL of
+      python-control's examples, fill-ins of 1e-10 in the position columns
+      split the zero eigenvalues of the integrators and make the PBH test
+      read "not stabilizable";
+    * rows already exact to rounding are left alone: near ``dx = 0`` the
+      correction would only amplify the rounding noise of `df` by
+      ``1 / |dx|``.
+
+    For a smooth ``F`` and the mean-value matrix of
+    :func:`mean_value_jacobian`, ``r = O(|dx|^(2 nodes + 1))``, so the
+    correction vanishes at ``dx = 0`` (``M(x_e)`` stays the Jacobian there)
+    and changes ``M`` by no more than the quadrature error.
 
     Parameters
     ----------
@@ -183,14 +200,16 @@ def secant_correction(M: ArrayLike, dx: ArrayLike, df: ArrayLike,
     Returns
     -------
     ndarray, shape (p, n)
+        `M` itself if no row needs a correction, else a new array.
 
     Examples
     --------
     >>> import numpy as np
     >>> from sdrectl.autosdc import secant_correction
-    >>> M = secant_correction([[1.0, 0.0]], [1.0, 1.0], [3.0])
+    >>> M = secant_correction([[1.0, 1.0], [0.0, 2.0]], [1.0, 1.0], [3.0, 3.0])
     >>> M, M @ [1.0, 1.0]
-    (array([[2., 1.]]), array([3.]))
+    (array([[1.5, 1.5],
+           [0. , 3. ]]), array([3., 3.]))
     """
     M = np.asarray(M, dtype=float)
     dx = np.asarray(dx, dtype=float).reshape(-1)
@@ -203,9 +222,18 @@ def secant_correction(M: ArrayLike, dx: ArrayLike, df: ArrayLike,
     scale = np.abs(df) if df_scale is None else \
         np.asarray(df_scale, dtype=float).reshape(-1)
     r = df - M @ dx
-    if np.all(np.abs(r) <= 8 * _EPS * (scale + np.abs(M) @ np.abs(dx))):
+    rows = np.flatnonzero(
+        np.abs(r) > 8 * _EPS * (scale + np.abs(M) @ np.abs(dx)))
+    if not rows.size:
         return M
-    return M + np.outer(r, dx / (dx @ dx))
+    step = np.where(M[rows] != 0, dx, 0.0)
+    weight = (step * step).sum(axis=1)
+    empty = weight == 0
+    step[empty] = dx
+    weight[empty] = dx @ dx
+    M = M.copy()
+    M[rows] += (r[rows] / weight)[:, None] * step
+    return M
 
 
 # --- the source system's functions, evaluated with named errors -------------------

@@ -72,6 +72,18 @@ def test_secant_correction_restores_the_identity_and_keeps_exact_matrices():
     assert np.array_equal(secant_correction(M, np.zeros(4), np.zeros(3)), M)
 
 
+def test_secant_correction_keeps_the_zeros_of_each_row():
+    M = np.array([[1.0, 0.0, 2.0], [0.0, 0.0, 0.0], [0.0, 3.0, 0.0]])
+    dx, df = np.array([1.0, 2.0, 3.0]), np.array([8.0, 1.0, 6.0])
+    fixed = secant_correction(M, dx, df)
+    np.testing.assert_allclose(fixed @ dx, df, rtol=1e-15)
+    assert fixed[0, 1] == 0 and fixed[2, 0] == fixed[2, 2] == 0
+    # a row without nonzeros is corrected over all columns
+    np.testing.assert_allclose(fixed[1], dx / (dx @ dx), rtol=1e-15)
+    # a row exact to rounding is left alone
+    assert np.array_equal(secant_correction(M, dx, [7.0, 1.0, 6.0])[0], M[0])
+
+
 def test_secant_correction_rejects_mismatched_shapes():
     with pytest.raises(SDREDimensionError,
                        match=r"M has shape \(2, 2\); .* must be \(3, 2\)"):
@@ -197,13 +209,16 @@ def wild_update(t, x, u, params):
 def test_identity_holds_to_rounding_whatever_the_quadrature(nodes, derivative):
     sys = ct.nlsys(wild_update, states=2, inputs=1, name="wild")
     auto = sdresys_from_nlsys(sys, nodes=nodes, derivative=derivative)
+    eps = np.finfo(float).eps
     for x in STATES:
-        F = np.abs(wild_update(0, x, [0.0], {})).max()
-        assert auto.check_sdc(x) <= 4e-16 * max(1.0, F)
-        u = np.array([0.7])
         A, B, _ = auto.sdc(x)
+        # the rounding of F(x) and of the product A x
+        rounding = 16 * eps * (np.abs(wild_update(0, x, [0.0], {}))
+                               + np.abs(A) @ np.abs(x)).max()
+        assert auto.check_sdc(x) <= rounding
+        u = np.array([0.7])
         np.testing.assert_allclose(A @ x + B @ u, auto.dynamics(0, x, u),
-                                   rtol=0, atol=4e-15 * max(1.0, F))
+                                   rtol=0, atol=2 * rounding)
 
 
 def test_the_correction_keeps_the_jacobian_at_the_equilibrium():
@@ -556,3 +571,238 @@ def test_a_state_space_system_is_its_own_factorization():
     np.testing.assert_allclose(A, lin.A, atol=1e-15)
     np.testing.assert_allclose(B, lin.B, atol=1e-15)
     np.testing.assert_allclose(C, lin.C, atol=1e-15)
+
+
+# --- python-control's own examples -------------------------------------------
+# The dynamics below are copied from python-control's examples (BSD-3-Clause,
+# (c) the python-control developers): examples/pvtol.py (`_pvtol_update`,
+# RMM 19 Jan 2022) and examples/vehicle.py (`_vehicle_update`, RMM 16 Jan
+# 2022).  They are converted with no hand factorization; the hand-factored
+# models they are compared with are ours.
+from math import sin, cos                                       # noqa: E402
+
+PVTOL_PARAMS = {"m": 4.0, "J": 0.0475, "r": 0.25, "g": 9.8, "c": 0.05}
+PVTOL_STATES = [f"x{i}" for i in range(6)]
+PVTOL_HOVER = np.array([0.0, PVTOL_PARAMS["m"] * PVTOL_PARAMS["g"]])
+
+
+def pvtol_update(t, x, u, params):
+    """python-control's examples/pvtol.py `_pvtol_update`, verbatim."""
+    m = params.get('m', 4.)
+    J = params.get('J', 0.0475)
+    r = params.get('r', 0.25)
+    g = params.get('g', 9.8)
+    c = params.get('c', 0.05)
+    x, y, theta, xdot, ydot, thetadot = x
+    F1, F2 = u
+    F2 = np.clip(F2, 0, 1.5 * m * g)
+    F1 = np.clip(F1, -0.1 * F2, 0.1 * F2)
+    xddot = (F1 * cos(theta) - F2 * sin(theta) - c * xdot) / m
+    yddot = (F1 * sin(theta) + F2 * cos(theta) - m * g - c * ydot) / m
+    thddot = (r * F1) / J
+    return np.array([xdot, ydot, thetadot, xddot, yddot, thddot])
+
+
+def pvtol_model_update(t, x, u, params):
+    """The same without the input constraints (the two np.clip lines): a
+    saturation is not control-affine, so the controller's model leaves it
+    to the plant."""
+    m, J, r, g, c = (params[k] for k in ("m", "J", "r", "g", "c"))
+    x, y, theta, xdot, ydot, thetadot = x
+    F1, F2 = u
+    xddot = (F1 * cos(theta) - F2 * sin(theta) - c * xdot) / m
+    yddot = (F1 * sin(theta) + F2 * cos(theta) - m * g - c * ydot) / m
+    thddot = (r * F1) / J
+    return np.array([xdot, ydot, thetadot, xddot, yddot, thddot])
+
+
+def pvtol_nlsys(update):
+    return ct.nlsys(update, None, states=PVTOL_STATES, inputs=["F1", "F2"],
+                    params=PVTOL_PARAMS, name="pvtol")
+
+
+def pvtol_hand_A(x, p):
+    """Hand SDC about hover: F(x) = f(x, u_e), with -g sin(theta) =
+    -g sinc(theta) theta and g (cos(theta) - 1) = -g sin(theta/2)
+    sinc(theta/2) theta."""
+    th, g = x[2], p["g"]
+    A = np.zeros((6, 6))
+    A[:3, 3:] = np.eye(3)
+    A[3, 2] = -g * np.sinc(th / np.pi)
+    A[4, 2] = -g * np.sin(th / 2) * np.sinc(th / (2 * np.pi))
+    A[3, 3] = A[4, 4] = -p["c"] / p["m"]
+    return A
+
+
+def pvtol_hand_B(x, p):
+    th, m = x[2], p["m"]
+    B = np.zeros((6, 2))
+    B[3] = [np.cos(th) / m, -np.sin(th) / m]
+    B[4] = [np.sin(th) / m, np.cos(th) / m]
+    B[5, 0] = p["r"] / p["J"]
+    return B
+
+
+def test_pvtol_with_its_input_constraints_is_not_control_affine():
+    with pytest.raises(SDREArgumentError,
+                       match=r"pvtol is not control-affine: .* in \['x3', "
+                             r"'x4', 'x5'\]|pvtol is not control-affine: .*"
+                             r"model a saturation as a separate block"):
+        sdresys_from_nlsys(pvtol_nlsys(pvtol_update), ueq=PVTOL_HOVER)
+
+
+def test_pvtol_about_hover_matches_the_hand_factorization():
+    sys = pvtol_nlsys(pvtol_model_update)
+    with pytest.raises(SDREArgumentError,
+                       match=r"is not an equilibrium: .* non-zero in \['x4'\]"):
+        sdresys_from_nlsys(sys)             # the origin needs thrust m g
+    auto = sdresys_from_nlsys(sys, ueq=PVTOL_HOVER)
+    assert auto.derivative == "central"     # math.sin refuses complex states
+    for x in np.random.default_rng(5).normal(size=(10, 6)):
+        A, B, _ = auto.sdc(x)
+        np.testing.assert_allclose(A, pvtol_hand_A(x, PVTOL_PARAMS),
+                                   rtol=0, atol=1e-8)
+        # the positions are absent from the dynamics, and stay so
+        assert not A[:, :2].any()
+        np.testing.assert_allclose(B, pvtol_hand_B(x, PVTOL_PARAMS),
+                                   rtol=0, atol=1e-14)
+        assert auto.check_sdc(x) < 1e-14
+
+
+def regulate_pvtol(model, plant, x0, T=8.0):
+    """The SDRE regulator about hover: 'trajgen' with x_d = 0, u_d = u_e."""
+    Q = np.diag([10.0, 10.0, 10.0, 1.0, 1.0, 1.0])
+    ctrl, loop = sdrectl.create_sdre_iosystem(
+        plant, Q, np.eye(2), model=model, feedfwd_pattern="trajgen")
+    t = np.linspace(0, T, 161)
+    U = np.zeros((8, t.size))
+    U[6:] = PVTOL_HOVER[:, None]
+    resp = ct.input_output_response(loop, t, U, x0)
+    return resp, ctrl
+
+
+def test_pvtol_sdre_regulator_auto_versus_hand():
+    auto = sdresys_from_nlsys(pvtol_nlsys(pvtol_model_update),
+                              ueq=PVTOL_HOVER)
+    hand = sdresys(lambda x, p: pvtol_hand_A(x, p),
+                   lambda x, p: pvtol_hand_B(x, p), states=PVTOL_STATES,
+                   inputs=["F1", "F2"], params=PVTOL_PARAMS, name="hand")
+    plant = pvtol_nlsys(pvtol_update)       # the example itself, clip and all
+    x0 = [2.0, -1.0, 0.3, 0.0, 0.0, 0.0]
+    runs = {name: regulate_pvtol(model, plant, x0)
+            for name, model in (("auto", auto), ("hand", hand))}
+    x_auto = runs["auto"][0].outputs[:6]
+    x_hand = runs["hand"][0].outputs[:6]
+    assert np.abs(x_auto[:, -1]).max() < 1e-2
+    assert np.abs(x_auto[:, 0] - x0).max() == 0
+    # the models agree to central-difference accuracy, and so do the loops
+    np.testing.assert_allclose(x_auto, x_hand, rtol=0, atol=1e-6)
+    assert runs["auto"][1].log.summary()["all_ok"]
+
+
+# python-control's examples/vehicle.py `_vehicle_update`, verbatim
+def vehicle_update(t, x, u, params):
+    b = params.get('wheelbase', 3.)             # get parameter values
+    dx = np.array([
+        np.cos(x[2]) * u[0],
+        np.sin(x[2]) * u[0],
+        (u[0]/b) * np.tan(u[1])
+    ])
+    return dx
+
+
+def vehicle_with_actuators(t, x, u, params):
+    """The vehicle with its inputs (v, delta) made states, driven by the
+    acceleration and the steering rate: control-affine."""
+    return np.concatenate([vehicle_update(t, x[:3], x[3:], params), u])
+
+
+VEHICLE_STATES = ["x", "y", "theta", "v", "delta"]
+WHEELBASE = 3.0
+
+
+def vehicle_nlsys():
+    return ct.nlsys(vehicle_with_actuators, None, states=VEHICLE_STATES,
+                    inputs=["a", "ddelta"], params={"wheelbase": WHEELBASE},
+                    name="vehicle")
+
+
+def vehicle_hand_A(x, p):
+    """v cos(theta) = cos(theta) v, v sin(theta) = (v sinc theta) theta,
+    v tan(delta) / b = (v / b) (tan(delta) / delta) delta."""
+    th, v, de = x[2], x[3], x[4]
+    tanc = np.tan(de) / de if de != 0 else 1.0
+    A = np.zeros((5, 5))
+    A[0, 3] = np.cos(th)
+    A[1, 2] = v * np.sinc(th / np.pi)
+    A[2, 4] = v * tanc / p["wheelbase"]
+    return A
+
+
+def vehicle_B(x, p):
+    return np.vstack([np.zeros((3, 2)), np.eye(2)])
+
+
+def lane_change(t, v0=10.0, width=3.0, t1=2.0, t2=6.0):
+    """x_d, u_d of the vehicle with actuators along a straight road at
+    speed v0 with a lane change of `width` between t1 and t2: the flat
+    outputs x = v0 t and y (a degree-7 smoothstep, so that the steering rate
+    is continuous) and their derivatives, mapped to the states."""
+    T = t2 - t1
+    s = np.clip((t - t1) / T, 0.0, 1.0)
+    y = width * (35 * s**4 - 84 * s**5 + 70 * s**6 - 20 * s**7)
+    dy = width * (140 * s**3 - 420 * s**4 + 420 * s**5 - 140 * s**6) / T
+    ddy = width * (420 * s**2 - 1680 * s**3 + 2100 * s**4 - 840 * s**5) / T**2
+    dddy = width * (840 * s - 5040 * s**2 + 8400 * s**3 - 4200 * s**4) / T**3
+    v = np.hypot(v0, dy)
+    theta = np.arctan2(dy, v0)
+    q = WHEELBASE * v0 * ddy / v**3             # tan(delta) = b * curvature
+    dv = dy * ddy / v
+    ddelta = WHEELBASE * v0 * (dddy * v - 3 * dv * ddy) / v**4 / (1 + q**2)
+    xd = np.vstack([v0 * t, y, theta, v, np.arctan(q)])
+    return xd, np.vstack([dv, ddelta])
+
+
+def test_the_vehicle_of_the_example_is_not_control_affine_in_its_inputs():
+    sys = ct.nlsys(vehicle_update, None, states=["x", "y", "theta"],
+                   inputs=["v", "delta"], name="vehicle")
+    with pytest.raises(SDREArgumentError,
+                       match=r"vehicle is not control-affine: .* in "
+                             r"\['theta'\] .*make the input a state whose "
+                             r"rate is the new input"):
+        sdresys_from_nlsys(sys)
+
+
+def test_the_lane_change_reference_is_a_trajectory_of_the_vehicle():
+    t = np.linspace(0, 8, 801)
+    xd, ud = lane_change(t)
+    resp = ct.input_output_response(vehicle_nlsys(), t, ud, xd[:, 0],
+                                    solve_ivp_kwargs={"rtol": 1e-9,
+                                                      "atol": 1e-9})
+    # open loop, so the errors of the linear input interpolation integrate
+    assert np.abs(resp.states - xd).max() < 5e-3
+    assert np.abs(xd[1, -1] - 3.0) < 1e-12 and np.abs(xd[4]).max() > 0.01
+
+
+def test_vehicle_lane_change_sdre_tracker_auto_versus_hand():
+    sys = vehicle_nlsys()
+    auto = sdresys_from_nlsys(sys)
+    assert auto.derivative == "complex"
+    hand = sdresys(vehicle_hand_A, vehicle_B, states=VEHICLE_STATES,
+                   inputs=["a", "ddelta"], params={"wheelbase": WHEELBASE},
+                   name="hand")
+    t = np.linspace(0, 8, 161)
+    xd, ud = lane_change(t)
+    x0 = xd[:, 0] + [0.0, 0.5, 0.0, 0.0, 0.0]   # half a metre off the lane
+    errors = {}
+    for model in (auto, hand):
+        assert model.check_sdc(x0) < 1e-14 if model is auto else True
+        ctrl, loop = sdrectl.create_sdre_iosystem(
+            sys, np.diag([1.0, 10.0, 10.0, 1.0, 1.0]), np.eye(2),
+            model=model, feedfwd_pattern="trajgen")
+        resp = ct.input_output_response(loop, t, np.vstack([xd, ud]), x0)
+        errors[model.name] = np.abs(resp.outputs[:5] - xd)
+        assert ctrl.log.summary()["all_ok"]
+    for name, e in errors.items():
+        assert e[1, 0] == 0.5 and e[1, -1] < 0.02, name    # lateral error
+        assert e[:, t > 4].max() < 0.1, name
