@@ -339,7 +339,9 @@ def _central_jacobian(g: _Function, x: FloatArray, u: FloatArray,
 
 
 class _JaxJacobian:
-    """``jax.jacfwd`` of a function written with ``jax.numpy``."""
+    """``jax.jacfwd`` of a function written with ``jax.numpy``, compiled
+    once per function (``jax.jit``; the state, the input and the parameter
+    values are its arguments)."""
 
     def __init__(self, name: str) -> None:
         try:
@@ -354,20 +356,27 @@ class _JaxJacobian:
                 f"{name}: derivative='jax' needs 64-bit JAX: call "
                 "jax.config.update('jax_enable_x64', True) first (float32 "
                 "Jacobians are good to about 1e-7 only)")
+        self._compiled: dict[int, Any] = {}
+
+    def _jacobian_of(self, g: _Function) -> Any:
+        jax = self.jax
+        if id(g) not in self._compiled:
+            def traced(z: Any, u: Any, params: Any) -> Any:
+                return jax.numpy.reshape(
+                    jax.numpy.asarray(g.fun(0.0, z, u, params)), (-1,))
+            self._compiled[id(g)] = jax.jit(jax.jacfwd(traced))
+        return self._compiled[id(g)]
 
     def __call__(self, g: _Function, x: FloatArray, u: FloatArray,
                  params: dict[str, Any]) -> FloatArray:
-        jnp = self.jax.numpy
-
-        def traced(z: Any) -> Any:
-            return jnp.reshape(jnp.asarray(g.fun(0.0, z, u, params)), (-1,))
         try:
-            J = self.jax.jacfwd(traced)(jnp.asarray(x))
+            J = self._jacobian_of(g)(x, u, params)
         except Exception as exc:
             raise SDREArgumentError(
                 f"{g.name}: derivative='jax' could not trace the {g.kind} "
-                f"function at x = {_show(x)} ({type(exc).__name__}: {exc}); "
-                "it must be written with jax.numpy, or use 'auto'") from exc
+                f"function at x = {_show(x)} ({type(exc).__name__}: "
+                f"{str(exc).splitlines()[0]}); it must be written with "
+                "jax.numpy, with numeric parameters, or use 'auto'") from exc
         return np.asarray(J, dtype=float).reshape(g.size, x.size)
 
 
@@ -396,6 +405,8 @@ class _Derivative:
         self.g, self.requested = g, requested
         self.jax = _JaxJacobian(g.name) if requested == "jax" else None
         self.method = requested
+        if self.jax is not None:
+            self.jax(g, points[0], u, params)       # fail here, not later
         if requested in ("auto", "complex"):
             reason = self._complex_step_fails(points, u, params)
             if reason is None:

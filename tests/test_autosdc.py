@@ -362,11 +362,42 @@ def test_unknown_or_unavailable_derivative():
         sdresys_from_nlsys(pendulum_nlsys(), derivative="fd")
     try:
         import jax  # noqa: F401
-    except ImportError:
+    except ImportError:         # tests/test_autosdc.py::test_the_jax_path...
         with pytest.raises(SDREArgumentError,
                            match=r"derivative='jax' needs JAX, which is not "
                                  r"installed"):
             sdresys_from_nlsys(pendulum_nlsys(), derivative="jax")
+
+
+def test_the_jax_path_differentiates_jax_numpy_code():
+    jax = pytest.importorskip("jax", reason="JAX is optional (not installed)")
+    jnp = jax.numpy
+    previous = jax.config.read("jax_enable_x64")
+    try:
+        jax.config.update("jax_enable_x64", False)
+        with pytest.raises(SDREArgumentError, match=r"needs 64-bit JAX"):
+            sdresys_from_nlsys(pendulum_nlsys(), derivative="jax")
+        jax.config.update("jax_enable_x64", True)
+
+        def jax_pendulum(t, x, u, params):
+            return jnp.array([x[1], -params["g"] / params["l"] * jnp.sin(x[0])
+                              - params["c"] * x[1] + u[0]])
+
+        sys = ct.nlsys(jax_pendulum, states=["theta", "omega"],
+                       inputs=["tau"], params=PENDULUM_PARAMS, name="jaxed")
+        auto = sdresys_from_nlsys(sys, derivative="jax")
+        assert auto.derivative == "jax"
+        for x in STATES[:4]:
+            np.testing.assert_allclose(auto.sdc(x).A,
+                                       pendulum_sinc_A(x, PENDULUM_PARAMS),
+                                       rtol=1e-14, atol=1e-14)
+        with pytest.raises(SDREArgumentError,
+                           match=r"could not trace the update function at "
+                                 r"x = \[0\., 0\.\] .*must be written with "
+                                 r"jax.numpy"):
+            sdresys_from_nlsys(pendulum_nlsys(), derivative="jax")
+    finally:
+        jax.config.update("jax_enable_x64", previous)
 
 
 # --- errors ------------------------------------------------------------------------
