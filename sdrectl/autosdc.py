@@ -476,9 +476,13 @@ def _checked_source(system: Any) -> ct.NonlinearIOSystem:
     return system
 
 
+#: A check point: a state and two input increments.
+_Point = tuple[FloatArray, FloatArray, FloatArray]
+
+
 def _check_points(x_e: FloatArray, u_e: FloatArray, samples: int,
                   radius: float, seed: int
-                  ) -> list[tuple[FloatArray, FloatArray, FloatArray]]:
+                  ) -> list[_Point]:
     """Random ``(x, du1, du2)`` about the equilibrium, reproducibly."""
     rng = np.random.default_rng(seed)
     sx = radius * np.maximum(1.0, np.abs(x_e))
@@ -542,7 +546,9 @@ class MeanValueSDRESystem(SDRESystem):
             raise SDREArgumentError(
                 f"`samples` must be an int >= 1 (random points of the "
                 f"checks); received {samples!r}")
-        if not (np.isscalar(radius) and np.isfinite(radius) and radius > 0):
+        if isinstance(radius, (bool, np.bool_)) or not isinstance(
+                radius, (int, float, np.integer, np.floating)) or not (
+                np.isfinite(radius) and radius > 0):
             raise SDREArgumentError(
                 f"`radius` must be a finite number > 0; received {radius!r}")
         n, m = system.nstates, system.ninputs
@@ -582,7 +588,7 @@ class MeanValueSDRESystem(SDRESystem):
             self._h(self.xeq, self.ueq, params)
 
     # --- construction checks ----------------------------------------------------
-    def _check_time_invariant(self, point: tuple[FloatArray, ...],
+    def _check_time_invariant(self, point: _Point,
                               params: dict[str, Any]) -> None:
         x, du, _ = point
         u = self.ueq + du
@@ -598,14 +604,14 @@ class MeanValueSDRESystem(SDRESystem):
                     "t = 1); an SDC form A(x), B(x) needs a time-invariant "
                     "system")
 
-    def _check_affine(self, points: list[tuple[FloatArray, ...]],
+    def _check_affine(self, points: list[_Point],
                       params: dict[str, Any]) -> None:
         f, u_e = self._f, self.ueq
         for x, du1, du2 in points:
             values = [f(x, u_e + du1 + du2, params), f(x, u_e + du1, params),
                       f(x, u_e + du2, params), f(x, u_e, params)]
             defect = values[0] - values[1] - values[2] + values[3]
-            scale = sum(np.abs(v) for v in values)
+            scale = np.abs(values).sum(axis=0)
             bad = np.flatnonzero(np.abs(defect) > _AFFINE_RTOL * scale)
             if bad.size:
                 i = bad[np.argmax(np.abs(defect[bad]) / scale[bad])]
@@ -653,7 +659,7 @@ class MeanValueSDRESystem(SDRESystem):
                 "ueq= of an equilibrium (ct.find_eqpt(sys, x0, u0) finds "
                 "one)")
 
-    def _check_no_feedthrough(self, points: list[tuple[FloatArray, ...]],
+    def _check_no_feedthrough(self, points: list[_Point],
                               params: dict[str, Any]) -> None:
         h = self._h
         assert h is not None

@@ -521,6 +521,8 @@ def test_bad_systems(make, error, match):
     (dict(samples=0), SDREArgumentError, r"`samples` must be an int >= 1"),
     (dict(radius=-1.0), SDREArgumentError,
      r"`radius` must be a finite number > 0; received -1.0"),
+    (dict(radius="1"), SDREArgumentError,
+     r"`radius` must be a finite number > 0; received '1'"),
 ])
 def test_bad_arguments(kwargs, error, match):
     with pytest.raises(error, match=match):
@@ -700,6 +702,40 @@ def test_pvtol_about_hover_matches_the_hand_factorization():
         assert auto.check_sdc(x) < 1e-14
 
 
+def test_a_plain_rank_one_correction_would_lose_stabilizability():
+    # why secant_correction keeps each row's zeros (docs/autosdc.md)
+    from sdrectl.autosdc import mean_value_jacobian
+    from sdrectl.diagnostics import pointwise_diagnostics
+
+    auto = sdresys_from_nlsys(pvtol_nlsys(pvtol_model_update),
+                              ueq=PVTOL_HOVER)
+    x = np.array([2.0, -1.0, 0.3, 0.0, 0.0, 0.0])
+    A, B, _ = auto.sdc(x)
+    M = mean_value_jacobian(
+        lambda z: auto._df(z, PVTOL_HOVER, PVTOL_PARAMS), x, np.zeros(6))
+    dF = pvtol_model_update(0, x, PVTOL_HOVER, PVTOL_PARAMS)
+    plain = M + np.outer(dF - M @ x, x / (x @ x))
+    Q = np.diag([10.0, 10.0, 10.0, 1.0, 1.0, 1.0])
+    assert not A[:, :2].any() and plain[:, :2].any()
+    assert pointwise_diagnostics(A, B, Q).stabilizable
+    assert not pointwise_diagnostics(plain, B, Q).stabilizable
+
+
+def unicycle_update(t, x, u, params):
+    """The kinematic car with inputs (v, omega): no drift at all."""
+    return [np.cos(x[2]) * u[0], np.sin(x[2]) * u[0], u[1]]
+
+
+def test_controllability_can_be_lost_by_any_factorization():
+    # a(x) = 0, so A = 0 and (0, B(x)) has rank 2 < 3: the nonholonomic
+    # obstruction, which no SDC removes (docs/autosdc.md, Limits)
+    auto = sdresys_from_nlsys(ct.nlsys(unicycle_update, states=3, inputs=2))
+    for x in STATES[:3]:
+        A, B, _ = auto.sdc([x[0], x[1], 0.7])
+        assert not A.any()
+        assert np.linalg.matrix_rank(ct.ctrb(A, B)) == 2
+
+
 def regulate_pvtol(model, plant, x0, T=8.0):
     """The SDRE regulator about hover: 'trajgen' with x_d = 0, u_d = u_e."""
     Q = np.diag([10.0, 10.0, 10.0, 1.0, 1.0, 1.0])
@@ -724,7 +760,7 @@ def test_pvtol_sdre_regulator_auto_versus_hand():
             for name, model in (("auto", auto), ("hand", hand))}
     x_auto = runs["auto"][0].outputs[:6]
     x_hand = runs["hand"][0].outputs[:6]
-    assert np.abs(x_auto[:, -1]).max() < 1e-2
+    assert np.abs(x_auto[:, -1]).max() < 0.01 * np.abs(x0).max()
     assert np.abs(x_auto[:, 0] - x0).max() == 0
     # the models agree to central-difference accuracy, and so do the loops
     np.testing.assert_allclose(x_auto, x_hand, rtol=0, atol=1e-6)
