@@ -6,7 +6,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -243,6 +243,48 @@ plt.tight_layout(); plt.show()
 # nonlinear term where it has physical meaning, check it with `check_sdc`, and
 # check that $(A(x), B(x))$ stays stabilizable along the way (notebook 04).
 #
+# ## 4. Let sdrectl factor it for you
+#
+# If your plant is already a python-control system whose update function is
+# control-affine, $f(x, u) = a(x) + b(x)\,u$, `sdrectl.sdresys_from_nlsys`
+# writes the SDC form for you: the *mean-value* factorization
+# $A(x) = \int_0^1 \frac{\partial a}{\partial x}(s\,x)\,ds$, which satisfies
+# $A(x)\,x = a(x)$ by the fundamental theorem of calculus (the docs page
+# *Automatic SDC factorization* has the details, and the case of an
+# equilibrium other than the origin).  Your NumPy code is used as it is.  For
+# a pendulum, the mean of $\cos$ over $[0, \theta]$ is $\sin\theta/\theta$:
+# the hand-made sinc form.
+
+# %%
+def pendulum_update(t, x, u, params):
+    return [x[1], -np.sin(x[0]) + u[0]]
+
+pend = sdrectl.sdresys_from_nlsys(ct.nlsys(
+    pendulum_update, states=["theta", "omega"], inputs=["tau"], name="pendulum"))
+gap = max(abs(pend.sdc([th, 0.0]).A[1, 0] + np.sinc(th / np.pi))
+          for th in np.linspace(-3, 3, 61))
+print(f"automatic A21(theta) against the hand-made -sinc(theta): max difference {gap:.1e}")
+
+# %% [markdown]
+# For the Van der Pol oscillator the mean value splits $\mu x_1^2 x_2$ between
+# its factors: one third "damping" and two thirds "stiffness", which is
+# exactly the blend $\alpha = 1/3$ of $A_1$ and $A_2$.  It is a sound default,
+# not the best choice: the blends above cost more or less.
+
+# %%
+def vdp_update(t, x, u, params):
+    return [x[1], -x[0] + mu * (1 - x[0] ** 2) * x[1] + u[0]]
+
+vdp_auto = sdrectl.sdresys_from_nlsys(ct.nlsys(
+    vdp_update, states=["x1", "x2"], inputs=["u"], name="vdp_auto"))
+blend_third = np.array(A1(x0, None)) / 3 + 2 * np.array(A2(x0, None)) / 3
+print("A_auto(x0) =", vdp_auto.sdc(x0).A.round(6).tolist(),
+      "  blend alpha = 1/3:", blend_third.round(6).tolist())
+J_auto = run_vdp(vdp_auto)[1]
+print(f"cost of the automatic factorization J = {J_auto:.2f}; "
+      f"the blends above: {min(costs):.2f} to {max(costs):.2f}")
+
+# %% [markdown]
 # ## Where next
 #
 # * [02 Composing with python-control](02_composing_with_python_control.ipynb):
@@ -252,4 +294,5 @@ plt.tight_layout(); plt.show()
 #   the paper's 2-RRR manipulator, reproduced.
 # * [04 Diagnostics you can trust](04_diagnostics_you_can_trust.ipynb):
 #   controllability along a trajectory, and what happens when it is lost.
-# * API: `help(sdrectl.SDRESystem)`, `help(sdrectl.sdre_regulator)`.
+# * API: `help(sdrectl.SDRESystem)`, `help(sdrectl.sdre_regulator)`,
+#   `help(sdrectl.sdresys_from_nlsys)`.
