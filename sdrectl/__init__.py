@@ -46,9 +46,10 @@ _EXPORTS = {
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items()
               for name in names}
-_SUBMODULES = ("autosdc", "cache", "cli", "config", "controllers", "diagnostics",
-               "discretize", "exceptions", "interconnect", "laws", "log",
-               "paper", "plants", "policy", "riccati", "system")
+_SUBMODULES = ("autosdc", "cache", "cli", "config", "controllers",
+               "diagnostics", "discretize", "exceptions", "interconnect",
+               "laws", "log", "paper", "plants", "policy", "riccati",
+               "system")
 """The public submodules (listed by ``dir(sdrectl)``)."""
 
 __all__ = [name for names in _EXPORTS.values() for name in names]

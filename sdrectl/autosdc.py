@@ -514,6 +514,12 @@ class MeanValueSDRESystem(SDRESystem):
     constant reference ``x_d = x_e``, ``u_d = u_e``, whose law
     ``u = u_e - K(x) (x - x_e)`` is the SDRE regulator in error coordinates.
 
+    The equilibrium is checked with the default parameters.  Parameters
+    given later (to :meth:`sdc`, or a controller's ``params``) are passed
+    to the source's functions, and ``A(x) (x - x_e) = F(x) - F(x_e)`` still
+    holds; if they move the equilibrium, the constant ``f(x_e, u_e)`` is
+    what the SDC form then leaves out.
+
     Attributes
     ----------
     source : control.NonlinearIOSystem
@@ -588,21 +594,25 @@ class MeanValueSDRESystem(SDRESystem):
             self._h(self.xeq, self.ueq, params)
 
     # --- construction checks ----------------------------------------------------
+    def _require_unchanged(self, g: _Function, before: FloatArray,
+                           after: FloatArray, x: FloatArray, on: str,
+                           why: str) -> None:
+        if not np.allclose(before, after, rtol=1e-12, atol=0):
+            raise SDREArgumentError(
+                f"{self.source.name}: the {g.kind} function depends on {on} "
+                f"(at x = {_show(x)} it changes by "
+                f"{np.abs(after - before).max():.3g}); {why}")
+
     def _check_time_invariant(self, point: _Point,
                               params: dict[str, Any]) -> None:
         x, du, _ = point
         u = self.ueq + du
         for g in (self._f, self._h):
-            if g is None:
-                continue
-            at0, at1 = g(x, u, params, 0.0), g(x, u, params, 1.0)
-            if not np.allclose(at0, at1, rtol=1e-12, atol=0):
-                raise SDREArgumentError(
-                    f"{self.source.name}: the {g.kind} function depends on "
-                    f"the time t (at x = {_show(x)}, u = {_show(u)} it "
-                    f"changes by {np.abs(at1 - at0).max():.3g} from t = 0 to "
-                    "t = 1); an SDC form A(x), B(x) needs a time-invariant "
-                    "system")
+            if g is not None:
+                self._require_unchanged(
+                    g, g(x, u, params, 0.0), g(x, u, params, 1.0), x,
+                    "the time t from t = 0 to t = 1",
+                    "an SDC form A(x), B(x) needs a time-invariant system")
 
     def _check_affine(self, points: list[_Point],
                       params: dict[str, Any]) -> None:
@@ -664,13 +674,10 @@ class MeanValueSDRESystem(SDRESystem):
         h = self._h
         assert h is not None
         for x, du, _ in points:
-            y0, y1 = h(x, self.ueq, params), h(x, self.ueq + du, params)
-            if not np.allclose(y0, y1, rtol=1e-12, atol=0):
-                raise SDREArgumentError(
-                    f"{self.source.name}: the output function depends on the "
-                    f"input u (at x = {_show(x)} it changes by "
-                    f"{np.abs(y1 - y0).max():.3g} with u); the SDC output "
-                    "y = C(x) x has no direct feedthrough")
+            self._require_unchanged(
+                h, h(x, self.ueq, params), h(x, self.ueq + du, params), x,
+                "the input u",
+                "the SDC output y = C(x) x has no direct feedthrough")
 
     # --- the SDC matrices -----------------------------------------------------------
     def _mean_value(self, g: _Function, dg: _Derivative, x: FloatArray,

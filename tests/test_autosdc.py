@@ -485,8 +485,9 @@ def short_update(t, x, u, params):
 @pytest.mark.parametrize("make, error, match", [
     (lambda: ct.nlsys(time_varying, states=2, inputs=1, name="tv"),
      SDREArgumentError,
-     r"tv: the update function depends on the time t \(at x = .* it "
-     r"changes by .* from t = 0 to t = 1\)"),
+     r"tv: the update function depends on the time t from t = 0 to t = 1 "
+     r"\(at x = .* it changes by .*\); an SDC form .* needs a "
+     r"time-invariant system"),
     (lambda: ct.nlsys(output_update, feedthrough_output, states=2, inputs=1,
                       outputs=1, name="ft"),
      SDREArgumentError,
