@@ -345,6 +345,28 @@ def test_complex_is_refused_where_it_cannot_work(update, match):
         sdresys_from_nlsys(sys, derivative="complex")
 
 
+def branchy_update(t, x, u, params):
+    if np.real(x[0]) > 2:       # a path that casts complex states to float
+        return float_array_update(t, x, u, params)
+    return [x[1], -np.sin(x[0]) + u[0]]
+
+
+def test_a_complex_step_failing_later_falls_back_or_is_named():
+    sys = ct.nlsys(branchy_update, states=2, inputs=1, name="branchy")
+    auto = sdresys_from_nlsys(sys, radius=0.3)     # checks stay below 2
+    assert auto.derivative == "complex"
+    with pytest.warns(np.exceptions.ComplexWarning):
+        A = auto.sdc([3.0, 0.0]).A                  # central differences
+    np.testing.assert_allclose(A[1, 0], -np.sin(3.0) / 3.0, rtol=1e-8)
+    strict = sdresys_from_nlsys(sys, radius=0.3, derivative="complex")
+    with pytest.warns(np.exceptions.ComplexWarning), \
+            pytest.raises(SDCEvaluationError,
+                          match=r"branchy: derivative='complex': the update "
+                                r"function at x = \[.*\]: it returned "
+                                r"float64 values"):
+        strict.sdc([3.0, 0.0])
+
+
 def test_complex_and_central_agree_to_their_accuracy():
     sys = ct.nlsys(wild_update, states=2, inputs=1, name="wild")
     exact = sdresys_from_nlsys(sys, derivative="complex")
