@@ -6,16 +6,17 @@ time, the frozen state and every field of
 columns (``log.t``, ``log.x``, ``log.stabilizability_margin`` ...), as a
 structured array, or summarised.
 
-:class:`ControllerLog` is what an SDRE block keeps in ``ctrl.log``.  A
-simulation asks a block for its output many more times than it has time
-points: python-control's ``interconnect`` resolves static blocks by
+:class:`ControllerLog` is what an SDRE block keeps in ``ctrl.log``.
+python-control's drivers ask a block for its output many more times than
+a trajectory has points: ``interconnect`` resolves static blocks by
 fixed-point passes (the early passes see half-propagated inputs, states
-the plant never visits), and an adaptive integrator evaluates Runge-Kutta
-stages and rejected steps.  So the block records every solve in
-``ctrl.log.raw`` and every evaluation in a trace, and ``ctrl.log`` itself
-shows one record per *accepted* time point, in time order: the last
-evaluation at each time of the latest simulation pass (see
-:class:`ControllerLog` for the rule).
+the plant never visits), an adaptive integrator evaluates Runge-Kutta
+stages and rejected steps, and ``find_eqpt``, ``linearize`` and the phase
+plots evaluate at many states at one time.  So the block records every
+solve in ``ctrl.log.raw``, and ``ctrl.log.summary()`` says what ran and
+what failed over all of them; the table ``ctrl.log`` itself shows the
+latest trajectory, one record per time point in time order (see
+:class:`ControllerLog` for the rule), also as ``ctrl.log.trajectory()``.
 """
 
 import logging
@@ -105,22 +106,44 @@ class LogSummary(dict):
         ("min_damping", "smallest closed-loop damping ratio", "{:.3g}"),
         ("max_cl_real", "largest closed-loop Re(eig) or |eig|", "{:.6g}"),
         ("solves", "Riccati solves", "{}"),
+        ("checked_solves", "solves with diagnostics", "{}"),
         ("unchecked_solves", "solves without diagnostics", "{}"),
         ("lightly_damped", "records with damping below damping_tol", "{}"),
         ("fallbacks", "solves that fell back to another Riccati solver",
          "{}"),
-        ("unaccepted_solves", "solves outside the view (passes, stages)",
+        ("trajectory_records", "records on the latest trajectory", "{}"),
+        ("unaccepted_solves",
+         "solves off the latest trajectory (passes, stages, other runs)",
          "{}"),
+        ("passes", "simulation passes", "{}"),
     )
+
+    def _headline(self):
+        """What ran, in words, for a controller's log (else '')."""
+        if "view" not in self:
+            return ""
+        where = ("on the latest trajectory" if self["view"] == "trajectory"
+                 else "from every run")
+        return (f"{self['solves']} Riccati solves, {self['checked_solves']} "
+                f"checked; {self['records']} records {where}, "
+                f"{self['failures']} failed")
+
+    def _empty_text(self):
+        solves = self.get("solves")
+        if solves and not self.get("checked_solves", 0):
+            return (f"{solves} Riccati solves, none checked: the "
+                    "pointwise diagnostics were off, so nothing is "
+                    "known about stabilizability or detectability")
+        if self.get("view") == "trajectory":
+            return (f"no trajectory yet: no simulation pass has spanned two "
+                    f"times ({solves} Riccati solves, "
+                    f"{self['checked_solves']} checked; summary() reports "
+                    "every record)")
+        return "empty log: nothing was solved or checked"
 
     def __str__(self):
         if not self.get("records"):
-            solves = self.get("solves")
-            if solves:
-                return (f"{solves} Riccati solves, none checked: the "
-                        "pointwise diagnostics were off, so nothing is "
-                        "known about stabilizability or detectability")
-            return "empty log: nothing was solved or checked"
+            return self._empty_text()
         rows = []
         for key, label, fmt in self._LABELS:
             if key not in self:
@@ -134,7 +157,9 @@ class LogSummary(dict):
                 text = fmt.format(value)
             rows.append((label, text))
         width = max(len(label) for label, _ in rows)
-        return "\n".join(f"{label:<{width}}  {text}" for label, text in rows)
+        table = [f"{label:<{width}}  {text}" for label, text in rows]
+        headline = self._headline()
+        return "\n".join([headline] + table if headline else table)
 
 
 class DiagnosticsLog:
@@ -424,27 +449,40 @@ class DiagnosticsLog:
 
 
 class ControllerLog(DiagnosticsLog):
-    """The log of an SDRE block: accepted time points, and the raw solves.
+    """The log of an SDRE block: every solve, and the latest trajectory.
 
-    Reading the log (``len``, columns, :meth:`as_array`, :meth:`summary`)
-    gives **one record per accepted time point, in time order**: for every
-    time of the latest simulation pass, the record of the *last* evaluation
-    of the block at that time, with ``t`` the evaluation's time.  The latest
-    pass starts at the last evaluation whose time is not later than any
-    evaluation before it (a new simulation restarts at its initial time;
-    python-control's continuous-time solver ends by evaluating the outputs
-    at every requested time, in order, and those are the records kept).
-    So neither interconnect's fixed-point passes at half-propagated inputs
-    nor Runge-Kutta stages nor rejected steps appear, and ``log.x`` lies on
-    the trajectory the simulation returned.
+    python-control's drivers ask a block for its output at many more
+    points than a trajectory has: ``input_output_response`` at Runge-Kutta
+    stages, rejected steps and interconnect's fixed-point passes before its
+    final sweep over the returned times; ``find_eqpt``, ``linearize`` and
+    the phase-plane plots at many states at one time.  The log therefore
+    keeps two things:
 
-    Every solve, in the order it happened, is in :attr:`raw`.
+    * :attr:`raw`, every record (one per checked solve, and one per
+      failure), in the order they happened.  :meth:`summary` and
+      :meth:`failures` read it by default: they say what ran and what
+      failed, whichever driver ran.
+    * the **latest trajectory** (:meth:`trajectory`), which ``len(log)``,
+      the columns (``log.t``, ``log.x``, ...), :meth:`as_array` and
+      :meth:`sorted` read: one record per time point of the latest
+      simulation pass, in time order, the record of the *last* evaluation
+      at that time, with ``t`` the evaluation's time.  A pass is a run of
+      evaluations whose times never decrease: a time earlier than the one
+      before starts a new pass (a new simulation, python-control's final
+      sweep over the returned times, a rejected step).  Passes at a single
+      time (``find_eqpt``, ``linearize``, the vector field of a phase
+      plot) are not trajectories: they stay in :attr:`raw` and do not
+      replace the latest trajectory.  So ``log.x`` lies on the trajectory
+      the latest simulation returned.  A simulation that starts where the
+      previous one ended (a discrete-time run continued) continues its
+      trajectory.  Calls made by the user (``ctrl.control(...)``,
+      ``ctrl.frozen_gains(...)``) are each kept too.
 
     Attributes
     ----------
     raw : DiagnosticsLog
-        One record per Riccati solve (and per failure), including solves at
-        states that no accepted time point used.
+        One record per checked Riccati solve and per failure, including
+        those at states that no trajectory point used.
     solves : int
         Riccati solves counted by the block.
     unchecked_solves : int
@@ -528,23 +566,33 @@ class ControllerLog(DiagnosticsLog):
         self._trace_direct.clear()
         self._view = None
 
-    # -- the accepted view
+    # -- passes and the latest trajectory
+    def _passes(self, t):
+        """``(start, end)`` of each pass of the simulation times `t`."""
+        if not t.size:
+            return []
+        starts = np.concatenate(([0], np.flatnonzero(t[1:] < t[:-1]) + 1))
+        ends = np.append(starts[1:], t.size)
+        return list(zip(starts.tolist(), ends.tolist()))
+
+    def _latest_trajectory(self, sim, t):
+        """Positions in `sim` of the latest pass that spans two times."""
+        for start, end in reversed(self._passes(t)):
+            if t[end - 1] > t[start]:       # times never decrease in a pass
+                return sim[start:end]
+        return sim[:0]
+
     def _accepted(self):
-        """``(t, index)`` of the accepted view, in time order."""
+        """``(t, index)`` of the trajectory view, in time order."""
         direct = np.asarray(self._trace_direct, dtype=bool)
         t_all = np.asarray(self._trace_t, dtype=float)
         sim = np.flatnonzero(~direct)
         kept = [(t_all[i], i, self._trace_index[i])
                 for i in np.flatnonzero(direct)]
-        if sim.size:
-            t = t_all[sim]
-            earlier_min = np.concatenate(
-                ([np.inf], np.minimum.accumulate(t)[:-1]))
-            start = int(np.flatnonzero(t <= earlier_min)[-1])
-            last = {}
-            for i in sim[start:]:
-                last[t_all[i]] = i        # the last evaluation at each time
-            kept += [(tt, i, self._trace_index[i]) for tt, i in last.items()]
+        last = {}
+        for i in self._latest_trajectory(sim, t_all[sim]):
+            last[t_all[i]] = i            # the last evaluation at each time
+        kept += [(tt, i, self._trace_index[i]) for tt, i in last.items()]
         kept.sort(key=lambda item: (item[0], item[1]))
         return [(tt, index) for tt, _, index in kept if index is not None]
 
@@ -562,26 +610,74 @@ class ControllerLog(DiagnosticsLog):
         return self._view
 
     def accepted_indices(self) -> list[int]:
-        """Indices into :attr:`raw` of the records of the accepted view."""
+        """Indices into :attr:`raw` of the records of the trajectory view."""
         return list(self._accepted_view()[0])
 
-    def summary(self) -> LogSummary:
-        """As :meth:`DiagnosticsLog.summary`, over the accepted time points,
-        plus ``solves`` (all Riccati solves), ``unchecked_solves``,
-        ``fallbacks`` (solves whose Riccati layer abandoned a solver before
-        the one that succeeded) and
-        ``unaccepted_solves`` (solves no accepted time point used: the cost
-        of fixed-point passes at half-propagated inputs and of integrator
-        stages)."""
-        out = super().summary()
+    def trajectory(self) -> DiagnosticsLog:
+        """The latest trajectory (and the direct calls) as a plain table.
+
+        The records ``len(log)`` and the columns read; see
+        :class:`ControllerLog` for the rule.
+        """
+        return self._from_records(self._records)
+
+    def passes(self) -> int:
+        """Simulation passes so far: runs of evaluations whose times never
+        decrease (each simulation makes several)."""
+        t = np.asarray(self._trace_t, dtype=float)
+        return len(self._passes(t[~np.asarray(self._trace_direct,
+                                               dtype=bool)]))
+
+    def failures(self) -> DiagnosticsLog:
+        """Every failed record in :attr:`raw`, trajectory or not, with the
+        time of its solve."""
+        return self.raw.failures()
+
+    def summary(self, view: str = "all") -> LogSummary:
+        """What ran and what failed.
+
+        Parameters
+        ----------
+        view : {'all', 'trajectory'}, optional
+            ``'all'`` (default): the figures of :meth:`DiagnosticsLog.summary`
+            over every record of :attr:`raw`, whichever driver made it
+            (simulations, ``find_eqpt``, ``linearize``, phase plots).
+            ``'trajectory'``: over the latest trajectory only
+            (:meth:`trajectory`).
+
+        Returns
+        -------
+        LogSummary
+            Those figures (``all_ok`` is True when every check that ran in
+            the view passed, None when none ran), plus ``view``,
+            ``solves`` (all Riccati solves), ``checked_solves`` (those
+            with diagnostics), ``unchecked_solves``, ``fallbacks`` (solves
+            whose Riccati layer abandoned a solver before the one that
+            succeeded), ``trajectory_records`` (the records of
+            :meth:`trajectory`), ``unaccepted_solves`` (solves no
+            trajectory point used: the cost of fixed-point passes,
+            integrator stages, rejected steps and earlier runs) and
+            ``passes``.
+        """
+        if view == "all":
+            out = self.raw.summary()
+        elif view == "trajectory":
+            out = super().summary()
+        else:
+            raise SDREArgumentError(
+                f"view must be 'all' or 'trajectory'; received {view!r}")
+        out["view"] = view
         out["solves"] = self.solves
+        out["checked_solves"] = self.solves - self.unchecked_solves
         out["unchecked_solves"] = self.unchecked_solves
         accepted = set(self.accepted_indices())
         out["fallbacks"] = sum(1 for r in self.raw._rows
                                if r.get("fallback"))
+        out["trajectory_records"] = len(self)
         out["unaccepted_solves"] = sum(
             1 for i, r in enumerate(self.raw._rows)
             if i not in accepted and r.get("action") == "solved")
+        out["passes"] = self.passes()
         return out
 
 

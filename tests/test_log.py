@@ -278,3 +278,107 @@ def test_extra_names_are_checked_whenever_they_change():
     log.clear()
     with pytest.raises(SDREArgumentError, match="clash with built-in"):
         log.append(0.0, [1.0], d, level="x")
+
+
+# ------------------------------- the log after python-control's drivers
+def _regulator_loop():
+    """A 2-state SDRE regulator loop (diagnostics 'lean', the default)."""
+    ctrl, loop = sdrectl.create_sdre_iosystem(pendulum(), np.eye(2), 1.0)
+    return ctrl, loop
+
+
+def _assert_every_check_reported(ctrl):
+    summary = ctrl.log.summary()
+    assert summary["solves"] == ctrl.nsolves > 0
+    assert summary["checked_solves"] == ctrl.nsolves
+    assert summary["records"] == len(ctrl.log.raw) == ctrl.nsolves
+    assert summary["failures"] == 0 and summary["all_ok"] is True
+    text = str(summary)
+    assert "diagnostics were off" not in text
+    assert text.splitlines()[0] == (
+        f"{ctrl.nsolves} Riccati solves, {ctrl.nsolves} checked; "
+        f"{ctrl.nsolves} records from every run, 0 failed")
+    return summary
+
+
+def test_summary_after_a_phase_portrait_reports_every_check():
+    pytest.importorskip("matplotlib")
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ctrl, loop = _regulator_loop()
+    ct.phase_plane_plot(loop, [-3, 3, -3, 3], 3, gridspec=[4, 4])
+    plt.close("all")
+    summary = _assert_every_check_reported(ctrl)
+    # many states at t = 0 only: no trajectory, and it is said so
+    assert len(ctrl.log) == 0 == summary["trajectory_records"]
+    assert str(ctrl.log.summary(view="trajectory")).startswith(
+        "no trajectory yet")
+
+
+def test_summary_after_find_eqpt_reports_every_check():
+    ctrl, loop = _regulator_loop()
+    eq = ct.find_eqpt(loop, [0.3, 0.1], [])
+    np.testing.assert_allclose(eq[0], [0.0, 0.0], atol=1e-6)
+    _assert_every_check_reported(ctrl)
+
+
+def test_linearize_after_a_run_keeps_the_trajectory():
+    ctrl, loop = _regulator_loop()
+    t = np.linspace(0, 5, 51)
+    resp = ct.input_output_response(loop, t, X0=[1.0, 0.0])
+    before = len(ctrl.log.raw)
+    ct.linearize(loop, [0.1, 0.0], [])
+    assert len(ctrl.log.raw) > before          # the linearisation's solves
+    np.testing.assert_array_equal(ctrl.log.t, t)
+    np.testing.assert_array_equal(ctrl.log.x, resp.states.T)
+    _assert_every_check_reported(ctrl)
+
+
+def test_t_eval_keeps_the_returned_trajectory():
+    ctrl, loop = _regulator_loop()
+    t_eval = np.linspace(0.5, 5, 46)
+    resp = ct.input_output_response(loop, np.linspace(0, 5, 6),
+                                    X0=[1.0, 0.0], t_eval=t_eval)
+    np.testing.assert_array_equal(ctrl.log.t, t_eval)
+    np.testing.assert_array_equal(ctrl.log.x, resp.states.T)
+    _assert_every_check_reported(ctrl)
+
+
+def test_a_second_run_replaces_the_first_in_the_trajectory():
+    ctrl, loop = _regulator_loop()
+    ct.input_output_response(loop, np.linspace(0, 5, 51), X0=[1.0, 0.0])
+    t = np.linspace(2, 5, 31)
+    resp = ct.input_output_response(loop, t, X0=[0.5, 0.0])
+    np.testing.assert_array_equal(ctrl.log.t, t)
+    np.testing.assert_array_equal(ctrl.log.x, resp.states.T)
+    np.testing.assert_array_equal(ctrl.log.trajectory().x, resp.states.T)
+    summary = _assert_every_check_reported(ctrl)
+    assert summary["trajectory_records"] == 31
+    assert summary["passes"] >= 4            # two runs, each with its sweep
+    assert ctrl.log.summary(view="trajectory")["records"] == 31
+
+
+def test_a_failure_off_the_trajectory_is_reported():
+    log = _controller_log([0.0, 0.0, 0.1])
+    log.append(0.0, [9.0, 0.0], _diag(ok=False))       # e.g. linearize's
+    _trace(log, [(0.0, 0), (0.0, 1), (0.1, 2), (0.0, 3)])
+    np.testing.assert_array_equal(log.x[:, 0], [1.0, 2.0])
+    everything = log.summary()
+    assert everything["all_ok"] is False and everything["failures"] == 1
+    assert everything["records"] == 4 and everything["view"] == "all"
+    assert log.summary(view="trajectory")["all_ok"] is True
+    np.testing.assert_array_equal(log.failures().x, [[9.0, 0.0]])
+
+
+def test_passes_split_where_time_goes_back_and_single_times_are_not_trajectories():
+    log = _controller_log([0.0, 0.1, 0.2, 0.1, 0.1])
+    _trace(log, [(0.0, 0), (0.1, 1), (0.2, 2), (0.1, 3), (0.1, 4)])
+    assert log.passes() == 2
+    assert log.accepted_indices() == [0, 1, 2]   # [0.1, 0.1]: one time
+
+
+def test_summary_view_is_checked():
+    with pytest.raises(SDREArgumentError, match="view must be 'all' or "
+                       "'trajectory'; received 'raw'"):
+        ControllerLog().summary(view="raw")
