@@ -17,6 +17,8 @@ callable weights (by the block, at each solve).
 This module must not import :mod:`sdrectl.controllers`.
 """
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Optional, Sequence, Union
 
@@ -60,7 +62,7 @@ class ControllerSpec:
     warm_start: bool
     diagnostics: Union[bool, str]
     discrete_model: bool
-    dt: float
+    dt: Union[float, bool]
     n: int
     m: int
     C_int: Optional[FloatArray]
@@ -114,12 +116,10 @@ def controller_spec(model: Any, Q: Weight, R: Weight, *, H: Optional[Weight],
     if not isinstance(cache_size, (int, np.integer)) or cache_size < 1:
         raise SDREArgumentError(
             f"cache_size must be a positive int; received {cache_size!r}")
-    if diagnostics not in (True, False, "lean", "full"):
-        raise SDREArgumentError(
-            "diagnostics must be True, False, 'lean' or 'full'; received "
-            f"{diagnostics!r}")
+    _check_diagnostics(diagnostics)
     policy = FailurePolicy(on_failure)
-    rtol = float(rtol)
+    rtol = _positive_tolerance(rtol, "rtol")
+    _check_name_and_params(name, params)
     discrete_model = ct.isdtime(model, strict=True)
     if warm_start is None:
         # the compiled warm step pays (2.5x per control step on the
@@ -306,11 +306,48 @@ def _check_model(model: Any) -> None:
         f"supplies A(x) and B(x)); received {type(model).__name__}")
 
 
+def _check_diagnostics(diagnostics: Any) -> None:
+    """``diagnostics`` is True, False, 'lean' or 'full' (not 1 or 0)."""
+    if isinstance(diagnostics, (bool, np.bool_)) or (
+            isinstance(diagnostics, str) and diagnostics in ("lean", "full")):
+        return
+    raise SDREArgumentError(
+        "diagnostics must be True, False, 'lean' or 'full'; received "
+        f"{diagnostics!r} ({type(diagnostics).__name__})")
+
+
+def _positive_tolerance(value: Any, label: str) -> float:
+    """A finite positive real number, as a float."""
+    if not isinstance(value, (bool, np.bool_)):
+        try:
+            tol = float(value)
+        except (TypeError, ValueError):
+            tol = math.nan
+        if math.isfinite(tol) and tol > 0:
+            return tol
+    raise SDREArgumentError(
+        f"{label} must be a finite positive number; received {value!r}")
+
+
+def _check_name_and_params(name: Any, params: Any) -> None:
+    if name is not None and not isinstance(name, str):
+        raise SDREArgumentError(
+            f"name must be a str or None; received {name!r} "
+            f"({type(name).__name__})")
+    if params is not None and not isinstance(params, Mapping):
+        raise SDREArgumentError(
+            f"params must be a dict of parameter values or None; received "
+            f"{params!r} ({type(params).__name__})")
+
+
 def _check_dt(dt: Any, design: str, model: SDRESystem,
-              discrete_model: bool) -> float:
+              discrete_model: bool) -> Union[float, bool]:
+    if dt is True and discrete_model and model.dt is True:
+        return True         # python-control's unspecified sample time
     if dt is True or dt is None:
         raise SDREArgumentError(
-            f"dt must be 0 or a sample time in seconds; received {dt!r}")
+            f"dt must be 0 or a sample time in seconds (True only on a "
+            f"model with dt=True); received {dt!r}")
     try:
         dt = float(dt)
     except (TypeError, ValueError):
@@ -321,8 +358,10 @@ def _check_dt(dt: Any, design: str, model: SDRESystem,
         raise SDREArgumentError(
             f"dt must be 0 or a positive sample time in seconds; "
             f"received {dt!r}")
-    if discrete_model and dt == 0:      # the discrete model's sample time
-        dt = float(model.dt)
+    if discrete_model and dt == 0:
+        # the discrete model's sample time; True (unspecified) stays True,
+        # as python-control keeps it
+        return True if model.dt is True else float(model.dt)
     if design == "sampled" and not discrete_model and dt == 0:
         raise SDREArgumentError(
             "design='sampled' discretizes the frozen pair for the sample "
@@ -333,15 +372,27 @@ def _check_dt(dt: Any, design: str, model: SDRESystem,
 def _integral_matrix(C: Optional[ArrayLike], n: int) -> Optional[FloatArray]:
     if C is None:
         return None
-    C = np.atleast_2d(np.asarray(C, dtype=float))
+    C = np.atleast_2d(_real_array(C, "integral_action",
+                                  f"a (q, {n}) matrix of real numbers"))
     if C.ndim != 2 or C.shape[1] != n or C.shape[0] < 1:
         raise SDREDimensionError(
             f"integral_action must be a (q, {n}) matrix: the integrators "
             f"integrate C (x - x_d), a function of the model's {n} states; "
             f"received shape {C.shape}")
     if not np.all(np.isfinite(C)):
-        raise SDREArgumentError("integral_action must be finite")
+        raise SDREArgumentError(
+            f"integral_action must be finite; received {C.tolist()}")
     return C
+
+
+def _real_array(value: Any, label: str, expected: str) -> FloatArray:
+    """`value` as a float array, or an error naming `label`."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SDREArgumentError(
+            f"{label} must be {expected}; received "
+            f"{value!r} ({type(value).__name__}: {exc})") from None
 
 
 def _output_map(H: Optional[Weight], model: SDRESystem) -> Any:
@@ -349,11 +400,15 @@ def _output_map(H: Optional[Weight], model: SDRESystem) -> Any:
         return None
     if callable(H):
         return H
-    H = np.asarray(H, dtype=float)
+    H = _real_array(H, "H", f"a (p, {model.nstates}) array of real numbers "
+                    "or a callable H(x, params)")
     if H.ndim != 2 or H.shape[1] != model.nstates:
         raise SDREDimensionError(
             f"H must be a (p, {model.nstates}) array or a callable "
             f"H(x, params); received shape {H.shape}")
+    if not np.all(np.isfinite(H)):
+        raise SDREArgumentError(
+            f"H must be finite; received {H.tolist()}")
     return H
 
 

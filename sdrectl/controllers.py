@@ -85,7 +85,7 @@ from ._controller_setup import (DESIGNS, PATTERNS, checked_frozen_weights,
                                 controller_spec, freezing_slice,
                                 user_inputs)
 from .riccati import WarmRiccati
-from .system import SDRESystem
+from .system import InputSubsetSystem, SDRESystem
 
 __all__ = ["SDREController", "sdre_regulator", "sdre_tracker",
            "create_sdre_iosystem", "PATTERNS", "DESIGNS"]
@@ -443,7 +443,7 @@ class SDREController(ct.NonlinearIOSystem):
 
         With ``u_limits`` (anti-windup by conditional integration), an
         integrator stops while its contribution would push a saturated
-        input further past its limit.
+        input further into its limit.
         """
         inputs = self._checked_inputs(inputs)
         xi = np.asarray(xi, dtype=float).reshape(-1)
@@ -460,7 +460,7 @@ class SDREController(ct.NonlinearIOSystem):
 
     def _clamp(self, u, e, t, inputs):
         lo, hi = self._limits
-        high, low = u > hi, u < lo
+        high, low = u >= hi, u <= lo        # u is the saturated output
         if not (high.any() or low.any()):
             return e
         entry = self._law_for(t, inputs, self._model_params)
@@ -562,7 +562,7 @@ class SDREController(ct.NonlinearIOSystem):
         entry = self._law_for(t, inputs, params)
         if entry is None:
             self.nskipped += self.pattern != "regulator"
-            return np.zeros(self._m), None
+            return self._saturated(np.zeros(self._m)), None
         u = self._apply(entry.law, xi, inputs)
         if not _finite(u):
             entry = self._non_finite_output(t, inputs, entry)
@@ -571,7 +571,13 @@ class SDREController(ct.NonlinearIOSystem):
                 raise SDREArgumentError(
                     f"{self.name}: the held law also gives a non-finite "
                     f"control at t={t:.6g}: {u.tolist()}")
-        return u, entry.index
+        return self._saturated(u), entry.index
+
+    def _saturated(self, u):
+        """`u` clipped to ``u_limits`` (if any)."""
+        if self._limits is None:
+            return u
+        return np.clip(u, self._limits[0], self._limits[1])
 
     def _non_finite_output(self, t, inputs, entry):
         x, xd, _, _ = self._split(inputs)
@@ -712,9 +718,11 @@ class SDREController(ct.NonlinearIOSystem):
         if self._q:
             lines.append(f"  integral action: {_describe(self._C_int)}"
                          + ("" if self._limits is None else
-                            f", anti-windup at u_limits "
-                            f"{self._limits[0].tolist()}, "
-                            f"{self._limits[1].tolist()}"))
+                            ", with anti-windup"))
+        if self._limits is not None:
+            lines.append(f"  output saturated at u_limits "
+                         f"{self._limits[0].tolist()}, "
+                         f"{self._limits[1].tolist()}")
         if self.freeze_at == "xd":
             lines.append("  frozen at the desired state xd")
         lines.append(f"  Riccati method: {self.method!r} (rtol "
@@ -758,8 +766,8 @@ def _same_params(a, b):
 
 
 _COMMON = {"dt", "on_failure", "method", "rtol", "warm_start", "diagnostics",
-           "cache_size", "outputs", "name", "params", "design"}
-_TRACKER = _COMMON | {"integral_action", "freeze_at", "u_limits",
+           "cache_size", "outputs", "name", "params", "design", "u_limits"}
+_TRACKER = _COMMON | {"integral_action", "freeze_at",
                       "xd_labels", "ud_labels", "ref_labels"}
 
 
@@ -847,6 +855,11 @@ def sdre_regulator(plant: SDRESystem, Q: Weight, R: Weight, **kwargs: Any
     diagnostics : bool or {'lean', 'full'}, optional
         Compute and log the pointwise diagnostics at every solve
         (True means ``'lean'``).  Default True.
+    u_limits : (lower, upper), optional
+        Limits of the inputs (scalars or one per input): the block
+        saturates its output to them, and with ``integral_action`` its
+        integrators stop while they would push a saturated input further
+        (anti-windup by conditional integration).  Default: no limits.
     cache_size : int, optional
         Number of recent states whose solutions are kept; default 8.
     outputs : list of str, optional
@@ -952,10 +965,9 @@ def sdre_tracker(plant: SDRESystem, Q: Weight, R: Weight, H: Optional[Weight] = 
         in ``q`` controller states and solve the SDRE on the augmented
         pair ``[[A, 0], [C, 0]]``, ``[B; 0]`` (:mod:`sdrectl.laws`).
     u_limits : (lower, upper), optional
-        With ``integral_action``: the limits of a saturation that follows
-        the block.  The integrators then stop while they would push a
+        As for :func:`sdre_regulator`: the block saturates its output to
+        these limits, and its integrators stop while they would push a
         saturated input further (anti-windup by conditional integration).
-        The block's own output is not saturated.
     freeze_at : {'x', 'xd'}, optional
         ``'trajgen'`` only: freeze ``A, B`` (and the weights) at the
         measured state (default) or at the desired state.  At ``x_d`` the
@@ -968,7 +980,7 @@ def sdre_tracker(plant: SDRESystem, Q: Weight, R: Weight, H: Optional[Weight] = 
         (trajgen).
     reference_names : list of str, optional
         Alias of ``ref_labels``.
-    dt, design, on_failure, method, rtol, warm_start
+    dt, design, on_failure, method, rtol, warm_start, u_limits
         As for :func:`sdre_regulator`.
     diagnostics, cache_size, outputs, name, params
         As for :func:`sdre_regulator`.
@@ -1022,8 +1034,141 @@ def sdre_tracker(plant: SDRESystem, Q: Weight, R: Weight, H: Optional[Weight] = 
 _show_options(sdre_tracker, _TRACKER)
 
 
-def _plant_states_are_outputs(plant):
-    return set(plant.state_labels) <= set(plant.output_labels)
+def _plant_states_are_outputs(plant, states):
+    return set(states) <= set(plant.output_labels)
+
+
+def _indices(value, what, labels):
+    """``control_indices`` / ``state_indices`` as a list of positions, as
+    :func:`control.create_statefbk_iosystem` reads them: None (all), an
+    int ``k`` (the first ``k``, or the last ``-k``), a slice, or a list of
+    positions or names."""
+    size = len(labels)
+    label = f"{what}_indices"
+    if value is None:
+        return list(range(size))
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        if not 0 < abs(value) <= size:
+            raise SDREArgumentError(
+                f"{label} must select between 1 and {size} of {labels}; "
+                f"received {value!r}")
+        return list(range(value)) if value > 0 else \
+            list(range(size))[value:]
+    if isinstance(value, slice):
+        chosen = list(range(size))[value]
+    elif isinstance(value, (list, tuple)):
+        chosen = []
+        for item in value:
+            if isinstance(item, str) and item in labels:
+                chosen.append(labels.index(item))
+            elif (isinstance(item, (int, np.integer))
+                  and not isinstance(item, bool) and -size <= item < size):
+                chosen.append(int(item) % size)
+            else:
+                raise SDREArgumentError(
+                    f"{label} must name or number entries of {labels}; "
+                    f"{item!r} is neither")
+    else:
+        raise SDREArgumentError(
+            f"{label} must be an int, a slice or a list of positions or "
+            f"names; received {value!r} ({type(value).__name__})")
+    if not chosen or len(set(chosen)) != len(chosen):
+        raise SDREArgumentError(
+            f"{label} must select distinct entries of {labels}, at least "
+            f"one; received {value!r}")
+    return chosen
+
+
+def _controller_model(plant, model, controlled, fed):
+    """The controller's model: `model` (default `plant`), driving the
+    plant inputs `controlled` from the plant states `fed`, checked to
+    be named so that the loop closes."""
+    inputs = [plant.input_labels[i] for i in controlled]
+    states = [plant.state_labels[i] for i in fed]
+    if model is None:
+        if len(fed) != plant.nstates:
+            raise SDREArgumentError(
+                f"state_indices selects {len(fed)} of the plant's "
+                f"{plant.nstates} states, but the SDRE gain is solved at the "
+                f"state the model is frozen at: give model= an SDRESystem "
+                f"of the states {states}")
+        model = plant
+    if (len(controlled) != model.ninputs
+            and list(model.input_labels) == list(plant.input_labels)):
+        model = InputSubsetSystem(model, controlled)
+    if (sorted(model.state_labels) != sorted(states)
+            or sorted(model.input_labels) != sorted(inputs)):
+        raise SDREArgumentError(
+            f"model must name its states and inputs like the plant's, so "
+            f"that the loop closes by name: the controller's inputs are "
+            f"the model's states and its outputs the model's inputs; "
+            f"expected states {states} and inputs {inputs}, received model "
+            f"{model.name!r} with states {list(model.state_labels)} and "
+            f"inputs {list(model.input_labels)}")
+    return model
+
+
+def _warn_unverified_state_outputs(plant):
+    """Warn, as python-control does, where the outputs named like the
+    states are computed by an output map (so may not be the states)."""
+    base = getattr(plant, "continuous", plant)
+    if isinstance(base, SDRESystem):
+        verified = base._C_fun is None and not base._overrides("sdc_C")
+    else:
+        verified = getattr(base, "outfcn", None) is None
+    if not verified:
+        warnings.warn("cannot verify system output is system state: the "
+                      f"plant {plant.name!r} computes its outputs with "
+                      "C(x), and the controller reads the outputs named "
+                      "like its states as the states", UserWarning,
+                      stacklevel=3)
+
+
+def _check_integrator(integrator, substeps):
+    from .discretize import INTEGRATORS
+
+    if integrator not in INTEGRATORS:
+        raise SDREArgumentError(
+            f"integrator must be one of {sorted(INTEGRATORS)}; received "
+            f"{integrator!r}")
+    if (not isinstance(substeps, (int, np.integer))
+            or isinstance(substeps, bool) or substeps < 1):
+        raise SDREArgumentError(
+            f"substeps must be a positive int; received {substeps!r}")
+
+
+def _controller_for(model, Q, R, H, feedfwd_pattern, integral_action,
+                    tracking, dt, kwargs):
+    """The regulator or tracker block of :func:`create_sdre_iosystem`."""
+    if feedfwd_pattern is None:
+        tracking = (H is not None or integral_action is not None) \
+            if tracking is None else tracking
+        feedfwd_pattern = "refgain" if tracking else None
+    if feedfwd_pattern is None:
+        if H is not None:
+            raise SDREArgumentError("H is only meaningful for a tracker")
+        return sdre_regulator(model, Q, R, dt=dt, **kwargs)
+    return sdre_tracker(model, Q, R, H=H, feedfwd_pattern=feedfwd_pattern,
+                        integral_action=integral_action, dt=dt, **kwargs)
+
+
+def _reference_inputs(ctrl):
+    """The controller's exogenous inputs: all but its state inputs."""
+    return list(ctrl.input_labels[:ctrl.ninputs - ctrl.model.nstates])
+
+
+def _refuse_plant_names_as_desired_states(ctrl, plant):
+    """``xd_labels`` (or ``ref_labels``) equal to plant signals would be
+    joined to them by name: the loop would track itself."""
+    taken = (set(plant.output_labels) | set(plant.input_labels)
+             | set(plant.state_labels))
+    clash = [s for s in _reference_inputs(ctrl) if s in taken]
+    if clash:
+        raise SDREArgumentError(
+            f"the controller's reference inputs {clash} are named like "
+            f"signals of the plant {plant.name!r}, so the loop would join "
+            f"them to the plant instead of leaving them as inputs: choose "
+            f"other xd_labels, ud_labels or ref_labels")
 
 
 def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
@@ -1031,28 +1176,35 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
                          feedfwd_pattern: Optional[str] = None,
                          integral_action: Optional[ArrayLike] = None,
                          tracking: Optional[bool] = None, dt: float = 0,
-                         integrator: str = "rk4", substeps: int = 1, **kwargs: Any
+                         integrator: str = "rk4", substeps: int = 1,
+                         control_indices: Any = None,
+                         state_indices: Any = None, **kwargs: Any
                          ) -> tuple[SDREController, ct.InterconnectedSystem]:
     """Build an SDRE controller and its closed loop with the plant.
 
     In the spirit of :func:`control.create_statefbk_iosystem`: returns
     ``(ctrl, clsys)`` for every pattern, with the closed loop's inputs the
     controller's exogenous inputs (``xd``, ``ud`` for ``'trajgen'``, the
-    references ``r`` for ``'refgain'``, none for a regulator) and its
-    outputs the plant's outputs followed by the control inputs.
+    references ``r`` for ``'refgain'``, none for a regulator), followed by
+    the plant inputs the controller does not drive (``control_indices``),
+    and its outputs the plant's outputs followed by the control inputs.
 
     Parameters
     ----------
     plant : SDRESystem
         The simulated plant.  Its outputs must include its states, named
         like them (the controller's state inputs connect to them by name);
-        track another output with ``H``.
+        track another output with ``H``.  Where the plant computes those
+        outputs with ``C(x)``, a :class:`UserWarning` says so ("cannot
+        verify system output is system state"), as python-control warns.
     Q, R : array_like, float or callable
         Weights, as for :func:`sdre_regulator` / :func:`sdre_tracker`.
     H : array_like or callable, optional
         Weighted output map.
     model : SDRESystem, optional
-        The controller's model; default `plant` (no model error).
+        The controller's model; default `plant` (no model error).  Its
+        states and inputs must be named like the plant states and inputs
+        the controller reads and drives.
     feedfwd_pattern : {'refgain', 'trajgen'}, optional
         Build a tracker with this pattern.  Default: a regulator, or
         ``'refgain'`` when `H` is given or ``tracking=True``.
@@ -1064,6 +1216,20 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
         If positive, the controller is a discrete-time block held between
         samples and a continuous `plant` is discretized with
         :func:`sdrectl.discretize` (`integrator`, `substeps`).
+    integrator : {'euler', 'heun', 'rk4'}, optional
+        Integrator of that discretization; default ``'rk4'``.
+    substeps : int, optional
+        Integrator steps per sample; default 1.
+    control_indices : int, slice or list of int or str, optional
+        The plant inputs the controller drives, as for
+        :func:`control.create_statefbk_iosystem`: an int ``k`` (the first
+        ``k``), a slice, or a list of positions or names.  The model is
+        solved with those columns of ``B(x)``; the others (disturbances)
+        stay inputs of the closed loop.  Default: all.
+    state_indices : int, slice or list of int or str, optional
+        The plant states the controller reads, likewise.  An SDRE gain is
+        solved at the model's state, so a subset needs a `model` of those
+        states.  Default: all.
     **kwargs
         Passed to the controller factory (``design``, ``u_limits``,
         ``xd_labels``, ...).
@@ -1081,8 +1247,8 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
     ------
     SDREArgumentError
         If the plant does not output its states (as
-        :func:`control.create_statefbk_iosystem` raises), or on a bad
-        option.
+        :func:`control.create_statefbk_iosystem` raises), if `model` is
+        not named like the plant, or on a bad option.
 
     Examples
     --------
@@ -1096,34 +1262,44 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
     ...     plant, 1.0, 1.0, feedfwd_pattern='trajgen')
     >>> clsys.input_labels
     ['xd[0]', 'ud[0]']
+
+    A disturbance input the controller does not drive stays an input:
+
+    >>> disturbed = sdrectl.sdresys(lambda x, p: [[x[0]]],
+    ...                             lambda x, p: [[1., 1.]],
+    ...                             states=['x'], inputs=['u', 'd'])
+    >>> ctrl, clsys = sdrectl.create_sdre_iosystem(disturbed, 1.0, 1.0,
+    ...                                            control_indices=['u'])
+    >>> clsys.input_labels, clsys.output_labels
+    (['d'], ['x', 'u'])
     """
     from .discretize import discretize
 
-    if not _plant_states_are_outputs(plant):
+    controlled = _indices(control_indices, "control",
+                          list(plant.input_labels))
+    fed = _indices(state_indices, "state", list(plant.state_labels))
+    if dt and not ct.isdtime(plant, strict=True):
+        _check_integrator(integrator, substeps)
+    fed_states = [plant.state_labels[i] for i in fed]
+    if not _plant_states_are_outputs(plant, fed_states):
         raise SDREArgumentError(
             f"system output must include the full state: the controller's "
-            f"state inputs {list(plant.state_labels)} connect by name to "
+            f"state inputs {fed_states} connect by name to "
             f"the plant's outputs, which are {list(plant.output_labels)}; "
             "simulate a plant whose outputs are its states (an SDRESystem "
             "without C) and track other outputs with H")
-    if feedfwd_pattern is None:
-        tracking = (H is not None or integral_action is not None) \
-            if tracking is None else tracking
-        feedfwd_pattern = "refgain" if tracking else None
-    model = plant if model is None else model
-    if feedfwd_pattern is None:
-        if H is not None:
-            raise SDREArgumentError("H is only meaningful for a tracker")
-        ctrl = sdre_regulator(model, Q, R, dt=dt, **kwargs)
-    else:
-        ctrl = sdre_tracker(model, Q, R, H=H, feedfwd_pattern=feedfwd_pattern,
-                            integral_action=integral_action, dt=dt, **kwargs)
+    _warn_unverified_state_outputs(plant)
+    model = _controller_model(plant, model, controlled, fed)
+    ctrl = _controller_for(model, Q, R, H, feedfwd_pattern, integral_action,
+                           tracking, dt, kwargs)
+    _refuse_plant_names_as_desired_states(ctrl, plant)
     sim_plant = plant
     if dt and not ct.isdtime(plant, strict=True):
         sim_plant = discretize(plant, dt, method=integrator,
                                substeps=substeps)
-    states = set(model.state_labels)
-    exogenous = [s for s in ctrl.input_labels if s not in states]
+    driven = set(ctrl.output_labels)
+    exogenous = _reference_inputs(ctrl)
+    exogenous += [s for s in sim_plant.input_labels if s not in driven]
     clsys = interconnect(
         [sim_plant, ctrl], inputs=exogenous or None,
         outputs=list(sim_plant.output_labels) + list(ctrl.output_labels),

@@ -52,7 +52,7 @@ from ._typing import ArrayLike, FloatArray, MatrixFunction, Params, Signals
 from .exceptions import (SDCEvaluationError, SDREArgumentError,
                          SDREDimensionError)
 
-__all__ = ["SDC", "SDRESystem", "sdresys"]
+__all__ = ["SDC", "SDRESystem", "InputSubsetSystem", "sdresys"]
 
 SDC = namedtuple("SDC", ["A", "B", "C"])
 SDC.__doc__ = """State-dependent coefficient matrices ``(A, B, C)`` at one state."""
@@ -462,6 +462,54 @@ class SDRESystem(ct.NonlinearIOSystem):
         if self.params:
             out += f"\nParameters: {list(self.params)}"
         return out
+
+
+class InputSubsetSystem(SDRESystem):
+    """The SDC model of `model` driven by some of its inputs only.
+
+    ``B(x)`` keeps the columns `indices` of the model's; the other inputs
+    are left out (a disturbance the controller does not drive: the
+    ``control_indices`` of :func:`sdrectl.create_sdre_iosystem`, as in
+    :func:`control.create_statefbk_iosystem`).  States, outputs,
+    parameters, timebase and ``C(x)`` are the model's.
+
+    Examples
+    --------
+    >>> import sdrectl
+    >>> from sdrectl.system import InputSubsetSystem
+    >>> plant = sdrectl.sdresys(lambda x, p: [[-1.0]], lambda x, p: [[1.0, 2.0]],
+    ...                         states=['x'], inputs=['u', 'd'])
+    >>> sub = InputSubsetSystem(plant, [0])
+    >>> sub.input_labels, sub.sdc([1.0]).B
+    (['u'], array([[1.]]))
+    """
+
+    def __init__(self, model: SDRESystem, indices: Sequence[int]) -> None:
+        self.full = model
+        self.indices = [int(i) for i in indices]
+        super().__init__(
+            states=list(model.state_labels),
+            inputs=[model.input_labels[i] for i in self.indices],
+            outputs=list(model.output_labels), params=dict(model.params),
+            dt=model.dt, name=model.name)
+
+    def sdc_matrices(self, x: FloatArray, params: dict[str, Any]) -> Any:
+        A, B, C = self.full.sdc_matrices(x, params)
+        B = _checked(B, (self.nstates, self.full.ninputs),
+                     f"{self.full.name}: B(x)")
+        return A, B[:, self.indices], C
+
+    def sdc_A(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
+        return self.full.sdc_A(x, params)
+
+    def sdc_B(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
+        return self.sdc_matrices(x, params)[1]
+
+    def sdc_C(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
+        return self.full.sdc_C(x, params)
+
+    def sdc_f(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
+        return self.full.sdc_f(x, params)
 
 
 def sdresys(A: MatrixFunction, B: MatrixFunction, C: Optional[MatrixFunction] = None,
