@@ -1266,3 +1266,166 @@ def test_the_factories_signatures_list_their_options(factory, options):
     with pytest.raises(sdrectl.SDREArgumentError,
                        match=r"unknown keyword argument\(s\) \['gain'\]"):
         factory(ss_and_sdc(*lin2())[1], np.eye(2), 1.0, gain=2.0)
+
+
+# === issue 19: python-control's contracts, and settings never ignored ========
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(feedfwd_pattern="trajgen", integral_action="bad argument"),
+     r"integral_action must be a \(q, 2\) matrix of real numbers; received "
+     r"'bad argument' \(str: could not convert"),
+    (dict(feedfwd_pattern="trajgen", integral_action=object()),
+     r"integral_action must be a \(q, 2\) matrix of real numbers; received "
+     r"<object object"),
+    (dict(feedfwd_pattern="trajgen", integral_action=[[np.nan, 0.0]]),
+     r"integral_action must be finite; received \[\[nan, 0.0\]\]"),
+    (dict(H="bad"), r"H must be a \(p, 2\) array of real numbers or a "
+                    r"callable H\(x, params\); received 'bad'"),
+    (dict(H=[[np.nan, 0.0]]), r"H must be finite; received \[\[nan, 0.0\]\]"),
+    (dict(diagnostics=1), r"diagnostics must be True, False, 'lean' or "
+                          r"'full'; received 1 \(int\)"),
+    (dict(diagnostics=0), r"diagnostics must be .*received 0 \(int\)"),
+    (dict(rtol="abc"), "rtol must be a finite positive number; received "
+                       "'abc'"),
+    (dict(rtol=None), "rtol must be a finite positive number; received None"),
+    (dict(rtol=np.nan), "rtol must be a finite positive number; received "
+                        "nan"),
+    (dict(rtol=-1e-8), "rtol must be a finite positive number"),
+    (dict(params="abc"), r"params must be a dict of parameter values or "
+                         r"None; received 'abc' \(str\)"),
+    (dict(name=123), r"name must be a str or None; received 123 \(int\)"),
+    (dict(dt=True), r"dt must be 0 or a sample time in seconds \(True only "
+                    r"on a model with dt=True\); received True"),
+])
+def test_bad_constructor_arguments_are_named_at_construction(kwargs, match):
+    """Each raised a raw numpy/Python error, or only at the first solve
+    with a message about another argument ('level', 'Q')."""
+    kwargs.setdefault("feedfwd_pattern", "refgain")
+    Q = 1.0 if kwargs["feedfwd_pattern"] == "refgain" else np.eye(3)
+    if kwargs["feedfwd_pattern"] == "refgain":
+        kwargs.setdefault("H", [[1.0, 0.0]])
+    with pytest.raises(sdrectl.SDREArgumentError, match=match) as info:
+        sdre_tracker(ss_and_sdc(*lin2())[1], Q, 1.0, **kwargs)
+    assert isinstance(info.value, ct.ControlArgument)
+
+
+def test_a_discrete_model_with_unspecified_sample_time_keeps_dt_true():
+    A, B = lin2()
+    _, model = ss_and_sdc(*sdrectl.laws.zoh_pair(A, B, 0.1), dt=True)
+    for ctrl in (sdre_regulator(model, np.eye(2), 1.0),
+                 sdre_regulator(model, np.eye(2), 1.0, dt=True)):
+        assert ctrl.dt is True
+    _, plant = ss_and_sdc(*sdrectl.laws.zoh_pair(A, B, 0.5), dt=0.5)
+    assert ct.interconnect([plant, ctrl], outputs=["x0"]).dt == 0.5
+
+
+def test_a_plant_with_an_output_map_warns_like_python_control():
+    A, B = lin2()
+    plant = sdresys(lambda x, p: A, lambda x, p: B,
+                    C=lambda x, p: 2 * np.eye(2), states=["x0", "x1"],
+                    inputs=["u"], outputs=["x0", "x1"])
+    with pytest.warns(UserWarning, match="cannot verify system output is "
+                      "system state"):
+        sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0)
+
+
+@pytest.mark.parametrize("model_names, match", [
+    (dict(states=["e0", "e1"], inputs=["u"]),
+     r"model must name its states and inputs like the plant's.*expected "
+     r"states \['x0', 'x1'\] and inputs \['u'\], received model 'lin' with "
+     r"states \['e0', 'e1'\]"),
+    (dict(states=["x0", "x1"], inputs=["tau"]),
+     r"model must name .*inputs \['tau'\]"),
+])
+def test_a_model_named_unlike_the_plant_is_refused(model_names, match):
+    """It built an open loop: u = 0, with only an 'Unused input' warning."""
+    A, B = lin2()
+    _, plant = ss_and_sdc(A, B)
+    model = sdresys(lambda x, p: A, lambda x, p: B, name="lin",
+                    **model_names)
+    with pytest.raises(sdrectl.SDREArgumentError, match=match):
+        sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0, model=model)
+
+
+@pytest.mark.parametrize("labels", [
+    dict(xd_labels=["x0", "x1"]), dict(xd_labels=["x1", "a"]),
+    dict(ud_labels=["u"]),
+])
+def test_reference_inputs_named_like_plant_signals_are_refused(labels):
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=r"the controller's reference inputs \[.*\] are "
+                             r"named like signals of the plant 'lin'"):
+        sdrectl.create_sdre_iosystem(ss_and_sdc(*lin2())[1], np.eye(2), 1.0,
+                                     feedfwd_pattern="trajgen", **labels)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(integrator="nosuch", dt=0.1),
+     r"integrator must be one of \['euler', 'heun', 'rk4'\]; received "
+     r"'nosuch'"),
+    (dict(substeps=0, dt=0.1), "substeps must be a positive int; received 0"),
+    (dict(control_indices=["v"]),
+     r"control_indices must name or number entries of \['u'\]; 'v' is "
+     r"neither"),
+    (dict(control_indices=[0, 0]),
+     r"control_indices must select distinct entries"),
+    (dict(control_indices=2),
+     r"control_indices must select between 1 and 1 of \['u'\]"),
+    (dict(control_indices=0.5),
+     r"control_indices must be an int, a slice or a list"),
+    (dict(state_indices=[0]),
+     r"state_indices selects 1 of the plant's 2 states.*give model= an "
+     r"SDRESystem of the states \['x0'\]"),
+])
+def test_bad_loop_options_are_named(kwargs, match):
+    with pytest.raises(sdrectl.SDREArgumentError, match=match):
+        sdrectl.create_sdre_iosystem(ss_and_sdc(*lin2())[1], np.eye(2), 1.0,
+                                     **kwargs)
+
+
+def test_state_indices_select_the_states_of_a_reduced_model():
+    """A plant with an extra (e.g. sensor) state; the model has the rest."""
+    A, B = lin2()
+    A3 = np.block([[A, np.zeros((2, 1))], [np.array([[1.0, 0.0, -5.0]])]])
+    B3 = np.vstack([B, [[0.0]]])
+    plant = sdresys(lambda x, p: A3, lambda x, p: B3,
+                    states=["x0", "x1", "s"], inputs=["u"])
+    _, model = ss_and_sdc(A, B)
+    ctrl, cl = sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0,
+                                            model=model,
+                                            state_indices=["x0", "x1"])
+    assert ctrl.input_labels == ["x0", "x1"] and cl.nstates == 3
+    K = ct.lqr(A, B, np.eye(2), 1.0)[0]
+    np.testing.assert_allclose(cl.dynamics(0, [1.0, 0.5, 0.0], []),
+                               A3 @ [1.0, 0.5, 0.0]
+                               - B3 @ K @ [1.0, 0.5], rtol=1e-12)
+
+
+@pytest.mark.parametrize("factory", ["regulator", "trajgen", "integral"])
+def test_u_limits_saturate_the_output(factory):
+    """u_limits without integral action were accepted and ignored."""
+    A, B = lin2()
+    _, plant = ss_and_sdc(A, B)
+    limits = (-0.01, 0.02)
+    if factory == "regulator":
+        ctrl = sdre_regulator(plant, np.eye(2), 1e-4, u_limits=limits)
+        loop = ct.interconnect([plant, ctrl], outputs=["x0", "x1", "u"])
+        resp = ct.input_output_response(loop, np.linspace(0, 5, 51),
+                                        X0=[1.0, 0.0])
+    else:
+        C = [[1.0, 0.0]] if factory == "integral" else None
+        ctrl = sdre_tracker(plant, np.eye(2 if C is None else 3), 1e-4,
+                            feedfwd_pattern="trajgen", integral_action=C,
+                            u_limits=limits)
+        loop = ct.interconnect([plant, ctrl], inputs=["xd[0]", "xd[1]",
+                                                      "ud[0]"],
+                               outputs=["x0", "x1", "u"])
+        t = np.linspace(0, 5, 51)
+        resp = ct.input_output_response(loop, t, [np.ones_like(t), 0 * t,
+                                                  0 * t], X0=[0.0, 0.0])
+    u = resp.outputs[2]
+    assert u.min() == limits[0] or u.max() == limits[1]  # it saturated
+    assert limits[0] <= u.min() and u.max() <= limits[1]
+    assert ctrl.control([-5.0, 0.0], **(
+        {} if factory == "regulator" else dict(xd=[0, 0], ud=[0])))[0] \
+        == limits[1]
+    assert "output saturated at u_limits [-0.01], [0.02]" in str(ctrl)
