@@ -85,7 +85,7 @@ from ._controller_setup import (DESIGNS, PATTERNS, checked_frozen_weights,
                                 controller_spec, freezing_slice,
                                 user_inputs)
 from .riccati import WarmRiccati
-from .system import InputSubsetSystem, SDRESystem
+from .system import _InputSubsetSystem, SDRESystem
 
 __all__ = ["SDREController", "sdre_regulator", "sdre_tracker",
            "create_sdre_iosystem", "PATTERNS", "DESIGNS"]
@@ -138,8 +138,9 @@ class SDREController(ct.NonlinearIOSystem):
     pattern : {'regulator', 'refgain', 'trajgen'}
     design : {'continuous', 'sampled'}
     log : ControllerLog
-        One record per accepted time point, in time order; every solve is in
-        ``log.raw``.  Clear it with :meth:`reset`.
+        Every record in ``log.raw`` (``log.summary()`` reports them all);
+        the table itself is the latest trajectory, one record per time
+        point in time order.  Clear it with :meth:`reset`.
     nsolves : int
         Riccati equations solved since the last :meth:`reset`.
     nevals : int
@@ -980,7 +981,7 @@ def sdre_tracker(plant: SDRESystem, Q: Weight, R: Weight, H: Optional[Weight] = 
         (trajgen).
     reference_names : list of str, optional
         Alias of ``ref_labels``.
-    dt, design, on_failure, method, rtol, warm_start, u_limits
+    dt, design, on_failure, method, rtol, warm_start
         As for :func:`sdre_regulator`.
     diagnostics, cache_size, outputs, name, params
         As for :func:`sdre_regulator`.
@@ -1095,7 +1096,7 @@ def _controller_model(plant, model, controlled, fed):
         model = plant
     if (len(controlled) != model.ninputs
             and list(model.input_labels) == list(plant.input_labels)):
-        model = InputSubsetSystem(model, controlled)
+        model = _InputSubsetSystem(model, controlled)
     if (sorted(model.state_labels) != sorted(states)
             or sorted(model.input_labels) != sorted(inputs)):
         raise SDREArgumentError(

@@ -123,7 +123,7 @@ class LogSummary(dict):
         if "view" not in self:
             return ""
         where = ("on the latest trajectory" if self["view"] == "trajectory"
-                 else "from every run")
+                 else "in all")
         return (f"{self['solves']} Riccati solves, {self['checked_solves']} "
                 f"checked; {self['records']} records {where}, "
                 f"{self['failures']} failed")

@@ -52,7 +52,7 @@ from ._typing import ArrayLike, FloatArray, MatrixFunction, Params, Signals
 from .exceptions import (SDCEvaluationError, SDREArgumentError,
                          SDREDimensionError)
 
-__all__ = ["SDC", "SDRESystem", "InputSubsetSystem", "sdresys"]
+__all__ = ["SDC", "SDRESystem", "sdresys"]
 
 SDC = namedtuple("SDC", ["A", "B", "C"])
 SDC.__doc__ = """State-dependent coefficient matrices ``(A, B, C)`` at one state."""
@@ -464,7 +464,7 @@ class SDRESystem(ct.NonlinearIOSystem):
         return out
 
 
-class InputSubsetSystem(SDRESystem):
+class _InputSubsetSystem(SDRESystem):
     """The SDC model of `model` driven by some of its inputs only.
 
     ``B(x)`` keeps the columns `indices` of the model's; the other inputs
@@ -476,10 +476,10 @@ class InputSubsetSystem(SDRESystem):
     Examples
     --------
     >>> import sdrectl
-    >>> from sdrectl.system import InputSubsetSystem
+    >>> from sdrectl.system import _InputSubsetSystem
     >>> plant = sdrectl.sdresys(lambda x, p: [[-1.0]], lambda x, p: [[1.0, 2.0]],
     ...                         states=['x'], inputs=['u', 'd'])
-    >>> sub = InputSubsetSystem(plant, [0])
+    >>> sub = _InputSubsetSystem(plant, [0])
     >>> sub.input_labels, sub.sdc([1.0]).B
     (['u'], array([[1.]]))
     """

@@ -297,7 +297,7 @@ def _assert_every_check_reported(ctrl):
     assert "diagnostics were off" not in text
     assert text.splitlines()[0] == (
         f"{ctrl.nsolves} Riccati solves, {ctrl.nsolves} checked; "
-        f"{ctrl.nsolves} records from every run, 0 failed")
+        f"{ctrl.nsolves} records in all, 0 failed")
     return summary
 
 

@@ -386,13 +386,13 @@ def test_pickle_round_trip_is_bit_identical(make):
 
 
 def test_input_subset_keeps_the_columns_of_b_and_everything_else():
-    from sdrectl.system import InputSubsetSystem
+    from sdrectl.system import _InputSubsetSystem
     full = SDRESystem(_pend_A, lambda x, p: [[0.0, 0.5, 0.0], [1.0, 0.2, x[0]]],
                       C=lambda x, p: np.eye(2), params={"g": 9.81, "l": 1.0,
                                                          "c": 0.1},
                       states=["theta", "omega"], inputs=["tau", "d", "e"],
                       outputs=["theta", "omega"], name="full")
-    sub = InputSubsetSystem(full, [2, 0])
+    sub = _InputSubsetSystem(full, [2, 0])
     assert sub.input_labels == ["e", "tau"] and sub.name == "full"
     assert sub.output_labels == full.output_labels and sub.params == full.params
     x = np.array([0.3, -0.1])
@@ -402,6 +402,6 @@ def test_input_subset_keeps_the_columns_of_b_and_everything_else():
                                   full.dynamics(0, x, [1.0, 0.0, 2.0]))
     plain = sdresys(_pend_A, _pend_B, params={"g": 9.81, "l": 1.0, "c": 0.1},
                     states=["theta", "omega"], inputs=["tau"], name="p")
-    back = pickle.loads(pickle.dumps(InputSubsetSystem(plain, [0])))
+    back = pickle.loads(pickle.dumps(_InputSubsetSystem(plain, [0])))
     assert back.input_labels == ["tau"]
     np.testing.assert_array_equal(back.sdc(x).B, plain.sdc(x).B)
