@@ -1109,19 +1109,28 @@ def _controller_model(plant, model, controlled, fed):
     return model
 
 
-def _warn_unverified_state_outputs(plant):
+def _outputs_are_states(plant, fed):
+    """The plant's outputs named like the states `fed` are those states,
+    as far as can be verified (python-control's test)."""
+    base = getattr(plant, "continuous", plant)     # a discretized plant
+    if isinstance(base, SDRESystem):
+        return base._C_fun is None and not base._overrides("sdc_C")
+    if isinstance(base, ct.StateSpace):
+        rows = [list(base.output_labels).index(base.state_labels[i])
+                for i in fed]
+        return bool(np.all(base.C[np.ix_(rows, fed)] == np.eye(len(fed)))
+                    and np.all(base.D[rows, :] == 0))
+    return getattr(base, "outfcn", None) is None
+
+
+def _warn_unverified_state_outputs(plant, fed):
     """Warn, as python-control does, where the outputs named like the
     states are computed by an output map (so may not be the states)."""
-    base = getattr(plant, "continuous", plant)
-    if isinstance(base, SDRESystem):
-        verified = base._C_fun is None and not base._overrides("sdc_C")
-    else:
-        verified = getattr(base, "outfcn", None) is None
-    if not verified:
+    if not _outputs_are_states(plant, fed):
         warnings.warn("cannot verify system output is system state: the "
-                      f"plant {plant.name!r} computes its outputs with "
-                      "C(x), and the controller reads the outputs named "
-                      "like its states as the states", UserWarning,
+                      f"plant {plant.name!r} computes its outputs with an "
+                      "output map, and the controller reads the outputs "
+                      "named like its states as the states", UserWarning,
                       stacklevel=3)
 
 
@@ -1289,7 +1298,7 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
             f"the plant's outputs, which are {list(plant.output_labels)}; "
             "simulate a plant whose outputs are its states (an SDRESystem "
             "without C) and track other outputs with H")
-    _warn_unverified_state_outputs(plant)
+    _warn_unverified_state_outputs(plant, fed)
     model = _controller_model(plant, model, controlled, fed)
     ctrl = _controller_for(model, Q, R, H, feedfwd_pattern, integral_action,
                            tracking, dt, kwargs)

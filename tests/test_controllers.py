@@ -1,6 +1,7 @@
 """Tests of the SDRE regulator and tracker blocks (sdrectl.controllers)."""
 
 import logging
+import warnings
 
 import numpy as np
 import pytest
@@ -1429,3 +1430,17 @@ def test_u_limits_saturate_the_output(factory):
         {} if factory == "regulator" else dict(xd=[0, 0], ud=[0])))[0] \
         == limits[1]
     assert "output saturated at u_limits [-0.01], [0.02]" in str(ctrl)
+
+
+@pytest.mark.parametrize("scale, warns", [(1.0, False), (2.0, True)])
+def test_a_state_space_plant_warns_only_if_its_c_is_not_the_identity(
+        scale, warns):
+    A, B = lin2()
+    sys, model = ss_and_sdc(A, B)
+    plant = ct.ss(A, B, scale * np.eye(2), 0, states=["x0", "x1"],
+                  inputs=["u"], outputs=["x0", "x1"])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0, model=model)
+    assert [str(w.message).startswith("cannot verify system output")
+            for w in caught] == ([True] if warns else [])
