@@ -18,7 +18,6 @@ This module must not import :mod:`sdrectl.controllers`.
 """
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Optional, Sequence, Union
 
@@ -31,7 +30,7 @@ from .laws import _Design
 from .policy import FailurePolicy
 from . import riccati as _riccati
 from .riccati import _METHODS as RICCATI_METHODS, validate_weights
-from .system import SDRESystem
+from .system import SDRESystem, _check_name_and_params
 
 __all__ = ["PATTERNS", "DESIGNS", "ControllerSpec", "controller_spec",
            "freezing_slice", "user_inputs", "square_weight",
@@ -327,17 +326,6 @@ def _positive_tolerance(value: Any, label: str) -> float:
             return tol
     raise SDREArgumentError(
         f"{label} must be a finite positive number; received {value!r}")
-
-
-def _check_name_and_params(name: Any, params: Any) -> None:
-    if name is not None and not isinstance(name, str):
-        raise SDREArgumentError(
-            f"name must be a str or None; received {name!r} "
-            f"({type(name).__name__})")
-    if params is not None and not isinstance(params, Mapping):
-        raise SDREArgumentError(
-            f"params must be a dict of parameter values or None; received "
-            f"{params!r} ({type(params).__name__})")
 
 
 def _check_dt(dt: Any, design: str, model: SDRESystem,

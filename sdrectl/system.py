@@ -40,7 +40,9 @@ parameters (or none) there.  :meth:`SDRESystem.sdc`,
 parameters explicitly and do not have that restriction.
 """
 
+import math
 from collections import namedtuple
+from collections.abc import Mapping
 from typing import Any, Optional, Sequence, Union, cast
 
 import numpy as np
@@ -56,6 +58,34 @@ __all__ = ["SDC", "SDRESystem", "sdresys"]
 
 SDC = namedtuple("SDC", ["A", "B", "C"])
 SDC.__doc__ = """State-dependent coefficient matrices ``(A, B, C)`` at one state."""
+
+
+def _check_name_and_params(name: Any, params: Any) -> None:
+    """`name` is a str or None, `params` a dict (mapping) or None."""
+    if name is not None and not isinstance(name, str):
+        raise SDREArgumentError(
+            f"name must be a str or None; received {name!r} "
+            f"({type(name).__name__})")
+    if params is not None and not isinstance(params, Mapping):
+        raise SDREArgumentError(
+            f"params must be a dict of parameter values or None; received "
+            f"{params!r} ({type(params).__name__})")
+
+
+def _check_timebase(dt: Any) -> None:
+    """python-control's timebases: 0, a positive sample time, True or None."""
+    if dt is None or dt is True:
+        return
+    if not isinstance(dt, (bool, np.bool_)):
+        try:
+            value = float(dt)
+        except (TypeError, ValueError):
+            value = math.nan
+        if math.isfinite(value) and value >= 0:
+            return
+    raise SDREArgumentError(
+        f"dt must be 0 (continuous time), a positive sample time, True "
+        f"(discrete, unspecified) or None; received {dt!r}")
 
 
 def _count(spec, what):
@@ -231,6 +261,8 @@ class SDRESystem(ct.NonlinearIOSystem):
                  states: Signals = None, inputs: Signals = None,
                  outputs: Signals = None, dt: Union[float, bool, None] = 0,
                  name: Optional[str] = None, **kwargs: Any) -> None:
+        _check_name_and_params(name, params)
+        _check_timebase(dt)
         for label, fun in (("A", A), ("B", B), ("C", C), ("f", f)):
             if fun is not None and not callable(fun):
                 raise SDREArgumentError(

@@ -405,3 +405,31 @@ def test_input_subset_keeps_the_columns_of_b_and_everything_else():
     back = pickle.loads(pickle.dumps(_InputSubsetSystem(plain, [0])))
     assert back.input_labels == ["tau"]
     np.testing.assert_array_equal(back.sdc(x).B, plain.sdc(x).B)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(params="abc"), r"params must be a dict of parameter values or "
+                         r"None; received 'abc' \(str\)"),
+    (dict(params=[1, 2]), r"params must be a dict .*received \[1, 2\]"),
+    (dict(name=123), r"name must be a str or None; received 123 \(int\)"),
+    (dict(dt="x"), r"dt must be 0 \(continuous time\), a positive sample "
+                   r"time, True \(discrete, unspecified\) or None; received "
+                   r"'x'"),
+    (dict(dt=-1), r"dt must be 0 .*received -1"),
+    (dict(dt=np.nan), r"dt must be 0 .*received nan"),
+    (dict(dt=False), r"dt must be 0 .*received False"),
+])
+def test_bad_constructor_arguments_raise_a_control_argument(kwargs, match):
+    """They raised AttributeError, TypeError or ValueError from
+    python-control, or (params=[1, 2]) were accepted."""
+    with pytest.raises(sdrectl.SDREArgumentError, match=match) as info:
+        sdresys(_pend_A, _pend_B, states=["theta", "omega"],
+                inputs=["tau"], **kwargs)
+    assert isinstance(info.value, ct.ControlArgument)
+
+
+@pytest.mark.parametrize("dt", [0, 0.1, True, None])
+def test_python_control_timebases_are_kept(dt):
+    sys = sdresys(_pend_A, _pend_B, states=["theta", "omega"], inputs=["tau"],
+                  params={"g": 9.81, "l": 1.0, "c": 0.1}, dt=dt)
+    assert sys.dt is dt or sys.dt == dt
