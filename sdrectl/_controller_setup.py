@@ -97,6 +97,7 @@ def controller_spec(model: Any, Q: Weight, R: Weight, *, H: Optional[Weight],
         raise SDREArgumentError(
             f"feedfwd_pattern must be one of {PATTERNS}; received "
             f"{pattern!r}")
+    _check_factored_about_origin(model, pattern)
     if design not in DESIGNS:
         raise SDREArgumentError(
             f"design must be one of {DESIGNS}; received {design!r}")
@@ -183,6 +184,24 @@ def controller_spec(model: Any, Q: Weight, R: Weight, *, H: Optional[Weight],
         design_weight=design_weight, inputs=inputs,
         outputs=list(outputs), name=name, model_params=model_params,
         freeze_slice=freezing_slice(pattern, freeze_at, n, m, p))
+
+
+def _check_factored_about_origin(model: Any, pattern: str) -> None:
+    """Refuse a law that assumes ``f(x, u) = A(x) x + B(x) u`` for a model
+    factored about another equilibrium (``sdresys_from_nlsys(sys, xeq,
+    ueq)``): there ``f = A(x) (x - x_e) + B(x) (u - u_e)``, and the
+    regulator's ``u = -K(x) x`` would regulate to the wrong point."""
+    if pattern == "trajgen":
+        return
+    xeq, ueq = getattr(model, "xeq", None), getattr(model, "ueq", None)
+    if any(v is not None and np.any(np.asarray(v) != 0) for v in (xeq, ueq)):
+        raise SDREArgumentError(
+            f"model is factored about x_e = {np.asarray(xeq).tolist()}, "
+            f"u_e = {np.asarray(ueq).tolist()}, not the origin, and the "
+            f"{pattern!r} law assumes f = A(x) x + B(x) u: use sdre_tracker("
+            "..., feedfwd_pattern='trajgen') with the constant reference "
+            "x_d = model.xeq, u_d = model.ueq (u = u_e - K(x) (x - x_e) is "
+            "the SDRE regulator about x_e)")
 
 
 def freezing_slice(pattern: str, freeze_at: str, n: int, m: int,

@@ -509,8 +509,9 @@ class MeanValueSDRESystem(SDRESystem):
     (the factorization reproduces them to rounding; :meth:`check_sdc`
     measures it), so a simulation of this system is a simulation of the
     source.  About the origin (the default) the SDC form is the usual
-    ``A(x) x + B(x) u``, and the regulator ``sdre_regulator`` applies; about
-    another equilibrium regulate with the ``'trajgen'`` tracker and the
+    ``A(x) x + B(x) u``, and the regulator ``sdre_regulator`` applies; it
+    refuses a model factored about another equilibrium (so does the
+    ``'refgain'`` tracker): there regulate with the ``'trajgen'`` tracker and the
     constant reference ``x_d = x_e``, ``u_d = u_e``, whose law
     ``u = u_e - K(x) (x - x_e)`` is the SDRE regulator in error coordinates.
 

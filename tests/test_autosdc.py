@@ -896,3 +896,30 @@ def test_vehicle_lane_change_sdre_tracker_auto_versus_hand():
     for name, e in errors.items():
         assert e[1, 0] == 0.5 and e[1, -1] < 0.02, name    # lateral error
         assert e[:, t > 4].max() < 0.1, name
+
+
+def held_at_two_radians():
+    sys = pendulum_nlsys()
+    x_e, u_e = ct.find_eqpt(sys, [2.0, 0.3], [5.0], ix=[0])
+    return sdresys_from_nlsys(sys, x_e, u_e)
+
+
+@pytest.mark.filterwarnings("ignore:number of constraints")
+@pytest.mark.parametrize("make", [
+    lambda m: sdrectl.sdre_regulator(m, Q=np.eye(2), R=1.0),
+    lambda m: sdrectl.sdre_tracker(m, Q=1.0, R=1.0, H=[[1.0, 0.0]]),
+], ids=["regulator", "refgain"])
+def test_laws_that_assume_the_origin_refuse_a_model_factored_elsewhere(make):
+    """u = -K(x) x regulates a model factored about x_e to the wrong point:
+    refused, pointing at the 'trajgen' law about x_e."""
+    with pytest.raises(SDREArgumentError,
+                       match=r"factored about x_e = \[2\.0.*'trajgen'.*x_d = model\.xeq"):
+        make(held_at_two_radians())
+
+
+@pytest.mark.filterwarnings("ignore:number of constraints")
+def test_trajgen_and_origin_factored_models_are_still_accepted():
+    sdrectl.sdre_regulator(sdresys_from_nlsys(pendulum_nlsys()), Q=np.eye(2),
+                           R=1.0)
+    sdrectl.sdre_tracker(held_at_two_radians(), Q=np.eye(2), R=1.0,
+                         feedfwd_pattern="trajgen")
