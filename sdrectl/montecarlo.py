@@ -87,6 +87,7 @@ import numpy as np
 import control as ct
 
 from ._io import atomic_write_json
+from ._optional import available, require
 from ._typing import ArrayLike, StrPath
 from .exceptions import SDREArgumentError, SDREError
 
@@ -94,14 +95,14 @@ if TYPE_CHECKING:
     import pandas as pd
     from distributed import Client
     from distributed import WorkerPlugin as _WorkerPlugin
-else:
-    try:                # Dask is an optional extra: workers=0 runs without it
-        from distributed import WorkerPlugin as _WorkerPlugin
-    except ImportError:     # pragma: no cover
-        _WorkerPlugin = object
+elif available("distributed"):  # an optional extra: workers=0 needs none
+    from distributed import WorkerPlugin as _WorkerPlugin
+else:                           # pragma: no cover
+    _WorkerPlugin = object
 
 __all__ = ["Trial", "montecarlo", "draw_samples", "sample_rng", "run_sample",
-           "SweepError", "SchedulerUnreachableError", "CheckpointError",
+           "require_packages", "SweepError", "SchedulerUnreachableError",
+           "CheckpointError",
            "RESERVED_COLUMNS", "BLAS_ENVIRONMENT", "pendulum_trial",
            "pendulum_sampler", "pendulum_outputs"]
 
@@ -249,6 +250,12 @@ def draw_samples(samples: _Samples, n: Optional[int] = None, seed: int = 0
             or seed < 0:
         raise SDREArgumentError(
             f"seed must be a non-negative integer; received {seed!r}")
+    if not (callable(samples) or hasattr(samples, "to_dict")
+            or isinstance(samples, Sequence)) or isinstance(samples, str):
+        raise SDREArgumentError(
+            f"samples must be a sampler samples(rng) -> dict, a sequence of "
+            f"dicts or a pandas.DataFrame; received "
+            f"{type(samples).__name__} {samples!r}")
     if callable(samples):
         if n is None:
             raise SDREArgumentError("n (the number of samples) is required "
@@ -353,7 +360,7 @@ def _columns(rows, sample_keys):
 
 
 def _table(rows, sample_keys):
-    import pandas as pd
+    pd = _pandas()
     rows = sorted(rows, key=lambda r: r["sample_id"])
     columns = _columns(rows, sample_keys)
     records = [[r.get(c, math.nan) for c in columns] for r in rows]
@@ -431,6 +438,89 @@ class _NoCheckpoint:
         pass
 
 
+# --- optional packages and arguments ---------------------------------------
+
+_PROGRESS_FEATURE = "the progress bar of a sweep (progress=False needs none)"
+
+
+def _distributed(module="distributed"):
+    return require(module, "montecarlo",
+                   "a Monte Carlo sweep on Dask (workers=0 runs without it, "
+                   "in this process)")
+
+
+def _pandas():
+    return require("pandas", "montecarlo", "the table of a Monte Carlo sweep")
+
+
+def require_packages(client: Any = None, workers: Optional[int] = None,
+                     progress: bool = True) -> None:
+    """Import what a sweep with these settings needs, before it starts.
+
+    Raises
+    ------
+    sdrectl._optional.MissingDependencyError
+        A package of the ``montecarlo`` extra is missing; the message says
+        how to install it.
+    """
+    _pandas()
+    if client is not None or workers != 0:
+        _distributed()
+    if progress:
+        require("tqdm", "montecarlo", _PROGRESS_FEATURE)
+
+
+def _seconds(name, value, *, zero):
+    """`value` as seconds: positive (or >= 0 with `zero`), not NaN."""
+    ok = (not isinstance(value, bool) and isinstance(value, (int, float,
+                                                             np.number))
+          and (value >= 0 if zero else value > 0))
+    if not ok:
+        kind = "a non-negative" if zero else "a positive"
+        raise SDREArgumentError(
+            f"{name} must be {kind} number of seconds; received {value!r}")
+    return float(value)
+
+
+def _check_client(client):
+    if client is None or isinstance(client, str):
+        return
+    if not isinstance(client, _distributed().Client):
+        raise SDREArgumentError(
+            f"client must be a distributed.Client, the address of a Dask "
+            f"scheduler such as 'tcp://host:8786', or None (a local "
+            f"cluster); received {type(client).__name__} {client!r}")
+
+
+def _check_checkpoint(path):
+    if path is None:
+        return None
+    if not isinstance(path, (str, os.PathLike)):
+        raise SDREArgumentError(
+            f"checkpoint must be a file path (str or os.PathLike); received "
+            f"{type(path).__name__} {path!r}")
+    path = os.fspath(path)
+    directory = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path):
+        raise SDREArgumentError(
+            f"checkpoint {path!r} is a directory; give the path of a JSON "
+            f"file")
+    if not os.path.isdir(directory):
+        raise SDREArgumentError(
+            f"checkpoint {path!r}: its directory {directory!r} does not "
+            f"exist (create it first)")
+    return path
+
+
+def _check_settings(settings):
+    try:
+        return json.loads(json.dumps(settings))
+    except (TypeError, ValueError) as exc:
+        raise SDREArgumentError(
+            f"settings must be JSON-ready (dicts, lists, str, numbers, bool, "
+            f"None), to be stored in the checkpoint; {exc}") from None
+
+
 # --- executors -------------------------------------------------------------
 
 class _SingleThreadedBLAS(_WorkerPlugin):
@@ -459,7 +549,7 @@ def _blas_started_single():
 
 
 def _dask_client(address, timeout):
-    from distributed import Client
+    Client = _distributed().Client
     try:
         return Client(address, timeout=f"{float(timeout)}s")
     except (OSError, TimeoutError) as exc:
@@ -490,7 +580,8 @@ def _executor(client, workers, connect_timeout):
         own = _dask_client(client, connect_timeout)
         cluster = None
     else:
-        from distributed import Client, LocalCluster
+        distributed = _distributed()
+        Client, LocalCluster = distributed.Client, distributed.LocalCluster
         if workers is None:
             workers = os.cpu_count() or 1
         # dashboard ':0': a free port; None still binds the scheduler's HTTP
@@ -533,8 +624,8 @@ def _serial_rows(todo, build, reduce):
 
 def _dask_rows(client, todo, build, reduce):
     """Submit every sample; yield rows as they complete (any order)."""
-    from distributed import as_completed
-    from distributed.scheduler import KilledWorker
+    as_completed = _distributed().as_completed
+    KilledWorker = _distributed("distributed.scheduler").KilledWorker
     token = uuid.uuid4().hex[:12]
     futures = client.map(run_sample, todo, build=build, reduce=reduce,
                          key=[f"sdrectl-mc-{token}-{s['sample_id']}"
@@ -557,10 +648,20 @@ def _dask_rows(client, todo, build, reduce):
             client.cancel(futures)
 
 
+class _NoBar:
+    def update(self, n):
+        pass
+
+    def close(self):
+        pass
+
+
 def _progress_bar(progress, total, initial):
-    from tqdm import tqdm
+    if not progress:
+        return _NoBar()
+    tqdm = require("tqdm", "montecarlo", _PROGRESS_FEATURE).tqdm
     return tqdm(total=total, initial=initial, unit="run", desc="runs",
-                disable=not progress, dynamic_ncols=True)
+                dynamic_ncols=True)
 
 
 def _collect(rows, todo, build, reduce, client, store, bar, total):
@@ -626,21 +727,24 @@ def montecarlo(build: _Build, samples: _Samples, *, reduce: _Reduce,
         Worker processes of the local cluster (default one per core);
         ``0`` runs the samples in this process.  Only without `client`.
     checkpoint : str or path, optional
-        JSON file of the finished rows (written atomically).
+        JSON file of the finished rows (written atomically), in an existing
+        directory.
     resume : bool, optional
         Finish the sweep in `checkpoint`: rows already there are kept, not
         rerun.  The checkpoint must come from the same sweep (same `seed`,
         `settings` and samples); a larger `n` extends it, a smaller one
         returns its first `n` rows (the checkpoint keeps them all).
     settings : dict, optional
-        JSON-ready description of `build` and `reduce` (case, horizon,
+        JSON-ready (dicts, lists, str, numbers, bool, None) description of `build` and `reduce` (case, horizon,
         controller, ...): stored in the checkpoint, and checked on resume.
     progress : bool, optional
         Show a progress bar with count and ETA (tqdm).  Default True.
     checkpoint_interval : float, optional
-        Seconds between checkpoint writes; 0 writes after every row.
+        Seconds between checkpoint writes, ``>= 0``; 0 writes after every
+        row.  Default 5.
     connect_timeout : float, optional
-        Seconds to wait for a scheduler given by address.
+        Seconds to wait for a scheduler given by address, ``> 0``.
+        Default 5.
 
     Returns
     -------
@@ -653,6 +757,12 @@ def montecarlo(build: _Build, samples: _Samples, *, reduce: _Reduce,
 
     Raises
     ------
+    sdrectl.SDREArgumentError
+        A bad argument (checked before anything runs), named in the message.
+    sdrectl._optional.MissingDependencyError
+        A package of the ``montecarlo`` extra is missing
+        (:func:`require_packages`); the message gives the command that
+        installs it.
     SchedulerUnreachableError
         No scheduler at `client` within `connect_timeout`.
     CheckpointError
@@ -668,13 +778,20 @@ def montecarlo(build: _Build, samples: _Samples, *, reduce: _Reduce,
     See the module docstring.
     """
     workers = _check_workers(workers)
+    checkpoint = _check_checkpoint(checkpoint)
+    checkpoint_interval = _seconds("checkpoint_interval",
+                                   checkpoint_interval, zero=True)
+    connect_timeout = _seconds("connect_timeout", connect_timeout,
+                               zero=False)
+    settings = _check_settings(settings)
+    require_packages(client, workers, progress)
+    _check_client(client)
     drawn = draw_samples(samples, n, seed)
     sample_keys = list(drawn[0])
     # Sample i depends on (seed, i) only, so n is not part of the identity:
     # resuming with a larger n extends a sweep, with a smaller one reads
     # the first n rows of it.
-    identity = {"seed": int(seed),
-                "settings": json.loads(json.dumps(settings))}
+    identity = {"seed": int(seed), "settings": settings}
     store = (_NoCheckpoint() if checkpoint is None
              else _Checkpoint(checkpoint, identity, checkpoint_interval))
     done = store.load(resume, drawn)

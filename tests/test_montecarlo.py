@@ -339,11 +339,37 @@ def test_an_unreachable_scheduler_is_a_clear_error():
     (dict(n=2, workers=-1), "workers must be a non-negative integer"),
     (dict(n=2, workers=1, client="tcp://127.0.0.1:1"),
      "cannot be combined with client="),
+    (dict(n=2, workers=0, checkpoint="no/such/dir/c.json"),
+     r"checkpoint 'no/such/dir/c.json': its directory '.*no/such/dir' does "
+     r"not exist"),
+    (dict(n=2, workers=0, checkpoint=3), "checkpoint must be a file path"),
+    (dict(n=2, workers=0, settings={"f": object()}),
+     r"settings must be JSON-ready .*; Object of type object is not JSON"),
+    (dict(n=2, client=123), "client must be a distributed.Client, the "
+                            "address of a Dask scheduler .*; received int 123"),
+    (dict(n=2, client="tcp://127.0.0.1:1", connect_timeout=float("nan")),
+     "connect_timeout must be a positive number of seconds; received nan"),
+    (dict(n=2, client="tcp://127.0.0.1:1", connect_timeout=-1),
+     "connect_timeout must be a positive number of seconds; received -1"),
+    (dict(n=2, client="tcp://127.0.0.1:1", connect_timeout="5"),
+     "connect_timeout must be a positive number of seconds; received '5'"),
+    (dict(n=2, workers=0, checkpoint_interval=-1),
+     "checkpoint_interval must be a non-negative number of seconds; "
+     "received -1"),
+    (dict(n=2, workers=0, checkpoint_interval=float("nan")),
+     "checkpoint_interval must be a non-negative number"),
+    (dict(n=2, workers=0, samples=None),
+     "samples must be a sampler samples.rng. -> dict, a sequence of dicts or "
+     "a pandas.DataFrame; received NoneType None"),
+    (dict(n=2, workers=0, samples="abc"), "samples must be a sampler"),
 ])
-def test_bad_sweep_arguments(kwargs, message):
+def test_bad_sweep_arguments(kwargs, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    samples = kwargs.pop("samples", pendulum_sampler)
     with pytest.raises(SDREArgumentError, match=message):
-        montecarlo(BUILD, pendulum_sampler, reduce=pendulum_outputs,
+        montecarlo(BUILD, samples, reduce=pendulum_outputs,
                    progress=False, **kwargs)
+    assert os.listdir(tmp_path) == []           # refused before anything ran
 
 
 @pytest.mark.parametrize("samples, message", [
