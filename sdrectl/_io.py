@@ -8,9 +8,10 @@ truncated file that looks complete, and a reader never sees half a file.
 
 A run that writes several files into one directory also uses
 
-* :func:`locked_directory`: an exclusive ``flock`` on ``DIR/.sdrectl.lock``,
-  so that a second run into the same directory fails at once
-  (:class:`DirectoryBusyError`) instead of mixing its files with the first;
+* :func:`locked_directory`: an exclusive ``flock`` on ``DIR/.sdrectl.lock``
+  (removed when the run ends), so that a second run into the same
+  directory fails at once (:class:`DirectoryBusyError`) instead of mixing
+  its files with the first;
 * :func:`staged_outputs`: the files are written into a hidden staging
   directory inside ``DIR`` and moved in only when all of them exist.  The
   move removes the previous *commit record* (``metrics.json`` for
@@ -129,14 +130,48 @@ class DirectoryBusyError(BlockingIOError):
     """Another process holds the lock of an output directory."""
 
 
+def _same_file(fd, path):
+    try:
+        return os.path.samestat(os.fstat(fd), os.stat(path))
+    except FileNotFoundError:
+        return False
+
+
+def _lock(path, lock_path):
+    """An fd of `lock_path` holding its ``flock``; DirectoryBusyError."""
+    while True:
+        fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+        if fcntl is None:
+            return fd
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+            os.close(fd)
+            raise DirectoryBusyError(
+                f"another sdrectl run (pid {holder or '?'}) is writing "
+                f"to {path!r}; wait for it to finish or choose another "
+                "output directory") from None
+        except BaseException:
+            os.close(fd)
+            raise
+        # The holder before us removes the file as it lets go: a lock on a
+        # file no longer at `lock_path` locks nothing, so try again.
+        if _same_file(fd, lock_path):
+            return fd
+        os.close(fd)
+
+
 @contextmanager
 def locked_directory(path: "StrPath") -> Iterator[None]:
     """Hold an exclusive lock on the existing directory `path`; fail fast.
 
     The lock is an ``flock`` on ``path/.sdrectl.lock``, which records the
-    holder's pid; the kernel releases it when the holder exits, however it
-    exits, so a killed run never leaves a stale lock.  Within one process
-    the lock is re-entrant (a function that locks may call another).
+    holder's pid and is removed when the lock is let go (a failed run
+    leaves nothing behind); the kernel releases the lock when the holder
+    exits, however it exits, so a killed run (which leaves the file) never
+    leaves a stale lock.  Within one process the lock is re-entrant (a
+    function that locks may call another).
 
     Raises
     ------
@@ -151,8 +186,8 @@ def locked_directory(path: "StrPath") -> Iterator[None]:
     >>> with locked_directory(d):
     ...     with locked_directory(d):      # the same process: re-entrant
     ...         holder = open(os.path.join(d, LOCK_FILE)).read()
-    >>> int(holder) == os.getpid()
-    True
+    >>> int(holder) == os.getpid(), os.listdir(d)
+    (True, [])
     """
     key = os.path.realpath(path)
     if key in _held:            # re-entrant within one process
@@ -162,18 +197,10 @@ def locked_directory(path: "StrPath") -> Iterator[None]:
         finally:
             _held[key] -= 1
         return
-    fd = os.open(os.path.join(path, LOCK_FILE), os.O_RDWR | os.O_CREAT,
-                 0o644)
+    lock_path = os.path.join(path, LOCK_FILE)
+    fd = _lock(path, lock_path)
     try:
         if fcntl is not None:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
-                raise DirectoryBusyError(
-                    f"another sdrectl run (pid {holder or '?'}) is writing "
-                    f"to {path!r}; wait for it to finish or choose another "
-                    "output directory") from None
             os.ftruncate(fd, 0)
             os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         _held[key] = 1
@@ -181,6 +208,9 @@ def locked_directory(path: "StrPath") -> Iterator[None]:
             yield
         finally:
             del _held[key]
+            # removed while still locked, and only if it is still ours
+            if fcntl is not None and _same_file(fd, lock_path):
+                os.unlink(lock_path)
     finally:
         os.close(fd)
 

@@ -3,8 +3,8 @@
 sdrectl is installed from its checkout, not from a package index, so a
 missing optional package is reported with the extra of ``pyproject.toml``
 that provides it and the command that installs that extra from the
-checkout (``python -m pip install -e ".[montecarlo]"``); ``pip install
-sdrectl[...]`` would look for sdrectl on PyPI and fail.
+checkout (``python -m pip install -e ".[montecarlo]"``): asking pip for
+``sdrectl[montecarlo]`` by name would look for sdrectl on PyPI and fail.
 
 Every import of an optional package goes through :func:`require` (or
 :func:`available`, where sdrectl can do without it), so that the message

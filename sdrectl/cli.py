@@ -1,13 +1,31 @@
-"""Command-line interface: ``sdrectl reproduce``, ``sdrectl diagnose``, ``sdrectl study``.
+"""Command-line interface: ``sdrectl reproduce``, ``compare``, ``diagnose``,
+``robustness``, ``study`` and ``precompile``.
 
 Examples
 --------
 ::
 
-    sdrectl reproduce                       # both cases -> ./reproduction
+    sdrectl reproduce                       # both cases -> ./reproduce
     sdrectl reproduce --case nominal --out results --method adaptive
+    sdrectl compare --controllers paper,sdre-trajgen-integral --jobs 2
     sdrectl diagnose --case model-error --t-final 2 --every 0.1
+    sdrectl robustness --n 20 --t-final 2 --jobs 2
     sdrectl study --out study               # the interpretation study
+
+One vocabulary across the commands:
+
+* ``--case`` is ``nominal``, ``model-error`` or ``all`` (the default);
+  ``robustness`` takes one case, ``model-error`` by default, since a sweep
+  generalises the paper's model error around one case.
+* ``--out DIR`` defaults to ``./COMMAND`` (``./reproduce``, ``./compare``,
+  ``./robustness``, ``./study``), so that the commands never write into
+  each other's directories.
+* ``--jobs N`` is the number of worker processes (default 2; for
+  ``robustness``, one per core).  ``--workers`` is its deprecated alias.
+* ``paper`` names the paper's tracker in ``compare`` and ``robustness``;
+  ``sdre_tracker`` is its deprecated alias.
+* A refused name gets one message: ``invalid choice: 'x' (choose from
+  a, b, c)``.
 
 Every command takes ``--help``; ``sdrectl --version`` prints the version.
 
@@ -30,9 +48,9 @@ Exit status
     files being written are discarded, and the output directory keeps its
     previous complete results.
 
-The parser is built without importing python-control: each command's
-arguments are added when that command is parsed or its help is shown, so
-``sdrectl --help`` and ``sdrectl --version`` answer at once.
+Building the parser imports no python-control (the names it offers are
+copies of :mod:`sdrectl.paper`'s tables, kept equal by the tests), so every
+``--help`` and ``--version`` answers at once.
 """
 
 import argparse
@@ -42,11 +60,43 @@ import os
 import signal
 import sys
 import tempfile
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Optional, Sequence
 
 __all__ = ["main", "build_parser", "MAX_STEPS_PER_RUN"]
 
-_CASE_CHOICES = ("nominal", "model-error", "all")
+# --- The names the parser offers --------------------------------------------
+# Copies of sdrectl.paper's tables, so that building the parser (and every
+# --help) imports no python-control; tests/test_cli.py keeps them equal to
+# the tables they copy.
+
+_CASES = ("nominal", "model-error")
+"""``sdrectl.paper.cases.CASES``."""
+
+_CASE_CHOICES = _CASES + ("all",)
+
+_READINGS = ("joint-deg", "joint-rad", "task-deg", "task-rad")
+"""``sorted(sdrectl.paper.cases.READINGS)``."""
+
+_DEFAULT_READING = "joint-rad"
+"""``sdrectl.paper.cases.DEFAULT_READING``."""
+
+_COMPARE_CONTROLLERS = (
+    "paper", "sdre-trajgen", "sdre-trajgen-integral",
+    "sdre-trajgen-integral-sampled", "sdre-trajgen-integral-sampled-sat",
+    "lqr-initial", "pd-gravity")
+"""``sdrectl.paper.compare.CONTROLLERS``, in its order."""
+
+_RECOMMENDED = "sdre-trajgen-integral-sampled-sat"
+"""``sdrectl.paper.compare.RECOMMENDED``."""
+
+_ROBUSTNESS_CONTROLLERS = (
+    "paper", "sdre-trajgen", "sdre-trajgen-integral",
+    "sdre-trajgen-integral-sampled", "sdre-trajgen-integral-sampled-sat")
+"""``sdrectl.paper.robustness.controller_names()``: the paper's tracker and
+the SDRE controllers of ``compare``."""
+
+_CONTROLLER_ALIASES = {"sdre_tracker": "paper"}
+"""``sdrectl.paper.robustness.CONTROLLER_ALIASES``: deprecated names."""
 
 _PAPER_DT = 0.01
 """The paper's sample time, s (``sdrectl.paper.loop.PAPER_DT``)."""
@@ -58,10 +108,6 @@ paper's run (10 s at 0.01 s), which takes about a minute or two here."""
 _STUDY_RUNS = 92
 """Simulations of the default study (23 readings x 2 cases x 2 runs)."""
 
-_DEFAULT_READING = "joint-rad"
-"""``sdrectl.paper.cases.DEFAULT_READING``, here so that parsing a command
-that does not name a reading imports no python-control (tests check it)."""
-
 
 class _Interrupted(BaseException):
     """Raised by the SIGINT/SIGTERM handler of :func:`main`."""
@@ -69,6 +115,64 @@ class _Interrupted(BaseException):
     def __init__(self, signum):
         super().__init__(signum)
         self.signum = signum
+
+
+def _invalid_choice(value, choices):
+    """The one message of every refused name, option or command."""
+    return (f"invalid choice: {value!r} (choose from "
+            f"{', '.join(map(str, choices))})")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, with :func:`_invalid_choice` as its choice error."""
+
+    def _check_value(self, action, value):
+        if action.choices is not None and value not in action.choices:
+            raise argparse.ArgumentError(
+                action, _invalid_choice(value, action.choices))
+
+
+def _deprecated_name(name, aliases, what):
+    new = aliases.get(name)
+    if new is None:
+        return name
+    import warnings
+    warnings.warn(f"the {what} name {name!r} is deprecated: use {new!r}",
+                  FutureWarning, stacklevel=2)
+    return new
+
+
+def _controller(text):
+    """A controller name; a deprecated alias becomes its new name."""
+    return _deprecated_name(text.strip(), _CONTROLLER_ALIASES, "controller")
+
+
+def _controller_list(text):
+    """A comma-separated list of :data:`_COMPARE_CONTROLLERS`."""
+    names = [_controller(n) for n in text.split(",") if n.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(
+            f"expected a comma-separated list of controllers; received "
+            f"{text!r}")
+    for name in names:
+        if name not in _COMPARE_CONTROLLERS:
+            raise argparse.ArgumentTypeError(
+                _invalid_choice(name, _COMPARE_CONTROLLERS))
+    return list(dict.fromkeys(names))
+
+
+class _DeprecatedOption(argparse.Action):
+    """An old option name that stores into its replacement, with a warning."""
+
+    def __init__(self, option_strings, dest, replacement, **kwargs):
+        super().__init__(option_strings, dest, **kwargs)
+        self.replacement = replacement
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        import warnings
+        warnings.warn(f"{option_string} is deprecated: use "
+                      f"{self.replacement}", FutureWarning, stacklevel=2)
+        setattr(namespace, self.dest, values)
 
 
 def _positive_float(text):
@@ -83,16 +187,23 @@ def _positive_float(text):
     return value
 
 
-def _positive_int(text):
+def _integer(text, low, kind):
     try:
         value = int(text)
     except ValueError:
+        value = low - 1
+    if value < low:
         raise argparse.ArgumentTypeError(
-            f"expected a positive integer; received {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(
-            f"expected a positive integer; received {text!r}")
+            f"expected a {kind} integer; received {text!r}")
     return value
+
+
+def _positive_int(text):
+    return _integer(text, 1, "positive")
+
+
+def _nonnegative_int(text):
+    return _integer(text, 0, "non-negative")
 
 
 def _formats(text):
@@ -104,65 +215,47 @@ def _formats(text):
     return tuple(dict.fromkeys(formats))
 
 
-class _LazyParser(argparse.ArgumentParser):
-    """A command's parser whose arguments are added on first use.
-
-    The arguments need :mod:`sdrectl.paper.cases` (the reading names), which
-    imports python-control; adding them only when the command is parsed or
-    its help is shown keeps ``sdrectl --help`` fast.
-    """
-
-    populate: Optional[Callable[[argparse.ArgumentParser], None]] = None
-
-    def _populate(self):
-        if self.populate is not None:
-            populate, self.populate = self.populate, None
-            populate(self)
-
-    def parse_known_args(self, args=None, namespace=None):
-        self._populate()
-        return super().parse_known_args(args, namespace)
-
-    def format_help(self):
-        self._populate()
-        return super().format_help()
-
-    def format_usage(self):
-        self._populate()
-        return super().format_usage()
+_CASE_HELP = "which case of the paper (default: all: both cases)"
 
 
-class _Readings:
-    """The reading names as argparse choices, imported at first use (only
-    when ``--reading`` is given, or for help and error messages)."""
-
-    def _names(self):
-        from .paper.cases import READINGS
-        return sorted(READINGS)
-
-    def __contains__(self, name):
-        return name in self._names()
-
-    def __iter__(self):
-        return iter(self._names())
+def _add_case(p):
+    p.add_argument("--case", default="all", choices=_CASE_CHOICES,
+                   help=_CASE_HELP)
 
 
-def _add_common(p, default_case):
-    p.add_argument("--case", default=default_case, choices=_CASE_CHOICES,
-                   help=f"which case of the paper (default: {default_case})")
+def _add_out(p, command, what=""):
+    p.add_argument("--out", default=command, metavar="DIR",
+                   help=f"output directory{what} (default: ./{command}, "
+                        "named after the command, like every command's)")
+
+
+def _add_jobs(p, default=2, extra=""):
+    p.add_argument("--jobs", type=_positive_int, default=default,
+                   help=f"worker processes (default: {default or 'one per core'})"
+                        f"{extra}")
+
+
+def _add_quiet(p, what="no progress lines on stderr"):
+    p.add_argument("--quiet", action="store_true", help=what)
+
+
+def _add_t_final(p, what="simulated horizon (default: 10)"):
+    p.add_argument("--t-final", type=_positive_float, default=10.0,
+                   metavar="SECONDS", help=what)
+
+
+def _add_simulation(p):
+    _add_case(p)
     p.add_argument("--method", default="rk4", choices=("rk4", "adaptive"),
                    help="rk4: the paper's RK4 with the torque held over "
                         "each 0.01 s sample (default); adaptive: "
                         "continuous-time loop with solve_ivp (cross-check)")
-    reading = p.add_argument(
-        "--reading", default=_DEFAULT_READING, choices=_Readings(),
-        metavar="READING", help="interpretation of the tracked output and "
-                                f"units (default: {_DEFAULT_READING})")
-    # The metavar keeps add_argument from listing the choices; without it,
-    # help and error messages list them (and only they import them).
-    reading.metavar = None
-    p.add_argument("--t-final", type=_positive_float, default=10.0,
-                   metavar="SECONDS", help="simulated horizon (default: 10)")
+    p.add_argument("--reading", default=_DEFAULT_READING, choices=_READINGS,
+                   metavar="READING",
+                   help="interpretation of the tracked output and units, "
+                        f"one of {', '.join(_READINGS)} (default: "
+                        f"{_DEFAULT_READING})")
+    _add_t_final(p)
     p.add_argument("--dt", type=_positive_float, default=_PAPER_DT,
                    metavar="SECONDS", help="sample time (default: 0.01)")
     p.add_argument("--substeps", type=_positive_int, default=1,
@@ -178,24 +271,20 @@ def _add_force(p):
 
 
 def _reproduce_arguments(rep):
-    _add_common(rep, "all")
-    rep.add_argument("--out", default="reproduction", metavar="DIR",
-                     help="output directory (created; locked while the run "
-                          "writes; default: ./reproduction)")
-    rep.add_argument("--jobs", type=_positive_int, default=2,
-                     help="worker processes (default: 2)")
+    _add_simulation(rep)
+    _add_out(rep, "reproduce", " (created; locked while the run writes)")
+    _add_jobs(rep)
     rep.add_argument("--no-figures", action="store_true",
                      help="skip the figures")
     rep.add_argument("--formats", type=_formats, default=("png",),
                      metavar="LIST",
                      help="figure file formats, comma-separated, of png, "
                           "svg, pdf (default: png)")
-    rep.add_argument("--quiet", action="store_true",
-                     help="no progress lines on stderr")
+    _add_quiet(rep)
 
 
 def _diagnose_arguments(diag):
-    _add_common(diag, "nominal")
+    _add_simulation(diag)
     diag.add_argument("--every", type=_positive_float, default=0.5,
                       metavar="SECONDS",
                       help="print one row per this much simulated time "
@@ -203,45 +292,69 @@ def _diagnose_arguments(diag):
 
 
 def _study_arguments(st):
-    st.add_argument("--out", default="study", metavar="DIR",
-                    help="output directory (default: ./study)")
-    st.add_argument("--t-final", type=_positive_float, default=10.0,
-                    metavar="SECONDS",
-                    help="simulated horizon of every run (default: 10); "
-                         "the cost grows in proportion")
-    st.add_argument("--jobs", type=_positive_int, default=2,
-                    help="worker processes (default: 2); more than the "
-                         "number of cores does not help")
+    _add_out(st, "study")
+    _add_t_final(st, "simulated horizon of every run (default: 10); the "
+                     "cost grows in proportion")
+    _add_jobs(st, extra="; more than the number of cores does not help")
     st.add_argument("--doc", metavar="FILE", default=None,
                     help="also write the reproduction document (e.g. "
                          "docs/reproduction.md)")
     st.add_argument("--from-json", metavar="FILE", default=None,
                     help="do not simulate: rewrite the tables (and --doc) "
                          "from a study.json of an earlier run")
-    st.add_argument("--quiet", action="store_true",
-                    help="no progress lines (one per finished run) on "
-                         "stderr; the final summary and errors are still "
-                         "printed")
+    _add_quiet(st, "no progress lines (one per finished run) on stderr; the "
+                   "final summary and errors are still printed")
     _add_force(st)
 
 
 def _compare_arguments(c):
-    from .paper.compare import CONTROLLERS
-    c.add_argument("--case", default="all", choices=_CASE_CHOICES,
-                   help="which case of the paper (default: all)")
-    c.add_argument("--out", default="compare", metavar="DIR",
-                   help="output directory (default: compare)")
-    c.add_argument("--controllers", default=",".join(CONTROLLERS),
-                   metavar="NAMES",
-                   help="comma-separated controllers (default: all of "
-                        f"{', '.join(CONTROLLERS)})")
-    c.add_argument("--t-final", type=_positive_float, default=10.0,
-                   metavar="SECONDS", help="simulated horizon (default: 10)")
-    c.add_argument("--jobs", type=_positive_int, default=2,
-                   help="worker processes (default: 2)")
-    c.add_argument("--quiet", action="store_true",
-                   help="no progress lines on stderr")
+    _add_case(c)
+    _add_out(c, "compare")
+    c.add_argument("--controllers", type=_controller_list,
+                   default=list(_COMPARE_CONTROLLERS), metavar="NAMES",
+                   help="comma-separated controllers, of "
+                        f"{', '.join(_COMPARE_CONTROLLERS)} (default: all)")
+    _add_t_final(c, "simulated horizon, a multiple of the paper's 0.01 s "
+                    "sample (default: 10)")
+    _add_jobs(c)
+    _add_quiet(c)
     _add_force(c)
+
+
+def _robustness_arguments(rob):
+    rob.add_argument("--case", default="model-error", choices=_CASES,
+                     help="the case whose weights the loop uses and whose "
+                          "model factor the family is centred on (default: "
+                          "model-error, factors 0.9: a sweep generalises the "
+                          "paper's model error, so it takes one case, not "
+                          "all)")
+    rob.add_argument("--controller", type=_controller, default="paper",
+                     choices=_ROBUSTNESS_CONTROLLERS, metavar="NAME",
+                     help="the controller under test, one of "
+                          f"{', '.join(_ROBUSTNESS_CONTROLLERS)} (default: "
+                          f"paper, the paper's tracker; {_RECOMMENDED} is "
+                          "the one `sdrectl compare` recommends)")
+    rob.add_argument("--n", type=_positive_int, default=200,
+                     help="number of samples (default: 200)")
+    rob.add_argument("--spread", type=float, default=0.1,
+                     help="relative half-width of the factors (default: 0.1)")
+    rob.add_argument("--seed", type=_nonnegative_int, default=0,
+                     help="seed of the sweep (default: 0)")
+    _add_t_final(rob, "horizon (default: 10)")
+    _add_out(rob, "robustness")
+    rob.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                     help="Dask scheduler, e.g. tcp://host:8786 (default: a "
+                          "local pool)")
+    _add_jobs(rob, default=None, extra="; the local pool's, so not with "
+                                       "--scheduler")
+    rob.add_argument("--workers", dest="jobs", type=_positive_int,
+                     action=_DeprecatedOption, replacement="--jobs",
+                     help=argparse.SUPPRESS)
+    rob.add_argument("--resume", action="store_true",
+                     help="finish the interrupted sweep in --out")
+    rob.add_argument("--no-plots", action="store_true",
+                     help="skip the PNG plots")
+    _add_quiet(rob, "no progress bar")
 
 
 def _version():
@@ -249,29 +362,68 @@ def _version():
     return __version__
 
 
+_OVERVIEW = """\
+sdrectl extends python-control with State-Dependent Riccati Equation (SDRE)
+control: SDRE regulators and trackers as python-control I/O blocks, verified
+Riccati solvers and pointwise diagnostics (import sdrectl).  Its commands
+run the elastic-joint 2-RRR parallel robot of Kilicaslan (2015): the paper's
+Section 4, better controllers, and Monte Carlo sweeps."""
+
+_COMMANDS = (
+    ("reproduce", "simulate the paper's two cases and write metrics.json, "
+                  "comparison.md and the figures of Figs. 2-11",
+     "sdrectl reproduce --out results"),
+    ("compare", "run the paper's cases with better controllers and "
+                "tabulate them against the paper",
+     "sdrectl compare --controllers paper,sdre-trajgen-integral"),
+    ("diagnose", "run the loop and print its pointwise diagnostics",
+     "sdrectl diagnose --case model-error --t-final 2 --every 0.1"),
+    ("robustness", "Monte Carlo sweep over model errors, on this machine "
+                   "or a Dask cluster",
+     "sdrectl robustness --n 20 --t-final 2 --jobs 2"),
+    ("study", "run the interpretation study of the paper's open choices",
+     "sdrectl study --t-final 1"),
+    ("precompile", "compile the numba kernels of the 'fast' extra, once",
+     "sdrectl precompile"),
+)
+
+
+def _epilog():
+    import textwrap
+    lines = ["commands, with one example each (sdrectl COMMAND --help "
+             "describes a command):"]
+    for name, summary, example in _COMMANDS:
+        text = textwrap.wrap(summary, 79 - 15)
+        lines.append(f"  {name:<12} {text[0]}")
+        lines += [f"{'':15}{line}" for line in text[1:]]
+        lines.append(f"{'':15}$ {example}")
+    return "\n".join(lines)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of the ``sdrectl`` command.
+
+    Building it imports nothing heavy (no python-control), so every
+    ``--help`` answers at once.
 
     Examples
     --------
     >>> from sdrectl.cli import build_parser
     >>> args = build_parser().parse_args(['diagnose', '--t-final', '1'])
     >>> args.case, args.t_final, args.dt
-    ('nominal', 1.0, 0.01)
+    ('all', 1.0, 0.01)
     """
-    parser = argparse.ArgumentParser(
-        prog="sdrectl",
-        description="SDRE control of an elastic-joint 2-RRR parallel robot: "
-                    "reproduce the paper's Section 4.")
+    parser = _Parser(prog="sdrectl", description=_OVERVIEW, epilog=_epilog(),
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version",
                         version=f"sdrectl {_version()}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND",
-                                parser_class=_LazyParser)
+    sub = parser.add_subparsers(
+        dest="command", metavar="COMMAND", parser_class=_Parser,
+        help=f"one of {', '.join(name for name, _, _ in _COMMANDS)}")
     sub.required = True
 
     rep = sub.add_parser(
-        "reproduce", help="simulate the paper's cases and write "
-                          "metrics.json, comparison.md and figures",
+        "reproduce",
         description="Simulate the paper's cases (run + companion run from "
                     "the reference start, for the settling window) and write "
                     "metrics.json, comparison.md, timing.json and the PNG "
@@ -280,18 +432,18 @@ def build_parser() -> argparse.ArgumentParser:
                     "of an earlier run that this run does not write (say, "
                     "of another --case) are removed.  A second run into the "
                     "same directory fails at once.")
-    rep.populate = _reproduce_arguments
+    _reproduce_arguments(rep)
 
     diag = sub.add_parser(
-        "diagnose", help="run the loop and print the pointwise diagnostics",
+        "diagnose",
         description="Run the closed loop and print, along it, the sound "
                     "controllability test (staircase dimension, PBH "
                     "margin), the naive Krylov rank, the stabilizability "
                     "margin and the Riccati residual.")
-    diag.populate = _diagnose_arguments
+    _diagnose_arguments(diag)
 
     st = sub.add_parser(
-        "study", help="run the interpretation study (all readings)",
+        "study",
         description="Run every reading of the paper's open choices for both "
                     f"cases ({_STUDY_RUNS} simulations of --t-final seconds) "
                     "and tabulate the metrics against the paper.  Cost: "
@@ -302,52 +454,23 @@ def build_parser() -> argparse.ArgumentParser:
                     "(Python 3.11, one BLAS thread per worker): 598 s for "
                     "the default 10 s study, and 223 s for --t-final 1 "
                     "under a load of 10; plan for 10 to 30 min.")
-    st.populate = _study_arguments
+    _study_arguments(st)
 
     rob = sub.add_parser(
-        "robustness", help="Monte Carlo sweep over model errors, on this "
-                           "machine or a Dask cluster",
+        "robustness",
         description="Run the paper's loop for --n samples of the model-error "
                     "family (model inertia, stiffness and damping factors and "
                     "initial errors, uniform within --spread) and write "
                     "runs.csv, summary.md and PNG plots into --out.  The "
                     "finished runs are kept in --out/checkpoint.json as they "
                     "come: after an interruption, --resume finishes the "
-                    "sweep.")
-    rob.add_argument("--case", default="model-error",
-                     choices=("nominal", "model-error"),
-                     help="weights and centre of the model factors "
-                          "(default: model-error, factors 0.9)")
-    rob.add_argument("--controller", default="sdre_tracker",
-                     help="the controller under test: 'sdre_tracker' (the "
-                          "paper's, default) or a controller of `sdrectl "
-                          "compare`, e.g. "
-                          "sdre-trajgen-integral-sampled-sat (recommended)")
-    rob.add_argument("--n", type=_positive_int, default=200,
-                     help="number of samples (default: 200)")
-    rob.add_argument("--spread", type=float, default=0.1,
-                     help="relative half-width of the factors (default: 0.1)")
-    rob.add_argument("--seed", type=int, default=0,
-                     help="seed of the sweep (default: 0)")
-    rob.add_argument("--t-final", type=_positive_float, default=10.0,
-                     metavar="SECONDS", help="horizon (default: 10)")
-    rob.add_argument("--out", default="robustness", metavar="DIR",
-                     help="output directory (default: ./robustness)")
-    rob.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                     help="Dask scheduler, e.g. tcp://host:8786 (default: a "
-                          "local pool)")
-    rob.add_argument("--workers", type=_positive_int, default=None,
-                     help="local worker processes (default: one per core)")
-    rob.add_argument("--resume", action="store_true",
-                     help="finish the interrupted sweep in --out")
-    rob.add_argument("--no-plots", action="store_true",
-                     help="skip the PNG plots")
-    rob.add_argument("--quiet", action="store_true",
-                     help="no progress bar")
+                    "sweep.  Needs the 'montecarlo' extra: "
+                    "python -m pip install -e \".[montecarlo]\" in the "
+                    "sdrectl checkout.")
+    _robustness_arguments(rob)
 
     cmp_ = sub.add_parser(
-        "compare", help="beyond the paper: run its cases with better "
-                        "controllers and tabulate them against it",
+        "compare",
         description="Run the paper's two cases from the paper's initial "
                     "state in its 0.01 s RK4 sample-and-hold loop with the "
                     "paper's tracker, SDRE trajectory-feedforward trackers "
@@ -356,11 +479,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "compare.md, compare.json and one log-scale error plot "
                     "per case into --out.  Each controller costs two "
                     "10 s simulations per case (run and companion).")
-    cmp_.populate = _compare_arguments
+    _compare_arguments(cmp_)
 
     sub.add_parser(
-        "precompile", help="compile the numba kernels of the optional "
-                           "'fast' extra into numba's cache, once",
+        "precompile",
         description="Compile (or load from numba's on-disk cache) every "
                     "numba kernel of sdrectl's compiled path: the small "
                     "dense linear algebra, the warm-started Riccati solver, "
@@ -424,17 +546,18 @@ def _check_work(t_final, dt, substeps, runs, force):
     return None
 
 
-def _check_horizon(args):
-    steps = args.t_final / args.dt
-    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
-        return (f"--t-final ({args.t_final:g} s) must be a multiple of --dt "
-                f"({args.dt:g} s)")
+def _check_horizon(t_final, dt, dt_name="--dt"):
+    """Refuse (message) a horizon that is not a whole number of samples."""
+    steps = t_final / dt
+    if round(steps) < 1 or abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        return (f"--t-final ({t_final:g} s) must be a multiple of {dt_name} "
+                f"({dt:g} s)")
     return None
 
 
 def _check_run(args, runs):
     return (_check_work(args.t_final, args.dt, args.substeps, runs,
-                        args.force) or _check_horizon(args))
+                        args.force) or _check_horizon(args.t_final, args.dt))
 
 
 def _summary_lines(name, entry):
@@ -491,15 +614,12 @@ def _cmd_reproduce(args):
 
 
 def _cmd_compare(args):
-    from .paper.compare import CONTROLLERS
-    names = [n.strip() for n in args.controllers.split(",") if n.strip()]
-    unknown = sorted(set(names) - set(CONTROLLERS))
-    if unknown or not names:
-        return _fail(f"unknown controller(s) {unknown}; choose from "
-                     f"{', '.join(CONTROLLERS)}")
-    problem = (_check_work(args.t_final, 0.01, 1,
+    names = args.controllers
+    problem = (_check_work(args.t_final, _PAPER_DT, 1,
                            2 * len(names) * len(_cases(args.case)),
                            args.force)
+               or _check_horizon(args.t_final, _PAPER_DT,
+                                 "the paper's sample time")
                or _writable_dir(args.out))
     if problem:
         return _fail(problem)
@@ -626,7 +746,7 @@ def _cmd_robustness(args):
             return _fail(problem)
         table, _ = robustness.run_robustness(
             family, args.n, args.seed, args.out, client=args.scheduler,
-            workers=args.workers, resume=args.resume,
+            workers=args.jobs, resume=args.resume,
             progress=not args.quiet, plots=not args.no_plots)
     except (_Interrupted, KeyboardInterrupt) as exc:
         signum = getattr(exc, "signum", signal.SIGINT)
@@ -666,9 +786,11 @@ def _cmd_precompile(args):
     from . import _linalg
     from ._kernel_cache import PRECOMPILE_GROUPS, mark_warm
     if not _linalg.HAVE_NUMBA:
+        from ._optional import install_hint
         print("sdrectl precompile: numba is not installed (the optional "
               "'fast' extra): nothing to compile, the numpy/SLICOT path is "
-              "used")
+              f"used; {install_hint('fast')} in the sdrectl checkout "
+              "installs it")
         return 0
     if not _linalg.COMPILED_DEFAULT:
         print("sdrectl precompile: SDRECTL_COMPILED=0 turns the compiled "
@@ -786,18 +908,32 @@ def _interrupted_too_late(signum):
     return 128 + int(signum)
 
 
+def _run_command(handler, args):
+    """``handler(args)``; a failed command removes the output directory it
+    created, if nothing was written into it."""
+    out = getattr(args, "out", None)
+    fresh = out is not None and not os.path.lexists(out)
+    status = 1
+    try:
+        status = handler(args)
+    finally:
+        if fresh and status != 0:
+            with contextlib.suppress(OSError):      # not empty: kept
+                os.rmdir(out)
+    return status
+
+
 def _dispatch(argv):
     """Parse `argv`, run its command; the exit status (see :func:`main`)."""
     args = None
     try:
-        parser = build_parser()
-        args = parser.parse_args(argv)
         from ._workers import log_warnings
-        log_warnings()
+        log_warnings()          # a deprecated option warns while parsed
+        args = build_parser().parse_args(argv)
         handlers = {"reproduce": _cmd_reproduce, "diagnose": _cmd_diagnose,
                     "compare": _cmd_compare, "precompile": _cmd_precompile,
                     "study": _cmd_study, "robustness": _cmd_robustness}
-        status = handlers[args.command](args)
+        status = _run_command(handlers[args.command], args)
     except (_Interrupted, KeyboardInterrupt) as exc:
         return _interrupted(getattr(exc, "signum", signal.SIGINT))
     except Exception as exc:

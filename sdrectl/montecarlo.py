@@ -443,8 +443,8 @@ class _NoCheckpoint:
 _PROGRESS_FEATURE = "the progress bar of a sweep (progress=False needs none)"
 
 
-def _distributed(module="distributed"):
-    return require(module, "montecarlo",
+def _distributed():
+    return require("distributed", "montecarlo",
                    "a Monte Carlo sweep on Dask (workers=0 runs without it, "
                    "in this process)")
 
@@ -625,7 +625,7 @@ def _serial_rows(todo, build, reduce):
 def _dask_rows(client, todo, build, reduce):
     """Submit every sample; yield rows as they complete (any order)."""
     as_completed = _distributed().as_completed
-    KilledWorker = _distributed("distributed.scheduler").KilledWorker
+    from distributed.scheduler import KilledWorker
     token = uuid.uuid4().hex[:12]
     futures = client.map(run_sample, todo, build=build, reduce=reduce,
                          key=[f"sdrectl-mc-{token}-{s['sample_id']}"

@@ -130,7 +130,8 @@ def test_reproduce_quiet_no_figures(tmp_path, capsys):
 
 
 def test_diagnose_prints_the_pointwise_figures(capsys):
-    status = main(["diagnose", "--t-final", "0.1", "--every", "0.05"])
+    status = main(["diagnose", "--case", "nominal", "--t-final", "0.1",
+                   "--every", "0.05"])
     assert status == 0
     out = capsys.readouterr().out
     assert "ctrl dim" in out and "naive rank" in out
@@ -274,14 +275,16 @@ def test_lazy_package_names_still_work():
 
 
 # ---------------------------------------------------------- help = behaviour
-def test_diagnose_default_case_is_the_one_its_help_names(capsys):
+@pytest.mark.parametrize("command", ["reproduce", "compare", "diagnose"])
+def test_default_case_is_all_and_the_one_the_help_names(command, capsys):
     from sdrectl.cli import build_parser
-    args = build_parser().parse_args(["diagnose"])
+    args = build_parser().parse_args([command])
     with pytest.raises(SystemExit):
-        main(["diagnose", "--help"])
+        main([command, "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert f"which case of the paper (default: {args.case})" in text
-    assert args.case == "nominal"
+    assert f"which case of the paper (default: {args.case}: both cases)" \
+        in text
+    assert args.case == "all"
 
 
 def test_study_help_documents_every_option_and_the_cost(capsys):
@@ -401,6 +404,7 @@ def test_study_from_a_missing_json(tmp_path, capsys):
 
 # ------------------------------------------ atomic, reproducible, locked runs
 def _outputs(directory):
+    # a killed run leaves its (unlocked) lock file; a finished one does not
     return sorted(n for n in os.listdir(directory) if n != ".sdrectl.lock")
 
 
@@ -460,8 +464,7 @@ def test_a_full_disk_leaves_the_previous_results_whole(after, tmp_path,
                     f"the results into {str(out)!r}; nothing of this run was "
                     "committed, the directory keeps its previous results")
     assert {n: (out / n).read_bytes() for n in _outputs(out)} == before
-    assert [n for n in os.listdir(out) if n.startswith(".")] == \
-        [".sdrectl.lock"]
+    assert [n for n in os.listdir(out) if n.startswith(".")] == []
 
 
 _HOLD = """
@@ -561,7 +564,7 @@ def test_study_round_trip_through_from_json(tmp_path, capsys):
     assert "is not a study written by `sdrectl study` (KeyError: " \
            "'settling')" in line
     assert not (tmp_path / "doc2.md").exists()
-    assert _outputs(tmp_path / "c") == []
+    assert not (tmp_path / "c").exists()        # the failed run removed it
 
 
 def test_warnings_are_one_line_without_source(tmp_path):
@@ -617,4 +620,4 @@ def test_a_really_full_disk_leaves_the_previous_results_whole(small_tmpfs,
     line = _one_line_error(capsys, _quick(out, "--case", "all"))
     assert "No space left on device while writing the results" in line
     assert {n: (out / n).read_bytes() for n in _outputs(out)} == before
-    assert sorted(os.listdir(out)) == [".sdrectl.lock"] + sorted(before)
+    assert sorted(os.listdir(out)) == sorted(before)

@@ -113,3 +113,20 @@ def test_whole_loops_pickle_and_give_bit_identical_results(name):
     a = ct.input_output_response(system, t, X0=X0).outputs
     b = ct.input_output_response(clone, t, X0=X0).outputs
     assert a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(t_final=0.005), r"t_final \(0.005 s\) must be a positive multiple "
+                          r"of the sample time dt \(0.01 s\)"),
+    (dict(t_final=0.015), r"t_final \(0.015 s\) must be a positive multiple"),
+    (dict(t_final=float("nan")), "t_final must be a positive, finite number"),
+    (dict(controllers=("paper", "magic")), "unknown controller 'magic'"),
+    (dict(cases=("bogus",)), "unknown case 'bogus'"),
+])
+def test_bad_settings_are_refused_before_anything_runs(kwargs, message,
+                                                       tmp_path):
+    out = tmp_path / "out"
+    kwargs = dict(dict(cases=("nominal",), controllers=("paper",)), **kwargs)
+    with pytest.raises(sdrectl.SDREArgumentError, match=message):
+        C.compare(out_dir=out, **kwargs)
+    assert not out.exists()

@@ -62,8 +62,9 @@ from ..interconnect import interconnect
 from ..plants.rrr2 import Elastic2RRR, precompile_for_workers
 from ..plants.trajectory import feedforward_block
 from .cases import PAPER_RESULTS, Case, get_case, get_reading, weights
-from .loop import (DEFAULT_T_FINAL, PAPER_DT, SimulationResult, build_loop,
-                   initial_state, make_model, make_plant, tracked_output)
+from .loop import (DEFAULT_T_FINAL, PAPER_DT, SimulationResult, _time_grid,
+                   build_loop, initial_state, make_model, make_plant,
+                   tracked_output)
 from .metrics import compute_metrics, tracking_errors
 from .reference import MOTION_PERIOD, paper_feedforward, reference_pose
 
@@ -224,6 +225,14 @@ def _spec(name, overrides=None):
     return dict(SPECS[name], **(overrides or {}))
 
 
+def _check_settings(controllers, t_final):
+    """Refuse unknown controllers and a horizon that is not a whole number of
+    samples here, not as runs that fail one by one."""
+    _time_grid(t_final, PAPER_DT)
+    for name in controllers:
+        _spec(name)
+
+
 def build_compare_loop(name: str, case: Union[str, Case] = "nominal",
                        t_final: float = DEFAULT_T_FINAL,
                        overrides: Optional[Mapping[str, Any]] = None,
@@ -257,7 +266,7 @@ def build_compare_loop(name: str, case: Union[str, Case] = "nominal",
         if model is not None:
             raise SDREArgumentError(
                 "the 'paper' loop builds its own model; use the robustness "
-                "family's 'sdre_tracker' for a sampled one")
+                "family's 'paper' controller for a sampled one")
         loop = build_loop(case)
         outputs = list(loop.plant.state_labels) + list(loop.plant.input_labels)
         system = interconnect(
@@ -267,7 +276,7 @@ def build_compare_loop(name: str, case: Union[str, Case] = "nominal",
     plant = make_plant()
     model = make_model(case) if model is None else model
     sim_plant = discretize(plant, PAPER_DT, method="rk4", name="plant")
-    t = np.arange(int(round(t_final / PAPER_DT)) + 1) * PAPER_DT
+    t = _time_grid(t_final, PAPER_DT)
     ff, xd = _feedforward(model, t)
     blocks = _controller_blocks(name, spec, case, model, sim_plant, xd[:, 0])
     outputs = list(plant.state_labels) + list(plant.input_labels)
@@ -299,8 +308,7 @@ def run_controller(name: str, case: Union[str, Case] = "nominal", *,
         system, plant, ctrl = build_compare_loop(name, case, t_final,
                                                  overrides)
         x0 = initial_state(plant, None, on_reference)
-        nsteps = int(round(t_final / PAPER_DT))
-        t = np.arange(nsteps + 1) * PAPER_DT
+        t = _time_grid(t_final, PAPER_DT)
         X0 = np.concatenate([x0, np.zeros(system.nstates - x0.size)])
         start = time.perf_counter()
         resp = ct.input_output_response(system, t, X0=X0)
@@ -377,6 +385,7 @@ def compare_case(case: Union[str, Case],
         ``{controller: SimulationResult or None}``.
     """
     case = get_case(case)
+    _check_settings(controllers, t_final)
     tasks = []
     for name in controllers:
         for ref in (False, True):
@@ -424,11 +433,35 @@ def compare(cases: Sequence[str] = ("nominal", "model-error"),
             progress: Optional[_Progress] = None) -> dict[str, Any]:
     """Run the comparison and write ``compare.md``, ``compare.json``, plots.
 
+    Parameters
+    ----------
+    cases : sequence of str
+        Cases of the paper.
+    out_dir : str or path
+        Output directory (created, and locked while it is written).
+    controllers : sequence of str
+        Keys of :data:`SPECS` (default all).
+    t_final : float
+        Horizon, s: a multiple of the paper's sample time ``PAPER_DT``.
+    jobs : int
+        Worker processes.
+    progress : callable, optional
+        ``progress(index, total, task, failure)`` as each run ends.
+
     Returns
     -------
     dict
         The ``compare.json`` document.
+
+    Raises
+    ------
+    sdrectl.SDREArgumentError
+        An unknown case or controller, or a `t_final` that is not a
+        positive multiple of ``PAPER_DT``, before anything runs.
     """
+    for case in cases:
+        get_case(case)
+    _check_settings(controllers, t_final)
     document: dict[str, Any] = {
         "recommended": RECOMMENDED,
         "settings": {"dt": PAPER_DT, "integrator": "rk4",

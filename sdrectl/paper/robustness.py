@@ -31,10 +31,10 @@ The controller is a parameter of the sweep (:data:`CONTROLLERS`, default
 :data:`DEFAULT_CONTROLLER`).
 """
 
-import importlib.util
 import json
 import math
 import os
+import warnings
 from dataclasses import asdict, dataclass
 from functools import partial
 from typing import TYPE_CHECKING, Any, Mapping, Optional, Union
@@ -44,12 +44,13 @@ import control as ct
 
 from .._io import (DirectoryBusyError, atomic_path, atomic_savefig,
                    atomic_write_text, locked_directory)
+from .._optional import available, missing_message
 from .._typing import FloatArray, StrPath
 from ..controllers import sdre_tracker
 from ..exceptions import SDREArgumentError
 from ..interconnect import interconnect
 from ..montecarlo import (CheckpointError, SchedulerUnreachableError,
-                          SweepError, Trial, montecarlo)
+                          SweepError, Trial, montecarlo, require_packages)
 from ..plants import scaled_params, elastic_2rrr
 from .cases import DEFAULT_READING, get_case, get_reading, weights
 from .loop import (DEFAULT_T_FINAL, PAPER_DT, build_loop, make_plant, initial_state,
@@ -62,20 +63,49 @@ if TYPE_CHECKING:
     from distributed import Client
 
 __all__ = ["ModelErrorFamily", "CONTROLLERS", "DEFAULT_CONTROLLER",
+           "CONTROLLER_ALIASES", "controller_name",
            "FACTOR_NAMES", "METRICS", "sample_family", "build_trial",
            "reduce_run", "run_sample_history", "run_robustness",
            "write_outputs", "summary_markdown", "save_plots", "USER_ERRORS",
            "SweepError"]
 
-CONTROLLERS = {"sdre_tracker": sdre_tracker}
+CONTROLLERS = {"paper": sdre_tracker}
 """Controller factories by name: ``f(model, Q, R, H=..., reference_names=...,
 dt=..., on_failure=..., diagnostics=..., name=...)``, module-level so that a
-sweep's recipe pickles."""
+sweep's recipe pickles.  ``'paper'`` is the paper's tracker, under the name
+``sdrectl compare`` gives it."""
 
-DEFAULT_CONTROLLER = "sdre_tracker"
+DEFAULT_CONTROLLER = "paper"
 """The paper's tracker (Eqs. 50-52), so that ``spread=0`` is the paper's
 case; the recommended controller of ``sdrectl compare`` is
 :data:`sdrectl.paper.compare.RECOMMENDED`."""
+
+CONTROLLER_ALIASES = {"sdre_tracker": "paper"}
+"""Deprecated controller names and the names that replace them: they are
+accepted with a :class:`FutureWarning`."""
+
+
+def controller_name(name: str, stacklevel: int = 2) -> str:
+    """`name`, or the name a deprecated alias stands for (with a warning).
+
+    Examples
+    --------
+    >>> import warnings
+    >>> from sdrectl.paper.robustness import controller_name
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter('always')
+    ...     controller_name('sdre_tracker')
+    'paper'
+    >>> print(caught[0].message)
+    the controller name 'sdre_tracker' is deprecated: use 'paper' (the paper's tracker, as in sdrectl compare)
+    """
+    new = CONTROLLER_ALIASES.get(name)
+    if new is None:
+        return name
+    warnings.warn(f"the controller name {name!r} is deprecated: use {new!r} "
+                  f"(the paper's tracker, as in sdrectl compare)",
+                  FutureWarning, stacklevel=stacklevel)
+    return new
 
 
 def loop_controllers():
@@ -93,7 +123,8 @@ USER_ERRORS = (SDREArgumentError, CheckpointError, SchedulerUnreachableError,
                DirectoryBusyError, ImportError)
 """What ``sdrectl robustness`` reports as a one-line error (exit status 2):
 bad settings, a checkpoint of another sweep, no scheduler, an output
-directory another run is writing to, no Dask/pandas."""
+directory another run is writing to, a package of the ``montecarlo`` extra
+missing (the message says how to install it)."""
 
 FACTOR_NAMES = ("inertia", "stiffness", "damping")
 """Sampled factors on the controller's model."""
@@ -139,7 +170,9 @@ class ModelErrorFamily:
     reading : str
         Interpretation of the paper's open choices.
     controller : str
-        Key of :data:`CONTROLLERS`.
+        Key of :data:`CONTROLLERS` or an SDRE controller of ``sdrectl
+        compare`` (:func:`controller_names`); the deprecated
+        ``'sdre_tracker'`` is taken as ``'paper'``, with a warning.
     t_final, dt : float
         Horizon and sample time, s (``t_final`` a multiple of ``dt``).
     settle : float
@@ -160,6 +193,10 @@ class ModelErrorFamily:
     on_failure: str = "raise"
 
     def __post_init__(self) -> None:
+        if isinstance(self.controller, str):    # frozen: set it the hard way
+            object.__setattr__(self, "controller",
+                               controller_name(self.controller,
+                                               stacklevel=4))
         get_case(self.case)
         get_reading(self.reading)
         spread = self.spread
@@ -399,6 +436,7 @@ def run_robustness(family: Optional[ModelErrorFamily] = None, n: int = 200,
         What was written, by kind.
     """
     family = ModelErrorFamily() if family is None else family
+    require_packages(client, workers, progress)     # before out_dir exists
     os.makedirs(out_dir, exist_ok=True)
     checkpoint = os.path.join(out_dir, CHECKPOINT_NAME)
     with locked_directory(out_dir):         # one sweep per directory
@@ -434,10 +472,14 @@ def write_outputs(table: "pd.DataFrame", family: ModelErrorFamily,
     paths = {"table": os.path.join(out_dir, TABLE_NAME)}
     with atomic_path(paths["table"]) as tmp:
         table.to_csv(tmp, index=False)
-    if importlib.util.find_spec("pyarrow") is not None:   # pandas' Parquet
+    if available("pyarrow"):        # pandas' Parquet writer
         paths["parquet"] = os.path.join(out_dir, "runs.parquet")
         with atomic_path(paths["parquet"]) as tmp:
             table.to_parquet(tmp, index=False)
+    else:
+        warnings.warn(missing_message("pyarrow", "montecarlo",
+                                      "runs.parquet (runs.csv is written)"),
+                      RuntimeWarning, stacklevel=2)
     worst = None
     if plots:
         worst, figures = save_plots(table, family, out_dir)

@@ -111,6 +111,7 @@ from typing import Any, Mapping, Optional
 import numpy as np
 
 from .._linalg import COMPILED_DEFAULT, HAVE_NUMBA
+from .._optional import missing_message
 from .._typing import ArrayLike, FloatArray, Params
 from ..exceptions import (AssemblyError, SDREArgumentError,
                           SDREDimensionError, SingularConfigurationError)
@@ -415,8 +416,7 @@ class Elastic2RRR(ElasticJointPKM):
             compiled = COMPILED_DEFAULT
         elif compiled and not HAVE_NUMBA:
             raise SDREArgumentError(
-                "compiled=True needs numba (pip install numba); received "
-                "compiled=True without it")
+                missing_message("numba", "fast", "compiled=True"))
         self.compiled = bool(compiled)
 
     def sdc_matrices(self, x: FloatArray, params: dict[str, Any]) -> Any:
