@@ -434,6 +434,18 @@ def build_parser() -> argparse.ArgumentParser:
                     "same directory fails at once.")
     _reproduce_arguments(rep)
 
+    cmp_ = sub.add_parser(
+        "compare",
+        description="Run the paper's two cases from the paper's initial "
+                    "state in its 0.01 s RK4 sample-and-hold loop with the "
+                    "paper's tracker, SDRE trajectory-feedforward trackers "
+                    "(with integral action, sampled-data design, saturation), "
+                    "an LQR designed once and a motor-side PD, and write "
+                    "compare.md, compare.json and one log-scale error plot "
+                    "per case into --out.  Each controller costs two "
+                    "10 s simulations per case (run and companion).")
+    _compare_arguments(cmp_)
+
     diag = sub.add_parser(
         "diagnose",
         description="Run the closed loop and print, along it, the sound "
@@ -441,20 +453,6 @@ def build_parser() -> argparse.ArgumentParser:
                     "margin), the naive Krylov rank, the stabilizability "
                     "margin and the Riccati residual.")
     _diagnose_arguments(diag)
-
-    st = sub.add_parser(
-        "study",
-        description="Run every reading of the paper's open choices for both "
-                    f"cases ({_STUDY_RUNS} simulations of --t-final seconds) "
-                    "and tabulate the metrics against the paper.  Cost: "
-                    "each simulation costs about as much as one run of "
-                    "`sdrectl reproduce` with the same --t-final, so the "
-                    "study costs 23 times `sdrectl reproduce --case all`. "
-                    "Measured with --jobs 2 on a shared 2-core machine "
-                    "(Python 3.11, one BLAS thread per worker): 598 s for "
-                    "the default 10 s study, and 223 s for --t-final 1 "
-                    "under a load of 10; plan for 10 to 30 min.")
-    _study_arguments(st)
 
     rob = sub.add_parser(
         "robustness",
@@ -469,17 +467,19 @@ def build_parser() -> argparse.ArgumentParser:
                     "sdrectl checkout.")
     _robustness_arguments(rob)
 
-    cmp_ = sub.add_parser(
-        "compare",
-        description="Run the paper's two cases from the paper's initial "
-                    "state in its 0.01 s RK4 sample-and-hold loop with the "
-                    "paper's tracker, SDRE trajectory-feedforward trackers "
-                    "(with integral action, sampled-data design, saturation), "
-                    "an LQR designed once and a motor-side PD, and write "
-                    "compare.md, compare.json and one log-scale error plot "
-                    "per case into --out.  Each controller costs two "
-                    "10 s simulations per case (run and companion).")
-    _compare_arguments(cmp_)
+    st = sub.add_parser(
+        "study",
+        description="Run every reading of the paper's open choices for both "
+                    f"cases ({_STUDY_RUNS} simulations of --t-final seconds) "
+                    "and tabulate the metrics against the paper.  Cost: "
+                    "each simulation costs about as much as one run of "
+                    "`sdrectl reproduce` with the same --t-final, so the "
+                    "study costs 23 times `sdrectl reproduce --case all`. "
+                    "Measured with --jobs 2 on a shared 2-core machine "
+                    "(Python 3.11, one BLAS thread per worker): 598 s for "
+                    "the default 10 s study, and 223 s for --t-final 1 "
+                    "under a load of 10; plan for 10 to 30 min.")
+    _study_arguments(st)
 
     sub.add_parser(
         "precompile",

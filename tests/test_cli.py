@@ -621,3 +621,218 @@ def test_a_really_full_disk_leaves_the_previous_results_whole(small_tmpfs,
     assert "No space left on device while writing the results" in line
     assert {n: (out / n).read_bytes() for n in _outputs(out)} == before
     assert sorted(os.listdir(out)) == sorted(before)
+
+
+# ------------------------------------------------------- one vocabulary, fast
+COMMANDS = ["reproduce", "compare", "diagnose", "robustness", "study",
+            "precompile"]
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _help_cpu_seconds(argv):
+    """CPU time (user + system) of ``python -m sdrectl.cli ARGV`` and its
+    output, measured as the change of this process's children's usage."""
+    import resource
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    proc = subprocess.run([sys.executable, "-m", "sdrectl.cli", *argv],
+                          capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=REPO))
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime
+                                                - before.ru_stime)
+    return cpu, proc
+
+
+@pytest.mark.parametrize("argv", [["--help"]] + [[c, "--help"]
+                                                 for c in COMMANDS])
+def test_every_help_takes_under_a_second_of_cpu(argv):
+    import resource
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run([sys.executable, "-c", "pass"], check=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    startup = (after.ru_utime - before.ru_utime) + (after.ru_stime
+                                                    - before.ru_stime)
+    cpu, proc = _help_cpu_seconds(argv)
+    assert proc.returncode == 0, proc.stderr
+    assert "usage: sdrectl" in proc.stdout
+    # Python's own start-up is the floor; the help may add little to it.
+    assert cpu < 1.0, (f"{' '.join(argv)}: {cpu:.2f} s of CPU (python "
+                       f"start-up {startup:.2f} s)")
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_no_help_imports_python_control(command):
+    code = ("import sys\n"
+            "from sdrectl.cli import main\n"
+            "try:\n"
+            f"    main([{command!r}, '--help'])\n"
+            "except SystemExit:\n"
+            "    pass\n"
+            "print('heavy:', sorted(m for m in ('control', 'scipy', "
+            "'sdrectl.paper', 'matplotlib') if m in sys.modules))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                          text=True, env=dict(os.environ, PYTHONPATH=REPO))
+    assert "heavy: []" in proc.stdout, proc.stdout + proc.stderr
+
+
+def test_the_parsers_names_are_the_packages():
+    from sdrectl import cli
+    from sdrectl.paper import cases, compare, loop, robustness
+    assert cli._CASES == tuple(cases.CASES)
+    assert cli._READINGS == tuple(sorted(cases.READINGS))
+    assert cli._DEFAULT_READING == cases.DEFAULT_READING
+    assert cli._COMPARE_CONTROLLERS == compare.CONTROLLERS
+    assert cli._RECOMMENDED == compare.RECOMMENDED
+    assert cli._ROBUSTNESS_CONTROLLERS == robustness.controller_names()
+    assert cli._CONTROLLER_ALIASES == robustness.CONTROLLER_ALIASES
+    assert cli._PAPER_DT == loop.PAPER_DT
+
+
+def test_top_level_help_describes_the_toolbox_and_every_command(capsys):
+    import shlex
+    from sdrectl.cli import _COMMANDS, build_parser
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = capsys.readouterr().out
+    assert "python-control" in text and "State-Dependent Riccati" in text
+    assert "reproduce the paper's Section 4." not in text
+    assert [name for name, _, _ in _COMMANDS] == COMMANDS
+    for name, summary, example in _COMMANDS:
+        assert f"  {name} " in text and f"$ {example}\n" in text
+        args = build_parser().parse_args(shlex.split(example)[1:])
+        assert args.command == name         # every example parses
+
+
+@pytest.mark.parametrize("command", ["reproduce", "compare", "robustness",
+                                     "study"])
+def test_out_defaults_to_the_command_name(command, capsys):
+    from sdrectl.cli import build_parser
+    assert build_parser().parse_args([command]).out == command
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"(default: ./{command}, named after the command" in text
+
+
+def _parse_warns(argv):
+    """Parse `argv`; the FutureWarnings it raised, as strings."""
+    import warnings
+    from sdrectl.cli import build_parser
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        args = build_parser().parse_args(argv)
+    return args, [str(w.message) for w in caught
+                  if issubclass(w.category, FutureWarning)]
+
+
+@pytest.mark.parametrize("argv, names", [
+    (["compare", "--controllers", "paper"], ["paper"]),
+    (["compare", "--controllers", "paper,sdre-trajgen"],
+     ["paper", "sdre-trajgen"]),
+    (["robustness", "--controller", "paper"], "paper"),
+    (["robustness"], "paper"),
+])
+def test_one_controller_name_for_the_papers_tracker(argv, names):
+    args, warned = _parse_warns(argv)
+    value = args.controllers if argv[0] == "compare" else args.controller
+    assert value == names and warned == []
+
+
+@pytest.mark.parametrize("argv", [
+    ["compare", "--controllers", "sdre_tracker"],
+    ["robustness", "--controller", "sdre_tracker"],
+])
+def test_sdre_tracker_is_a_deprecated_alias_of_paper(argv):
+    args, warned = _parse_warns(argv)
+    value = args.controllers if argv[0] == "compare" else args.controller
+    assert value in ("paper", ["paper"])
+    assert warned == ["the controller name 'sdre_tracker' is deprecated: use "
+                      "'paper'"]
+
+
+@pytest.mark.parametrize("command", ["reproduce", "compare", "robustness",
+                                     "study"])
+def test_one_worker_option(command):
+    args, warned = _parse_warns([command, "--jobs", "3"])
+    assert args.jobs == 3 and warned == []
+
+
+def test_workers_is_a_deprecated_alias_of_jobs(capsys):
+    args, warned = _parse_warns(["robustness", "--workers", "3"])
+    assert args.jobs == 3
+    assert warned == ["--workers is deprecated: use --jobs"]
+    with pytest.raises(SystemExit):
+        main(["robustness", "--help"])
+    assert "--workers" not in capsys.readouterr().out   # one option shown
+
+
+def test_deprecated_names_warn_on_one_line_each(tmp_path):
+    # the warnings come while parsing; the run is then refused at once
+    proc = subprocess.run(
+        [sys.executable, "-m", "sdrectl.cli", "robustness", "--workers", "1",
+         "--controller", "sdre_tracker", "--t-final", "0.015", "--out",
+         str(tmp_path / "r")], capture_output=True, text=True,
+        env=dict(os.environ, PYTHONPATH=REPO))
+    assert proc.returncode == 2
+    lines = proc.stderr.splitlines()
+    assert lines[:2] == [
+        "sdrectl: warning: FutureWarning: --workers is deprecated: use --jobs",
+        "sdrectl: warning: FutureWarning: the controller name 'sdre_tracker' "
+        "is deprecated: use 'paper'"]
+    assert len(lines) == 3 and "must be a multiple of dt" in lines[2]
+
+
+@pytest.mark.parametrize("argv, value, choices", [
+    (["bogus"], "bogus", "reproduce, compare, diagnose, robustness, study, "
+                         "precompile"),
+    (["reproduce", "--case", "bogus"], "bogus", "nominal, model-error, all"),
+    (["diagnose", "--method", "euler"], "euler", "rk4, adaptive"),
+    (["diagnose", "--reading", "joint-furlongs"], "joint-furlongs",
+     "joint-deg, joint-rad, task-deg, task-rad"),
+    (["compare", "--case", "bogus"], "bogus", "nominal, model-error, all"),
+    (["compare", "--controllers", "paper,magic"], "magic",
+     "paper, sdre-trajgen, sdre-trajgen-integral, "
+     "sdre-trajgen-integral-sampled, sdre-trajgen-integral-sampled-sat, "
+     "lqr-initial, pd-gravity"),
+    (["robustness", "--case", "all"], "all", "nominal, model-error"),
+    (["robustness", "--controller", "pd-gravity"], "pd-gravity",
+     "paper, sdre-trajgen, sdre-trajgen-integral, "
+     "sdre-trajgen-integral-sampled, sdre-trajgen-integral-sampled-sat"),
+])
+def test_one_choice_list_format(argv, value, choices, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.splitlines()[-1].endswith(
+        f": invalid choice: {value!r} (choose from {choices})"), err
+
+
+# ---------------------------------------------------------------- compare
+@pytest.mark.parametrize("t_final", ["0.005", "0.015"])
+def test_compare_refuses_a_horizon_off_the_sample_grid(t_final, capsys,
+                                                       tmp_path):
+    out = tmp_path / "c"
+    line = _one_line_error(capsys, ["compare", "--controllers", "paper",
+                                    "--case", "nominal", "--t-final",
+                                    t_final, "--out", str(out)])
+    assert line == (f"sdrectl: error: --t-final ({float(t_final):g} s) must "
+                    "be a multiple of the paper's sample time (0.01 s)")
+    assert not out.exists()
+
+
+def test_a_failed_run_removes_the_directory_it_created(capsys, tmp_path,
+                                                       monkeypatch):
+    from sdrectl.paper import run
+    from sdrectl.exceptions import RiccatiError
+
+    def failing(*args, **kwargs):
+        raise RiccatiError("no solution")
+    monkeypatch.setattr(run, "reproduce", failing)
+    made, kept = tmp_path / "new" / "out", tmp_path / "kept"
+    kept.mkdir()
+    for out in (made, kept):
+        line = _one_line_error(capsys, _quick(out, "--no-figures"))
+        assert "RiccatiError: no solution" in line
+    assert not made.exists() and (tmp_path / "new").is_dir()
+    assert kept.is_dir() and os.listdir(kept) == []

@@ -220,7 +220,7 @@ def test_cli_help(capsys):
         main(["robustness", "--help"])
     assert exc.value.code == 0
     out = capsys.readouterr().out
-    for option in ("--scheduler", "--resume", "--spread", "--workers"):
+    for option in ("--scheduler", "--resume", "--spread", "--jobs"):
         assert option in out
 
 
@@ -431,6 +431,16 @@ def test_bad_family(kwargs, message):
         ModelErrorFamily(**kwargs)
 
 
+def test_the_papers_tracker_is_paper_and_sdre_tracker_its_old_name():
+    assert ModelErrorFamily().controller == "paper"
+    with pytest.warns(FutureWarning, match="the controller name "
+                                           "'sdre_tracker' is deprecated: "
+                                           "use 'paper'"):
+        family = ModelErrorFamily(controller="sdre_tracker")
+    assert family == ModelErrorFamily(controller="paper")
+    assert family.as_dict()["controller"] == "paper"
+
+
 @pytest.mark.slow
 def test_robustness_outputs(cluster, tmp_path):
     family = ModelErrorFamily(spread=0.2, t_final=0.1)
@@ -458,14 +468,19 @@ def test_robustness_outputs(cluster, tmp_path):
 
 @pytest.mark.parametrize("argv, message", [
     (["--n", "0"], "argument --n: expected a positive integer; received '0'"),
+    (["--jobs", "0"], "argument --jobs: expected a positive integer"),
     (["--workers", "0"], "argument --workers: expected a positive integer"),
     (["--case", "bogus"], "argument --case: invalid choice: 'bogus'"),
+    (["--seed", "-1"], "argument --seed: expected a non-negative integer; "
+                       "received '-1'"),
 ])
 def test_cli_bad_arguments_exit_2(argv, message, capsys, tmp_path):
+    out = tmp_path / "r"
     with pytest.raises(SystemExit) as exc:
-        main(["robustness", "--out", str(tmp_path)] + argv)
+        main(["robustness", "--out", str(out)] + argv)
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -480,15 +495,21 @@ def test_cli_bad_settings_one_line_exit_2(argv, message, capsys, tmp_path):
     assert message in err
 
 
-def test_cli_unreachable_scheduler(capsys, tmp_path):
+@pytest.mark.parametrize("exists", [False, True])
+def test_cli_unreachable_scheduler(exists, capsys, tmp_path):
     address = f"tcp://127.0.0.1:{_free_port()}"
+    out = tmp_path / "r"
+    if exists:
+        out.mkdir()
     status = main(["robustness", "--scheduler", address, "--out",
-                   str(tmp_path / "r"), "--t-final", "0.01", "--n", "1"])
+                   str(out), "--t-final", "0.01", "--n", "1"])
     assert status == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert err.startswith(f"sdrectl: error: no Dask scheduler answered at "
                           f"'{address}'")
+    # no lock file left behind, nor the directory this run created
+    assert os.listdir(out) == [] if exists else not out.exists()
 
 
 def test_cli_out_is_a_file(capsys, tmp_path):
