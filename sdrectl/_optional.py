@@ -61,9 +61,11 @@ def missing_message(module: str, extra: str, feature: str) -> str:
     Examples
     --------
     >>> from sdrectl._optional import missing_message
-    >>> print(missing_message('numba', 'fast', 'compiled=True'))
-    ... # doctest: +ELLIPSIS
-    compiled=True needs numba, which is not installed: it comes with sdrectl's 'fast' extra; install it with python -m pip install -e ".[fast]" in the sdrectl checkout...
+    >>> message = missing_message('numba', 'fast', 'x=1')
+    >>> print(message.split('; ')[0])
+    x=1 needs numba, which is not installed: it comes with sdrectl's 'fast' extra
+    >>> print(message.split('; ')[1].split(' (')[0])
+    install it with python -m pip install -e ".[fast]" in the sdrectl checkout
     """
     root = _checkout()
     where = "the sdrectl checkout" + (f" ({root})" if root else "")

@@ -60,6 +60,7 @@ import os
 import signal
 import sys
 import tempfile
+import warnings
 from typing import Any, Optional, Sequence
 
 __all__ = ["main", "build_parser", "MAX_STEPS_PER_RUN"]
@@ -132,19 +133,15 @@ class _Parser(argparse.ArgumentParser):
                 action, _invalid_choice(value, action.choices))
 
 
-def _deprecated_name(name, aliases, what):
-    new = aliases.get(name)
-    if new is None:
-        return name
-    import warnings
-    warnings.warn(f"the {what} name {name!r} is deprecated: use {new!r}",
-                  FutureWarning, stacklevel=2)
-    return new
-
-
 def _controller(text):
     """A controller name; a deprecated alias becomes its new name."""
-    return _deprecated_name(text.strip(), _CONTROLLER_ALIASES, "controller")
+    name = text.strip()
+    new = _CONTROLLER_ALIASES.get(name)
+    if new is None:
+        return name
+    warnings.warn(f"the controller name {name!r} is deprecated: use {new!r}",
+                  FutureWarning, stacklevel=2)
+    return new
 
 
 def _controller_list(text):
@@ -169,7 +166,6 @@ class _DeprecatedOption(argparse.Action):
         self.replacement = replacement
 
     def __call__(self, parser, namespace, values, option_string=None):
-        import warnings
         warnings.warn(f"{option_string} is deprecated: use "
                       f"{self.replacement}", FutureWarning, stacklevel=2)
         setattr(namespace, self.dest, values)
@@ -231,8 +227,8 @@ def _add_out(p, command, what=""):
 
 def _add_jobs(p, default=2, extra=""):
     p.add_argument("--jobs", type=_positive_int, default=default,
-                   help=f"worker processes (default: {default or 'one per core'})"
-                        f"{extra}")
+                   help="worker processes (default: "
+                        f"{default or 'one per core'}){extra}")
 
 
 def _add_quiet(p, what="no progress lines on stderr"):
@@ -917,7 +913,7 @@ def _run_command(handler, args):
     try:
         status = handler(args)
     finally:
-        if fresh and status != 0:
+        if out is not None and fresh and status != 0:
             with contextlib.suppress(OSError):      # not empty: kept
                 os.rmdir(out)
     return status

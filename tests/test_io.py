@@ -116,3 +116,35 @@ def test_leftover_stages_of_a_killed_run_are_removed(tmp_path):
     with staged_outputs(tmp_path, "r.json") as stage:
         atomic_write_text(os.path.join(stage, "r.json"), "{}")
     assert os.listdir(tmp_path) == ["r.json"]
+
+
+def test_the_lock_file_goes_with_the_lock(tmp_path):
+    from sdrectl._io import LOCK_FILE, locked_directory
+    with locked_directory(tmp_path):
+        assert os.listdir(tmp_path) == [LOCK_FILE]
+    assert os.listdir(tmp_path) == []
+    with pytest.raises(RuntimeError):
+        with locked_directory(tmp_path):
+            raise RuntimeError("a failed run")
+    assert os.listdir(tmp_path) == []
+
+
+def test_a_lock_on_a_removed_lock_file_is_taken_again(tmp_path, monkeypatch):
+    # The holder removes the file as it lets go; a process that opened the
+    # file just before must not lock the removed file (a third process
+    # would then lock a new one beside it): it opens the path again.
+    from sdrectl import _io
+    opened = []
+    real_open = os.open
+
+    def racing_open(path, *args):
+        fd = real_open(path, *args)
+        if not opened:                  # the holder lets go right now
+            os.unlink(path)
+        opened.append(fd)
+        return fd
+    monkeypatch.setattr(_io.os, "open", racing_open)
+    with _io.locked_directory(tmp_path):
+        lock = os.path.join(tmp_path, _io.LOCK_FILE)
+        assert len(opened) == 2 and os.path.samestat(os.fstat(opened[1]),
+                                                     os.stat(lock))

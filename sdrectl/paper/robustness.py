@@ -63,7 +63,7 @@ if TYPE_CHECKING:
     from distributed import Client
 
 __all__ = ["ModelErrorFamily", "CONTROLLERS", "DEFAULT_CONTROLLER",
-           "CONTROLLER_ALIASES", "controller_name",
+           "CONTROLLER_ALIASES", "controller_name", "controller_names",
            "FACTOR_NAMES", "METRICS", "sample_family", "build_trial",
            "reduce_run", "run_sample_history", "run_robustness",
            "write_outputs", "summary_markdown", "save_plots", "USER_ERRORS",
@@ -97,14 +97,13 @@ def controller_name(name: str, stacklevel: int = 2) -> str:
     ...     controller_name('sdre_tracker')
     'paper'
     >>> print(caught[0].message)
-    the controller name 'sdre_tracker' is deprecated: use 'paper' (the paper's tracker, as in sdrectl compare)
+    the controller name 'sdre_tracker' is deprecated: use 'paper'
     """
     new = CONTROLLER_ALIASES.get(name)
     if new is None:
         return name
-    warnings.warn(f"the controller name {name!r} is deprecated: use {new!r} "
-                  f"(the paper's tracker, as in sdrectl compare)",
-                  FutureWarning, stacklevel=stacklevel)
+    warnings.warn(f"the controller name {name!r} is deprecated: use "
+                  f"{new!r}", FutureWarning, stacklevel=stacklevel)
     return new
 
 
