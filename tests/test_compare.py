@@ -1,6 +1,7 @@
 """Tests of sdrectl.paper.compare (``sdrectl compare``)."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -130,3 +131,17 @@ def test_bad_settings_are_refused_before_anything_runs(kwargs, message,
     with pytest.raises(sdrectl.SDREArgumentError, match=message):
         C.compare(out_dir=out, **kwargs)
     assert not out.exists()
+
+
+def test_a_failure_message_stays_in_its_table_cell():
+    failed = "AssemblyError: closure residual max|psi| = 1.3e-03"
+    document = {"recommended": C.RECOMMENDED, "cases": {"nominal": {
+        "paper_printed": C._printed("nominal"),
+        "controllers": {"lqr-initial": {"failed": failed,
+                                        "factor_vs_paper": None}}}}}
+    row = [line for line in C.compare_markdown(document).splitlines()
+           if line.startswith("| `lqr-initial`")]
+    assert row == ["| `lqr-initial` | failed: AssemblyError: closure "
+                   "residual max\\|psi\\| = 1.3e-03 |"]
+    # a Markdown table splits a row at every unescaped |
+    assert len(re.split(r"(?<!\\)\|", row[0])) == 4

@@ -431,6 +431,26 @@ def test_bad_family(kwargs, message):
         ModelErrorFamily(**kwargs)
 
 
+def test_a_sweep_begun_as_sdre_tracker_resumes_as_paper(tmp_path):
+    family = ModelErrorFamily(t_final=0.01)
+    kw = dict(out_dir=tmp_path, workers=0, progress=False, plots=False)
+    first, _ = run_robustness(family, n=1, **kw)
+    path = tmp_path / "checkpoint.json"
+    old = json.loads(path.read_text())      # as the old name wrote it
+    old["identity"]["settings"]["controller"] = "sdre_tracker"
+    path.write_text(json.dumps(old))
+    table, _ = run_robustness(family, n=2, resume=True, **kw)
+    assert table.ok.tolist() == [True, True]
+    assert table.wall_time[0] == first.wall_time[0]     # not rerun
+    with pytest.raises(CheckpointError,
+                       match=r"another sweep: settings was \{.*'controller': "
+                             r"'sdre_tracker'.*now \{.*'controller': "
+                             r"'sdre-trajgen'"):
+        run_robustness(ModelErrorFamily(t_final=0.01,
+                                        controller="sdre-trajgen"),
+                       n=2, resume=True, **kw)
+
+
 def test_the_papers_tracker_is_paper_and_sdre_tracker_its_old_name():
     assert ModelErrorFamily().controller == "paper"
     with pytest.warns(FutureWarning, match="the controller name "

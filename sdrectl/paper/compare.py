@@ -527,7 +527,8 @@ def compare_markdown(document):
             label = f"`{name}`" + (" (recommended)"
                                   if name == document["recommended"] else "")
             if e["failed"]:
-                lines.append(f"| {label} | failed: {e['failed']} |")
+                failed = e["failed"].replace("|", "\\|")  # not a column
+                lines.append(f"| {label} | failed: {failed} |")
                 continue
             lines.append(_row(label, e["max_error_after_settling"]
                               + e["final_error"]

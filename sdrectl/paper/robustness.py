@@ -448,20 +448,43 @@ def run_robustness(family: Optional[ModelErrorFamily] = None, n: int = 200,
             partial(build_trial, family), partial(sample_family, family),
             n=n, seed=seed, reduce=reduce_run, client=client,
             workers=workers, checkpoint=checkpoint, resume=resume,
-            settings=family.as_dict(), progress=progress,
+            settings=_settings(family, checkpoint, resume), progress=progress,
             checkpoint_interval=checkpoint_interval,
             connect_timeout=connect_timeout)
         paths = write_outputs(table, family, out_dir, seed=seed, plots=plots)
     return table, paths
 
 
+def _checkpoint(path):
+    """The checkpoint's document, or None if it cannot be read."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return json.load(fh)
+    except (OSError, ValueError):
+        return None
+
+
 def _progress_of(checkpoint):
     try:
-        with open(checkpoint, encoding="utf-8") as fh:
-            document = json.load(fh)
+        document = _checkpoint(checkpoint)
         return f"{len(document['rows'])} of {document['n']} runs"
-    except (OSError, ValueError, KeyError, TypeError):
+    except (KeyError, TypeError):
         return "unreadable checkpoint"
+
+
+def _settings(family, checkpoint, resume):
+    """The sweep's settings for its checkpoint: a sweep begun under a
+    deprecated controller name resumes under that name, the same sweep."""
+    settings = family.as_dict()
+    if resume:
+        try:
+            stored = _checkpoint(checkpoint)["identity"]["settings"]
+            old = stored["controller"]
+        except (KeyError, TypeError):
+            return settings
+        if CONTROLLER_ALIASES.get(old) == settings["controller"]:
+            settings["controller"] = old
+    return settings
 
 
 def write_outputs(table: "pd.DataFrame", family: ModelErrorFamily,
