@@ -102,8 +102,7 @@ else:                           # pragma: no cover
 
 __all__ = ["Trial", "montecarlo", "draw_samples", "sample_rng", "run_sample",
            "require_packages", "SweepError", "SchedulerUnreachableError",
-           "CheckpointError",
-           "RESERVED_COLUMNS", "BLAS_ENVIRONMENT", "pendulum_trial",
+           "CheckpointError", "RESERVED_COLUMNS", "BLAS_ENVIRONMENT", "pendulum_trial",
            "pendulum_sampler", "pendulum_outputs"]
 
 BLAS_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
@@ -735,8 +734,9 @@ def montecarlo(build: _Build, samples: _Samples, *, reduce: _Reduce,
         `settings` and samples); a larger `n` extends it, a smaller one
         returns its first `n` rows (the checkpoint keeps them all).
     settings : dict, optional
-        JSON-ready (dicts, lists, str, numbers, bool, None) description of `build` and `reduce` (case, horizon,
-        controller, ...): stored in the checkpoint, and checked on resume.
+        JSON-ready description (dicts, lists, str, numbers, bool, None) of
+        `build` and `reduce` (case, horizon, controller, ...): stored in
+        the checkpoint, and checked on resume.
     progress : bool, optional
         Show a progress bar with count and ETA (tqdm).  Default True.
     checkpoint_interval : float, optional

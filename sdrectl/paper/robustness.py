@@ -63,7 +63,7 @@ if TYPE_CHECKING:
     from distributed import Client
 
 __all__ = ["ModelErrorFamily", "CONTROLLERS", "DEFAULT_CONTROLLER",
-           "CONTROLLER_ALIASES", "controller_name", "controller_names",
+           "CONTROLLER_ALIASES", "controller_names",
            "FACTOR_NAMES", "METRICS", "sample_family", "build_trial",
            "reduce_run", "run_sample_history", "run_robustness",
            "write_outputs", "summary_markdown", "save_plots", "USER_ERRORS",
@@ -85,16 +85,16 @@ CONTROLLER_ALIASES = {"sdre_tracker": "paper"}
 accepted with a :class:`FutureWarning`."""
 
 
-def controller_name(name: str, stacklevel: int = 2) -> str:
+def _controller_name(name, stacklevel=2):
     """`name`, or the name a deprecated alias stands for (with a warning).
 
     Examples
     --------
     >>> import warnings
-    >>> from sdrectl.paper.robustness import controller_name
+    >>> from sdrectl.paper.robustness import _controller_name
     >>> with warnings.catch_warnings(record=True) as caught:
     ...     warnings.simplefilter('always')
-    ...     controller_name('sdre_tracker')
+    ...     _controller_name('sdre_tracker')
     'paper'
     >>> print(caught[0].message)
     the controller name 'sdre_tracker' is deprecated: use 'paper'
@@ -114,9 +114,18 @@ def loop_controllers():
     return tuple(n for n, spec in SPECS.items() if spec["kind"] == "sdre")
 
 
-def controller_names():
-    """Every controller a sweep accepts."""
+def controller_names() -> tuple[str, ...]:
+    """Every controller a sweep accepts: :data:`CONTROLLERS`, then the SDRE
+    controllers of ``sdrectl compare``.
+
+    Examples
+    --------
+    >>> from sdrectl.paper.robustness import controller_names
+    >>> controller_names()[:2]
+    ('paper', 'sdre-trajgen')
+    """
     return tuple(CONTROLLERS) + loop_controllers()
+
 
 USER_ERRORS = (SDREArgumentError, CheckpointError, SchedulerUnreachableError,
                DirectoryBusyError, ImportError)
@@ -194,8 +203,8 @@ class ModelErrorFamily:
     def __post_init__(self) -> None:
         if isinstance(self.controller, str):    # frozen: set it the hard way
             object.__setattr__(self, "controller",
-                               controller_name(self.controller,
-                                               stacklevel=4))
+                               _controller_name(self.controller,
+                                                stacklevel=4))
         get_case(self.case)
         get_reading(self.reading)
         spread = self.spread
