@@ -76,13 +76,51 @@ _dgesdd = _external("dgesdd", 14)
 _ab01nd = _slicot("ab01nd", 18, 1)
 
 
+# ------------------------------------------------------------- scaling
+
+@numba.njit(cache=True)
+def _exponent(M):
+    """``sdrectl.diagnostics._exponent``: ``max |M_ij| 2^-e`` in
+    ``[0.5, 1)``, 0 if ``M = 0``."""
+    largest = 0.0
+    for i in range(M.shape[0]):
+        for j in range(M.shape[1]):
+            largest = max(largest, abs(M[i, j]))
+    if largest == 0.0:
+        return 0
+    return math.frexp(largest)[1]
+
+
+@numba.njit(cache=True)
+def _scaled(M, k):
+    """``2^k M``, exact up to gradual underflow."""
+    out = np.empty_like(M)
+    if -1021 <= k <= 1023:
+        factor = math.ldexp(1.0, k)
+        for i in range(M.shape[0]):
+            for j in range(M.shape[1]):
+                out[i, j] = M[i, j] * factor
+    else:
+        for i in range(M.shape[0]):
+            for j in range(M.shape[1]):
+                out[i, j] = math.ldexp(M[i, j], k)
+    return out
+
+
 # --------------------------------------------------------------- LAPACK
 
 @numba.njit(cache=True)
 def eigvals(A):
-    """Eigenvalues of real ``A`` by ``dgeev`` (no vectors): ``(w, info)``."""
+    """Eigenvalues of real ``A`` by ``dgeev`` (no vectors): ``(w, info)``.
+
+    ``A`` is scaled by a power of 2 to a largest entry in ``[0.5, 1)``
+    first, and the eigenvalues back (both exact): called through this
+    pointer, ``dgeev`` returned the eigenvalues of a matrix it had scaled
+    itself (below about 1e-139 or above 1e138) without undoing the
+    scaling."""
     n = A.shape[0]
-    a = A.T.copy()                       # Fortran order
+    e = _exponent(A)
+    a = _scaled(A, -e).T.copy()          # Fortran order
     no = np.array([ord("N")], dtype=np.uint8)
     ints = np.array([n, n, 1, -1, 0], dtype=np.int32)  # n, lda, ldv, lwork
     wr = np.empty(n)
@@ -100,7 +138,7 @@ def eigvals(A):
            _ptr(ints[2:]), _ptr(work), _ptr(ints[3:]), _ptr(ints[4:]))
     w = np.empty(n, dtype=np.complex128)
     for i in range(n):
-        w[i] = complex(wr[i], wi[i])
+        w[i] = complex(math.ldexp(wr[i], e), math.ldexp(wi[i], e))
     return w, ints[4]
 
 
@@ -869,20 +907,49 @@ def _pair_sigma(AF, re, im, largest, work):
 # ------------------------------------------------------------- PBH
 
 @numba.njit(cache=True)
-def _normalise(A, F):
-    """``F`` scaled to ``||F||_F = ||A||_F`` (as
-    ``sdrectl.diagnostics._normalised``)."""
-    norm_f = _frobenius(F)
-    if norm_f == 0.0:
-        return F
-    norm_a = _frobenius(A)
-    return F * ((norm_a if norm_a > 0 else 1.0) / norm_f)
+def _safe_frobenius(M):
+    """``||M||_F`` without overflow or underflow of the squares."""
+    e = _exponent(M)
+    return math.ldexp(_frobenius(_scaled(M, -e)), e)
 
 
 @numba.njit(cache=True)
-def pbh_pair(A, F, balance):
-    """``[A, F]`` as the PBH test sees it (``_pbh_pair``), without the
-    zero columns of ``F``."""
+def _unit_pair(A, G):
+    """``sdrectl.diagnostics._unit_pair``: ``(e, 2^-e A, G scaled to the
+    Frobenius norm of 2^-e A)``."""
+    e = _exponent(A)
+    Ah = _scaled(A, -e)
+    e_g = _exponent(G)
+    if e_g == 0 and _frobenius(G) == 0.0:
+        return e, Ah, G.copy()
+    Gh = _scaled(G, -e_g)
+    norm_a = _frobenius(Ah)
+    factor = (norm_a if norm_a > 0.0 else 1.0) / _frobenius(Gh)
+    for i in range(Gh.shape[0]):
+        for j in range(Gh.shape[1]):
+            Gh[i, j] *= factor
+    return e, Ah, Gh
+
+
+@numba.njit(cache=True)
+def _stacked(A, G):
+    n = A.shape[0]
+    width = G.shape[1]
+    AF = np.empty((n, n + width))
+    for i in range(n):
+        for j in range(n):
+            AF[i, j] = A[i, j]
+        for j in range(width):
+            AF[i, n + j] = G[i, j]
+    return AF
+
+
+@numba.njit(cache=True)
+def pbh_pairs(A, F, balance):
+    """:func:`sdrectl.diagnostics._pbh_pairs` without the zero columns of
+    ``F``: ``(AF1, e1, AF2, e2, count)``, the pairs ``2^-e [A', F']``
+    whose margins the test takes the larger of (``count`` 1: only the
+    first)."""
     n, k = F.shape
     # Zero columns of F (a semidefinite weight's factor has them) change
     # no singular value of [A - λI, F], nor a norm or a sum of the
@@ -902,31 +969,42 @@ def pbh_pair(A, F, balance):
             for i in range(n):
                 G[i, column] = F[i, j]
             column += 1
-    if balance:
-        G = _normalise(A, G)
-        if width > 0:
-            A, G, _ = tb01id_b(A, G)
-        G = _normalise(A, G)
-    AF = np.empty((n, n + width))
-    for i in range(n):
-        for j in range(n):
-            AF[i, j] = A[i, j]
-        for j in range(width):
-            AF[i, n + j] = G[i, j]
-    return AF
+    if not balance:
+        e = max(_exponent(A), _exponent(G))
+        AF = _stacked(_scaled(A, -e), _scaled(G, -e))
+        return AF, e, AF, e, 1
+    e, Ah, Gh = _unit_pair(A, G)
+    AF = _stacked(Ah, Gh)
+    if width > 0:
+        Ab, Gb, scale = tb01id_b(Ah, Gh)
+        identity = True
+        for i in range(n):
+            identity = identity and scale[i] == 1.0
+        if not identity:
+            e_b, Ab, Gb = _unit_pair(Ab, Gb)
+            return AF, e, _stacked(Ab, Gb), e + e_b, 2
+    return AF, e, AF, e, 1
+
+
+@numba.njit(cache=True)
+def pbh_pair(A, F, balance):
+    """The last pair of :func:`pbh_pairs` (as
+    ``sdrectl.diagnostics._pbh_pair``)."""
+    AF1, _, AF2, _, count = pbh_pairs(A, F, balance)
+    return AF2 if count == 2 else AF1
 
 
 @numba.njit(cache=True)
 def scaled_pbh(AF, eigs, select):
     """``σ_min(AF - λ [I, 0]) / ||AF||_2`` at the selected eigenvalues, each
     conjugate pair once, real ones in real arithmetic (``_scaled_pbh``)."""
-    return _scaled_pbh_in(AF, eigs, select,
+    return _scaled_pbh_in(AF, 0, eigs, select,
                           _pair_workspace(AF.shape[0], AF.shape[1]))
 
 
 @numba.njit(cache=True)
-def _scaled_pbh_in(AF, eigs, select, work):
-    """:func:`scaled_pbh` in the workspace `work` (of
+def _scaled_pbh_in(AF, e, eigs, select, work):
+    """:func:`scaled_pbh` at ``2^-e λ`` in the workspace `work` (of
     :func:`_pair_workspace`, at least the size of ``AF``), which serves
     the norm and every shift."""
     count = 0
@@ -947,8 +1025,8 @@ def _scaled_pbh_in(AF, eigs, select, work):
     for i in range(eigs.size):
         if not select[i]:
             continue
-        re = eigs[i].real
-        im = abs(eigs[i].imag)
+        re = math.ldexp(eigs[i].real, -e)
+        im = math.ldexp(abs(eigs[i].imag), -e)
         found = -1
         for j in range(ndone):
             if keys_re[j] == re and keys_im[j] == im:
@@ -966,6 +1044,25 @@ def _scaled_pbh_in(AF, eigs, select, work):
 
 
 @numba.njit(cache=True)
+def _pairs_pbh_in(pairs, eigs, select, work):
+    """The margins of :func:`pbh_pairs` at the selected eigenvalues: for
+    each the larger over the pairs."""
+    AF1, e1, AF2, e2, count = pairs
+    margins = _scaled_pbh_in(AF1, e1, eigs, select, work)
+    if count == 2:
+        other = _scaled_pbh_in(AF2, e2, eigs, select, work)
+        for i in range(margins.size):
+            margins[i] = max(margins[i], other[i])
+    return margins
+
+
+@numba.njit(cache=True)
+def _pairs_workspace(pairs):
+    AF1 = pairs[0]
+    return _pair_workspace(AF1.shape[0], AF1.shape[1])
+
+
+@numba.njit(cache=True)
 def naive_rank(A, B):
     """Rank of ``[B, AB, ..., A^{n-1} B]`` with the threshold of
     ``numpy.linalg.matrix_rank``; -2 if ``dgesdd`` failed."""
@@ -978,6 +1075,8 @@ def naive_rank(A, B):
         K[:, p * m:(p + 1) * m] = block
     if n * m == 0:
         return 0
+    if not _all_finite(K):
+        return -2                        # overflowed: the reference says so
     s, info = singular_values_gesdd(K)
     if info != 0:
         return -2
@@ -1016,25 +1115,25 @@ def _nonstable_mask(eigs, A, tol, tol_default, discrete):
         for i in range(n):
             nonstable[i] = abs(eigs[i]) >= 1.0 - t
     else:
-        t = math.sqrt(_EPS) * _frobenius(A) if tol_default else tol
+        t = math.sqrt(_EPS) * _safe_frobenius(A) if tol_default else tol
         for i in range(n):
             nonstable[i] = eigs[i].real >= -t
     return nonstable
 
 
 @numba.njit(cache=True)
-def _nonstable_margin(AF, eigs, nonstable):
-    """Smallest PBH margin of the pair at the selected modes (``inf`` if
-    none), as ``_decide(_nonstable_margins(...))[1]``."""
-    return _nonstable_margin_in(
-        AF, eigs, nonstable, _pair_workspace(AF.shape[0], AF.shape[1]))
+def _nonstable_margin(pairs, eigs, nonstable):
+    """Smallest PBH margin of :func:`pbh_pairs` at the selected modes
+    (``inf`` if none), as ``_decide(_nonstable_margins(...))[1]``."""
+    return _nonstable_margin_in(pairs, eigs, nonstable,
+                                _pairs_workspace(pairs))
 
 
 @numba.njit(cache=True)
-def _nonstable_margin_in(AF, eigs, nonstable, work):
+def _nonstable_margin_in(pairs, eigs, nonstable, work):
     for i in range(nonstable.size):
         if nonstable[i]:
-            return _smallest(_scaled_pbh_in(AF, eigs, nonstable, work))
+            return _smallest(_pairs_pbh_in(pairs, eigs, nonstable, work))
     return np.inf
 
 
@@ -1051,7 +1150,7 @@ def nonstable_margin(A, Apair, F, tol, tol_default, discrete, balance):
     nonstable = _nonstable_mask(eigs, A, tol, tol_default, discrete)
     for i in range(nonstable.size):
         if nonstable[i]:
-            return 0, _nonstable_margin(pbh_pair(Apair, F, balance), eigs,
+            return 0, _nonstable_margin(pbh_pairs(Apair, F, balance), eigs,
                                         nonstable)
     return 0, np.inf
 
@@ -1060,8 +1159,9 @@ def nonstable_margin(A, Apair, F, tol, tol_default, discrete, balance):
 def margins_at(A, F, eigs, balance):
     """:func:`sdrectl.diagnostics.pbh_margins` of ``[A, F]`` at `eigs`
     (complex, 1-D)."""
-    return scaled_pbh(pbh_pair(A, F, balance), eigs,
-                      np.ones(eigs.size, dtype=np.bool_))
+    pairs = pbh_pairs(A, F, balance)
+    return _pairs_pbh_in(pairs, eigs, np.ones(eigs.size, dtype=np.bool_),
+                         _pairs_workspace(pairs))
 
 
 @numba.njit(cache=True)
@@ -1102,22 +1202,23 @@ def figures(A, B, Ct, tol, tol_default, discrete, balance, full):
         if nonstable[i]:
             count += 1
     if full:
-        every = scaled_pbh(pbh_pair(A, B, balance), eigs,
-                           np.ones(n, dtype=np.bool_))
+        AB = pbh_pairs(A, B, balance)
+        every = _pairs_pbh_in(AB, eigs, np.ones(n, dtype=np.bool_),
+                              _pairs_workspace(AB))
         stab = _smallest(every[nonstable])
         every_min = _smallest(every)
         naive = naive_rank(A, B)
         if naive == -2:
             return 3, 0, 0, np.nan, np.nan, np.nan, -1
-        det = (_nonstable_margin(pbh_pair(A.T.copy(), Ct, balance), eigs,
+        det = (_nonstable_margin(pbh_pairs(A.T.copy(), Ct, balance), eigs,
                                  nonstable) if count else np.inf)
     elif count:
         every_min = np.nan
         naive = -1
         # one workspace for both pairs and every shift
-        AB = pbh_pair(A, B, balance)
-        AC = pbh_pair(A.T.copy(), Ct, balance)
-        work = _pair_workspace(n, max(AB.shape[1], AC.shape[1]))
+        AB = pbh_pairs(A, B, balance)
+        AC = pbh_pairs(A.T.copy(), Ct, balance)
+        work = _pair_workspace(n, max(AB[0].shape[1], AC[0].shape[1]))
         stab = _nonstable_margin_in(AB, eigs, nonstable, work)
         det = _nonstable_margin_in(AC, eigs, nonstable, work)
     else:

@@ -257,6 +257,23 @@ def _use_kernels():
     return COMPILED and HAVE_NUMBA and slycot is not None
 
 
+def _mode_tol(tol):
+    """The mode tolerance `tol` of :func:`stabilizability`, checked: None
+    (the default) or a number ``>= 0`` (``inf``: every mode is tested)."""
+    if tol is None:
+        return None
+    try:
+        value = float(tol)
+    except (TypeError, ValueError):
+        value = math.nan
+    if isinstance(tol, bool) or not value >= 0.0:
+        raise SDREArgumentError(
+            f"tol must be None or a number >= 0 (modes with Re λ >= -tol, "
+            f"discrete |λ| >= 1 - tol, must be controllable); received "
+            f"{tol!r}")
+    return value
+
+
 def _plain_tol(tol):
     """A mode tolerance the kernels take as it is (None, int or float)."""
     return tol is None or (isinstance(tol, (int, float))
@@ -333,9 +350,18 @@ def naive_controllability_rank(A: ArrayLike, B: ArrayLike, tol: Optional[float] 
     A = _state_matrix(A)
     B = _input_matrix(A, B)
     blocks = [B]
-    for _ in range(A.shape[0] - 1):
-        blocks.append(A @ blocks[-1])
-    return int(np.linalg.matrix_rank(np.hstack(blocks), tol=tol))
+    with np.errstate(over="ignore", invalid="ignore"):
+        for _ in range(A.shape[0] - 1):
+            blocks.append(A @ blocks[-1])
+    krylov = np.hstack(blocks)
+    if not np.isfinite(krylov).all():
+        raise SDREArgumentError(
+            f"the Krylov matrix [B, AB, ..., A^{A.shape[0] - 1} B] of the "
+            f"naive controllability rank overflows (max |A_ij| = "
+            f"{np.max(np.abs(A)):.3g}, max |B_ij| = {np.max(np.abs(B)):.3g}); "
+            f"the staircase and the PBH margins, which level 'lean' "
+            f"computes, do not need it")
+    return int(np.linalg.matrix_rank(krylov, tol=tol))
 
 
 def _staircase_slicot(A, B, tol):
@@ -348,8 +374,10 @@ def _staircase_slicot(A, B, tol):
 def _staircase_numpy(A, B, tol):
     """SVD staircase; rank decisions relative to ||B||_F, then ||A||_F."""
     n = A.shape[0]
-    A = np.array(A)
-    block = np.array(B)
+    # Powers of 2, exact: (2^a A, 2^b B) has the same controllable
+    # subspace, and the rank decisions are relative to ||B|| and ||A||.
+    A = np.ldexp(A, -_exponent(A))
+    block = np.ldexp(B, -_exponent(B))
     threshold = tol * np.linalg.norm(block)
     ncont = 0
     while ncont < n:
@@ -431,42 +459,82 @@ def controllability_staircase(A: ArrayLike, B: ArrayLike, tol: Optional[float] =
 
 # ------------------------------------------------------------ scaled PBH
 
-def _normalised(A, F):
-    """`F` scaled by one factor to ``||F||_F = ||A||_F`` (1 if ``A = 0``)."""
-    norm_f = np.linalg.norm(F)
-    if norm_f == 0:
-        return F
-    norm_a = np.linalg.norm(A)
-    return F * ((norm_a if norm_a > 0 else 1.0) / norm_f)
+def _exponent(M):
+    """The ``e`` with ``max |M_ij| 2^-e`` in ``[0.5, 1)`` (0 if ``M = 0``)."""
+    largest = float(np.max(np.abs(M))) if M.size else 0.0
+    return math.frexp(largest)[1] if largest > 0 else 0
+
+
+def _safe_frobenius(M):
+    """``||M||_F`` without overflow or underflow of the squares."""
+    e = _exponent(M)
+    return math.ldexp(float(np.linalg.norm(np.ldexp(M, -e))), e)
+
+
+def _unit_pair(A, F):
+    """``(e, Â, F̂)``: ``Â = 2^-e A`` with ``max |Â_ij|`` in ``[0.5, 1)``
+    and ``F̂ = c F`` with ``||F̂||_F = ||Â||_F`` (1 if ``A = 0``); so
+    ``2^e [Â, F̂]`` is the pair with ``F`` normalised to ``||A||_F``.  The
+    powers of 2 are exact, and no norm is taken of an entry beyond 1."""
+    e = _exponent(A)
+    Ah = np.ldexp(A, -e)
+    e_f = _exponent(F)
+    if e_f == 0 and not np.any(F):
+        return e, Ah, F
+    Fh = np.ldexp(F, -e_f)
+    norm_a = float(np.linalg.norm(Ah))
+    return e, Ah, Fh * ((norm_a if norm_a > 0 else 1.0)
+                        / float(np.linalg.norm(Fh)))
 
 
 def _balanced(A, F):
-    """``(D^{-1} A D, D^{-1} F)`` with ``D`` balancing ``[A, F]`` (TB01ID)."""
+    """``(D^{-1} A D, D^{-1} F)`` with ``D`` balancing ``[A, F]`` (TB01ID),
+    or None if ``D = I``.  `A`, `F` are finite with entries at most about 1
+    (a :func:`_unit_pair`), so no sum in the balancing overflows."""
     n, k = F.shape
-    if k == 0 or not np.any(F):
-        return A, F
     if slycot is not None:
-        _, Ab, Fb, _, _ = slycot.tb01id(
+        _, Ab, Fb, _, scale = slycot.tb01id(
             n, k, 1, 0.0, np.array(A, order="F"), np.array(F, order="F"),
             np.zeros((1, n), order="F"), job="B")
-        return Ab, Fb
+        return None if np.all(scale == 1.0) else (Ab, Fb)
     padded = np.zeros((n + k, n + k))
     padded[:n, :n], padded[:n, n:] = A, F
     _, (scale, _) = scipy.linalg.matrix_balance(padded, permute=False,
                                                 separate=True)
+    if np.all(scale == 1.0):
+        return None
     d, e = scale[:n], scale[n:]
     return A * (d[np.newaxis, :] / d[:, np.newaxis]), \
         F * (e[np.newaxis, :] / d[:, np.newaxis])
 
 
+def _pbh_pairs(A, F, balance):
+    """The pairs ``[A, F]`` whose margins the PBH test takes, each as
+    ``(e, 2^-e [A', F'])`` with entries at most about 1.
+
+    ``balance=False``: the raw pair, ``A`` and ``F`` scaled by one power of
+    2.  ``balance=True``: the *normalised* pair (``F`` scaled to ``||F||_F
+    = ||A||_F``) and, unless the balancing is the identity, the normalised
+    pair of its TB01ID balancing; the margin of a mode is the larger of
+    the two (see the module notes for why this cannot manufacture a rank
+    drop)."""
+    if not balance:
+        e = max(_exponent(A), _exponent(F))
+        return [(e, np.hstack([np.ldexp(A, -e), np.ldexp(F, -e)]))]
+    e, Ah, Fh = _unit_pair(A, F)
+    pairs = [(e, np.hstack([Ah, Fh]))]
+    if Fh.size and np.any(Fh):
+        balanced = _balanced(Ah, Fh)
+        if balanced is not None:
+            e_b, Ab, Fb = _unit_pair(*balanced)
+            pairs.append((e + e_b, np.hstack([Ab, Fb])))
+    return pairs
+
+
 def _pbh_pair(A, F, balance):
-    """``[A, F]`` as the PBH test sees it (normalised and balanced, or raw)."""
-    if balance:
-        # Normalised before, so that the balancing weighs F like A, and
-        # after, because D is only defined up to a scalar that rescales F.
-        A, F = _balanced(A, _normalised(A, F))
-        F = _normalised(A, F)
-    return np.hstack([A, F])
+    """``2^-e [A', F']`` of the last of :func:`_pbh_pairs` (the balanced
+    pair if there is one)."""
+    return _pbh_pairs(A, F, balance)[-1][1]
 
 
 def _singular_values(M):
@@ -497,10 +565,42 @@ def _scaled_pbh(AB, eigs):
     return margins
 
 
+def _scaled_eigenvalues(eigs, e):
+    """``2^-e eigs``, exactly (``eigs`` complex or real)."""
+    if np.iscomplexobj(eigs):
+        scaled = np.empty(eigs.shape, dtype=complex)
+        scaled.real = np.ldexp(eigs.real, -e)
+        scaled.imag = np.ldexp(eigs.imag, -e)
+        return scaled
+    return np.ldexp(np.asarray(eigs, dtype=float), -e)
+
+
+def _pbh_margins(A, F, eigs, balance):
+    """The PBH margins of ``(A, F)`` at `eigs`: for each ``λ`` the largest
+    over :func:`_pbh_pairs` of ``σ_min([A' - λ'I, F']) / ||[A', F']||_2``
+    (``λ' = 2^-e λ``)."""
+    margins = None
+    for e, AF in _pbh_pairs(A, F, balance):
+        these = _scaled_pbh(AF, _scaled_eigenvalues(eigs, e))
+        margins = these if margins is None else np.maximum(margins, these)
+    return margins
+
+
 def _eigenvalue_argument(A, eigs):
     if eigs is None:
         return np.linalg.eigvals(A)
-    return np.atleast_1d(np.asarray(eigs))
+    try:
+        values = np.atleast_1d(np.asarray(eigs))
+    except (TypeError, ValueError):
+        values = np.array([object()])
+    if values.dtype.kind not in "biufc":
+        raise SDREArgumentError(
+            f"eigs must be an array of numbers (the eigenvalues at which to "
+            f"evaluate the margins); received {eigs!r}")
+    if not np.isfinite(values).all():
+        raise SDREArgumentError(
+            f"eigs must be finite; received {eigs!r}")
+    return values
 
 
 def pbh_margins(A: ArrayLike, B: ArrayLike, eigs: Optional[ArrayLike] = None, *,
@@ -551,8 +651,7 @@ def pbh_margins(A: ArrayLike, B: ArrayLike, eigs: Optional[ArrayLike] = None, *,
             balance)
         if margins is not None:
             return margins
-    return _scaled_pbh(_pbh_pair(A, B, balance),
-                       _eigenvalue_argument(A, eigs))
+    return _pbh_margins(A, B, _eigenvalue_argument(A, eigs), balance)
 
 
 def pbh_observability_margins(A: ArrayLike, C: ArrayLike, eigs: Optional[ArrayLike] = None,
@@ -601,8 +700,7 @@ def pbh_observability_margins(A: ArrayLike, C: ArrayLike, eigs: Optional[ArrayLi
             A.T, C.T, _eigenvalue_argument(A, eigs), balance)
         if margins is not None:
             return margins
-    return _scaled_pbh(_pbh_pair(A.T, C.T, balance),
-                       _eigenvalue_argument(A, eigs))
+    return _pbh_margins(A.T, C.T, _eigenvalue_argument(A, eigs), balance)
 
 
 def _nonstable_mask(eigs, A, tol, discrete):
@@ -610,7 +708,7 @@ def _nonstable_mask(eigs, A, tol, discrete):
     if discrete:
         tol = math.sqrt(_EPS) if tol is None else tol
         return np.abs(eigs) >= 1.0 - tol
-    tol = math.sqrt(_EPS) * np.linalg.norm(A) if tol is None else tol
+    tol = math.sqrt(_EPS) * _safe_frobenius(A) if tol is None else tol
     return eigs.real >= -tol
 
 
@@ -627,7 +725,7 @@ def _nonstable_margins(A, F, eigs, balance):
     """PBH margins of the pair ``[A, F]`` at `eigs` (nothing to do if none)."""
     if eigs.size == 0:
         return np.zeros(0)
-    return _scaled_pbh(_pbh_pair(A, F, balance), eigs)
+    return _pbh_margins(A, F, eigs, balance)
 
 
 def stabilizability(A: ArrayLike, B: ArrayLike, tol: Optional[float] = None, *,
@@ -670,6 +768,7 @@ def stabilizability(A: ArrayLike, B: ArrayLike, tol: Optional[float] = None, *,
     """
     A = _state_matrix(A)
     B = _input_matrix(A, B)
+    tol = _mode_tol(tol)
     balance = _setting("balance", balance)
     margin_tol = _setting("margin_tol", margin_tol)
     margin = None
@@ -713,6 +812,7 @@ def detectability(A: ArrayLike, C: ArrayLike, tol: Optional[float] = None, *,
     """
     A = _state_matrix(A)
     C = _output_matrix(A, C)
+    tol = _mode_tol(tol)
     balance = _setting("balance", balance)
     margin_tol = _setting("margin_tol", margin_tol)
     margin = None
@@ -1038,8 +1138,41 @@ def _closed_loop_figures(A, B, weight, X, R, cl_eigs, residual, discrete):
             residual = candidate.residual
         if cl_eigs is None:
             cl_eigs = _closed_loop_eigenvalues(problem, candidate.K)
-    residual = math.nan if residual is None else float(residual)
-    return residual, cl_eigs
+    return _residual_argument(residual), _cl_eigs_argument(cl_eigs)
+
+
+def _residual_argument(residual):
+    """`residual` as a float: None (unknown) is NaN; else a number >= 0
+    (NaN: unknown, inf: no finite residual)."""
+    if residual is None:
+        return math.nan
+    if type(residual) is float and residual >= 0.0:
+        return residual                  # what the Riccati layer passes
+    try:
+        value = float(residual)
+    except (TypeError, ValueError):
+        value = -1.0
+    if isinstance(residual, bool) or value < 0.0:
+        raise SDREArgumentError(
+            f"residual must be a relative Riccati residual, a number >= 0 "
+            f"(or None / NaN if unknown); received {residual!r}")
+    return value
+
+
+def _cl_eigs_argument(cl_eigs):
+    """`cl_eigs` as given if it is a non-empty array of numbers (or None)."""
+    if cl_eigs is None or (type(cl_eigs) is np.ndarray and cl_eigs.size
+                           and cl_eigs.dtype.kind in "fc"):
+        return cl_eigs
+    try:
+        values = np.asarray(cl_eigs)
+    except (TypeError, ValueError):
+        values = np.array([object()])
+    if values.dtype.kind not in "biufc" or values.size == 0:
+        raise SDREArgumentError(
+            f"cl_eigs must be a non-empty array of closed-loop eigenvalues "
+            f"(or None); received {cl_eigs!r}")
+    return values
 
 
 def _ratio(margin, margin_tol):
@@ -1149,6 +1282,8 @@ def _pointwise(A, B, Qh_or_weight, X, R, cl_eigs, residual, discrete, tol,
                    else _setting("damping_tol", damping_tol))
     balance = (defaults["diagnostics.balance"] if balance is None
                else _setting("balance", balance))
+    if tol is not None:
+        tol = _mode_tol(tol)
     C, weight = _state_weight_factor(A, Qh_or_weight)
 
     full = level == "full"
@@ -1207,7 +1342,7 @@ def _reference_figures(A, B, C, tol, discrete, balance, full):
     controllable_dim = controllability_staircase(A, B)
     nonstable = _nonstable_mask(eigs, A, tol, discrete)
     if full:
-        margins = _scaled_pbh(_pbh_pair(A, B, balance), eigs)
+        margins = _pbh_margins(A, B, eigs, balance)
         stab_margins = margins[nonstable]
         naive_rank = naive_controllability_rank(A, B)
     else:

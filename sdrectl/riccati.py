@@ -96,7 +96,8 @@ from ._typing import ArrayLike, FloatArray
 from ._linalg import (COMPILED_DEFAULT, HAVE_NUMBA, _as_real_matrix, _Candidate,
                       _closed_loop_eigenvalues, _gain_and_residual, _Problem,
                       slycot)
-from .diagnostics import stabilizability
+from .diagnostics import (_safe_frobenius, pbh_observability_margins,
+                          stabilizability, symmetric_sqrt)
 from .exceptions import RiccatiError, SDREArgumentError, SDREDimensionError
 
 __all__ = ["RiccatiSolution", "care", "dare", "validate_weights",
@@ -611,26 +612,112 @@ def _solution(problem, candidate, eigenvalues, method, iterations, attempts):
                            iterations=iterations, attempts=tuple(attempts))
 
 
-def _unstabilizable_error(problem, error, earlier):
-    """On the failure path: blame an unstabilizable (A, B) if that is why."""
+def _diagnosed_error(problem, error, earlier):
+    """On the failure path: the reason the equation has no stabilizing
+    solution, if the data show one, or an ``'ill_scaled'`` report where
+    one exists but the data are too badly scaled for the solvers; None to
+    raise the solvers' own error.
+
+    A stabilizing solution exists if and only if ``(A, B)`` is
+    stabilizable and no mode of ``A - B R^{-1} S'`` on the boundary of the
+    stability region (imaginary axis, unit circle) is unobservable from
+    ``Q - S R^{-1} S'`` (for a semidefinite one).  Both are decided by the
+    PBH test of :mod:`sdrectl.diagnostics`, which calls a pair
+    stabilizable only on a margin it has computed, never on account of
+    its scaling."""
+    details = dict(error.details)
+    details["attempts"] = tuple(earlier)
+    report = "; ".join(list(earlier) + [str(error)])
     stabilizable, margin = stabilizability(problem.A, problem.B,
                                            discrete=problem.discrete)
-    if stabilizable:
+    details["stabilizability_margin"] = margin
+    if not stabilizable:
+        return RiccatiError(
+            f"{problem.kind}-time Riccati equation has no stabilizing "
+            f"solution: (A, B) is not stabilizable (scaled PBH margin "
+            f"{margin:.3e} on a mode that is not asymptotically stable) "
+            f"(cause: not_stabilizable). Solver report: {report}",
+            cause="not_stabilizable", details=details)
+    hidden = _unobservable_boundary_mode(problem)
+    if hidden is not None:
+        mode, observability = hidden
+        details.update(unobservable_mode=mode,
+                       observability_margin=observability)
+        where = "unit circle" if problem.discrete else "imaginary axis"
+        text = f"{mode.real:.6g}" if mode.imag == 0 else f"{mode:.6g}"
+        return RiccatiError(
+            f"{problem.kind}-time Riccati equation has no stabilizing "
+            f"solution: the mode {text} of A on the {where} is not "
+            f"observable from the state weight Q (scaled PBH margin "
+            f"{observability:.3e}) (cause: unobservable_boundary_mode). "
+            f"Solver report: {report}",
+            cause="unobservable_boundary_mode", details=details)
+    spread = _scale_spread(problem)
+    details["scale_spread"] = spread
+    if spread > _ILL_SCALED:
+        return RiccatiError(
+            f"{problem.kind}-time Riccati equation has a stabilizing "
+            f"solution ((A, B) is stabilizable, PBH margin {margin:.3e}, and "
+            f"no mode on the boundary of the stability region is "
+            f"unobservable), but no solver found it: the norms of A, "
+            f"B R^-1 B' and Q differ by a factor {spread:.3g}, too badly "
+            f"scaled to solve in double precision; scale the states or "
+            f"the weights (cause: ill_scaled). Solver report: {report}",
+            cause="ill_scaled", details=details)
+    return None
+
+
+#: Spread of the norms of ``A``, ``B R^-1 B'`` and ``Q`` above which a
+#: failed solve of a solvable equation is reported as ``'ill_scaled'``:
+#: ``1/sqrt(eps)``, where half the digits of the smaller blocks are lost
+#: against the larger in the Hamiltonian.
+_ILL_SCALED = 1.0 / np.sqrt(np.finfo(float).eps)
+
+
+def _scale_spread(problem):
+    """``max / min`` of the nonzero norms of ``A``, ``B R^-1 B'``, ``Q``."""
+    try:
+        G = problem.B @ np.linalg.solve(problem.R, problem.B.T)
+    except np.linalg.LinAlgError:
+        return np.inf
+    norms = [v for v in (_safe_frobenius(problem.A), _safe_frobenius(G),
+                        _safe_frobenius(problem.Q))
+             if v > 0]
+    if not norms or not np.all(np.isfinite(norms)):
+        return np.inf
+    return max(norms) / min(norms)
+
+
+def _unobservable_boundary_mode(problem):
+    """``(mode, margin)`` of a mode of ``A - B R^-1 S'`` on the stability
+    boundary that ``Q - S R^-1 S'`` does not observe (PBH margin at most
+    the diagnostics' ``margin_tol``), or None."""
+    try:
+        RinvSt = np.linalg.solve(problem.R, problem.S.T)
+        A = problem.A - problem.B @ RinvSt
+        C = symmetric_sqrt(problem.Q - problem.S @ RinvSt)
+    except (np.linalg.LinAlgError, SDREArgumentError):
+        return None                 # not a semidefinite problem: no test
+    if not (np.isfinite(A).all() and np.isfinite(C).all()):
         return None
-    report = "; ".join(list(earlier) + [str(error)])
-    details = dict(error.details)
-    details.update(stabilizability_margin=margin, attempts=tuple(earlier))
-    return RiccatiError(
-        f"{problem.kind}-time Riccati equation has no stabilizing solution: "
-        f"(A, B) is not stabilizable (scaled PBH margin {margin:.3e} on a "
-        f"mode that is not asymptotically stable) (cause: not_stabilizable). "
-        f"Solver report: {report}",
-        cause="not_stabilizable", details=details)
+    eigs = np.linalg.eigvals(A)
+    tol = np.sqrt(np.finfo(float).eps)
+    if problem.discrete:
+        boundary = np.abs(np.abs(eigs) - 1.0) <= tol
+    else:
+        boundary = np.abs(eigs.real) <= tol * _safe_frobenius(A)
+    if not boundary.any():
+        return None
+    margins = pbh_observability_margins(A, C, eigs[boundary])
+    worst = int(np.argmin(margins))
+    if margins[worst] > config.defaults["diagnostics.margin_tol"]:
+        return None
+    return complex(eigs[boundary][worst]), float(margins[worst])
 
 
 def _raise(problem, error, earlier=()):
     """Raise ``error``, or a better diagnosis, mentioning earlier attempts."""
-    better = _unstabilizable_error(problem, error, earlier)
+    better = _diagnosed_error(problem, error, earlier)
     if better is not None:
         raise better
     if earlier:
@@ -817,8 +904,13 @@ def care(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, *,
         An argument has an invalid value (NaN, non-symmetric ``Q``, ...).
     RiccatiError
         No verified stabilizing solution was found.  ``cause`` is
-        ``'not_stabilizable'``, ``'residual'``, ``'not_stabilizing'`` or
-        ``'solver_failed'``; ``details`` holds the figures.
+        ``'not_stabilizable'`` or ``'unobservable_boundary_mode'`` (no
+        stabilizing solution exists: ``(A, B)`` is not stabilizable, or a
+        mode on the imaginary axis is not observable from ``Q``),
+        ``'ill_scaled'`` (one exists, but ``A``, ``B R^-1 B'`` and ``Q``
+        differ in norm by more than ``1/sqrt(eps)`` and no solver found
+        it), else the solvers' own ``'residual'``, ``'not_stabilizing'``
+        or ``'solver_failed'``; ``details`` holds the figures.
 
     See Also
     --------

@@ -871,14 +871,15 @@ def test_public_margins_take_the_compiled_path(monkeypatch):
     pbh_observability_margins(A, np.eye(6), [1.0, 2.0])
     assert used == ["nonstable_margin", "nonstable_margin", "margins",
                     "margins_at"]
-    # what the kernels do not take goes to the reference
-    with pytest.raises(np.linalg.LinAlgError):
+    # a NaN eigenvalue is refused before any path sees it
+    with pytest.raises(SDREArgumentError, match=r"eigs must be finite"):
         pbh_margins(A, B, [np.nan])
+    # a numpy tolerance is taken as the float it is
     odd, plain = stabilizability(A, B, np.float32(0.1)), \
         stabilizability(A, B, 0.1)
     assert odd[0] == plain[0]
     assert odd[1] == pytest.approx(plain[1], rel=MARGIN_RTOL)
-    assert used[-1] == "nonstable_margin" and len(used) == 5
+    assert used[-2:] == ["nonstable_margin"] * 2 and len(used) == 6
 
 
 def clustered(n, gap, scale=1.0, seed=0, complex_=False):
@@ -991,15 +992,18 @@ def test_one_workspace_for_two_pairs_changes_nothing(seed):
     A = rng.standard_normal((n, n))
     eigs = np.linalg.eigvals(A)
     select = eigs.real >= np.median(eigs.real)
-    AB = nd.pbh_pair(A, rng.standard_normal((n, 3)), True)
-    AC = nd.pbh_pair(A.T.copy(), rng.standard_normal((n, 6)), True)
+    B, Ct = rng.standard_normal((n, 3)), rng.standard_normal((n, 6))
+    AB = nd.pbh_pairs(A, B, True)
+    AC = nd.pbh_pairs(A.T.copy(), Ct, True)
     work = nd._pair_workspace(n, n + 6)
-    for AF in (AC, AB, AC):
-        np.testing.assert_array_equal(nd._scaled_pbh_in(AF, eigs, select, work),
-                                      nd.scaled_pbh(AF, eigs, select))
-    reference = diagnostics._scaled_pbh(AB, eigs[select])
-    np.testing.assert_allclose(nd.scaled_pbh(AB, eigs, select), reference,
-                               rtol=1e-12)
+    for pairs in (AC, AB, AC):
+        np.testing.assert_array_equal(
+            nd._pairs_pbh_in(pairs, eigs, select, work),
+            nd._pairs_pbh_in(pairs, eigs, select, nd._pairs_workspace(pairs)))
+    reference = diagnostics._pbh_margins(A, B, eigs[select], True)
+    np.testing.assert_allclose(
+        nd._pairs_pbh_in(AB, eigs, select, nd._pairs_workspace(AB)),
+        reference, rtol=1e-12)
 
 
 @needs_numba
