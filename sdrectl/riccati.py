@@ -84,6 +84,7 @@ includes ``X0``: a warm-started answer depends on it at rounding level
 ``R`` for weights that were validated once (:func:`validate_weights`).
 """
 
+import math
 import threading
 from dataclasses import dataclass, field
 from typing import Optional
@@ -96,8 +97,9 @@ from ._typing import ArrayLike, FloatArray
 from ._linalg import (COMPILED_DEFAULT, HAVE_NUMBA, _as_real_matrix, _Candidate,
                       _closed_loop_eigenvalues, _gain_and_residual, _Problem,
                       slycot)
-from .diagnostics import (_safe_frobenius, pbh_observability_margins,
-                          stabilizability, symmetric_sqrt)
+from .diagnostics import (_exponent, _safe_frobenius,
+                          pbh_observability_margins, stabilizability,
+                          symmetric_sqrt)
 from .exceptions import RiccatiError, SDREArgumentError, SDREDimensionError
 
 __all__ = ["RiccatiSolution", "care", "dare", "validate_weights",
@@ -624,45 +626,50 @@ def _diagnosed_error(problem, error, earlier):
     ``Q - S R^{-1} S'`` (for a semidefinite one).  Both are decided by the
     PBH test of :mod:`sdrectl.diagnostics`, which calls a pair
     stabilizable only on a margin it has computed, never on account of
-    its scaling."""
+    its scaling.  Where they hold only in rescaled states (the margins of
+    the pair as given, ``balance=False``, are at most ``margin_tol``) or
+    the norms of ``A``, ``B R^-1 B'`` and ``Q`` differ by more than
+    ``1/sqrt(eps)``, the failure is reported as ``'ill_scaled'``."""
     details = dict(error.details)
     details["attempts"] = tuple(earlier)
     report = "; ".join(list(earlier) + [str(error)])
+    kind = problem.kind
     stabilizable, margin = stabilizability(problem.A, problem.B,
                                            discrete=problem.discrete)
     details["stabilizability_margin"] = margin
     if not stabilizable:
         return RiccatiError(
-            f"{problem.kind}-time Riccati equation has no stabilizing "
-            f"solution: (A, B) is not stabilizable (scaled PBH margin "
-            f"{margin:.3e} on a mode that is not asymptotically stable) "
-            f"(cause: not_stabilizable). Solver report: {report}",
+            f"{kind}-time Riccati equation has no stabilizing solution: "
+            f"(A, B) is not stabilizable (scaled PBH margin {margin:.3e} on "
+            f"a mode that is not asymptotically stable) (cause: "
+            f"not_stabilizable). Solver report: {report}",
             cause="not_stabilizable", details=details)
-    hidden = _unobservable_boundary_mode(problem)
-    if hidden is not None:
-        mode, observability = hidden
-        details.update(unobservable_mode=mode,
+    boundary = _boundary_observability(problem)
+    if boundary is not None:
+        mode, observability, _ = boundary
+        details.update(boundary_mode=mode,
                        observability_margin=observability)
-        where = "unit circle" if problem.discrete else "imaginary axis"
-        text = f"{mode.real:.6g}" if mode.imag == 0 else f"{mode:.6g}"
+        if observability <= _margin_tol():
+            where = "unit circle" if problem.discrete else "imaginary axis"
+            text = f"{mode.real:.6g}" if mode.imag == 0 else f"{mode:.6g}"
+            return RiccatiError(
+                f"{kind}-time Riccati equation has no stabilizing solution: "
+                f"the mode {text} of A on the {where} is not observable "
+                f"from the state weight Q (scaled PBH margin "
+                f"{observability:.3e}) (cause: unobservable_boundary_mode). "
+                f"Solver report: {report}",
+                cause="unobservable_boundary_mode", details=details)
+    reasons = _ill_scaling(problem, boundary)
+    if reasons:
+        details["ill_scaled"] = tuple(reasons)
         return RiccatiError(
-            f"{problem.kind}-time Riccati equation has no stabilizing "
-            f"solution: the mode {text} of A on the {where} is not "
-            f"observable from the state weight Q (scaled PBH margin "
-            f"{observability:.3e}) (cause: unobservable_boundary_mode). "
-            f"Solver report: {report}",
-            cause="unobservable_boundary_mode", details=details)
-    spread = _scale_spread(problem)
-    details["scale_spread"] = spread
-    if spread > _ILL_SCALED:
-        return RiccatiError(
-            f"{problem.kind}-time Riccati equation has a stabilizing "
-            f"solution ((A, B) is stabilizable, PBH margin {margin:.3e}, and "
+            f"{kind}-time Riccati equation has a stabilizing solution "
+            f"((A, B) is stabilizable, scaled PBH margin {margin:.3e}, and "
             f"no mode on the boundary of the stability region is "
-            f"unobservable), but no solver found it: the norms of A, "
-            f"B R^-1 B' and Q differ by a factor {spread:.3g}, too badly "
-            f"scaled to solve in double precision; scale the states or "
-            f"the weights (cause: ill_scaled). Solver report: {report}",
+            f"unobservable), but no solver found it: {'; '.join(reasons)}; "
+            f"too badly scaled to solve in double precision, scale the "
+            f"states, inputs or weights (cause: ill_scaled). Solver "
+            f"report: {report}",
             cause="ill_scaled", details=details)
     return None
 
@@ -674,45 +681,74 @@ def _diagnosed_error(problem, error, earlier):
 _ILL_SCALED = 1.0 / np.sqrt(np.finfo(float).eps)
 
 
+def _margin_tol():
+    return config.defaults["diagnostics.margin_tol"]
+
+
+def _ill_scaling(problem, boundary):
+    """Why a solvable problem is too badly scaled (empty if it is not)."""
+    reasons = []
+    raw = stabilizability(problem.A, problem.B, discrete=problem.discrete,
+                          balance=False)[1]
+    if raw <= _margin_tol():
+        reasons.append(f"(A, B) is stabilizable only in rescaled states or "
+                       f"inputs (PBH margin {raw:.3e} as given)")
+    if boundary is not None and boundary[2] <= _margin_tol():
+        reasons.append(f"the modes on the boundary are observable only in "
+                       f"rescaled states (PBH margin {boundary[2]:.3e} as "
+                       f"given)")
+    spread = _scale_spread(problem)
+    if spread > _ILL_SCALED:
+        reasons.append(f"the norms of A, B R^-1 B' and Q differ by a factor "
+                       f"{spread:.3g}")
+    return reasons
+
+
 def _scale_spread(problem):
-    """``max / min`` of the nonzero norms of ``A``, ``B R^-1 B'``, ``Q``."""
+    """``max / min`` of the nonzero norms of ``A``, ``B R^-1 B'`` and
+    ``Q``, in powers of 2 (``B R^-1 B'`` may underflow or overflow where
+    the ratio does not)."""
+    e = _exponent(problem.B)
     try:
-        G = problem.B @ np.linalg.solve(problem.R, problem.B.T)
+        Bs = np.ldexp(problem.B, -e)
+        G = Bs @ np.linalg.solve(problem.R, Bs.T)
     except np.linalg.LinAlgError:
         return np.inf
-    norms = [v for v in (_safe_frobenius(problem.A), _safe_frobenius(G),
-                        _safe_frobenius(problem.Q))
-             if v > 0]
-    if not norms or not np.all(np.isfinite(norms)):
+    logs = [math.log2(norm) + shift for norm, shift in (
+        (_safe_frobenius(problem.A), 0), (_safe_frobenius(G), 2 * e),
+        (_safe_frobenius(problem.Q), 0)) if norm > 0]
+    if not logs or not np.all(np.isfinite(logs)):
         return np.inf
-    return max(norms) / min(norms)
+    spread = max(logs) - min(logs)
+    return 2.0 ** spread if spread < 1023 else math.inf
 
 
-def _unobservable_boundary_mode(problem):
-    """``(mode, margin)`` of a mode of ``A - B R^-1 S'`` on the stability
-    boundary that ``Q - S R^-1 S'`` does not observe (PBH margin at most
-    the diagnostics' ``margin_tol``), or None."""
+def _boundary_observability(problem):
+    """``(mode, margin, margin as given)`` of the least observable mode of
+    ``A - B R^-1 S'`` on the stability boundary from ``Q - S R^-1 S'``
+    (the PBH margin by default and with ``balance=False``), or None if no
+    mode is there (or the weight is not semidefinite)."""
     try:
         RinvSt = np.linalg.solve(problem.R, problem.S.T)
         A = problem.A - problem.B @ RinvSt
         C = symmetric_sqrt(problem.Q - problem.S @ RinvSt)
     except (np.linalg.LinAlgError, SDREArgumentError):
-        return None                 # not a semidefinite problem: no test
+        return None
     if not (np.isfinite(A).all() and np.isfinite(C).all()):
         return None
     eigs = np.linalg.eigvals(A)
     tol = np.sqrt(np.finfo(float).eps)
     if problem.discrete:
-        boundary = np.abs(np.abs(eigs) - 1.0) <= tol
+        on_boundary = np.abs(np.abs(eigs) - 1.0) <= tol
     else:
-        boundary = np.abs(eigs.real) <= tol * _safe_frobenius(A)
-    if not boundary.any():
+        on_boundary = np.abs(eigs.real) <= tol * _safe_frobenius(A)
+    if not on_boundary.any():
         return None
-    margins = pbh_observability_margins(A, C, eigs[boundary])
+    modes = eigs[on_boundary]
+    margins = pbh_observability_margins(A, C, modes)
     worst = int(np.argmin(margins))
-    if margins[worst] > config.defaults["diagnostics.margin_tol"]:
-        return None
-    return complex(eigs[boundary][worst]), float(margins[worst])
+    raw = pbh_observability_margins(A, C, modes, balance=False)
+    return complex(modes[worst]), float(margins[worst]), float(np.min(raw))
 
 
 def _raise(problem, error, earlier=()):

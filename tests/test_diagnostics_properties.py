@@ -24,6 +24,10 @@ from sdrectl.diagnostics import (controllability_staircase, detectability,
 from sdrectl.exceptions import RiccatiError
 from sdrectl.riccati import care
 
+# the solvers warn on the badly scaled equations the care properties pose
+pytestmark = pytest.mark.filterwarnings(
+    "ignore::RuntimeWarning", "ignore::scipy.linalg.LinAlgWarning")
+
 PROPERTY = settings(max_examples=30, deadline=None, derandomize=True,
                     database=None, print_blob=True,
                     suppress_health_check=[HealthCheck.too_slow,
@@ -321,13 +325,15 @@ def lq_problem(draw):
 def test_care_stabilizes_what_is_stabilizable_and_detectable(path, problem):
     A, B, C = problem
     n, m = B.shape
+    Q = C.T @ C                  # what care sees (C'C may underflow)
     with on_path(path):
-        if not (stabilizability(A, B)[0] and detectability(A, C)[0]):
+        if not (stabilizability(A, B)[0]
+                and detectability(A, diagnostics.symmetric_sqrt(Q))[0]):
             return
         try:
-            sol = care(A, B, C.T @ C, np.eye(m))
+            sol = care(A, B, Q, np.eye(m))
         except RiccatiError as exc:
-            # the only honest refusal of a solvable equation
+            # a solvable equation: refused only as too badly scaled
             assert exc.cause == "ill_scaled", exc
             return
     closed = np.linalg.eigvals(A - B @ sol.K)
