@@ -1132,3 +1132,136 @@ def test_an_accepted_setting_keeps_its_checked_value():
             continue
         d = pointwise_diagnostics(A, B, np.eye(1), residual_tol=value)
         assert type(d.residual_tol) is float and d.residual_tol == 1.0
+
+
+# ------------------------------------ issue 19: decisions that were false
+
+ISSUE_PATHS = [False, pytest.param(True, marks=needs_numba)]
+
+PVTOL_A = np.array([[0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0],
+                    [0, 0, 0, 0, 0, 1], [0, 0, -9.8, -0.0125, 0, 0],
+                    [0, 0, 8.356e-55, 0, -0.0125, 0], [0, 0, 0, 0, 0, 0]])
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+@pytest.mark.parametrize("A", [
+    PVTOL_A,                                         # python-control PVTOL
+    np.array([[0.0, 1e-16], [0.0, 1.0]]),            # a rounding-level entry
+    np.diag([1.0, 1e-50, 1.0], k=1),                # Jordan, one 1e-50
+    np.array([[1.0, 1.0], [1.0, 1e155]]),            # overflowed the norm
+], ids=["pvtol", "1e-16", "jordan-1e-50", "1e155"])
+def test_a_full_input_or_output_is_never_called_a_rank_drop(monkeypatch,
+                                                            compiled, A):
+    """(A, I) is controllable and (I, A) observable for every A: the
+    balancing used to shrink rows of I to 1e-8 ... 1e-27, and hung on the
+    NaN of an overflowed norm."""
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    n = A.shape[0]
+    for decided in (stabilizability(A, np.eye(n)),
+                    detectability(A, np.eye(n))):
+        assert decided[0] and decided[1] >= 1 / math.sqrt(n + 1) * 0.99
+    d = pointwise_diagnostics(A, np.eye(n), np.eye(n))
+    assert d.ok and d.stabilizable and d.detectable
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+def test_a_margin_below_1e_154_does_not_underflow(monkeypatch, compiled):
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    margin = pbh_margins([[1e-155]], [[1.0]])
+    np.testing.assert_allclose(margin, [1 / math.sqrt(2)], rtol=1e-12)
+    np.testing.assert_allclose(pbh_margins([[1e-155]], [[1.0]], [1e-155]),
+                               margin, rtol=1e-12)
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+def test_a_joint_scaling_by_1e_200_decides_alike(monkeypatch, compiled):
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    rng = np.random.default_rng(19)
+    for _ in range(40):
+        n = int(rng.integers(2, 6))
+        A = rng.standard_normal((n, n))
+        B = rng.standard_normal((n, 1)) * (rng.random((n, 1)) < 0.6)
+        plain = stabilizability(A, B)
+        for s in (1e-200, 1e200):
+            scaled = stabilizability(s * A, s * B)
+            assert scaled[0] == plain[0]
+            assert scaled[1] == pytest.approx(plain[1], rel=1e-8, abs=1e-14)
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+def test_a_large_state_scaling_keeps_the_balanced_margin(monkeypatch,
+                                                         compiled):
+    """The larger of the two margins: the balanced one where the states'
+    units hide controllability (as before), the normalised one where the
+    balancing would manufacture a rank drop."""
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    (A, B), (As, Bs) = badly_scaled(0)
+    eigs = np.linalg.eigvals(A)
+    both = pbh_margins(As, Bs, eigs)
+    e, Ah, Fh = diagnostics._unit_pair(As, Bs)
+    normalised = diagnostics._scaled_pbh(
+        np.hstack([Ah, Fh]), diagnostics._scaled_eigenvalues(eigs, e))
+    assert np.all(both >= normalised * (1 - 1e-10))
+    assert np.min(both) > 1e3 * np.min(normalised)
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+def test_a_huge_pair_is_not_a_hang(monkeypatch, compiled):
+    """[[1, 1], [1, 1e155]]: the squares of the norm overflowed, the
+    normalisation gave NaN and TB01ID looped for ever."""
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    A = np.array([[1.0, 1.0], [1.0, 1e155]])
+    for B in (np.eye(2), np.array([[1.0], [0.0]]), np.array([[1e300], [0]])):
+        margins = pbh_margins(A, B)
+        assert np.all(np.isfinite(margins)) and np.all(margins <= 1)
+    assert stabilizability(1e300 * np.ones((3, 3)), np.eye(3))[0]
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+@pytest.mark.parametrize("call, message", [
+    (lambda: pbh_margins(np.eye(2), np.eye(2), eigs=[np.nan]),
+     r"eigs must be finite; received \[nan\]"),
+    (lambda: pbh_observability_margins(np.eye(2), np.eye(2), eigs=["a"]),
+     r"eigs must be an array of numbers"),
+    (lambda: stabilizability(np.diag([1.0, -1.0]), [[0.0], [1.0]],
+                             tol=np.nan),
+     r"tol must be None or a number >= 0 .*received nan"),
+    (lambda: detectability(np.eye(2), np.eye(2), tol=-1.0),
+     r"tol must be None or a number >= 0 .*received -1.0"),
+    (lambda: detectability(np.eye(2), np.eye(2), tol="big"),
+     r"tol must be None or a number >= 0 .*received 'big'"),
+    (lambda: pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                                   tol=math.nan),
+     r"tol must be None or a number >= 0"),
+    (lambda: pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                                   cl_eigs=[]),
+     r"cl_eigs must be a non-empty array of closed-loop eigenvalues"),
+    (lambda: pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                                   cl_eigs=["x", "y"]),
+     r"cl_eigs must be a non-empty array"),
+    (lambda: pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                                   residual="x"),
+     r"residual must be a relative Riccati residual, a number >= 0 .*"
+     r"received 'x'"),
+    (lambda: pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                                   residual=-1),
+     r"residual must be .*received -1"),
+    (lambda: pointwise_diagnostics(
+        1e70 * np.ones((6, 6)) + np.diag(np.arange(6.0)), np.ones((6, 1)),
+        np.eye(6), level="full"),
+     r"the Krylov matrix \[B, AB, \.\.\., A\^5 B\] of the naive "
+     r"controllability rank overflows .*level 'lean'"),
+])
+def test_bad_diagnostics_arguments_are_named(monkeypatch, compiled, call,
+                                             message):
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    with pytest.raises(SDREArgumentError, match=message):
+        call()
+
+
+def test_tol_inf_tests_every_mode_and_a_nan_residual_is_unknown():
+    assert stabilizability(-np.eye(2), np.zeros((2, 1)), tol=math.inf) \
+        == (False, 0.0)
+    d = pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                              residual=math.nan)
+    assert d.ok and math.isnan(d.riccati_residual)

@@ -1,5 +1,7 @@
 """Tests of sdrectl.riccati: verified CARE/DARE solvers."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -214,6 +216,61 @@ def test_unstabilizable_pair_raises_not_stabilizable(solver, method):
         solver(A, B, np.eye(2), 1.0, method=method, **kwargs)
     assert info.value.cause == "not_stabilizable"
     assert info.value.details["stabilizability_margin"] < 1e-12
+
+
+def test_an_unobservable_axis_mode_is_not_blamed_on_b():
+    """Issue 19: B = I, so (A, B) is controllable; the mode 0 is not seen
+    by Q = diag(0, 1), which is why no stabilizing solution exists."""
+    A = np.array([[0.0, 1e-16], [0.0, 1.0]])
+    with pytest.raises(RiccatiError,
+                       match=r"the mode 0 of A on the imaginary axis is not "
+                             r"observable from the state weight Q") as info:
+        care(A, np.eye(2), np.diag([0.0, 1.0]), np.eye(2))
+    assert info.value.cause == "unobservable_boundary_mode"
+    assert info.value.details["stabilizability_margin"] > 0.5
+    assert info.value.details["observability_margin"] < 1e-12
+
+
+def test_an_unobservable_unit_circle_mode_is_named():
+    with pytest.raises(RiccatiError, match=r"the mode -1 of A on the unit "
+                                           r"circle is not observable"
+                       ) as info:
+        dare(np.diag([-1.0, 0.5]), np.eye(2), np.diag([0.0, 1.0]),
+             np.eye(2))
+    assert info.value.cause == "unobservable_boundary_mode"
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@pytest.mark.parametrize("A, B", [
+    # overflowed the norm of the failure check, which then hung in TB01ID
+    (np.array([[1.0, 1.0], [1.0, 1e155]]), np.eye(2)),
+    # entries near 1e18, a square B with cond(B) = 10: controllable
+    (1e18 * np.array([[0.3, -1.2, 0.5], [2.0, 0.1, -0.7], [-0.4, 0.9, 1.1]]),
+     np.diag([10.0, 3.0, 1.0])),
+], ids=["1e155", "1e18"])
+def test_a_solvable_badly_scaled_equation_is_called_ill_scaled(A, B):
+    n = A.shape[0]
+    try:
+        sol = care(A, B, np.eye(n), np.eye(n))
+    except RiccatiError as exc:
+        assert exc.cause == "ill_scaled", exc
+        assert re.search(r"has a stabilizing solution \(\(A, B\) is "
+                         r"stabilizable, scaled PBH margin .* the norms of "
+                         r"A, B R\^-1 B' and Q differ by a factor "
+                         r"\d\.\d+e\+\d+", str(exc)), exc
+        assert exc.details["stabilizability_margin"] > 0.01
+    else:
+        assert np.max(np.linalg.eigvals(A - B @ sol.K).real) < 0
+
+
+def test_stabilizable_only_in_rescaled_states_is_ill_scaled():
+    """x1 is seen through a coupling of 6e-242 only: observable, with a
+    margin of 0.8 in rescaled states and 3e-16 as given."""
+    A = np.array([[0.0, 1.0], [6.13e-242, 0.0]])
+    with pytest.raises(RiccatiError, match=r"observable only in rescaled "
+                                           r"states") as info:
+        care(A, np.diag([0.0, 1.0]), np.diag([0.0, 1.0]), np.eye(2))
+    assert info.value.cause == "ill_scaled"
 
 
 @pytest.mark.parametrize("method", METHODS)
