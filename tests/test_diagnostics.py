@@ -1265,3 +1265,68 @@ def test_tol_inf_tests_every_mode_and_a_nan_residual_is_unknown():
     d = pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
                               residual=math.nan)
     assert d.ok and math.isnan(d.riccati_residual)
+
+
+# ---------------------------- python-control's PVTOL with an SDRE regulator
+
+PVTOL = {"m": 4.0, "J": 0.0475, "r": 0.25, "g": 9.8, "c": 0.05}
+PVTOL_STATES = ["x", "y", "theta", "xdot", "ydot", "thetadot"]
+
+
+def pvtol_update(t, x, u, params):
+    """The dynamics of python-control's examples/pvtol.py (with its input
+    limits), the inputs taken as deviations from the hover thrust."""
+    m, J, r, g, c = (PVTOL[k] for k in ("m", "J", "r", "g", "c"))
+    F2 = np.clip(u[1] + m * g, 0, 1.5 * m * g)
+    F1 = np.clip(u[0], -0.1 * F2, 0.1 * F2)
+    theta = x[2]
+    return np.array([
+        x[3], x[4], x[5],
+        (F1 * np.cos(theta) - F2 * np.sin(theta) - c * x[3]) / m,
+        (F1 * np.sin(theta) + F2 * np.cos(theta) - m * g - c * x[4]) / m,
+        r * F1 / J])
+
+
+def pvtol_sdc_A(x, params):
+    """``f(x) = A(x) x`` about hover: ``-g sin θ = (-g sinc θ) θ`` and
+    ``g (cos θ - 1) = (-2 g sin²(θ/2) / θ) θ``; at θ = 1.7e-55 the second
+    is the 8.356e-55 of issue 19."""
+    g, c, m = PVTOL["g"], PVTOL["c"], PVTOL["m"]
+    theta = x[2]
+    A = np.zeros((6, 6))
+    A[0, 3] = A[1, 4] = A[2, 5] = 1.0
+    A[3, 3] = A[4, 4] = -c / m
+    A[3, 2] = -g * np.sinc(theta / np.pi)
+    A[4, 2] = -2 * g * np.sin(theta / 2) ** 2 / theta if theta else 0.0
+    return A
+
+
+def pvtol_sdc_B(x, params):
+    m, J, r = PVTOL["m"], PVTOL["J"], PVTOL["r"]
+    theta = x[2]
+    return np.array([[0, 0], [0, 0], [0, 0],
+                     [np.cos(theta) / m, -np.sin(theta) / m],
+                     [np.sin(theta) / m, np.cos(theta) / m], [r / J, 0]])
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+def test_pvtol_with_an_sdre_regulator_runs_without_riccati_error(
+        monkeypatch, compiled):
+    """Issue 19: this loop raised 'not detectable (PBH margin 1.24e-16)'
+    at t = 0, where θ = 1.7e-55 makes A(x)[4, 2] = -8.3e-55."""
+    import control as ct
+    import sdrectl
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    plant = ct.nlsys(pvtol_update, None, states=PVTOL_STATES,
+                     inputs=["F1", "F2"], outputs=PVTOL_STATES, name="pvtol")
+    model = sdrectl.sdresys(pvtol_sdc_A, pvtol_sdc_B, states=PVTOL_STATES,
+                            inputs=["F1", "F2"], name="pvtol_sdc")
+    ctrl = sdrectl.sdre_regulator(model, np.eye(6), np.eye(2),
+                                  on_failure="raise")
+    loop = ct.interconnect([plant, ctrl], inputs=[], outputs=PVTOL_STATES)
+    x0 = [0.5, -0.3, 1.7e-55, 0.0, 0.0, 0.0]
+    assert pvtol_sdc_A(x0, None)[4, 2] == pytest.approx(-8.33e-55, rel=1e-2)
+    response = ct.input_output_response(loop, np.linspace(0, 5, 51), 0, x0)
+    assert np.all(np.abs(response.outputs[:, -1]) < 0.1)
+    summary = ctrl.log.summary()
+    assert summary["all_ok"] is True and summary["records"] == 51
