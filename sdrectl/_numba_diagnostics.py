@@ -12,8 +12,12 @@ algorithms where the algorithm decides something:
 * the controllability staircase: SLICOT ``AB01ND`` itself, called through
   the Fortran entry point that slycot's f2py module exports, so the rank
   decisions are SLICOT's;
-* the balancing of the PBH pair: SLICOT ``TB01ID`` (``JOB='B'``) ported
-  loop for loop (:func:`tb01id_b`; the tests compare it with slycot's);
+* the PBH pairs (:func:`pbh_pairs`): the normalised pair and, where
+  the balancing changes it, the normalised pair of its balancing, SLICOT
+  ``TB01ID`` (``JOB='B'``) ported loop for loop (:func:`tb01id_b`; the
+  tests compare it with slycot's), both scaled by powers of 2 to entries
+  of at most about 1 (exact), so that no sum of squares over- or
+  underflows; a mode's margin is the larger of the two;
 * the PBH singular values: a Householder bidiagonalisation in plain loops,
   then Laguerre's iteration on the stationary qd pivots of ``B'B - τI``
   (:func:`_laguerre`), checked by two Sturm counts of the Golub--Kahan form

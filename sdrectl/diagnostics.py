@@ -17,40 +17,57 @@ Scaled PBH margin
     *computed* eigenvalues; for a highly non-normal or defective ``A`` the
     true distance to uncontrollability (a minimum over all complex ``λ``) can
     be smaller.
-Normalised, balanced pair (``balance=True``, the default)
-    The raw margin above depends on units.  Scaling the weight factor ``C``
+The larger of two equivalent pairs (``balance=True``, the default)
+    The raw margin above depends on units: scaling the weight factor ``C``
     (that is, ``Q``, which with ``R`` scaled alike does not change the
     controller) changes the detectability margin although detectability
-    does not change; and on a model with ``||[A, B]|| ≈ 1e5`` whose rows
-    differ by orders of magnitude every margin is tiny.  Before the test:
+    does not change, and on a model whose rows of ``[A, B]`` differ by
+    orders of magnitude every raw margin is tiny.  The margin of a mode
+    ``λ`` is therefore the larger of the margins of two pairs, each
+    *exactly equivalent* to ``(A, B)`` (the same controllability, the same
+    eigenvalues):
 
-    1. ``B`` (or ``C``) is *normalised* by one factor to ``||B||_F =
-       ||A||_F``, before the balancing and again after it.  Neither the
+    1. the *normalised* pair ``[A, cB]``, ``c`` the one factor that gives
+       ``||cB||_F = ||A||_F`` (``||cB||_F = 1`` if ``A = 0``): neither the
        units of the input nor the scale of the weight changes
-       stabilizability or detectability, and a diagonal similarity (step 2)
-       is only defined up to a scalar that would rescale ``B`` against ``A``
-       at will; so the detectability margin is the same for ``1e12 Q`` as
-       for ``Q``.  The price: a pair whose whole ``B`` is tiny against ``A``
-       (a one-state plant with ``b = 1e-10``) reads as well stabilizable,
-       which it is, with a huge gain; a *direction* that the input barely
-       reaches still reads as a small margin;
-    2. the pair is *balanced*: a diagonal similarity ``A ← D^{-1} A D``,
-       ``B ← D^{-1} B`` (``C ← C D``) with powers of 10 (TB01ID's radix;
-       ``gebal`` uses 2) in ``D`` makes the
-       rows of ``[A, B]`` and the columns of ``[A; C]`` as close in norm as
-       possible.  This is SLICOT ``TB01ID`` (through slycot), or without
-       slycot LAPACK's ``gebal`` scaling (:func:`scipy.linalg.matrix_balance`)
-       of ``[[A, B], [0, 0]]``, whose zero rows leave the input columns
-       alone.  Why ``TB01ID`` and not ``gebal`` of ``A`` alone: the
-       eigenvalues do not depend on ``B``, the PBH margin does, and
-       ``TB01ID`` balances exactly the matrix the test looks at.  A diagonal
-       similarity changes neither the eigenvalues nor controllability, an
-       exactly uncontrollable mode keeps the margin 0, and its powers of
-       10 add at most one rounding per entry.  The two balancings are not identical: on the
-       paper's robot their margins differ by up to a factor 5, against 1e-5
-       for the raw margins.
+       stabilizability or detectability, and the margin is the same for
+       ``1e12 Q`` as for ``Q``.  The price: a pair whose whole ``B`` is
+       tiny against ``A`` (a one-state plant with ``b = 1e-10``) reads as
+       well stabilizable, which it is, with a huge gain; a *direction* that
+       the input barely reaches still reads as a small margin;
+    2. the normalised pair of its *balancing*, a diagonal similarity
+       ``A ← D^{-1} A D``, ``B ← D^{-1} B`` (``C ← C D``) with powers of 10
+       in ``D`` that makes the rows of ``[A, B]`` and the columns of
+       ``[A; C]`` as close in norm as possible: SLICOT ``TB01ID`` (through
+       slycot), or without slycot LAPACK's ``gebal`` scaling
+       (:func:`scipy.linalg.matrix_balance`) of ``[[A, B], [0, 0]]``, whose
+       zero rows leave the input columns alone.  It takes the units of
+       the states out of the margin: on the paper's robot it is about
+       0.05 where the raw one falls to 3e-7.  Left out where ``D = I``.
 
-    ``balance=False`` gives the raw margins of the definition above.
+    Each margin is the relative distance, in a norm in which ``A`` and
+    ``B`` weigh alike, from an equivalent pair to one in which ``λ`` is
+    uncontrollable; so a margin above the tolerance proves the mode
+    controllable, and the larger of two is as sound as either.  Why not
+    the balanced pair alone (as before issue 19): a diagonal similarity
+    changes ``σ_min``, and a state that ``A`` barely couples (an entry of
+    ``1e-16``, or ``8e-55`` from a ``sin θ / θ`` term near an equilibrium)
+    drives ``D`` to extremes that shrink rows of ``B = I`` to ``1e-27``,
+    a rank drop the pair does not have.  The normalised pair cannot
+    manufacture one: ``σ_min([A - λI, cB]) >= σ_min(cB)``, so for a square
+    ``B`` the margin is at least ``1 / (cond(B) sqrt(n + 1))`` for every
+    ``A`` and ``λ`` (``1/sqrt(n + 1)`` for ``B = I``).
+
+    Invariances: a scaling of ``B`` (or ``C``) by any factor; a joint
+    scaling of ``A`` and ``B``; an orthogonal change of states
+    (``Q' A Q``, ``Q' B``) or of inputs (``B V``).  Both pairs are scaled
+    by powers of 2 (exact) to entries of at most about 1 before any norm,
+    balancing or singular value is computed, so entries anywhere between
+    ``1e-300`` and ``1e300`` neither overflow nor underflow, and the
+    balancing never sees NaN.
+
+    ``balance=False`` gives the raw margin of the definition above (of the
+    pair scaled by one power of 2, which does not change it).
 Orthogonal staircase
     :func:`controllability_staircase` reduces ``(A, B)`` by orthogonal
     similarity to the controllability staircase form (SLICOT ``AB01ND``
@@ -614,18 +631,24 @@ def pbh_margins(A: ArrayLike, B: ArrayLike, eigs: Optional[ArrayLike] = None, *,
     eigs : array_like, optional
         Eigenvalues at which to evaluate; default ``eigvals(A)``.
     balance : bool, optional
-        Normalise ``B`` to ``||B||_F = ||A||_F`` and balance the pair first
-        (see the module notes), so that the margin depends neither on the
-        units of the input nor on a scaling of the states.  Default
+        Take the larger of the margins of the normalised pair (``B`` scaled
+        to ``||B||_F = ||A||_F``) and of its balancing (see the module
+        notes), so that the margin depends neither on the units of the
+        input nor, much, on a scaling of the states.  Default
         ``config.defaults['diagnostics.balance']`` (True).
 
     Returns
     -------
     ndarray
         ``σ_min([A - λI, B]) / ||[A, B]||_2`` for each ``λ`` in ``eigs``
-        (0 if ``[A, B]`` is zero), of the normalised and balanced pair
-        unless ``balance=False``.  A margin near zero means the mode is
-        (nearly) uncontrollable.
+        (0 if ``[A, B]`` is zero): unless ``balance=False``, the larger of
+        its values for the normalised pair and its balancing.  A margin
+        near zero means the mode is (nearly) uncontrollable.
+
+    Raises
+    ------
+    SDREArgumentError
+        If `eigs` holds anything but finite numbers.
 
     Examples
     --------
@@ -665,9 +688,10 @@ def pbh_observability_margins(A: ArrayLike, C: ArrayLike, eigs: Optional[ArrayLi
     eigs : array_like, optional
         Eigenvalues at which to evaluate; default ``eigvals(A)``.
     balance : bool, optional
-        Normalise ``C`` to ``||C||_F = ||A||_F`` and balance the pair first
-        (default True), so that the margin does not depend on the scale of
-        ``C`` (of the weight ``Q``).
+        The larger of the margins of the normalised pair (``C`` scaled to
+        ``||C||_F = ||A||_F``) and of its balancing (default True), so that
+        the margin does not depend on the scale of ``C`` (of the weight
+        ``Q``).
 
     Returns
     -------
@@ -739,7 +763,8 @@ def stabilizability(A: ArrayLike, B: ArrayLike, tol: Optional[float] = None, *,
     B : array_like, shape (n, m)
     tol : float, optional
         Modes with ``Re λ >= -tol`` (continuous) or ``|λ| >= 1 - tol``
-        (discrete) must be controllable.  Default ``sqrt(eps) ||A||_F``
+        (discrete) must be controllable: None or a number ``>= 0``
+        (``inf``: every mode).  Default ``sqrt(eps) ||A||_F``
         (continuous), ``sqrt(eps)`` (discrete).
     discrete : bool, optional
         Discrete-time test.
@@ -747,8 +772,8 @@ def stabilizability(A: ArrayLike, B: ArrayLike, tol: Optional[float] = None, *,
         Margins ``<= margin_tol`` count as uncontrollable; default
         ``config.defaults['diagnostics.margin_tol']`` (1e-8).
     balance : bool, optional
-        Normalise and balance the pair first (default True, see
-        :func:`pbh_margins`).
+        The larger of the normalised and the balanced pair's margins
+        (default True, see :func:`pbh_margins`).
 
     Returns
     -------
@@ -1225,7 +1250,8 @@ def pointwise_diagnostics(A: ArrayLike, B: ArrayLike, Qh_or_weight: ArrayLike, *
     level : {'lean', 'full'}, optional
         Which checks to run (see the module notes).
     balance : bool, optional
-        Normalise and balance the pairs before the PBH tests.
+        The larger of the normalised and the balanced pairs' margins in
+        the PBH tests (see :func:`pbh_margins`).
 
     The defaults of `margin_tol` (1e-8), `residual_tol` (1e-8),
     `damping_tol` (0.05), `level` (``'lean'``) and `balance` (True) are read

@@ -56,9 +56,12 @@ from sdrectl.plants import elastic_2rrr
 #   by orthogonal reduction (SLICOT `AB01ND`), backward stable;
 # * `pbh_margins(A, B)`: for each eigenvalue $\lambda$,
 #   $\sigma_{\min}([A-\lambda I,\ B]) / \|[A,\ B]\|_2$, the relative distance
-#   to making that mode uncontrollable, evaluated on the *normalised,
-#   balanced* pair (`balance=True`, the default: a diagonal similarity that
-#   takes the units out of the margin; `balance=False` gives the raw one);
+#   to making that mode uncontrollable.  By default (`balance=True`) it is
+#   the larger of the margins of two pairs equivalent to $(A, B)$: the
+#   *normalised* pair ($B$ scaled to the norm of $A$, which takes the units
+#   of the input out) and its *balancing* (a diagonal similarity, which
+#   takes the units of the states out); neither can invent a rank drop, and
+#   `balance=False` gives the raw margin;
 # * `stabilizability(A, B)`: the smallest PBH margin over the modes that are
 #   not asymptotically stable, compared with `PBH_MARGIN_TOL`.
 #
@@ -140,7 +143,7 @@ plt.tight_layout(); plt.show()
 # $\sigma_{\max}\cdot n\cdot\varepsilon$ as rounding noise, so it throws away
 # the six directions carried by the slow rigid-body modes, which are perfectly
 # real.  The staircase never forms powers of $A$; the PBH test asks each mode
-# separately, on the balanced pair.  Both say: controllable.
+# separately.  Both say: controllable.
 
 # %%
 blocks = [B]
@@ -191,9 +194,10 @@ print("naive rank over the run:", sorted(set(log.naive_rank.tolist())),
 # The naive rank calls the robot uncontrollable at every sample; the sound
 # tests say controllable at every sample, with margins far above the
 # threshold: the smallest stabilizability margin is about 0.05, some
-# $5\cdot10^6$ times `PBH_MARGIN_TOL` (the ratio printed above).  That figure
-# needs the balancing.  The stiff joints make the rows of $[A, B]$ differ by
-# orders of magnitude, and the raw margins (`balance=False`, or
+# $5\cdot10^6$ times `PBH_MARGIN_TOL` (the ratio printed above).  That
+# figure comes from the balanced pair.  The stiff joints make the rows of
+# $[A, B]$ differ by orders of magnitude, and the raw margins
+# (`balance=False`, or
 # `sdrectl.config.defaults['diagnostics.balance'] = False`) of the same run
 # are only about $3\cdot10^{-7}$, 27 times the threshold: a verdict that
 # depends on the units of the state.
