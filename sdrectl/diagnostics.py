@@ -58,9 +58,12 @@ The larger of two equivalent pairs (``balance=True``, the default)
     ``B`` the margin is at least ``1 / (cond(B) sqrt(n + 1))`` for every
     ``A`` and ``λ`` (``1/sqrt(n + 1)`` for ``B = I``).
 
-    Invariances: a scaling of ``B`` (or ``C``) by any factor; a joint
-    scaling of ``A`` and ``B``; an orthogonal change of states
-    (``Q' A Q``, ``Q' B``) or of inputs (``B V``).  Both pairs are scaled
+    Invariances (up to rounding): the margin does not change when ``B``
+    (or ``C``) is scaled by any factor, or ``A`` and ``B`` jointly.  The
+    normalised margin is moreover invariant under an orthogonal change of
+    states (``Q' A Q``, ``Q' B``) or of inputs (``B V``), and the balanced
+    one takes much of a diagonal rescaling of the states out (within a
+    factor 10 in the tests, against 1e-3 and less raw).  Both pairs are scaled
     by powers of 2 (exact) to entries of at most about 1 before any norm,
     balancing or singular value is computed, so entries anywhere between
     ``1e-300`` and ``1e300`` neither overflow nor underflow, and the
