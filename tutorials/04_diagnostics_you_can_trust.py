@@ -247,8 +247,14 @@ for eps in np.logspace(-1, -14, 14):
         print(f"eps = {eps:.0e}: the plant refuses: cond(J_s) = {exc.cond:.2e}")
         break
     A, B, _ = robot.sdc(x)
+    try:
+        sol = sdrectl.care(A, B, H.T @ Q @ H, R)
+    except sdrectl.RiccatiError as exc:                  # care says why
+        print(f"eps = {eps:.0e}: no verified solution, cause "
+              f"{exc.cause!r}, stabilizability margin "
+              f"{exc.details['stabilizability_margin']:.1e}")
+        break
     epsilons.append(eps)
-    sol = sdrectl.care(A, B, H.T @ Q @ H, R)
     rows.append((robot.drive_condition(robot.full_configuration(x)),
                  dg.stabilizability(A, B)[1], np.linalg.norm(sol.K), sol.residual,
                  dg.controllability_staircase(A, B)))
@@ -274,10 +280,13 @@ plt.legend(fontsize=8); plt.tight_layout(); plt.show()
 # %% [markdown]
 # The condition number of $J_s$ grows like $\varepsilon^{-1/2}$ and the
 # stabilizability margin shrinks faster, about like $\varepsilon^{0.7}$ (the
-# slopes above); the gain grows with them.  The staircase still reports 12 and the Riccati residual stays
-# tiny: a solver that "succeeds" is not enough.  The margin is the figure to
-# watch; below `PBH_MARGIN_TOL` the frozen pair counts as not stabilizable and
-# the pointwise check fails.
+# slopes above); the gain grows with them.  The staircase still reports 12
+# and the Riccati residual stays small: a solver that "succeeds" is not
+# enough.  The margin is the figure to watch; below `PBH_MARGIN_TOL` the
+# frozen pair counts as not stabilizable and the pointwise check fails.
+# Closest to the singularity the solvers may miss `rtol` altogether; `care`
+# then raises `RiccatiError` and says why (`cause`, with the margin in
+# `details`), and the walk stops there.
 #
 # ### What the user sees: logger, log, policy
 #
