@@ -979,7 +979,8 @@ def pbh_pairs(A, F, balance):
         return AF, e, AF, e, 1
     e, Ah, Gh = _unit_pair(A, G)
     AF = _stacked(Ah, Gh)
-    if width > 0:
+    # (Ah, Gh) are finite for finite data; TB01ID would loop on a NaN
+    if width > 0 and _all_finite(Ah) and _all_finite(Gh):
         Ab, Gb, scale = tb01id_b(Ah, Gh)
         identity = True
         for i in range(n):

@@ -512,6 +512,8 @@ def _balanced(A, F):
     or None if ``D = I``.  `A`, `F` are finite with entries at most about 1
     (a :func:`_unit_pair`), so no sum in the balancing overflows."""
     n, k = F.shape
+    if not (np.isfinite(A).all() and np.isfinite(F).all()):
+        return None        # not for finite data; TB01ID would loop on NaN
     if slycot is not None:
         _, Ab, Fb, _, scale = slycot.tb01id(
             n, k, 1, 0.0, np.array(A, order="F"), np.array(F, order="F"),
