@@ -84,6 +84,7 @@ includes ``X0``: a warm-started answer depends on it at rounding level
 ``R`` for weights that were validated once (:func:`validate_weights`).
 """
 
+import math
 import threading
 from dataclasses import dataclass, field
 from typing import Optional
@@ -96,7 +97,9 @@ from ._typing import ArrayLike, FloatArray
 from ._linalg import (COMPILED_DEFAULT, HAVE_NUMBA, _as_real_matrix, _Candidate,
                       _closed_loop_eigenvalues, _gain_and_residual, _Problem,
                       slycot)
-from .diagnostics import stabilizability
+from .diagnostics import (_exponent, _safe_frobenius,
+                          pbh_observability_margins, stabilizability,
+                          symmetric_sqrt)
 from .exceptions import RiccatiError, SDREArgumentError, SDREDimensionError
 
 __all__ = ["RiccatiSolution", "care", "dare", "validate_weights",
@@ -611,26 +614,146 @@ def _solution(problem, candidate, eigenvalues, method, iterations, attempts):
                            iterations=iterations, attempts=tuple(attempts))
 
 
-def _unstabilizable_error(problem, error, earlier):
-    """On the failure path: blame an unstabilizable (A, B) if that is why."""
+def _diagnosed_error(problem, error, earlier):
+    """On the failure path: the reason the equation has no stabilizing
+    solution, if the data show one, or an ``'ill_scaled'`` report where
+    one exists but the data are too badly scaled for the solvers; None to
+    raise the solvers' own error.
+
+    A stabilizing solution exists if and only if ``(A, B)`` is
+    stabilizable and no mode of ``A - B R^{-1} S'`` on the boundary of the
+    stability region (imaginary axis, unit circle) is unobservable from
+    ``Q - S R^{-1} S'`` (for a semidefinite one).  Both are decided by the
+    PBH test of :mod:`sdrectl.diagnostics`, which calls a pair
+    stabilizable only on a margin it has computed, never on account of
+    its scaling.  Where they hold only in rescaled states (the margins of
+    the pair as given, ``balance=False``, are at most ``margin_tol``) or
+    the norms of ``A``, ``B R^-1 B'`` and ``Q`` differ by more than
+    ``1/sqrt(eps)``, the failure is reported as ``'ill_scaled'``."""
+    details = dict(error.details)
+    details["attempts"] = tuple(earlier)
+    report = "; ".join(list(earlier) + [str(error)])
+    kind = problem.kind
     stabilizable, margin = stabilizability(problem.A, problem.B,
                                            discrete=problem.discrete)
-    if stabilizable:
+    details["stabilizability_margin"] = margin
+    if not stabilizable:
+        return RiccatiError(
+            f"{kind}-time Riccati equation has no stabilizing solution: "
+            f"(A, B) is not stabilizable (scaled PBH margin {margin:.3e} on "
+            f"a mode that is not asymptotically stable) (cause: "
+            f"not_stabilizable). Solver report: {report}",
+            cause="not_stabilizable", details=details)
+    boundary = _boundary_observability(problem)
+    if boundary is not None:
+        mode, observability, _ = boundary
+        details.update(boundary_mode=mode,
+                       observability_margin=observability)
+        if observability <= _margin_tol():
+            where = "unit circle" if problem.discrete else "imaginary axis"
+            text = f"{mode.real:.6g}" if mode.imag == 0 else f"{mode:.6g}"
+            return RiccatiError(
+                f"{kind}-time Riccati equation has no stabilizing solution: "
+                f"the mode {text} of A on the {where} is not observable "
+                f"from the state weight Q (scaled PBH margin "
+                f"{observability:.3e}) (cause: unobservable_boundary_mode). "
+                f"Solver report: {report}",
+                cause="unobservable_boundary_mode", details=details)
+    reasons = _ill_scaling(problem, boundary)
+    if reasons:
+        details["ill_scaled"] = tuple(reasons)
+        return RiccatiError(
+            f"{kind}-time Riccati equation has a stabilizing solution "
+            f"((A, B) is stabilizable, scaled PBH margin {margin:.3e}, and "
+            f"no mode on the boundary of the stability region is "
+            f"unobservable), but no solver found it: {'; '.join(reasons)}; "
+            f"too badly scaled to solve in double precision, scale the "
+            f"states, inputs or weights (cause: ill_scaled). Solver "
+            f"report: {report}",
+            cause="ill_scaled", details=details)
+    return None
+
+
+#: Spread of the norms of ``A``, ``B R^-1 B'`` and ``Q`` above which a
+#: failed solve of a solvable equation is reported as ``'ill_scaled'``:
+#: ``1/sqrt(eps)``, where half the digits of the smaller blocks are lost
+#: against the larger in the Hamiltonian.
+_ILL_SCALED = 1.0 / np.sqrt(np.finfo(float).eps)
+
+
+def _margin_tol():
+    return config.defaults["diagnostics.margin_tol"]
+
+
+def _ill_scaling(problem, boundary):
+    """Why a solvable problem is too badly scaled (empty if it is not)."""
+    reasons = []
+    raw = stabilizability(problem.A, problem.B, discrete=problem.discrete,
+                          balance=False)[1]
+    if raw <= _margin_tol():
+        reasons.append(f"(A, B) is stabilizable only in rescaled states or "
+                       f"inputs (PBH margin {raw:.3e} as given)")
+    if boundary is not None and boundary[2] <= _margin_tol():
+        reasons.append(f"the modes on the boundary are observable only in "
+                       f"rescaled states (PBH margin {boundary[2]:.3e} as "
+                       f"given)")
+    spread = _scale_spread(problem)
+    if spread > _ILL_SCALED:
+        reasons.append(f"the norms of A, B R^-1 B' and Q differ by a factor "
+                       f"{spread:.3g}")
+    return reasons
+
+
+def _scale_spread(problem):
+    """``max / min`` of the nonzero norms of ``A``, ``B R^-1 B'`` and
+    ``Q``, in powers of 2 (``B R^-1 B'`` may underflow or overflow where
+    the ratio does not)."""
+    e = _exponent(problem.B)
+    try:
+        Bs = np.ldexp(problem.B, -e)
+        G = Bs @ np.linalg.solve(problem.R, Bs.T)
+    except np.linalg.LinAlgError:
+        return np.inf
+    logs = [math.log2(norm) + shift for norm, shift in (
+        (_safe_frobenius(problem.A), 0), (_safe_frobenius(G), 2 * e),
+        (_safe_frobenius(problem.Q), 0)) if norm > 0]
+    if not logs or not np.all(np.isfinite(logs)):
+        return np.inf
+    spread = max(logs) - min(logs)
+    return 2.0 ** spread if spread < 1023 else math.inf
+
+
+def _boundary_observability(problem):
+    """``(mode, margin, margin as given)`` of the least observable mode of
+    ``A - B R^-1 S'`` on the stability boundary from ``Q - S R^-1 S'``
+    (the PBH margin by default and with ``balance=False``), or None if no
+    mode is there (or the weight is not semidefinite)."""
+    try:
+        RinvSt = np.linalg.solve(problem.R, problem.S.T)
+        A = problem.A - problem.B @ RinvSt
+        C = symmetric_sqrt(problem.Q - problem.S @ RinvSt)
+    except (np.linalg.LinAlgError, SDREArgumentError):
         return None
-    report = "; ".join(list(earlier) + [str(error)])
-    details = dict(error.details)
-    details.update(stabilizability_margin=margin, attempts=tuple(earlier))
-    return RiccatiError(
-        f"{problem.kind}-time Riccati equation has no stabilizing solution: "
-        f"(A, B) is not stabilizable (scaled PBH margin {margin:.3e} on a "
-        f"mode that is not asymptotically stable) (cause: not_stabilizable). "
-        f"Solver report: {report}",
-        cause="not_stabilizable", details=details)
+    if not (np.isfinite(A).all() and np.isfinite(C).all()):
+        return None
+    eigs = np.linalg.eigvals(A)
+    tol = np.sqrt(np.finfo(float).eps)
+    if problem.discrete:
+        on_boundary = np.abs(np.abs(eigs) - 1.0) <= tol
+    else:
+        on_boundary = np.abs(eigs.real) <= tol * _safe_frobenius(A)
+    if not on_boundary.any():
+        return None
+    modes = eigs[on_boundary]
+    margins = pbh_observability_margins(A, C, modes)
+    worst = int(np.argmin(margins))
+    raw = pbh_observability_margins(A, C, modes, balance=False)
+    return complex(modes[worst]), float(margins[worst]), float(np.min(raw))
 
 
 def _raise(problem, error, earlier=()):
     """Raise ``error``, or a better diagnosis, mentioning earlier attempts."""
-    better = _unstabilizable_error(problem, error, earlier)
+    better = _diagnosed_error(problem, error, earlier)
     if better is not None:
         raise better
     if earlier:
@@ -817,8 +940,13 @@ def care(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, *,
         An argument has an invalid value (NaN, non-symmetric ``Q``, ...).
     RiccatiError
         No verified stabilizing solution was found.  ``cause`` is
-        ``'not_stabilizable'``, ``'residual'``, ``'not_stabilizing'`` or
-        ``'solver_failed'``; ``details`` holds the figures.
+        ``'not_stabilizable'`` or ``'unobservable_boundary_mode'`` (no
+        stabilizing solution exists: ``(A, B)`` is not stabilizable, or a
+        mode on the imaginary axis is not observable from ``Q``),
+        ``'ill_scaled'`` (one exists, but ``A``, ``B R^-1 B'`` and ``Q``
+        differ in norm by more than ``1/sqrt(eps)`` and no solver found
+        it), else the solvers' own ``'residual'``, ``'not_stabilizing'``
+        or ``'solver_failed'``; ``details`` holds the figures.
 
     See Also
     --------
