@@ -23,6 +23,10 @@ INSTALL = {extra: f'python -m pip install -e ".[{extra}]"'
            for extra in ("montecarlo", "fast")}
 
 
+# distributions whose import name differs from their name on the index
+IMPORT_NAMES = {"pin": "pinocchio"}
+
+
 def _extras():
     tomllib = pytest.importorskip("tomllib")        # Python 3.11+
     with open(os.path.join(REPO, "pyproject.toml"), "rb") as fh:
@@ -33,7 +37,8 @@ def _extras():
         for req in extras[extra]:
             name = re.match(r"[A-Za-z0-9_.-]+", req).group(0)
             inner = re.fullmatch(r"sdrectl\[(\w+)\]", req)
-            out |= packages(inner.group(1)) if inner else {name.lower()}
+            out |= packages(inner.group(1)) if inner else \
+                {IMPORT_NAMES.get(name.lower(), name.lower())}
         return out
     return {extra: packages(extra) for extra in extras}
 
@@ -86,7 +91,8 @@ def test_every_import_site_names_an_extra_that_provides_the_package():
     extras = _extras()
     sites = _sites()
     modules = {module.partition(".")[0] for _, module, _ in sites}
-    assert {"distributed", "pandas", "tqdm", "pyarrow", "numba"} <= modules
+    assert {"distributed", "pandas", "tqdm", "pyarrow", "numba",
+            "pinocchio"} <= modules
     for where, module, extra in sites:
         assert module.partition(".")[0] in extras[extra], (where, module,
                                                            extra)

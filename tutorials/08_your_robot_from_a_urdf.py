@@ -25,7 +25,8 @@
 # action, the sampled-data design, a torque limit), with and without a 10 %
 # model error.
 #
-# This notebook needs Pinocchio: `pip install "sdrectl[robots]"`.  It loads
+# This notebook needs Pinocchio: `python -m pip install -e ".[robots]"` in the
+# sdrectl checkout.  It loads
 # the UR5 of `example-robot-data` when that package is installed (about
 # 450 MB), and otherwise the 6-joint arm with UR5-like proportions that the
 # test suite ships (`tests/data/arm6.urdf`).
@@ -38,7 +39,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import importlib.util
 if importlib.util.find_spec("pinocchio") is None:
     raise ModuleNotFoundError(
-        "this tutorial needs Pinocchio: pip install 'sdrectl[robots]'")
+        "this tutorial needs Pinocchio: run python -m pip install -e "
+        "'.[robots]' in the sdrectl checkout")
 # %matplotlib inline
 from pathlib import Path
 import numpy as np

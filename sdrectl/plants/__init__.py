@@ -12,7 +12,7 @@
   from a URDF (a :class:`pinocchio.Model`), rigid or with elastic joints,
   and its inverse dynamics :func:`robot_feedforward`
   (:mod:`sdrectl.plants.robot`; Pinocchio is imported only when a robot is
-  built: ``pip install sdrectl[robots]``);
+  built: ``python -m pip install -e ".[robots]"``);
 * :mod:`sdrectl.plants.trajectory` -- feedforward (desired state and motor
   torque) from a link-side reference, and its python-control block.
 """

@@ -1,6 +1,7 @@
 r"""Serial robots from a URDF, rigid or with elastic joints, in SDC form.
 
-Pinocchio (``pip install sdrectl[robots]``, ``import pinocchio``) is the
+Pinocchio (the ``robots`` extra: ``python -m pip install -e ".[robots]"``
+in the checkout; ``import pinocchio``) is the
 rigid-body engine: a :class:`pinocchio.Model`, built for example by
 ``pinocchio.buildModelFromUrdf(path)``, gives the mass matrix (``crba``),
 the Coriolis matrix (``computeCoriolisMatrix``), the gravity torque and
@@ -125,6 +126,7 @@ from typing import Any, Optional, Sequence, Union
 import numpy as np
 from scipy.linalg import lapack
 
+from .._optional import require
 from .._typing import ArrayLike, FloatArray, Params
 from ..exceptions import SDREArgumentError, SDREDimensionError
 from ..system import SDRESystem, _finite_vector
@@ -150,14 +152,8 @@ _SUPPORTED_JOINTS = frozenset({
 
 def _pinocchio():
     """The ``pinocchio`` module, imported on first use."""
-    try:
-        import pinocchio
-    except ImportError as exc:      # pragma: no cover - depends on the env
-        raise ImportError(
-            "sdrectl's robots need Pinocchio: pip install 'sdrectl[robots]' "
-            f"(the `pin` package); importing pinocchio failed: {exc}"
-        ) from exc
-    return pinocchio
+    return require("pinocchio", "robots", "sdrectl's robots (Pinocchio, "
+                   "the `pin` package)")
 
 
 def gauss_legendre_unit(count: int) -> tuple[FloatArray, FloatArray]:
