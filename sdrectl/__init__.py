@@ -11,6 +11,8 @@ The package extends python-control with
   and detectability tests, logged during simulations (:mod:`sdrectl.log`);
 * :mod:`sdrectl.laws`: the frozen SDRE laws (refgain, trajgen, integral
   action, sampled-data design);
+* :func:`sdre_estimator`: the state-dependent estimator (SDRE filter,
+  EKF) as an I/O block, the dual of the controllers;
 * :func:`discretize`: the paper's RK4 sample-and-hold plant;
 * :func:`interconnect`: ``ct.interconnect`` for loops whose simulation
   evaluates each block's output about once per point;
@@ -38,13 +40,14 @@ _EXPORTS = {
     ".log": ("DiagnosticsLog", "ControllerLog"),
     ".controllers": ("SDREController", "create_sdre_iosystem",
                      "sdre_regulator", "sdre_tracker"),
+    ".estimator": ("SDREEstimator", "sdre_estimator"),
     ".discretize": ("discretize",),
     ".interconnect": ("interconnect",),
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items()
               for name in names}
 _SUBMODULES = ("cache", "cli", "config", "controllers", "diagnostics",
-               "discretize", "exceptions", "interconnect", "laws", "log",
+               "discretize", "estimator", "exceptions", "interconnect", "laws", "log",
                "paper", "plants", "policy", "riccati", "system")
 """The public submodules (listed by ``dir(sdrectl)``)."""
 
