@@ -77,6 +77,7 @@ from .diagnostics import (PointwiseDiagnostics, _pointwise,
 from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
                          SDREArgumentError, SDREDimensionError, SDREError,
                          SingularConfigurationError)
+from .estimator import closed_loop_with_estimator
 from .interconnect import interconnect
 from .laws import frozen_law
 from .log import ControllerLog, log_record
@@ -1031,7 +1032,9 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
                          feedfwd_pattern: Optional[str] = None,
                          integral_action: Optional[ArrayLike] = None,
                          tracking: Optional[bool] = None, dt: float = 0,
-                         integrator: str = "rk4", substeps: int = 1, **kwargs: Any
+                         integrator: str = "rk4", substeps: int = 1,
+                         estimator: Optional[ct.InputOutputSystem] = None,
+                         **kwargs: Any
                          ) -> tuple[SDREController, ct.InterconnectedSystem]:
     """Build an SDRE controller and its closed loop with the plant.
 
@@ -1064,6 +1067,15 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
         If positive, the controller is a discrete-time block held between
         samples and a continuous `plant` is discretized with
         :func:`sdrectl.discretize` (`integrator`, `substeps`).
+    estimator : I/O system, optional
+        Feed the controller the estimator's outputs in place of the
+        plant's states, as :func:`control.create_statefbk_iosystem` does
+        (:func:`sdrectl.sdre_estimator`, or
+        :func:`control.create_estimator_iosystem`'s block).  Its inputs
+        connect by name to the plant's outputs and the controls; the plant
+        then need not output its states.  The closed loop's states are
+        the plant's, the estimator's, then the integrators
+        (:func:`sdrectl.estimator.closed_loop_with_estimator`).
     **kwargs
         Passed to the controller factory (``design``, ``u_limits``,
         ``xd_labels``, ...).
@@ -1099,7 +1111,7 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
     """
     from .discretize import discretize
 
-    if not _plant_states_are_outputs(plant):
+    if estimator is None and not _plant_states_are_outputs(plant):
         raise SDREArgumentError(
             f"system output must include the full state: the controller's "
             f"state inputs {list(plant.state_labels)} connect by name to "
@@ -1122,6 +1134,10 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
     if dt and not ct.isdtime(plant, strict=True):
         sim_plant = discretize(plant, dt, method=integrator,
                                substeps=substeps)
+    if estimator is not None:
+        return ctrl, closed_loop_with_estimator(
+            sim_plant, ctrl, estimator, model.nstates,
+            name=f"{plant.name}_{ctrl.name}")
     states = set(model.state_labels)
     exogenous = [s for s in ctrl.input_labels if s not in states]
     clsys = interconnect(

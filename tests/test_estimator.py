@@ -143,3 +143,98 @@ def test_discrete_algebraic_gain_is_the_predictor_gain_of_dlqe():
         L, sysd.A @ P @ sysd.C.T @ np.linalg.inv(RN + CPC), rtol=1e-9)
     np.testing.assert_allclose(est.gain([1.0, 0.0, 0.0]), L, rtol=1e-8,
                                atol=1e-10)
+
+
+# --- create_sdre_iosystem(..., estimator=) is create_statefbk_iosystem's ------
+def plant_pair(dt=0):
+    """An LTI plant measured by two outputs, as ct.ss and as SDRESystem."""
+    A, B, C = lti_pair(7, 3, 1, 2)
+    if dt:
+        sysd = ct.c2d(ct.ss(A, B, C, 0), dt)
+        A, B, C = sysd.A, sysd.B, sysd.C
+    return ct.ss(A, B, C, 0, dt=dt, name="sys", inputs=["u[0]"],
+                 outputs=["y[0]", "y[1]"],
+                 states=["x[0]", "x[1]", "x[2]"]), as_sdre(A, B, C, dt=dt)
+
+
+def closed_loops(pattern, dt=0, integral=False):
+    """``(ours, python-control's)`` closed loops and our controller."""
+    ss_sys, plant = plant_pair(dt)
+    QN, RN = weights(1, 2)
+    Q, R = np.diag([1.0, 2.0, 3.0]), np.array([[0.5]])
+    C_int = np.array([[1.0, 0.0, 0.0]]) if integral else None
+    if integral:
+        Q = np.diag([1.0, 2.0, 3.0, 4.0])
+    est = sdre_estimator(plant, QN, RN, diagnostics=False)
+    ref_est = ct.create_estimator_iosystem(ss_sys, QN, RN)
+    if pattern == "regulator":
+        ctrl, ours = sdrectl.create_sdre_iosystem(plant, Q, R, estimator=est,
+                                                  warm_start=False,
+                                                  diagnostics=False)
+    elif pattern == "trajgen":
+        ctrl, ours = sdrectl.create_sdre_iosystem(
+            plant, Q, R, feedfwd_pattern=pattern, integral_action=C_int,
+            estimator=est, warm_start=False, diagnostics=False, H=np.eye(3))
+    else:       # one reference (python-control's kf is m x m): H x = r
+        H, Qy = np.array([[1.0, 0.0, 0.0]]), np.array([[3.0]])
+        ctrl, ours = sdrectl.create_sdre_iosystem(
+            plant, Qy, R, H=H, feedfwd_pattern=pattern, estimator=est,
+            warm_start=False, diagnostics=False)
+        Q = H.T @ Qy @ H
+    lqr = ct.dlqr if dt else ct.lqr
+    K, _, _ = lqr(ss_sys, Q, R, integral_action=C_int)
+    extra = {}
+    if pattern == "refgain":
+        extra["feedfwd_gain"] = ctrl.frozen_gains([1.0, 1.0, 1.0])[1]
+    ref_ctrl, ref = ct.create_statefbk_iosystem(
+        ss_sys, K, estimator=ref_est, integral_action=C_int,
+        feedfwd_pattern="trajgen" if pattern == "regulator" else pattern,
+        **extra)
+    return ours, ref, ctrl, ref_ctrl
+
+
+@pytest.mark.parametrize("pattern, integral", [
+    ("regulator", False), ("trajgen", False), ("trajgen", True),
+    ("refgain", False)])
+@pytest.mark.parametrize("dt", [0, 0.1])
+def test_create_sdre_iosystem_with_estimator_equals_python_control(
+        pattern, integral, dt):
+    ours, ref, ctrl, _ = closed_loops(pattern, dt, integral)
+    n, q = 3, int(integral)
+    # states: plant, estimator, integrators (python-control: plant,
+    # integrators, estimator)
+    order = list(range(n)) + list(range(n + q, ref.nstates)) \
+        + list(range(n, n + q))
+    def bare(labels):                   # without the subsystem prefix
+        return [s.rsplit("_", 1)[-1] for s in labels[:ref.nstates - q]]
+    assert bare(ours.state_labels) == bare([ref.state_labels[i]
+                                            for i in order])
+    assert ours.state_labels[-1] == ("sdre_tracker_xI[0]" if q else
+                                     "sdre_estimator_P[2,2]")
+    assert ours.output_labels == ref.output_labels
+    assert ctrl.input_labels[-n:] == [f"xhat[{i}]" for i in range(n)]
+    m = ref.ninputs if pattern != "regulator" else 0
+    if m:
+        assert ours.input_labels == ref.input_labels
+    P0 = np.eye(n)
+    X_ref = np.concatenate([[1.0, -0.5, 0.3], np.zeros(q), [0.0, 0.2, 0.0],
+                            P0.ravel()])
+    rng = np.random.default_rng(1)
+    for _ in range(3):                  # the closed loops' right-hand sides
+        X = X_ref + 0.1 * rng.normal(size=X_ref.size)
+        U = rng.normal(size=ref.ninputs) if m else np.zeros(ref.ninputs)
+        np.testing.assert_allclose(ours.dynamics(0, X[order], U[:m]),
+                                   ref.dynamics(0, X, U)[order], rtol=1e-10,
+                                   atol=1e-10)
+    T = np.arange(0, 3, dt) if dt else np.linspace(0, 3, 31)
+    U = np.vstack([np.sin(T + k) for k in range(ref.ninputs)]) * bool(m)
+    opts = {} if dt else dict(solve_ivp_kwargs=dict(rtol=1e-8, atol=1e-10))
+    a = ct.input_output_response(ours, T, U[:m] if m else 0, X_ref[order],
+                                 **opts)
+    b = ct.input_output_response(ref, T, U, X_ref, **opts)
+    # discrete: the same steps; continuous: each run's own integration
+    # error (rtol 1e-8, kinks of the interpolated input at every point),
+    # the right-hand sides above being equal to 1e-10
+    tol = 1e-10 if dt else 1e-5
+    np.testing.assert_allclose(a.states, b.states[order], rtol=0, atol=tol)
+    np.testing.assert_allclose(a.outputs, b.outputs, rtol=0, atol=tol)
