@@ -238,3 +238,136 @@ def test_create_sdre_iosystem_with_estimator_equals_python_control(
     tol = 1e-10 if dt else 1e-5
     np.testing.assert_allclose(a.states, b.states[order], rtol=0, atol=tol)
     np.testing.assert_allclose(a.outputs, b.outputs, rtol=0, atol=tol)
+
+
+# --- a nonlinear pendulum measured by its angle ------------------------------
+DAMPING = 0.5
+
+
+def pendulum_A(x, params):
+    # theta'' = -sin(theta) - b omega + tau, with sin(theta) = sinc * theta
+    return [[0.0, 1.0], [-np.sinc(x[0] / np.pi), -DAMPING]]
+
+
+def pendulum_B(x, params):
+    return [[0.0], [1.0]]
+
+
+def pendulum_C(x, params):
+    return [[1.0, 0.0]]
+
+
+def pendulum(dt=0):
+    plant = sdresys(pendulum_A, pendulum_B, pendulum_C,
+                    states=["theta", "omega"], inputs=["tau"],
+                    outputs=["angle"], name="pendulum")
+    return sdrectl.discretize(plant, dt) if dt else plant
+
+
+def noisy(plant):
+    """The pendulum driven by ``u + w`` and measured as ``angle + v``."""
+    return ct.interconnect(
+        [plant, ct.summing_junction(["u", "w"], "tau", name="torque"),
+         ct.summing_junction(["angle", "v"], "y", name="sensor")],
+        inputs=["u", "w", "v"], outputs=["y"], name="noisy",
+        dt=plant.dt)
+
+
+@pytest.mark.parametrize("form, jacobian", [
+    ("differential", False), ("algebraic", False), ("differential", True),
+    ("algebraic", True)])
+def test_pendulum_estimate_converges_from_a_wrong_initial_estimate(
+        form, jacobian):
+    plant = pendulum()
+    est = sdre_estimator(plant, QN=0.1, RN=1e-4, form=form,
+                         jacobian=jacobian, control_labels=["tau"])
+    loop = ct.interconnect([plant, est], inputs=["tau"],
+                           outputs=["xhat[0]", "xhat[1]"])
+    T = np.linspace(0, 8, 81)
+    # a large swing (the nonlinearity matters), the estimate at rest
+    x0 = np.concatenate([[2.0, 0.0], est.initial_state([0.0, 0.0])])
+    resp = ct.input_output_response(
+        loop, T, np.sin(T), x0,
+        solve_ivp_kwargs=dict(rtol=1e-7, atol=1e-9))
+    error = np.abs(resp.states[:2] - resp.outputs)
+    assert error[:, 0].max() == 2.0
+    assert error[:, T >= 6].max() < 1e-4
+    assert np.abs(resp.states[0]).max() > 1.5        # a large swing
+    summary = est.log.summary()
+    assert summary["all_stabilizable"] is True       # (C, A) detectable
+    assert est.log.measurement_detectable.all()
+    assert (est.log.measurement_detectability_margin > 1e-3).all()
+
+
+def linearized_covariance(dt, QN, RN, theta):
+    """The a priori steady-state error covariance of the discrete Kalman
+    filter of the pendulum linearized at the angle `theta` (ZOH over dt)."""
+    A = [[0, 1], [-np.cos(theta), -DAMPING]]
+    sysd = ct.c2d(ct.ss(A, [[0], [1]], [[1, 0]], 0), dt)
+    _, P, _ = ct.dlqe(sysd.A, sysd.B, sysd.C, QN, RN)
+    return P
+
+
+def linear_filter_rms(dt, QN, RN, W, V, window):
+    """RMS error of the steady Kalman filter of the pendulum linearized at
+    rest, run on the linearized plant with the noise sequences W, V."""
+    sysd = ct.c2d(ct.ss([[0, 1], [-1, -DAMPING]], [[0], [1]], [[1, 0]], 0),
+                  dt)
+    A, B, C = sysd.A, sysd.B[:, 0], sysd.C[0]
+    L = ct.dlqe(A, sysd.B, sysd.C, QN, RN)[0][:, 0]
+    x, xhat, errors = np.zeros(2), np.zeros(2), []
+    for w, v in zip(W, V):
+        errors.append(x - xhat)
+        xhat = A @ xhat + L * (C @ x + v - C @ xhat)
+        x = A @ x + B * w
+    return np.sqrt(np.mean(np.array(errors)[window] ** 2, axis=0))
+
+
+@pytest.mark.parametrize("form, jacobian", [
+    ("differential", False), ("differential", True),
+    pytest.param("algebraic", False, marks=pytest.mark.slow),
+    pytest.param("algebraic", True, marks=pytest.mark.slow)])
+def test_pendulum_rms_estimation_error_is_below_the_linearized_bound(
+        form, jacobian):
+    """Noise as seeded exogenous inputs: a process noise torque ``w`` of
+    covariance QN per sample and an angle noise ``v`` of covariance RN.
+    The bound: near an angle theta the pendulum is its linearization
+    there, whose steady Kalman filter has the a priori error covariance
+    P(theta) (dlqe of the ZOH pair); over the angles the swing visits, the
+    RMS error is about sqrt(max P_ii(theta)).  An RMS over 1000
+    correlated samples spreads: for the linear filter its 99.9th
+    percentile is 1.35 sqrt(P_ii) (190 windows of a 200000-step linear
+    simulation), so the bound is 1.5 sqrt(max P_ii(theta)).  This seed's
+    noise is a bad draw (the linear filter itself gets 1.28 and 1.41 on
+    it), so the test also compares with that filter run on the same noise,
+    the draw's luck removed: the nonlinear estimators are within 2 % of
+    it, the test allows 10 %.  An estimate that is not corrected (the
+    plant's own swing, below) is far above both.
+    """
+    dt, QN, RN = 0.02, 1e-3, 1e-4
+    plant = pendulum(dt)
+    est = sdre_estimator(plant, QN, RN, form=form, jacobian=jacobian,
+                         measurement_labels=["y"], control_labels=["u"],
+                         diagnostics=False)
+    loop = ct.interconnect([noisy(plant), est], inputs=["u", "w", "v"],
+                           outputs=["xhat[0]", "xhat[1]"], dt=dt)
+    T = np.arange(0, 25, dt)
+    rng = np.random.default_rng(20)
+    U = np.vstack([0.5 * np.sin(T),
+                   rng.normal(scale=np.sqrt(QN), size=T.size),
+                   rng.normal(scale=np.sqrt(RN), size=T.size)])
+    x0 = np.concatenate([[1.0, 0.0], est.initial_state([0.0, 0.0])])
+    resp = ct.input_output_response(loop, T, U, x0)
+    steady = T >= 5
+    error = resp.states[:2, steady] - resp.outputs[:, steady]
+    rms = np.sqrt(np.mean(error ** 2, axis=1))
+    swing = np.abs(resp.states[0]).max()
+    worst = np.max([np.diag(linearized_covariance(dt, QN, RN, theta))
+                    for theta in np.linspace(0, swing, 16)], axis=0)
+    bound = 1.5 * np.sqrt(worst)
+    assert np.all(rms < bound), (rms, bound)
+    linear = linear_filter_rms(dt, QN, RN, U[1], U[2], steady)
+    assert np.all(rms < 1.1 * linear), (rms, linear)
+    # the test can fail: without the correction the error is far larger
+    open_loop = np.sqrt(np.mean((resp.states[:2, steady]) ** 2, axis=1))
+    assert np.all(open_loop > 5 * bound)
