@@ -371,3 +371,193 @@ def test_pendulum_rms_estimation_error_is_below_the_linearized_bound(
     # the test can fail: without the correction the error is far larger
     open_loop = np.sqrt(np.mean((resp.states[:2, steady]) ** 2, axis=1))
     assert np.all(open_loop > 5 * bound)
+
+
+# --- an unobservable measurement -------------------------------------------------
+def integrator_measured_by_its_velocity():
+    """x' = v, v' = -v + u, measured by v only: x is unobservable and not
+    stable (a free integrator), so (C, A) is not detectable anywhere."""
+    return sdresys(lambda x, p: [[0.0, 1.0], [0.0, -1.0]],
+                   lambda x, p: [[0.0], [1.0]], lambda x, p: [[0.0, 1.0]],
+                   states=["x", "v"], inputs=["u"], outputs=["speed"])
+
+
+def test_unobservable_measurement_is_refused_by_the_algebraic_form():
+    est = sdre_estimator(integrator_measured_by_its_velocity(), 1.0, 0.1,
+                         form="algebraic")
+    with pytest.raises(sdrectl.RiccatiError, match="sdre_estimator: .*"
+                       "at t=0, xhat="):
+        est.dynamics(0, [1.0, 0.0], [0.0, 0.0])
+    assert est.log.raw.action.tolist() == ["raised"]
+
+
+def test_unobservable_measurement_is_logged_as_not_detectable():
+    est = sdre_estimator(integrator_measured_by_its_velocity(), 1.0, 0.1,
+                         on_failure="warn")
+    with pytest.warns(RuntimeWarning, match="not detectable"):
+        est.dynamics(0, [1.0, 0.0] + [1.0, 0, 0, 1.0], [0.0, 0.0])
+    log = est.log.raw
+    assert log.measurement_detectable.tolist() == [False]
+    assert log.measurement_detectability_margin[0] < 1e-8
+    assert log.action.tolist() == ["warned"]
+    assert est.log.summary()["all_stabilizable"] is False
+
+
+def test_the_default_differential_form_raises_when_not_detectable():
+    est = sdre_estimator(integrator_measured_by_its_velocity(), 1.0, 0.1)
+    with pytest.raises(sdrectl.RiccatiError, match="not detectable"):
+        est.dynamics(0, [1.0, 0.0] + [1.0, 0, 0, 1.0], [0.0, 0.0])
+
+
+def near_unobservable(eps):
+    """Two undamped oscillators (their modes must be observed) measured as
+    ``y = theta1 + (cos(theta1) + eps) theta2``: at theta1 = pi/2 the
+    second is barely seen."""
+    def A(x, p):
+        return [[0, 1, 0, 0], [-np.sinc(x[0] / np.pi), 0, 0, 0],
+                [0, 0, 0, 1], [0, 0, -4.0, 0]]
+
+    return sdresys(A, lambda x, p: [[0.0], [1.0], [0.0], [1.0]],
+                   lambda x, p: [[1.0, 0.0, np.cos(x[0]) + eps, 0.0]],
+                   states=["theta1", "omega1", "theta2", "omega2"],
+                   inputs=["tau"], outputs=["y"])
+
+
+def test_a_near_unobservable_estimate_shows_in_the_log():
+    est = sdre_estimator(near_unobservable(1e-7), 0.1, 1e-4,
+                         form="algebraic", on_failure="hold")
+    est.gain([0.0, 0.0, 0.0, 0.0], t=0.0)
+    est.gain([np.pi / 2, 0.0, 0.0, 0.0], t=1.0)
+    margins = est.log.measurement_detectability_margin
+    assert margins[0] > 1e-2
+    assert margins[1] < 1e-6                    # barely observable there
+    assert est.log.raw.action.tolist()[0] == "solved"
+
+
+# --- bad inputs -----------------------------------------------------------------
+@pytest.mark.parametrize("kwargs, error, message", [
+    (dict(QN=np.eye(2)), sdrectl.SDREDimensionError,
+     r"QN must have shape \(1, 1\) \(covariance of the 1 process noise "
+     r"inputs \(the model's inputs, G = B\(x\)\)\); received shape \(2, 2\)"),
+    (dict(RN=np.eye(2)), sdrectl.SDREDimensionError,
+     r"RN must have shape \(1, 1\) \(covariance of the 1 measurements "
+     r"\['angle'\]\); received shape \(2, 2\)"),
+    (dict(G=np.ones((3, 1))), sdrectl.SDREDimensionError,
+     r"G must have shape \(2, 1\) \(noise input matrix: 2 rows"),
+    (dict(G=np.eye(2)), sdrectl.SDREDimensionError,
+     r"QN must have shape \(2, 2\)"),
+    (dict(RN=0.0), sdrectl.SDREArgumentError, "RN must be .*positive "
+     "definite"),
+    (dict(RN=-1.0), sdrectl.SDREArgumentError, "RN"),
+    (dict(QN=-1.0), sdrectl.SDREArgumentError, "QN must be .*semidefinite"),
+    (dict(P0=np.eye(3)), sdrectl.SDREDimensionError,
+     r"P0 must have shape \(2, 2\)"),
+    (dict(P0=[[1.0, 2.0], [0.0, 1.0]]), sdrectl.SDREArgumentError,
+     "P0 must be symmetric"),
+    (dict(form="steady"), sdrectl.SDREArgumentError,
+     r"form must be one of \('differential', 'algebraic'\); received "
+     "'steady'"),
+    (dict(on_failure="ignore"), sdrectl.SDREArgumentError, "on_failure"),
+    (dict(measurement_labels=["a", "b"]), sdrectl.SDREDimensionError,
+     "measurement_labels must name 1 signals; received 2"),
+    (dict(estimate_labels="xhat"), sdrectl.SDREArgumentError,
+     "estimate_labels must be a list of 2 names or a format string"),
+    (dict(covariance_labels="P[{i}]"), sdrectl.SDREArgumentError,
+     "covariance_labels must be .* with '{i}' and '{j}'"),
+])
+def test_bad_arguments_are_refused_with_a_message(kwargs, error, message):
+    args = dict(QN=0.1, RN=1e-4)
+    args.update(kwargs)
+    with pytest.raises(error, match=message):
+        sdre_estimator(pendulum(), **args)
+
+
+def test_a_model_that_is_not_an_sdre_system_is_refused():
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match="must be an sdrectl.SDRESystem .* received "
+                       "StateSpace"):
+        sdre_estimator(ct.ss([[0.0]], [[1.0]], [[1.0]], 0), 1.0, 1.0)
+
+
+def test_a_callable_G_of_the_wrong_shape_is_refused_when_evaluated():
+    est = sdre_estimator(pendulum(), 0.1, 1e-4, form="algebraic",
+                         G=lambda x, p: np.ones((2, 2)))
+    with pytest.raises(sdrectl.SDREDimensionError,
+                       match=r"G\(x\) must return shape \(2, 1\)"):
+        est.gain([0.1, 0.0])
+
+
+def test_unknown_measured_signal_names_are_refused_when_joined():
+    plant = pendulum()
+    est = sdre_estimator(plant, 0.1, 1e-4, measurement_labels=["encoder"])
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=r"inputs \['encoder'\] are neither outputs of "
+                       r"the plant 'pendulum' \(\['angle'\]\)"):
+        sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0, estimator=est)
+
+
+def test_an_estimator_of_another_plant_is_refused():
+    plant = pendulum()
+    other = sdresys(pendulum_A, pendulum_B, pendulum_C,
+                    states=["q", "dq"], inputs=["torque"], outputs=["q_m"])
+    est = sdre_estimator(other, 0.1, 1e-4)
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=r"inputs \['q_m', 'torque'\] are neither"):
+        sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0, estimator=est)
+
+
+def test_a_continuous_estimator_with_a_discrete_plant_is_refused():
+    plant = pendulum()
+    est = sdre_estimator(plant, 0.1, 1e-4)
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match="has dt=0 but the simulated plant .* has "
+                       "dt=0.01: a continuous estimator cannot be joined to "
+                       "a discrete plant"):
+        sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0, estimator=est,
+                                     dt=0.01)
+
+
+def test_a_discrete_estimator_with_another_sample_time_is_refused():
+    plant = pendulum()
+    est = sdre_estimator(pendulum(0.02), 0.1, 1e-4)
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match="has dt=0.02 but the simulated plant"):
+        sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0, estimator=est,
+                                     dt=0.01)
+
+
+# --- the paper's sampled loop with an estimator -------------------------------
+def test_sampled_design_with_a_discretized_estimator_regulates():
+    plant = pendulum()
+    est = sdre_estimator(pendulum(0.02), 0.01, 1e-4, form="algebraic")
+    ctrl, clsys = sdrectl.create_sdre_iosystem(
+        plant, np.eye(2), 1.0, dt=0.02, design="sampled", estimator=est)
+    assert clsys.state_labels[-2:] == ["sdre_estimator_xhat[0]",
+                                       "sdre_estimator_xhat[1]"]
+    T = np.arange(0, 8, 0.02)
+    resp = ct.input_output_response(clsys, T, 0, [1.0, 0.0, 0.0, 0.0])
+    assert np.abs(resp.states[:, -1]).max() < 1e-2
+    assert np.abs(resp.states[:2, -1] - resp.states[2:, -1]).max() < 1e-4
+    assert ctrl.log.summary()["all_ok"] is True
+
+
+# --- pickling ---------------------------------------------------------------------
+@pytest.mark.parametrize("form, jacobian", [
+    ("differential", False), ("algebraic", False), ("algebraic", True)])
+def test_pickled_estimator_and_closed_loop_give_identical_results(
+        form, jacobian):
+    plant = sdresys(pendulum_A, pendulum_B, pendulum_C,
+                    states=["theta", "omega"], inputs=["tau"],
+                    outputs=["angle"], name="pendulum")
+    est = sdre_estimator(plant, 0.1, 1e-4, form=form, jacobian=jacobian)
+    ctrl, clsys = sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0,
+                                               estimator=est)
+    clones = pickle.loads(pickle.dumps((est, clsys)))
+    T = np.linspace(0, 3, 31)
+    x0 = np.concatenate([[1.0, 0.0], est.initial_state([0.0, 0.0])])
+    runs = [ct.input_output_response(loop, T, 0, x0).states
+            for loop in (clsys, clones[1])]
+    assert np.array_equal(runs[0], runs[1])
+    u = [0.3, 0.1]
+    xe = est.initial_state([0.2, 0.1])
+    assert np.array_equal(est.dynamics(0, xe, u), clones[0].dynamics(0, xe, u))
