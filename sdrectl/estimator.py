@@ -174,12 +174,24 @@ class _ModelView:
         """``h(x) = C(x) x``."""
         return self.sdc._evaluate(x, params, need_C=True).C @ x
 
-    def frozen(self, x: FloatArray, u: FloatArray, params: dict[str, Any]
-               ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def evaluate(self, x: FloatArray, u: FloatArray, params: dict[str, Any]
+                 ) -> tuple[FloatArray, FloatArray, Any]:
+        """``(f(x, u), h(x), SDC(A, B, C))`` from one evaluation of the
+        model's SDC matrices."""
+        sdc = self.sdc._evaluate(x, params, need_C=True)
+        if self.step is not None:
+            f = self.predict(x, u, params)
+        else:
+            f = sdc.A @ x + sdc.B @ u
+        return f, sdc.C @ x, sdc
+
+    def frozen(self, x: FloatArray, u: FloatArray, params: dict[str, Any],
+               sdc: Any = None) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(A, B, C)`` at ``x``: the SDC (ZOH for a discretized model) or
         the Jacobians of ``f`` and ``h``; ``B`` is the SDC's, the default
-        noise input matrix."""
-        A, B, C = self.sdc._evaluate(x, params, need_C=True)
+        noise input matrix.  `sdc`: the SDC matrices at ``x`` if known."""
+        A, B, C = self.sdc._evaluate(x, params, need_C=True) if sdc is None \
+            else sdc
         if self.step is not None:
             A, B = zoh_pair(A, B, self.dt)
         if self.jacobian:
@@ -475,11 +487,11 @@ class SDREEstimator(ct.NonlinearIOSystem):
             return APCt @ np.linalg.inv(self.RN + C @ P @ C.T)
         return P @ C.T @ self._RN_inv
 
-    def _compute(self, t, xhat, uc, P, innovation):
+    def _compute(self, t, xhat, uc, P, innovation, sdc=None):
         """Gain at the estimate ``xhat`` (policy applied, logged)."""
         params = self._model_params
         try:
-            A, B, C = self._view.frozen(xhat, uc, params)
+            A, B, C = self._view.frozen(xhat, uc, params, sdc)
         except _MODEL_FAILURES as exc:
             return self._fail(t, xhat, type(exc).__name__, str(exc), None,
                               exc, innovation)
@@ -584,7 +596,7 @@ class SDREEstimator(ct.NonlinearIOSystem):
         held = self._last_good
         return _Gain(held.L, held.A, held.C, held.W, index)
 
-    def _gain(self, t, xhat, uc, P, innovation):
+    def _gain(self, t, xhat, uc, P, innovation, sdc=None):
         """The gain for these exact inputs, from the cache if seen."""
         parts = [xhat.tobytes()]
         if P is not None:
@@ -594,7 +606,7 @@ class SDREEstimator(ct.NonlinearIOSystem):
         key = b"".join(parts)
         gain = self._gains.get(key)
         if gain is None:
-            gain = self._compute(t, xhat, uc, P, innovation)
+            gain = self._compute(t, xhat, uc, P, innovation, sdc)
             self._gains.put(key, gain)
         self.log.note_evaluation(t, gain.index)
         return gain
@@ -615,9 +627,11 @@ class SDREEstimator(ct.NonlinearIOSystem):
         P = x[n:].reshape(n, n) if self.form == "differential" else None
         params = self._model_params
         with self._lock:
-            innovation = y - self._view.measure(xhat, params)
-            gain = self._gain(t, xhat, uc, P, innovation)
-            prediction = self._view.predict(xhat, uc, params)
+            # the prediction and the measurement are needed whatever the
+            # policy: a model that cannot be evaluated at xhat raises here
+            prediction, h, sdc = self._view.evaluate(xhat, uc, params)
+            innovation = y - h
+            gain = self._gain(t, xhat, uc, P, innovation, sdc)
         dxhat = prediction + gain.L @ innovation
         if P is None:
             return dxhat

@@ -324,8 +324,8 @@ def linear_filter_rms(dt, QN, RN, W, V, window):
 
 
 @pytest.mark.parametrize("form, jacobian", [
-    ("differential", False), ("differential", True),
-    pytest.param("algebraic", False, marks=pytest.mark.slow),
+    ("differential", False), ("algebraic", False),
+    pytest.param("differential", True, marks=pytest.mark.slow),
     pytest.param("algebraic", True, marks=pytest.mark.slow)])
 def test_pendulum_rms_estimation_error_is_below_the_linearized_bound(
         form, jacobian):
