@@ -535,16 +535,16 @@ class SDREEstimator(ct.NonlinearIOSystem):
 
     def _diagnose(self, A, C, W, L, solution):
         discrete = self._view.discrete
+        level = "full" if self.diagnostics == "full" else "lean"
         if solution is None:
             eigs = np.linalg.eigvals(A - L @ C)
             return pointwise_diagnostics(
                 A.T, C.T, _symmetric(W), cl_eigs=eigs, discrete=discrete,
-                residual_tol=self.rtol, level=self.diagnostics)
+                residual_tol=self.rtol, level=level)
         return pointwise_diagnostics(
             A.T, C.T, _symmetric(W), X=solution.X, R=self.RN,
             cl_eigs=solution.eigenvalues, residual=solution.residual,
-            residual_tol=self.rtol, discrete=discrete,
-            level=self.diagnostics)
+            residual_tol=self.rtol, discrete=discrete, level=level)
 
     def _append(self, t, x, diag, action, method, cause, innovation, L,
                 fallback=False):
@@ -594,6 +594,7 @@ class SDREEstimator(ct.NonlinearIOSystem):
             self._last_good = candidate
             return candidate
         held = self._last_good
+        assert held is not None             # else the policy raised
         return _Gain(held.L, held.A, held.C, held.W, index)
 
     def _gain(self, t, xhat, uc, P, innovation, sdc=None):
@@ -646,7 +647,7 @@ class SDREEstimator(ct.NonlinearIOSystem):
     def _output(self, t: float, x: ArrayLike, u: ArrayLike, _params: Params
                 ) -> FloatArray:
         """Output function: the estimate (the first n states)."""
-        return np.array(x[:self._n], dtype=float)
+        return np.array(np.asarray(x)[:self._n], dtype=float)
 
     # --- user-facing evaluation ---------------------------------------------
     def gain(self, xhat: ArrayLike, P: Optional[ArrayLike] = None,
@@ -700,7 +701,7 @@ def _vector(v: ArrayLike, size: int, label: str) -> FloatArray:
 
 def _covariance(P: ArrayLike, n: int, label: str) -> FloatArray:
     P = _matrix(P, label, (n, n), "a covariance of the states")
-    if np.linalg.norm(P - P.T) > 1e-10 * max(np.linalg.norm(P), 1.0):
+    if np.linalg.norm(P - P.T) > 1e-10 * max(float(np.linalg.norm(P)), 1.0):
         raise SDREArgumentError(f"{label} must be symmetric")
     return P
 
