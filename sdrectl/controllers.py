@@ -77,7 +77,7 @@ from .diagnostics import (PointwiseDiagnostics, _pointwise,
 from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
                          SDREArgumentError, SDREDimensionError, SDREError,
                          SingularConfigurationError)
-from .estimator import closed_loop_with_estimator
+from ._estimator_loop import closed_loop_with_estimator
 from .interconnect import interconnect
 from .laws import frozen_law
 from .log import ControllerLog, log_record
@@ -1092,9 +1092,10 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
     Raises
     ------
     SDREArgumentError
-        If the plant does not output its states (as
-        :func:`control.create_statefbk_iosystem` raises), or on a bad
-        option.
+        If the plant does not output its states and no `estimator` is
+        given (as :func:`control.create_statefbk_iosystem` raises), if the
+        estimator's timebase or signal names do not fit the plant, or on a
+        bad option.
 
     Examples
     --------

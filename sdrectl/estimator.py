@@ -84,6 +84,7 @@ warm-starts afresh, and a fresh block and its pickle give bit-identical
 simulations.
 """
 
+import inspect
 import logging
 import math
 import threading
@@ -95,13 +96,11 @@ import control as ct
 
 from ._typing import ArrayLike, FloatArray, Params, Signals
 from . import riccati as _riccati
+from ._estimator_loop import closed_loop_with_estimator
 from .cache import ExactCache
-from .diagnostics import (PointwiseDiagnostics, pointwise_diagnostics,
-                          symmetric_sqrt)
-from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
-                         SDREArgumentError, SDREDimensionError,
-                         SingularConfigurationError)
-from .interconnect import interconnect
+from .controllers import _MODEL_FAILURES, _unavailable_diagnostics
+from .diagnostics import pointwise_diagnostics, symmetric_sqrt
+from .exceptions import RiccatiError, SDREArgumentError, SDREDimensionError
 from .laws import zoh_pair
 from .log import ControllerLog, log_record
 from .policy import FailurePolicy
@@ -116,23 +115,6 @@ logger = logging.getLogger("sdrectl")
 FORMS = ("differential", "algebraic")
 
 _FD_STEP = np.finfo(float).eps ** (1.0 / 3.0)
-
-# The model's own failures that the failure policy handles, as in
-# sdrectl.controllers (which imports this module, so not from there).
-_MODEL_FAILURES = (SDCDomainError, AssemblyError, SingularConfigurationError)
-
-
-def _unavailable_diagnostics(discrete: bool) -> PointwiseDiagnostics:
-    """Record of an estimate at which the frozen pair could not be formed
-    (every figure unknown), as :mod:`sdrectl.controllers` logs one."""
-    nan = float("nan")
-    return PointwiseDiagnostics(
-        controllable=False, pbh_controllable=False, controllable_dim=-1,
-        pbh_controllability_margin=nan, naive_rank=-1, stabilizable=False,
-        stabilizability_margin=nan, detectable=False,
-        detectability_margin=nan, riccati_residual=nan, min_damping=nan,
-        max_cl_real=nan, ok=False, discrete=discrete, level="lean")
-
 
 # --------------------------------------------------------------- the model
 class _ModelView:
@@ -708,16 +690,8 @@ def _covariance(P: ArrayLike, n: int, label: str) -> FloatArray:
 
 def sdre_estimator(model: Any, QN: ArrayLike, RN: ArrayLike,
                    P0: Optional[ArrayLike] = None,
-                   G: Union[ArrayLike, Any, None] = None, *,
-                   form: str = "differential", jacobian: bool = False,
-                   estimate_labels: Signals = "xhat[{i}]",
-                   covariance_labels: Union[str, Sequence[str]] = "P[{i},{j}]",
-                   measurement_labels: Signals = None,
-                   control_labels: Signals = None, on_failure: str = "raise",
-                   diagnostics: Union[bool, str] = True, method: str = "auto",
-                   rtol: float = 1e-8, warm_start: Optional[bool] = None,
-                   cache_size: int = 8, name: Optional[str] = None,
-                   params: Params = None) -> SDREEstimator:
+                   G: Union[ArrayLike, Any, None] = None, **options: Any
+                   ) -> SDREEstimator:
     r"""State-dependent estimator block (SDRE filter, or EKF).
 
     The nonlinear counterpart of :func:`control.create_estimator_iosystem`,
@@ -741,6 +715,9 @@ def sdre_estimator(model: Any, QN: ArrayLike, RN: ArrayLike,
     G : array_like or callable, optional
         Noise input matrix ``(n, g)`` or ``G(x, params)``.  Default: the
         model's ``B(x̂)`` (python-control's default ``G = sys.B``).
+    **options
+        The keyword-only options below (an unknown one raises
+        :class:`TypeError`).
     form : {'differential', 'algebraic'}, optional
         ``'differential'`` (default): states ``xhat`` and ``P``, the
         covariance integrated along the estimate.  ``'algebraic'``: states
@@ -818,73 +795,12 @@ def sdre_estimator(model: Any, QN: ArrayLike, RN: ArrayLike,
     >>> bool(est.log.summary()['all_stabilizable'])     # (C, A) detectable
     True
     """
-    return SDREEstimator(
-        model, QN, RN, P0, G, form=form, jacobian=jacobian,
-        estimate_labels=estimate_labels, covariance_labels=covariance_labels,
-        measurement_labels=measurement_labels, control_labels=control_labels,
-        on_failure=on_failure, diagnostics=diagnostics, method=method,
-        rtol=rtol, warm_start=warm_start, cache_size=cache_size, name=name,
-        params=params)
+    return SDREEstimator(model, QN, RN, P0, G, **options)
 
 
-def closed_loop_with_estimator(plant: ct.InputOutputSystem,
-                               ctrl: ct.InputOutputSystem,
-                               estimator: ct.InputOutputSystem, nstates: int,
-                               name: Optional[str] = None
-                               ) -> ct.InputOutputSystem:
-    """Join a plant, an estimator and a state-feedback block, as
-    :func:`control.create_statefbk_iosystem` does with ``estimator=``.
-
-    The controller's last `nstates` inputs (its state inputs) are renamed
-    to the estimator's outputs, so that it reads the estimates; every input
-    of the estimator must be a plant output (a measurement) or a
-    controller output (a control).  The closed loop's states are the
-    plant's, the estimator's, then the controller's (its integrators); its
-    inputs are the controller's exogenous inputs and any unconnected
-    input; its outputs the plant's outputs, then the controls.  Used by
-    :func:`sdrectl.create_sdre_iosystem`; the estimator may be an
-    :class:`SDREEstimator` or :func:`control.create_estimator_iosystem`'s.
-
-    Raises
-    ------
-    SDREArgumentError
-        If the estimator's timebase is not the plant's, its number of
-        outputs is not `nstates`, or one of its inputs is neither a plant
-        output nor a controller output.
-    """
-    if not isinstance(estimator, ct.InputOutputSystem):
-        raise SDREArgumentError(
-            "estimator must be an I/O system (sdrectl.sdre_estimator or "
-            "control.create_estimator_iosystem); received "
-            f"{type(estimator).__name__}")
-    discrete = ct.isdtime(plant, strict=True)
-    if discrete != ct.isdtime(estimator, strict=True) or (
-            discrete and estimator.dt != plant.dt):
-        raise SDREArgumentError(
-            f"estimator {estimator.name!r} has dt={estimator.dt!r} but the "
-            f"simulated plant {plant.name!r} has dt={plant.dt!r}: a "
-            + ("continuous estimator cannot be joined to a discrete plant; "
-               "build the estimator on the discrete model (sdrectl."
-               "discretize(model, dt)) or on a discrete-time SDRESystem"
-               if discrete else "discrete estimator needs a discrete plant "
-               "with the same sample time (create_sdre_iosystem's dt=)"))
-    if estimator.noutputs != nstates:
-        raise SDREArgumentError(
-            f"estimator {estimator.name!r} must output the {nstates} state "
-            f"estimates the controller reads; it has {estimator.noutputs} "
-            f"outputs {estimator.output_labels}")
-    known = set(plant.output_labels) | set(ctrl.output_labels)
-    unknown = [s for s in estimator.input_labels if s not in known]
-    if unknown:
-        raise SDREArgumentError(
-            f"estimator {estimator.name!r} inputs {unknown} are neither "
-            f"outputs of the plant {plant.name!r} "
-            f"({list(plant.output_labels)}) nor controls "
-            f"({list(ctrl.output_labels)}); name its inputs like the "
-            "plant's signals (measurement_labels=, control_labels=)")
-    exogenous = list(ctrl.input_labels[:ctrl.ninputs - nstates])
-    ctrl.update_names(inputs=exogenous + list(estimator.output_labels))
-    return interconnect(
-        [plant, estimator, ctrl], inputs=exogenous or None, add_unused=True,
-        outputs=list(plant.output_labels) + list(ctrl.output_labels),
-        name=name or f"{plant.name}_{ctrl.name}")
+# help() and the API page show the options with their defaults (the call
+# passes them on to SDREEstimator, which raises TypeError on an unknown one)
+sdre_estimator.__signature__ = inspect.signature(  # type: ignore[attr-defined]
+    SDREEstimator.__init__).replace(parameters=list(inspect.signature(
+        SDREEstimator.__init__).parameters.values())[1:],
+    return_annotation=SDREEstimator)

@@ -472,6 +472,16 @@ def test_bad_arguments_are_refused_with_a_message(kwargs, error, message):
         sdre_estimator(pendulum(), **args)
 
 
+def test_an_unknown_option_is_refused_and_the_signature_lists_the_options():
+    import inspect
+    with pytest.raises(TypeError, match="unexpected keyword argument 'Q'"):
+        sdre_estimator(pendulum(), 0.1, 1e-4, Q=1.0)
+    parameters = inspect.signature(sdre_estimator).parameters
+    assert list(parameters)[:5] == ["model", "QN", "RN", "P0", "G"]
+    assert parameters["form"].default == "differential"
+    assert parameters["measurement_labels"].default is None
+
+
 def test_a_model_that_is_not_an_sdre_system_is_refused():
     with pytest.raises(sdrectl.SDREArgumentError,
                        match="must be an sdrectl.SDRESystem .* received "
