@@ -47,8 +47,9 @@ _EXPORTS = {
 _MODULE_OF = {name: module for module, names in _EXPORTS.items()
               for name in names}
 _SUBMODULES = ("cache", "cli", "config", "controllers", "diagnostics",
-               "discretize", "estimator", "exceptions", "interconnect", "laws", "log",
-               "paper", "plants", "policy", "riccati", "system")
+               "discretize", "estimator", "exceptions", "interconnect",
+               "laws", "log", "paper", "plants", "policy", "riccati",
+               "system")
 """The public submodules (listed by ``dir(sdrectl)``)."""
 
 __all__ = [name for names in _EXPORTS.values() for name in names]

@@ -240,6 +240,20 @@ def test_create_sdre_iosystem_with_estimator_equals_python_control(
     np.testing.assert_allclose(a.outputs, b.outputs, rtol=0, atol=tol)
 
 
+def test_python_controls_own_estimator_can_feed_an_sdre_controller():
+    ss_sys, plant = plant_pair()
+    QN, RN = weights(1, 2)
+    theirs = ct.create_estimator_iosystem(ss_sys, QN, RN)
+    ours = sdre_estimator(plant, QN, RN, diagnostics=False)
+    loops = [sdrectl.create_sdre_iosystem(plant, np.eye(3), 0.5, estimator=e,
+                                          warm_start=False)[1]
+             for e in (ours, theirs)]
+    X = np.concatenate([[1.0, -0.5, 0.3, 0.0, 0.2, 0.0], np.eye(3).ravel()])
+    np.testing.assert_allclose(loops[0].dynamics(0, X, []),
+                               loops[1].dynamics(0, X, []), rtol=1e-12,
+                               atol=1e-12)
+
+
 # --- a nonlinear pendulum measured by its angle ------------------------------
 DAMPING = 0.5
 
