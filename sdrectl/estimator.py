@@ -63,7 +63,8 @@ log also carries them under the estimator's names:
 ``noise_stabilizable``, ``noise_stabilizability_margin``
     stabilizability of ``(A(x̂), G Q_N^{1/2})`` (the dual's ``detectable``);
 ``innovation_norm``
-    ``||y - h(x̂)||``, the measurement residual;
+    ``||y - h(x̂)||``, the measurement residual of the evaluation that
+    computed the gain (a cached gain is not logged again);
 ``gain_norm``
     the 2-norm of ``L``;
 ``riccati_residual``, ``max_cl_real``, ``min_damping``

@@ -585,3 +585,38 @@ def test_pickled_estimator_and_closed_loop_give_identical_results(
     u = [0.3, 0.1]
     xe = est.initial_state([0.2, 0.1])
     assert np.array_equal(est.dynamics(0, xe, u), clones[0].dynamics(0, xe, u))
+
+
+# --- the cache, the policy and the log -------------------------------------------
+@pytest.mark.parametrize("form", ["differential", "algebraic"])
+def test_repeated_inputs_are_answered_from_the_cache_bit_for_bit(form):
+    est = sdre_estimator(pendulum(), 0.1, 1e-4, form=form)
+    x = est.initial_state([0.3, -0.2])
+    first = est.dynamics(0.0, x, [0.25, 0.5])
+    again = est.dynamics(0.0, x, [0.25, 0.5])
+    assert np.array_equal(first, again)
+    assert est.nsolves == 1 and len(est.log.raw) == 1
+    est.dynamics(0.0, x, [0.26, 0.5])       # another measurement, same gain
+    assert est.nsolves == 1
+    log = est.log
+    # the innovation of the evaluation that computed the gain
+    assert log.raw.innovation_norm.tolist() == [pytest.approx(0.05)]
+    assert set(log.columns) >= {
+        "measurement_detectable", "measurement_detectability_margin",
+        "noise_stabilizable", "noise_stabilizability_margin",
+        "innovation_norm", "gain_norm", "riccati_residual", "max_cl_real"}
+    assert log.max_cl_real[0] < 0                 # A - L C is stable here
+    if form == "algebraic":
+        assert log.riccati_residual[0] < 1e-8
+    else:
+        assert np.isnan(log.riccati_residual[0])
+
+
+def test_hold_keeps_the_last_good_gain_where_the_pair_is_not_detectable():
+    est = sdre_estimator(near_unobservable(0.0), 0.1, 1e-4,
+                         form="algebraic", on_failure="hold")
+    good = est.gain([0.0, 0.0, 0.0, 0.0], t=0.0)
+    held = est.gain([np.pi / 2, 0.0, 0.0, 0.0], t=1.0)
+    assert np.array_equal(good, held)
+    assert est.log.raw.action.tolist() == ["solved", "held"]
+    assert est.log.raw.measurement_detectable.tolist() == [True, False]
