@@ -104,8 +104,6 @@ def block_update(block):
 
 
 def differential_update(block, P):
-    state = [None]
-
     def update(xhat, y, u):
         x = np.concatenate([xhat, P.ravel()])
         return block._update(0.0, x, np.concatenate([y, u]), None)

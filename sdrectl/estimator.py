@@ -100,7 +100,7 @@ from . import riccati as _riccati
 from ._estimator_loop import closed_loop_with_estimator
 from .cache import ExactCache
 from .controllers import _MODEL_FAILURES, _unavailable_diagnostics
-from .diagnostics import pointwise_diagnostics, symmetric_sqrt
+from .diagnostics import pointwise_diagnostics
 from .exceptions import RiccatiError, SDREArgumentError, SDREDimensionError
 from .laws import zoh_pair
 from .log import ControllerLog, log_record
@@ -337,7 +337,6 @@ class SDREEstimator(ct.NonlinearIOSystem):
                      f"{list(view.sdc.output_labels)}")
         self.QN, self.RN = validate_weights(QN, RN, g, p, names=("QN", "RN"))
         self._RN_inv = np.linalg.inv(self.RN)
-        self._QN_half = symmetric_sqrt(self.QN)
         self._W_const = (None if self.G is None or callable(self.G) else
                          self.G @ self.QN @ self.G.T)
         self.P0 = None if P0 is None else _covariance(P0, n, "P0")
