@@ -291,12 +291,17 @@ class SDREEstimator(ct.NonlinearIOSystem):
                  estimate_labels: Signals = "xhat[{i}]",
                  covariance_labels: Union[str, Sequence[str]] = "P[{i},{j}]",
                  measurement_labels: Signals = None,
-                 control_labels: Signals = None, on_failure: str = "raise",
+                 control_labels: Signals = None,
+                 control_indices: Any = None, disturbance_indices: Any = None,
+                 on_failure: str = "raise",
                  diagnostics: Union[bool, str] = True, method: str = "auto",
                  rtol: float = 1e-8, warm_start: Optional[bool] = None,
                  cache_size: int = 8, name: Optional[str] = None,
                  params: Params = None) -> None:
         view = _ModelView(model, jacobian)
+        controls, disturbances = _control_and_disturbance_indices(
+            list(view.sdc.input_labels), control_indices,
+            disturbance_indices)
         if form not in FORMS:
             raise SDREArgumentError(
                 f"form must be one of {FORMS}; received {form!r}")
@@ -311,10 +316,14 @@ class SDREEstimator(ct.NonlinearIOSystem):
         if not isinstance(cache_size, (int, np.integer)) or cache_size < 1:
             raise SDREArgumentError(
                 f"cache_size must be a positive int; received {cache_size!r}")
-        n, m, p = view.n, view.m, view.p
+        n, m, p = view.n, len(controls), view.p
         self.model, self.form, self.jacobian = model, form, view.jacobian
         self._view = view
         self._n, self._m, self._p = n, m, p
+        self._controls = controls
+        # python-control's default G: the columns of B of the disturbances
+        # (all of B when the disturbances enter with the controls)
+        self._noise_columns = disturbances or list(range(view.m))
         self.policy = FailurePolicy(on_failure)
         self.method, self.rtol = method, float(rtol)
         self.diagnostics = "lean" if diagnostics is True else diagnostics
@@ -322,7 +331,7 @@ class SDREEstimator(ct.NonlinearIOSystem):
         # noise matrices, checked as python-control checks them: G first,
         # then QN of G's columns and RN of the measurements
         if G is None or callable(G):
-            self.G, g = G, m
+            self.G, g = G, len(self._noise_columns)
         else:
             G = np.array(G, dtype=float)
             if G.ndim == 1:
@@ -346,9 +355,9 @@ class SDREEstimator(ct.NonlinearIOSystem):
         self.measurement_labels = _labels(
             measurement_labels, list(view.sdc.output_labels),
             "measurement_labels")
-        self.control_labels = _labels(control_labels,
-                                      list(view.sdc.input_labels),
-                                      "control_labels")
+        self.control_labels = _labels(
+            control_labels, [view.sdc.input_labels[i] for i in controls],
+            "control_labels")
         states = list(estimates)
         if form == "differential":
             states += _covariance_labels(covariance_labels, n)
@@ -429,7 +438,7 @@ class SDREEstimator(ct.NonlinearIOSystem):
         if P0 is None:
             P0 = self.P0
         if P0 is None:
-            A, B, C = self._view.frozen(xhat0, np.zeros(self._m),
+            A, B, C = self._view.frozen(xhat0, np.zeros(self._view.m),
                                         self._model_params)
             P0 = self._riccati(A, C, self._noise_weight(xhat0, B)).X
         return np.concatenate([xhat0, _covariance(P0, n, "P0").ravel()])
@@ -441,7 +450,7 @@ class SDREEstimator(ct.NonlinearIOSystem):
         if self._W_const is not None:
             return self._W_const
         if self.G is None:
-            G = B
+            G = B[:, self._noise_columns]
         else:
             G = np.asarray(self.G(x, self._model_params), dtype=float)
             if G.shape != (self._n, self.QN.shape[0]):
@@ -606,7 +615,7 @@ class SDREEstimator(ct.NonlinearIOSystem):
         x = _vector(x, self.nstates, f"{self.name}: state")
         u = _vector(u, self.ninputs, f"{self.name}: inputs "
                     f"{self.input_labels}")
-        xhat, y, uc = x[:n], u[:p], u[p:]
+        xhat, y, uc = x[:n], u[:p], self._model_input(u[p:])
         P = x[n:].reshape(n, n) if self.form == "differential" else None
         params = self._model_params
         with self._lock:
@@ -625,6 +634,14 @@ class SDREEstimator(ct.NonlinearIOSystem):
             Pnext = (A @ P + P @ A.T + gain.W
                      - P @ (C.T @ self._RN_inv @ C) @ P)
         return np.concatenate([dxhat, Pnext.reshape(-1)])
+
+    def _model_input(self, controls: FloatArray) -> FloatArray:
+        """The model's input vector: the controls, zero disturbances."""
+        if len(self._controls) == self._view.m:
+            return controls
+        u = np.zeros(self._view.m)
+        u[self._controls] = controls
+        return u
 
     def _output(self, t: float, x: ArrayLike, u: ArrayLike, _params: Params
                 ) -> FloatArray:
@@ -653,7 +670,8 @@ class SDREEstimator(ct.NonlinearIOSystem):
         """
         n = self._n
         xhat = _vector(xhat, n, "xhat")
-        uc = np.zeros(self._m) if u is None else _vector(u, self._m, "u")
+        uc = self._model_input(np.zeros(self._m) if u is None
+                               else _vector(u, self._m, "u"))
         if self.form == "differential":
             if P is None:
                 raise SDREArgumentError(
@@ -667,6 +685,56 @@ class SDREEstimator(ct.NonlinearIOSystem):
         with self._lock:
             innovation = np.zeros(self._p)
             return self._gain(t, xhat, uc, P, innovation).L.copy()
+
+
+def _control_and_disturbance_indices(labels: list[str], control: Any,
+                                     disturbance: Any
+                                     ) -> tuple[list[int], list[int]]:
+    """The model inputs that are controls and those that are disturbances,
+    from ``control_indices`` / ``disturbance_indices`` as python-control
+    takes them: an int (the first k inputs; for disturbances, the last k),
+    a slice or a list of indices or names; the other is the complement.
+    Neither: every input is a control and a disturbance."""
+    every = list(range(len(labels)))
+    if control is None and disturbance is None:
+        return every, []
+    if control is not None and disturbance is not None:
+        raise SDREArgumentError(
+            "give control_indices or disturbance_indices, not both (the "
+            "other is the complement)")
+    what = "control_indices" if control is not None else \
+        "disturbance_indices"
+    arg = control if control is not None else disturbance
+    if isinstance(arg, (int, np.integer)) and not isinstance(arg, bool):
+        if not 0 <= arg <= len(labels):
+            raise SDREArgumentError(
+                f"{what} must count at most the model's {len(labels)} "
+                f"inputs; received {arg}")
+        chosen = every[:arg] if control is not None else \
+            every[len(labels) - arg:]
+    elif isinstance(arg, slice):
+        chosen = every[arg]
+    elif isinstance(arg, (list, tuple)):
+        chosen = []
+        for item in arg:
+            if isinstance(item, str):
+                if item not in labels:
+                    raise SDREArgumentError(
+                        f"{what}: {item!r} is not an input of the model "
+                        f"({labels})")
+                item = labels.index(item)
+            if not isinstance(item, (int, np.integer)) or \
+                    not 0 <= item < len(labels):
+                raise SDREArgumentError(
+                    f"{what} must list inputs of the model ({labels}) by "
+                    f"name or index; received {item!r}")
+            chosen.append(int(item))
+    else:
+        raise SDREArgumentError(
+            f"{what} must be an int, a slice or a list; received "
+            f"{type(arg).__name__}")
+    rest = [i for i in every if i not in chosen]
+    return (chosen, rest) if control is not None else (rest, chosen)
 
 
 def _symmetric(W: FloatArray) -> FloatArray:
@@ -714,7 +782,8 @@ def sdre_estimator(model: Any, QN: ArrayLike, RN: ArrayLike,
         Initial covariance, used by :meth:`SDREEstimator.initial_state`.
     G : array_like or callable, optional
         Noise input matrix ``(n, g)`` or ``G(x, params)``.  Default: the
-        model's ``B(x̂)`` (python-control's default ``G = sys.B``).
+        model's ``B(x̂)`` (python-control's default ``G = sys.B``), or its
+        columns of the disturbance inputs.
     **options
         The keyword-only options below (an unknown one raises
         :class:`TypeError`).
@@ -735,7 +804,17 @@ def sdre_estimator(model: Any, QN: ArrayLike, RN: ArrayLike,
         Names of the measurement inputs; default the *model's output
         names*, so that the block connects to the plant's outputs by name.
     control_labels : str or list of str, optional
-        Names of the control inputs; default the model's input names.
+        Names of the control inputs; default the names of the model's
+        control inputs.
+    control_indices, disturbance_indices : int, slice or list, optional
+        Which of the model's inputs are controls (inputs of the block) and
+        which are disturbances (zero in the prediction; the default `G` is
+        their columns of ``B(x̂)``), as for
+        :func:`control.create_estimator_iosystem`: an int counts the first
+        (controls) or last (disturbances) inputs, a list names them by index
+        or name; give one, the other is the complement.  Default: every
+        input is a control, and the noise enters with the controls
+        (``G = B(x̂)``).
     on_failure : {'raise', 'hold', 'warn'}, optional
         What to do when a gain cannot be trusted (:mod:`sdrectl.policy`):
         raise, hold the last good gain, or warn and use the new one if

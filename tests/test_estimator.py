@@ -71,6 +71,36 @@ def test_differential_form_equals_python_control_on_lti(seed, n, m, p):
     np.testing.assert_allclose(a.outputs, b.outputs, rtol=0, atol=1e-10)
 
 
+@pytest.mark.parametrize("indices", [
+    dict(control_indices=[0]), dict(control_indices=1),
+    dict(disturbance_indices=1), dict(disturbance_indices=["u[1]"]),
+    dict(control_indices=["u[0]"])])
+def test_control_and_disturbance_indices_as_python_control(indices):
+    A, B, C = lti_pair(8, 3, 2, 2)
+    QN, RN = np.array([[0.2]]), np.diag([0.1, 0.2])
+    ref = ct.create_estimator_iosystem(ct.ss(A, B, C, 0, name="sys"), QN,
+                                       RN, **indices)
+    est = sdre_estimator(as_sdre(A, B, C), QN, RN, **indices)
+    assert est.input_labels == ref.input_labels == ["y[0]", "y[1]", "u[0]"]
+    rng = np.random.default_rng(8)
+    x = np.concatenate([rng.normal(size=3), np.eye(3).ravel()])
+    u = rng.normal(size=3)
+    np.testing.assert_allclose(est.dynamics(0, x, u), ref.dynamics(0, x, u),
+                               rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("indices, message", [
+    (dict(control_indices=["tau", "w"]), r"'w' is not an input of the "
+     r"model \(\['tau'\]\)"),
+    (dict(control_indices=3), "must count at most the model's 1 inputs"),
+    (dict(control_indices=[0], disturbance_indices=[0]), "not both"),
+    (dict(disturbance_indices=1.5), "must be an int, a slice or a list"),
+])
+def test_bad_control_and_disturbance_indices(indices, message):
+    with pytest.raises(sdrectl.SDREArgumentError, match=message):
+        sdre_estimator(pendulum(), 0.1, 1e-4, **indices)
+
+
 def test_differential_form_default_initial_covariance_is_lqe():
     A, B, C = lti_pair(3)
     QN, RN = weights(1, 2)
