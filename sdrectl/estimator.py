@@ -48,6 +48,9 @@ The block composes the same parts as :class:`sdrectl.SDREController`: an
 exact-input cache (:class:`sdrectl.cache.ExactCache`), the failure policy
 (:class:`sdrectl.policy.FailurePolicy`, ``on_failure=``) and the log
 (:class:`sdrectl.log.ControllerLog`, ``est.log``).
+:func:`closed_loop_with_estimator` joins a plant, an estimator and a
+state-feedback block, as :func:`sdrectl.create_sdre_iosystem` does with
+``estimator=``.
 
 The log
 -------
@@ -116,6 +119,8 @@ logger = logging.getLogger("sdrectl")
 FORMS = ("differential", "algebraic")
 
 _FD_STEP = np.finfo(float).eps ** (1.0 / 3.0)
+"""Relative step of the central differences of ``jacobian=True``."""
+
 
 # --------------------------------------------------------------- the model
 class _ModelView:
