@@ -77,6 +77,7 @@ from .diagnostics import (PointwiseDiagnostics, _pointwise,
 from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
                          SDREArgumentError, SDREDimensionError, SDREError,
                          SingularConfigurationError)
+from ._estimator_loop import closed_loop_with_estimator
 from .interconnect import interconnect
 from .laws import frozen_law
 from .log import ControllerLog, log_record
@@ -1188,7 +1189,9 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
                          tracking: Optional[bool] = None, dt: float = 0,
                          integrator: str = "rk4", substeps: int = 1,
                          control_indices: Any = None,
-                         state_indices: Any = None, **kwargs: Any
+                         state_indices: Any = None,
+                         estimator: Optional[ct.InputOutputSystem] = None,
+                         **kwargs: Any
                          ) -> tuple[SDREController, ct.InterconnectedSystem]:
     """Build an SDRE controller and its closed loop with the plant.
 
@@ -1240,6 +1243,15 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
         The plant states the controller reads, likewise.  An SDRE gain is
         solved at the model's state, so a subset needs a `model` of those
         states.  Default: all.
+    estimator : I/O system, optional
+        Feed the controller the estimator's outputs in place of the
+        plant's states, as :func:`control.create_statefbk_iosystem` does
+        (:func:`sdrectl.sdre_estimator`, or
+        :func:`control.create_estimator_iosystem`'s block).  Its inputs
+        connect by name to the plant's outputs and the controls; the plant
+        then need not output its states.  The closed loop's states are
+        the plant's, the estimator's, then the integrators
+        (:func:`sdrectl.estimator.closed_loop_with_estimator`).
     **kwargs
         Passed to the controller factory (``design``, ``u_limits``,
         ``xd_labels``, ...).
@@ -1256,9 +1268,10 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
     Raises
     ------
     SDREArgumentError
-        If the plant does not output its states (as
-        :func:`control.create_statefbk_iosystem` raises), if `model` is
-        not named like the plant, or on a bad option.
+        If the plant does not output its states and no `estimator` is
+        given (as :func:`control.create_statefbk_iosystem` raises), if
+        `model` is not named like the plant, if the estimator's timebase
+        or signal names do not fit the plant, or on a bad option.
 
     Examples
     --------
@@ -1291,14 +1304,15 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
     if dt and not ct.isdtime(plant, strict=True):
         _check_integrator(integrator, substeps)
     fed_states = [plant.state_labels[i] for i in fed]
-    if not _plant_states_are_outputs(plant, fed_states):
+    if estimator is None and not _plant_states_are_outputs(plant, fed_states):
         raise SDREArgumentError(
             f"system output must include the full state: the controller's "
             f"state inputs {fed_states} connect by name to "
             f"the plant's outputs, which are {list(plant.output_labels)}; "
             "simulate a plant whose outputs are its states (an SDRESystem "
             "without C) and track other outputs with H")
-    _warn_unverified_state_outputs(plant, fed)
+    if estimator is None:
+        _warn_unverified_state_outputs(plant, fed)
     model = _controller_model(plant, model, controlled, fed)
     ctrl = _controller_for(model, Q, R, H, feedfwd_pattern, integral_action,
                            tracking, dt, kwargs)
@@ -1307,6 +1321,10 @@ def create_sdre_iosystem(plant: SDRESystem, Q: Weight, R: Weight, *,
     if dt and not ct.isdtime(plant, strict=True):
         sim_plant = discretize(plant, dt, method=integrator,
                                substeps=substeps)
+    if estimator is not None:
+        return ctrl, closed_loop_with_estimator(
+            sim_plant, ctrl, estimator, model.nstates,
+            name=f"{plant.name}_{ctrl.name}")
     driven = set(ctrl.output_labels)
     exogenous = _reference_inputs(ctrl)
     exogenous += [s for s in sim_plant.input_labels if s not in driven]
