@@ -1,6 +1,7 @@
 """Tests of sdrectl.paper.compare (``sdrectl compare``)."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -113,3 +114,34 @@ def test_whole_loops_pickle_and_give_bit_identical_results(name):
     a = ct.input_output_response(system, t, X0=X0).outputs
     b = ct.input_output_response(clone, t, X0=X0).outputs
     assert a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(t_final=0.005), r"t_final \(0.005 s\) must be a positive multiple "
+                          r"of the sample time dt \(0.01 s\)"),
+    (dict(t_final=0.015), r"t_final \(0.015 s\) must be a positive multiple"),
+    (dict(t_final=float("nan")), "t_final must be a positive, finite number"),
+    (dict(controllers=("paper", "magic")), "unknown controller 'magic'"),
+    (dict(cases=("bogus",)), "unknown case 'bogus'"),
+])
+def test_bad_settings_are_refused_before_anything_runs(kwargs, message,
+                                                       tmp_path):
+    out = tmp_path / "out"
+    kwargs = dict(dict(cases=("nominal",), controllers=("paper",)), **kwargs)
+    with pytest.raises(sdrectl.SDREArgumentError, match=message):
+        C.compare(out_dir=out, **kwargs)
+    assert not out.exists()
+
+
+def test_a_failure_message_stays_in_its_table_cell():
+    failed = "AssemblyError: closure residual max|psi| = 1.3e-03"
+    document = {"recommended": C.RECOMMENDED, "cases": {"nominal": {
+        "paper_printed": C._printed("nominal"),
+        "controllers": {"lqr-initial": {"failed": failed,
+                                        "factor_vs_paper": None}}}}}
+    row = [line for line in C.compare_markdown(document).splitlines()
+           if line.startswith("| `lqr-initial`")]
+    assert row == ["| `lqr-initial` | failed: AssemblyError: closure "
+                   "residual max\\|psi\\| = 1.3e-03 |"]
+    # a Markdown table splits a row at every unescaped |
+    assert len(re.split(r"(?<!\\)\|", row[0])) == 4

@@ -312,8 +312,6 @@ def cells(row):
 def test_a_failed_controller_is_one_cell_of_the_compare_table():
     """``sdrectl compare`` writes a failed run as its label and one cell with
     the error, whose own | (``max|psi|``) must not split the row."""
-    from sdrectl.paper.compare import _cell
-    assert cells("| x | " + _cell("failed: max|psi| = 1") + " |") == 2
     text = (ROOT / "docs" / "compare" / "compare.md").read_text(encoding="utf-8")
     failed = [row for row in text.splitlines() if row.startswith("|") and "failed:" in row]
     assert failed and all(cells(row) == 2 for row in failed), failed

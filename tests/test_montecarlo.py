@@ -220,7 +220,7 @@ def test_cli_help(capsys):
         main(["robustness", "--help"])
     assert exc.value.code == 0
     out = capsys.readouterr().out
-    for option in ("--scheduler", "--resume", "--spread", "--workers"):
+    for option in ("--scheduler", "--resume", "--spread", "--jobs"):
         assert option in out
 
 
@@ -339,11 +339,37 @@ def test_an_unreachable_scheduler_is_a_clear_error():
     (dict(n=2, workers=-1), "workers must be a non-negative integer"),
     (dict(n=2, workers=1, client="tcp://127.0.0.1:1"),
      "cannot be combined with client="),
+    (dict(n=2, workers=0, checkpoint="no/such/dir/c.json"),
+     r"checkpoint 'no/such/dir/c.json': its directory '.*no/such/dir' does "
+     r"not exist"),
+    (dict(n=2, workers=0, checkpoint=3), "checkpoint must be a file path"),
+    (dict(n=2, workers=0, settings={"f": object()}),
+     r"settings must be JSON-ready .*; Object of type object is not JSON"),
+    (dict(n=2, client=123), "client must be a distributed.Client, the "
+                            "address of a Dask scheduler .*; received int 123"),
+    (dict(n=2, client="tcp://127.0.0.1:1", connect_timeout=float("nan")),
+     "connect_timeout must be a positive number of seconds; received nan"),
+    (dict(n=2, client="tcp://127.0.0.1:1", connect_timeout=-1),
+     "connect_timeout must be a positive number of seconds; received -1"),
+    (dict(n=2, client="tcp://127.0.0.1:1", connect_timeout="5"),
+     "connect_timeout must be a positive number of seconds; received '5'"),
+    (dict(n=2, workers=0, checkpoint_interval=-1),
+     "checkpoint_interval must be a non-negative number of seconds; "
+     "received -1"),
+    (dict(n=2, workers=0, checkpoint_interval=float("nan")),
+     "checkpoint_interval must be a non-negative number"),
+    (dict(n=2, workers=0, samples=None),
+     "samples must be a sampler samples.rng. -> dict, a sequence of dicts or "
+     "a pandas.DataFrame; received NoneType None"),
+    (dict(n=2, workers=0, samples="abc"), "samples must be a sampler"),
 ])
-def test_bad_sweep_arguments(kwargs, message):
+def test_bad_sweep_arguments(kwargs, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    samples = kwargs.pop("samples", pendulum_sampler)
     with pytest.raises(SDREArgumentError, match=message):
-        montecarlo(BUILD, pendulum_sampler, reduce=pendulum_outputs,
+        montecarlo(BUILD, samples, reduce=pendulum_outputs,
                    progress=False, **kwargs)
+    assert os.listdir(tmp_path) == []           # refused before anything ran
 
 
 @pytest.mark.parametrize("samples, message", [
@@ -405,6 +431,36 @@ def test_bad_family(kwargs, message):
         ModelErrorFamily(**kwargs)
 
 
+def test_a_sweep_begun_as_sdre_tracker_resumes_as_paper(tmp_path):
+    family = ModelErrorFamily(t_final=0.01)
+    kw = dict(out_dir=tmp_path, workers=0, progress=False, plots=False)
+    first, _ = run_robustness(family, n=1, **kw)
+    path = tmp_path / "checkpoint.json"
+    old = json.loads(path.read_text())      # as the old name wrote it
+    old["identity"]["settings"]["controller"] = "sdre_tracker"
+    path.write_text(json.dumps(old))
+    table, _ = run_robustness(family, n=2, resume=True, **kw)
+    assert table.ok.tolist() == [True, True]
+    assert table.wall_time[0] == first.wall_time[0]     # not rerun
+    with pytest.raises(CheckpointError,
+                       match=r"another sweep: settings was \{.*'controller': "
+                             r"'sdre_tracker'.*now \{.*'controller': "
+                             r"'sdre-trajgen'"):
+        run_robustness(ModelErrorFamily(t_final=0.01,
+                                        controller="sdre-trajgen"),
+                       n=2, resume=True, **kw)
+
+
+def test_the_papers_tracker_is_paper_and_sdre_tracker_its_old_name():
+    assert ModelErrorFamily().controller == "paper"
+    with pytest.warns(FutureWarning, match="the controller name "
+                                           "'sdre_tracker' is deprecated: "
+                                           "use 'paper'"):
+        family = ModelErrorFamily(controller="sdre_tracker")
+    assert family == ModelErrorFamily(controller="paper")
+    assert family.as_dict()["controller"] == "paper"
+
+
 @pytest.mark.slow
 def test_robustness_outputs(cluster, tmp_path):
     family = ModelErrorFamily(spread=0.2, t_final=0.1)
@@ -432,14 +488,19 @@ def test_robustness_outputs(cluster, tmp_path):
 
 @pytest.mark.parametrize("argv, message", [
     (["--n", "0"], "argument --n: expected a positive integer; received '0'"),
+    (["--jobs", "0"], "argument --jobs: expected a positive integer"),
     (["--workers", "0"], "argument --workers: expected a positive integer"),
     (["--case", "bogus"], "argument --case: invalid choice: 'bogus'"),
+    (["--seed", "-1"], "argument --seed: expected a non-negative integer; "
+                       "received '-1'"),
 ])
 def test_cli_bad_arguments_exit_2(argv, message, capsys, tmp_path):
+    out = tmp_path / "r"
     with pytest.raises(SystemExit) as exc:
-        main(["robustness", "--out", str(tmp_path)] + argv)
+        main(["robustness", "--out", str(out)] + argv)
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -454,15 +515,21 @@ def test_cli_bad_settings_one_line_exit_2(argv, message, capsys, tmp_path):
     assert message in err
 
 
-def test_cli_unreachable_scheduler(capsys, tmp_path):
+@pytest.mark.parametrize("exists", [False, True])
+def test_cli_unreachable_scheduler(exists, capsys, tmp_path):
     address = f"tcp://127.0.0.1:{_free_port()}"
+    out = tmp_path / "r"
+    if exists:
+        out.mkdir()
     status = main(["robustness", "--scheduler", address, "--out",
-                   str(tmp_path / "r"), "--t-final", "0.01", "--n", "1"])
+                   str(out), "--t-final", "0.01", "--n", "1"])
     assert status == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert err.startswith(f"sdrectl: error: no Dask scheduler answered at "
                           f"'{address}'")
+    # no lock file left behind, nor the directory this run created
+    assert os.listdir(out) == [] if exists else not out.exists()
 
 
 def test_cli_out_is_a_file(capsys, tmp_path):
