@@ -7,6 +7,7 @@ an edit made on one side only must fail here; the notebook is committed
 without outputs so that its diff is the diff of its source.
 """
 
+import ast
 from pathlib import Path
 
 import jupytext
@@ -151,18 +152,37 @@ def test_a_stale_executed_copy_is_detected(tmp_path):
 
 
 # ------------------------------- the notebooks extra covers what they import
+def _optional_import(node):
+    """A ``try`` whose handler catches ImportError: its imports may fail."""
+    names = {"ImportError", "ModuleNotFoundError"}
+    return isinstance(node, ast.Try) and any(
+        isinstance(h.type, ast.Name) and h.type.id in names
+        or isinstance(h.type, ast.Tuple) and names & {e.id for e in h.type.elts
+                                                      if isinstance(e, ast.Name)}
+        for h in node.handlers)
+
+
 def imported_modules(py):
-    """Top-level names of the modules a tutorial imports (not the stdlib's,
-    not sdrectl's)."""
-    import ast
+    """Top-level names of the modules a tutorial needs: what it imports (not
+    the stdlib, not sdrectl), except inside ``try: ... except ImportError``."""
     import sys
-    names = set()
-    for node in ast.walk(ast.parse(py.read_text(encoding="utf-8"))):
+    names, todo = set(), [ast.parse(py.read_text(encoding="utf-8"))]
+    while todo:
+        node = todo.pop()
         if isinstance(node, ast.Import):
             names |= {alias.name.split(".")[0] for alias in node.names}
         elif isinstance(node, ast.ImportFrom) and node.level == 0:
             names.add(node.module.split(".")[0])
+        if _optional_import(node):
+            todo += node.handlers + node.orelse + node.finalbody
+        else:
+            todo += list(ast.iter_child_nodes(node))
     return names - set(sys.stdlib_module_names) - {"sdrectl"}
+
+
+# modules whose distribution's metadata does not list them (Pinocchio's
+# wheel installs into a prefix of its own): module -> distribution
+PROVIDED_BY = {"pinocchio": "pin"}
 
 
 def extra_distributions(extra, extras=None):
@@ -203,8 +223,8 @@ def modules_not_provided(py, distributions):
     from packaging.utils import canonicalize_name
     providers = md.packages_distributions()
     return sorted(m for m in imported_modules(py)
-                  if not {canonicalize_name(d) for d in providers.get(m, [])}
-                  & distributions)
+                  if not {canonicalize_name(d) for d in providers.get(m, [])
+                          + [PROVIDED_BY.get(m, m)]} & distributions)
 
 
 def test_tutorials_import_third_party_modules():
@@ -216,6 +236,13 @@ def test_tutorials_import_third_party_modules():
 def test_the_notebooks_extra_provides_what_the_tutorial_imports(py):
     assert modules_not_provided(py, extra_distributions("notebooks")) == [], \
         "add the distribution to the notebooks extra in pyproject.toml"
+
+
+def test_an_import_that_may_fail_is_not_required(tmp_path):
+    py = tmp_path / "t.py"
+    py.write_text("import numpy\ntry:\n    import example_robot_data\n"
+                  "except ImportError:\n    import scipy\n")
+    assert imported_modules(py) == {"numpy", "scipy"}
 
 
 def test_an_extra_missing_an_import_is_detected():
