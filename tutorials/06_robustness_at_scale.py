@@ -89,7 +89,7 @@ def meets_limits(table):
 # The controller under test is the one `sdrectl compare` recommends
 # (trajectory feedforward from the *sampled* model, SDRE with integral
 # action, sampled-data design, saturation; tutorial 05).  With the paper's
-# tracker (`controller='sdre_tracker'`) and `spread = 0` every sample *is*
+# tracker (`controller='paper'`) and `spread = 0` every sample *is*
 # the paper's model-error case.
 
 # %%
@@ -182,7 +182,7 @@ display(Image(paths["ecdf"]))
 # %%
 display(Image(paths["scatter"]))
 paper_family = ModelErrorFamily(case="model-error", spread=0.1,
-                                t_final=T_FINAL, controller="sdre_tracker")
+                                t_final=T_FINAL, controller="paper")
 paper_table, paper_paths = run_robustness(paper_family, n=max(N // 4, 4),
                                           seed=0, out_dir=out_dir + "-paper")
 print("final position error, 95th percentile: recommended "
