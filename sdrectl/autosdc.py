@@ -172,9 +172,9 @@ def secant_correction(M: ArrayLike, dx: ArrayLike, df: ArrayLike,
     * the zeros of a mean Jacobian are structural (the dynamics do not
       depend on that state), and filling them with the quadrature or
       differencing error changes the structure: on the PVTOL of
-      python-control's examples, fill-ins of 1e-10 in the position columns
-      split the zero eigenvalues of the integrators and make the PBH test
-      read "not stabilizable";
+      python-control's examples, fill-ins of about 1e-11 in the position
+      columns split the zero eigenvalues of the integrators and claim a
+      dependence on the positions that the dynamics do not have;
     * rows already exact to rounding are left alone: near ``dx = 0`` the
       correction would only amplify the rounding noise of `df` by
       ``1 / |dx|``.

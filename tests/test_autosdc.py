@@ -725,8 +725,12 @@ def test_pvtol_about_hover_matches_the_hand_factorization():
         assert auto.check_sdc(x) < 1e-14
 
 
-def test_a_plain_rank_one_correction_would_lose_stabilizability():
-    # why secant_correction keeps each row's zeros (docs/autosdc.md)
+def test_the_correction_keeps_structural_zeros_a_plain_one_fills():
+    # why secant_correction keeps each row's zeros (docs/autosdc.md).  The
+    # plain update's fill-ins of ~1e-11 leave the pair stabilizable with
+    # about the same margin (the scaled PBH test is not fooled by them: an
+    # earlier version of it read 'not stabilizable' here), but they claim a
+    # dependence on the positions that the dynamics do not have.
     from sdrectl.autosdc import mean_value_jacobian
     from sdrectl.diagnostics import pointwise_diagnostics
 
@@ -740,8 +744,10 @@ def test_a_plain_rank_one_correction_would_lose_stabilizability():
     plain = M + np.outer(dF - M @ x, x / (x @ x))
     Q = np.diag([10.0, 10.0, 10.0, 1.0, 1.0, 1.0])
     assert not A[:, :2].any() and plain[:, :2].any()
-    assert pointwise_diagnostics(A, B, Q).stabilizable
-    assert not pointwise_diagnostics(plain, B, Q).stabilizable
+    ours, theirs = (pointwise_diagnostics(a, B, Q) for a in (A, plain))
+    assert ours.stabilizable and theirs.stabilizable
+    assert theirs.stabilizability_margin == pytest.approx(
+        ours.stabilizability_margin, rel=0.05)
 
 
 def unicycle_update(t, x, u, params):

@@ -635,11 +635,11 @@ def test_repeated_inputs_are_answered_from_the_cache_bit_for_bit(form):
         "measurement_detectable", "measurement_detectability_margin",
         "noise_stabilizable", "noise_stabilizability_margin",
         "innovation_norm", "gain_norm", "riccati_residual", "max_cl_real"}
-    assert log.max_cl_real[0] < 0                 # A - L C is stable here
+    assert log.raw.max_cl_real[0] < 0                 # A - L C is stable here
     if form == "algebraic":
-        assert log.riccati_residual[0] < 1e-8
+        assert log.raw.riccati_residual[0] < 1e-8
     else:
-        assert np.isnan(log.riccati_residual[0])
+        assert np.isnan(log.raw.riccati_residual[0])
 
 
 def test_hold_keeps_the_last_good_gain_where_the_pair_is_not_detectable():
