@@ -607,7 +607,8 @@ def montecarlo(build: _Build, samples: _Samples, *, reduce: _Reduce,
         ``build(sample) -> Trial`` (or any object with a ``run()`` method
         returning the response that `reduce` takes).  `sample` is a dict
         with ``sample_id``, ``seed`` (a 32-bit seed for the run's own
-        randomness) and the sampled values.  Must pickle by reference
+        randomness, such as its sensor noise: ``sdrectl.sensors.noise(t,
+        sensor, sample['seed'])``) and the sampled values.  Must pickle by reference
         (a module-level function or a ``functools.partial`` of one) unless
         ``workers=0``.
     samples : callable or sequence of dict or pandas.DataFrame
