@@ -46,9 +46,10 @@ import control as ct
 
 from ._typing import ArrayLike, FloatArray
 from .exceptions import SDREArgumentError, SDREDimensionError
+from .system import SDRESystem
 
 __all__ = ["Sensor", "sensor", "noise", "measurement_variance",
-           "counts_to_resolution"]
+           "counts_to_resolution", "MeasuredModel", "measured_model"]
 
 _Labels = Union[str, Sequence[str]]
 
@@ -411,3 +412,98 @@ def sensor(plant: ct.InputOutputSystem, measured: _Labels, *,
             "reads; name the readings differently (outputs=)")
     nl = [] if std is None else _labels(noise_labels, names, "noise_labels")
     return Sensor(names, q, std, bool(delay), dt, out, nl, name)
+
+
+class MeasuredModel(SDRESystem):
+    """A model whose outputs are what a sensor reads (see :func:`measured_model`).
+
+    The states, inputs, parameters, ``A(x)``, ``B(x)`` and dynamics are the
+    base model's; ``C(x)`` keeps the rows of the measured outputs.
+
+    Attributes
+    ----------
+    base : SDRESystem
+        The model it measures.
+    rows : ndarray of int
+        Indices of the measured outputs among the base model's outputs.
+    """
+
+    def __init__(self, base: SDRESystem, rows: Sequence[int],
+                 outputs: list[str], name: Optional[str]) -> None:
+        self.base = base
+        self.rows = np.asarray(rows, dtype=int)
+        super().__init__(params=dict(base.params),
+                         states=list(base.state_labels),
+                         inputs=list(base.input_labels), outputs=outputs,
+                         dt=base.dt, name=name)
+
+    def sdc_matrices(self, x: FloatArray, params: dict[str, Any]) -> Any:
+        A, B, C = self.base.sdc_matrices(x, params)
+        return A, B, np.asarray(C, dtype=float)[self.rows]
+
+    def sdc_C(self, x: FloatArray, params: dict[str, Any]) -> Any:
+        return self.sdc_matrices(x, params)[2]
+
+    def sdc_f(self, x: FloatArray, params: dict[str, Any]) -> Any:
+        return self.base.sdc_f(x, params)
+
+    def _zoh_step(self, *args: Any) -> Optional[FloatArray]:
+        # the base model's compiled sample step (sdrectl.discretize), if any
+        fast = getattr(self.base, "_zoh_step", None)
+        return None if fast is None else fast(*args)
+
+
+def measured_model(model: SDRESystem, sensor: Sensor,
+                   name: Optional[str] = None) -> MeasuredModel:
+    """The estimator's model of what `sensor` reads of `model`.
+
+    An estimator (:func:`sdrectl.sdre_estimator`) takes its measurements to
+    be its model's outputs ``y = C(x) x``.  This keeps the outputs of
+    `model` that `sensor` measures, named as the sensor's readings, so that
+    the estimator's measurement inputs join the sensor by name.  The model
+    does not know the sensor's rounding, noise or delay: give the
+    estimator ``RN = diag(sensor.variance())``.
+
+    Parameters
+    ----------
+    model : SDRESystem
+        The estimator's model of the plant (its outputs include the
+        signals the sensor measures).
+    sensor : Sensor
+    name : str, optional
+        Default ``'<model name>_measured'``.
+
+    Returns
+    -------
+    MeasuredModel
+
+    Examples
+    --------
+    >>> import numpy as np, sdrectl
+    >>> from sdrectl.sensors import sensor, measured_model
+    >>> pend = sdrectl.sdresys(
+    ...     lambda x, p: [[0, 1], [-np.sinc(x[0] / np.pi), 0]],
+    ...     lambda x, p: [[0], [1]], states=['theta', 'omega'],
+    ...     inputs=['tau'], name='pendulum')
+    >>> enc = sensor(pend, ['theta'], counts_per_rev=4096, noise_std=1e-3)
+    >>> model = measured_model(pend, enc)
+    >>> model.output_labels, model.sdc([0.2, 1.0]).C.tolist()
+    (['theta_meas'], [[1.0, 0.0]])
+    """
+    if not isinstance(model, SDRESystem):
+        raise SDREArgumentError(
+            f"model must be an sdrectl.SDRESystem (it supplies C(x)); "
+            f"received {type(model).__name__}")
+    if not isinstance(sensor, Sensor):
+        raise SDREArgumentError(
+            f"sensor must be a Sensor (sdrectl.sensors.sensor); received "
+            f"{type(sensor).__name__}")
+    outputs = list(model.output_labels)
+    missing = [m for m in sensor.measured if m not in outputs]
+    if missing:
+        raise SDREArgumentError(
+            f"the sensor measures {missing}, which are not outputs of the "
+            f"model {model.name!r} (its outputs: {outputs})")
+    rows = [outputs.index(m) for m in sensor.measured]
+    return MeasuredModel(model, rows, list(sensor.output_labels),
+                         f"{model.name}_measured" if name is None else name)

@@ -32,6 +32,21 @@ Controllers (:data:`CONTROLLERS`)
     Motor-side PD on ``φ_d - φ`` with the same feedforward, which contains
     the gravity compensation (the classic elastic-joint design).
 
+Sensing (:data:`SENSING`)
+-------------------------
+Every row above sees the robot's whole state exactly (``sensing='full'``).
+The rows ``<recommended>+encoders``, ``+encoders-ekf`` and ``+motor`` run
+the recommended tracker on what a real robot measures
+(:func:`sdrectl.sensors.sensor`): 17-bit encoders (2¹⁷ counts per
+revolution, :data:`ENCODER_RESOLUTION` ≈ 4.8e-5 rad) with one count RMS of
+white noise (:data:`NOISE_SEED`), on the three driven links and the three
+motors (``encoders``) or on the motors only (``motor``); the rest of the
+state is estimated by :func:`sdrectl.sdre_estimator` (the SDRE filter,
+differential form; ``-ekf``: the extended Kalman filter) on the
+controller's model, and the controller reads the estimate.  The noise
+covariances are chosen once (:func:`estimator_weights`), from the sensors
+and the model error, not per case.
+
 Weights
 -------
 All SDRE variants and the LQR use ``R = I3`` and the case's own ``Q`` of
@@ -42,6 +57,7 @@ on the nominal case, for the peak start-up torque to stay below the
 paper's, not per case and not on the printed errors.
 """
 
+import copy
 import json
 import os
 import time
@@ -68,8 +84,11 @@ from .metrics import compute_metrics, tracking_errors
 from .reference import MOTION_PERIOD, paper_feedforward, reference_pose
 
 __all__ = ["SPECS", "CONTROLLERS", "RECOMMENDED", "Q_FACTOR", "Q_INTEGRAL",
-           "HIGH_GAIN", "U_MAX", "PD_GAINS", "compare", "run_controller",
-           "compare_case", "build_compare_loop", "write_compare"]
+           "HIGH_GAIN", "U_MAX", "PD_GAINS", "SENSING", "SENSED",
+           "ENCODER_COUNTS", "ENCODER_RESOLUTION", "ENCODER_NOISE",
+           "TORQUE_UNCERTAINTY", "NOISE_SEED", "estimator_weights",
+           "compare", "run_controller", "compare_case", "build_compare_loop",
+           "write_compare"]
 
 Q_FACTOR = 30.0
 """Factor on the paper's ``Q`` for the trajgen SDRE and the LQR baseline."""
@@ -108,10 +127,58 @@ SPECS: dict[str, dict[str, Any]] = {
 }
 """Every controller of the comparison and its settings."""
 
-CONTROLLERS = tuple(SPECS)
-
 RECOMMENDED = "sdre-trajgen-integral-sampled-sat"
 """The controller ``sdrectl compare`` recommends (see the README)."""
+
+# ---------------------------------------------------------------- sensing
+SENSING: dict[str, Optional[tuple[str, ...]]] = {
+    "full": None,
+    "encoders": ("theta1", "theta2", "theta3", "phi1", "phi2", "phi3"),
+    "motor": ("phi1", "phi2", "phi3"),
+}
+"""Sensing set-ups: the plant outputs each one measures (None: the whole
+state, exactly)."""
+
+ENCODER_COUNTS = 2 ** 17
+"""Counts per revolution of every encoder (17 bits)."""
+
+ENCODER_RESOLUTION = 2 * np.pi / ENCODER_COUNTS
+"""Angle of one encoder count, rad (4.79e-5)."""
+
+ENCODER_NOISE = ENCODER_RESOLUTION
+"""Standard deviation of each encoder's white noise, rad: one count RMS."""
+
+TORQUE_UNCERTAINTY = 2.5
+"""Standard deviation of the torque the estimator's model does not explain,
+Nm per sample (the process noise, entering like the torques).  The 10 %
+smaller model of the model-error case explains the motor accelerations of
+a torque ``τ`` as those of ``τ / 0.9``: an 11 % torque error, 2.4 Nm at the
+recommended tracker's RMS torque of 21.7 Nm (its link-side equations scale
+as a whole and are exact).  Rounded up to 2.5 Nm and used in both cases."""
+
+NOISE_SEED = 2015
+"""Seed of the encoder noise (:func:`sdrectl.sensors.noise`): every sensed
+run, and its companion, sees the same noise sequences."""
+
+_INITIAL_STD = {"angle": 4e-3, "rate": 1e-2}
+"""Initial standard deviation of an unmeasured angle (rad: the static
+spring deflection ``|τ_g| / k`` ≈ 20 Nm / 5000 Nm/rad an estimator cannot
+know without a link encoder) and of every rate (rad/s: the robot starts at
+rest, known to about the encoders' resolution per sample)."""
+
+SENSED: dict[str, dict[str, Any]] = {
+    f"{RECOMMENDED}+encoders": dict(sensing="encoders", estimator="sdre"),
+    f"{RECOMMENDED}+encoders-ekf": dict(sensing="encoders", estimator="ekf"),
+    f"{RECOMMENDED}+motor": dict(sensing="motor", estimator="sdre"),
+}
+"""The recommended tracker under each sensing set-up with an estimator:
+``estimator='sdre'`` is :func:`sdrectl.sdre_estimator` on the SDC pair,
+``'ekf'`` the same block with ``jacobian=True``."""
+
+SPECS.update({name: dict(SPECS[RECOMMENDED], **extra)
+              for name, extra in SENSED.items()})
+
+CONTROLLERS = tuple(SPECS)
 
 _LEGENDS = {
     "paper": "paper: Eqs. 50-52 (refgain)",
@@ -122,6 +189,10 @@ _LEGENDS = {
                                          "sampled-data, high gain, saturated",
     "lqr-initial": "LQR at x_d(0), same feedforward",
     "pd-gravity": "motor PD + feedforward",
+    f"{RECOMMENDED}+encoders": "recommended, link + motor encoders, "
+                                 "SDRE filter",
+    f"{RECOMMENDED}+encoders-ekf": "recommended, link + motor encoders, EKF",
+    f"{RECOMMENDED}+motor": "recommended, motor encoders, SDRE filter",
 }
 
 _ACTUATED_ANGLES = np.hstack([np.eye(3), np.zeros((3, 9))])
@@ -217,6 +288,116 @@ def _controller_blocks(name, spec, case, model, sim_plant, xd0):
     raise SDREArgumentError(f"unknown controller kind {kind!r}")
 
 
+def _sensing(spec):
+    """The measured plant outputs of a spec's sensing set-up (None: all)."""
+    name = spec.get("sensing", "full")
+    if name not in SENSING:
+        raise SDREArgumentError(
+            f"unknown sensing {name!r}; choose from {list(SENSING)}")
+    return SENSING[name]
+
+
+def _reading_estimates(model):
+    """A copy of `model` with its states named ``xhat[i]``: a controller
+    built on it reads the estimator's outputs instead of the plant's."""
+    renamed = copy.copy(model)
+    renamed.set_states([f"xhat[{i}]" for i in range(model.nstates)])
+    return renamed
+
+
+def estimator_weights(sensor: Any, model: Elastic2RRR
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``QN``, ``RN`` and ``P0`` of the estimator behind `sensor`.
+
+    * ``RN = diag(σ² + q²/12)``: each encoder's noise (one count RMS) and
+      rounding (:meth:`sdrectl.sensors.Sensor.variance`).
+    * ``QN = TORQUE_UNCERTAINTY² I3``: a torque per sample that the model
+      does not explain, entering as the torques do (``G = B(x̂)``, the
+      estimator's default; see :data:`TORQUE_UNCERTAINTY`).
+    * ``P0``: diagonal; a measured angle has the variance of its reading,
+      an unmeasured one and every rate those of :data:`_INITIAL_STD`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sdrectl.paper import compare as C
+    >>> from sdrectl.paper.loop import make_model
+    >>> from sdrectl.sensors import sensor
+    >>> model = make_model('nominal')
+    >>> enc = sensor(model, C.SENSING['motor'],
+    ...              resolution=C.ENCODER_RESOLUTION,
+    ...              noise_std=C.ENCODER_NOISE)
+    >>> QN, RN, P0 = C.estimator_weights(enc, model)
+    >>> QN.shape, RN.shape, float(np.sqrt(QN[0, 0]))
+    ((3, 3), (3, 3), 2.5)
+    >>> np.sqrt(np.diag(P0)[[0, 6]]).round(7).tolist()  # theta1, phi1
+    [0.004, 4.99e-05]
+    """
+    QN = TORQUE_UNCERTAINTY ** 2 * np.eye(model.ninputs)
+    RN = np.diag(sensor.variance())
+    labels = list(model.state_labels)
+    n = model.ninputs
+    p0 = np.full(4 * n, _INITIAL_STD["rate"] ** 2)
+    p0[:n] = p0[2 * n:3 * n] = _INITIAL_STD["angle"] ** 2
+    for name, var in zip(sensor.measured, sensor.variance()):
+        p0[labels.index(name)] = var
+    return QN, RN, np.diag(p0)
+
+
+def _sensing_blocks(spec, model, sim_plant):
+    """The encoders and the estimator of a sensed spec (none for 'full')."""
+    measured = _sensing(spec)
+    if measured is None:
+        return []
+    from ..estimator import sdre_estimator
+    from ..sensors import measured_model, sensor
+    enc = sensor(sim_plant, list(measured), resolution=ENCODER_RESOLUTION,
+                 noise_std=ENCODER_NOISE, dt=PAPER_DT, name="encoders")
+    QN, RN, P0 = estimator_weights(enc, model)
+    est_model = discretize(measured_model(model, enc), PAPER_DT,
+                           method="rk4", name="estimator_model")
+    est = sdre_estimator(est_model, QN, RN, P0,
+                         jacobian=spec.get("estimator") == "ekf",
+                         on_failure=spec.get("on_failure", "raise"),
+                         name="estimator")
+    return [enc, est]
+
+
+def _initial_estimate(enc, plant, x0, first_noise):
+    """The estimator's start: the first reading of each encoder, the
+    unmeasured link angles at the read motor angles (unloaded springs),
+    every rate zero (the robot starts at rest)."""
+    labels = list(plant.state_labels)
+    reading = enc.measurement.read(np.concatenate(
+        [[x0[labels.index(m)] for m in enc.measured], first_noise]))
+    xhat = np.zeros_like(x0)
+    n = plant.ninputs
+    measured = dict(zip(enc.measured, reading))
+    for i in range(n):
+        phi = measured[f"phi{i + 1}"]
+        xhat[2 * n + i] = phi
+        xhat[i] = measured.get(labels[i], phi)
+    return xhat
+
+
+def _loop_start(system, plant, x0, t):
+    """Initial state and input (the encoder noise) of a compare loop."""
+    blocks = {sys.name: sys for sys in system.syslist}
+    enc, est = blocks.get("encoders"), blocks.get("estimator")
+    if enc is None:
+        return np.concatenate([x0, np.zeros(system.nstates - x0.size)]), 0.0
+    from ..sensors import noise
+    U = noise(t, enc, NOISE_SEED)
+    X0 = []
+    for sys in system.syslist:
+        if sys is est:
+            X0.append(est.initial_state(_initial_estimate(enc, plant, x0,
+                                                          U[:, 0])))
+        else:
+            X0.append(x0 if sys.name == "plant" else np.zeros(sys.nstates))
+    return np.concatenate(X0), U
+
+
 def _spec(name, overrides=None):
     if name not in SPECS:
         raise SDREArgumentError(
@@ -248,7 +429,9 @@ def build_compare_loop(name: str, case: Union[str, Case] = "nominal",
     Returns
     -------
     system : control.InterconnectedSystem
-        Outputs: the plant's 12 states, then its 3 torques.
+        Outputs: the plant's 12 states, then its 3 torques (then, with
+        sensing, the 12 estimates ``xhat[i]``); inputs: none (with sensing,
+        the encoders' noise inputs ``n[i]``, standard white sequences).
     plant, controller : the simulated robot and the controller block
     """
     case = get_case(case)
@@ -269,9 +452,15 @@ def build_compare_loop(name: str, case: Union[str, Case] = "nominal",
     sim_plant = discretize(plant, PAPER_DT, method="rk4", name="plant")
     t = np.arange(int(round(t_final / PAPER_DT)) + 1) * PAPER_DT
     ff, xd = _feedforward(model, t)
-    blocks = _controller_blocks(name, spec, case, model, sim_plant, xd[:, 0])
+    sensing = _sensing_blocks(spec, model, sim_plant)
+    blocks = _controller_blocks(
+        name, spec, case, _reading_estimates(model) if sensing else model,
+        sim_plant, xd[:, 0])
     outputs = list(plant.state_labels) + list(plant.input_labels)
-    system = interconnect([sim_plant, ff] + blocks, outputs=outputs,
+    if sensing:
+        outputs += list(sensing[1].output_labels)
+    system = interconnect([sim_plant, ff] + blocks + sensing, outputs=outputs,
+                          inputs=sensing[0].noise_labels if sensing else None,
                           name=f"compare_{name}_{case.name}")
     return system, plant, blocks[0]
 
@@ -301,9 +490,9 @@ def run_controller(name: str, case: Union[str, Case] = "nominal", *,
         x0 = initial_state(plant, None, on_reference)
         nsteps = int(round(t_final / PAPER_DT))
         t = np.arange(nsteps + 1) * PAPER_DT
-        X0 = np.concatenate([x0, np.zeros(system.nstates - x0.size)])
+        X0, U = _loop_start(system, plant, x0, t)
         start = time.perf_counter()
-        resp = ct.input_output_response(system, t, X0=X0)
+        resp = ct.input_output_response(system, t, U, X0=X0)
         wall = time.perf_counter() - start
     except (SDREError, ArithmeticError, ValueError) as exc:
         return None, f"{type(exc).__name__}: {exc}"
@@ -311,12 +500,21 @@ def run_controller(name: str, case: Union[str, Case] = "nominal", *,
     x, u = y[:12], y[12:15]
     pose = np.column_stack([plant.task_pose(xi) for xi in x.T])
     log = getattr(ctrl, "log", None)
-    run = SimulationResult(
+    run = SensedResult(
         case, get_reading(None), "rk4", PAPER_DT, 1, t, x, u,
         np.zeros((0, t.size)), pose, reference_pose(t, MOTION_PERIOD),
         x[:3] - x[6:9], log, getattr(ctrl, "nsolves", 0),
-        getattr(ctrl, "nevals", 0), t.size, wall, x0, on_reference)
+        getattr(ctrl, "nevals", 0), t.size, wall, x0, on_reference,
+        estimate=y[15:27] if y.shape[0] > 15 else None)
     return run, None
+
+
+@dataclass
+class SensedResult(SimulationResult):
+    """A compare run; `estimate` is the estimator's ``x̂`` (12, N), None
+    with exact full-state feedback."""
+
+    estimate: Optional[np.ndarray] = None
 
 
 def _rms(u):
