@@ -11,6 +11,8 @@ The package extends python-control with
   and detectability tests, logged during simulations (:mod:`sdrectl.log`);
 * :mod:`sdrectl.laws`: the frozen SDRE laws (refgain, trajgen, integral
   action, sampled-data design);
+* :func:`sensor` (:mod:`sdrectl.sensors`): encoders and other
+  measurements as blocks, with seeded noise, quantization and delay;
 * :func:`discretize`: the paper's RK4 sample-and-hold plant;
 * :func:`interconnect`: ``ct.interconnect`` for loops whose simulation
   evaluates each block's output about once per point;
@@ -38,6 +40,7 @@ _EXPORTS = {
     ".log": ("DiagnosticsLog", "ControllerLog"),
     ".controllers": ("SDREController", "create_sdre_iosystem",
                      "sdre_regulator", "sdre_tracker"),
+    ".sensors": ("sensor",),
     ".discretize": ("discretize",),
     ".interconnect": ("interconnect",),
 }
@@ -45,7 +48,7 @@ _MODULE_OF = {name: module for module, names in _EXPORTS.items()
               for name in names}
 _SUBMODULES = ("cache", "cli", "config", "controllers", "diagnostics",
                "discretize", "exceptions", "interconnect", "laws", "log",
-               "paper", "plants", "policy", "riccati", "system")
+               "paper", "plants", "policy", "riccati", "sensors", "system")
 """The public submodules (listed by ``dir(sdrectl)``)."""
 
 __all__ = [name for names in _EXPORTS.values() for name in names]

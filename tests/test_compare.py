@@ -113,3 +113,117 @@ def test_whole_loops_pickle_and_give_bit_identical_results(name):
     a = ct.input_output_response(system, t, X0=X0).outputs
     b = ct.input_output_response(clone, t, X0=X0).outputs
     assert a.tobytes() == b.tobytes()
+
+
+# ---------------------------------------------------------------- sensing
+ENCODERS = f"{C.RECOMMENDED}+encoders"
+MOTOR = f"{C.RECOMMENDED}+motor"
+
+
+def _blocks(system):
+    return {sys.name: sys for sys in system.syslist}
+
+
+@pytest.mark.parametrize("name, measured", [
+    (ENCODERS, ["theta1", "theta2", "theta3", "phi1", "phi2", "phi3"]),
+    (MOTOR, ["phi1", "phi2", "phi3"])])
+def test_sensed_loop_is_joined_by_name(name, measured):
+    system, plant, ctrl = C.build_compare_loop(name, "nominal", t_final=0.1)
+    blocks = _blocks(system)
+    enc, est = blocks["encoders"], blocks["estimator"]
+    assert enc.measured == measured
+    assert est.input_labels == [f"{m}_meas" for m in measured] + [
+        "tau1", "tau2", "tau3"]
+    xhat = [f"xhat[{i}]" for i in range(12)]
+    assert ctrl.input_labels[-12:] == xhat
+    assert not set(plant.state_labels) & set(ctrl.input_labels)
+    assert system.input_labels == [f"n[{i}]" for i in range(len(measured))]
+    assert system.output_labels[15:] == xhat
+    assert est.jacobian is False
+
+
+def test_ekf_row_is_the_same_block_with_jacobians():
+    system, _, _ = C.build_compare_loop(f"{ENCODERS}-ekf", "nominal",
+                                        t_final=0.1)
+    assert _blocks(system)["estimator"].jacobian is True
+
+
+def test_full_sensing_rows_are_unchanged():
+    system, _, _ = C.build_compare_loop(C.RECOMMENDED, "nominal",
+                                        t_final=0.1)
+    assert "estimator" not in _blocks(system) and system.ninputs == 0
+
+
+def test_estimator_weights_come_from_the_encoders_and_the_torque():
+    system, _, _ = C.build_compare_loop(ENCODERS, "nominal", t_final=0.1)
+    est = _blocks(system)["estimator"]
+    q = C.ENCODER_RESOLUTION
+    np.testing.assert_allclose(np.diag(est.RN), q ** 2 * (1 + 1 / 12),
+                               rtol=1e-12)
+    np.testing.assert_allclose(est.QN, C.TORQUE_UNCERTAINTY ** 2 * np.eye(3))
+    assert q == pytest.approx(4.79e-5, rel=1e-3)
+
+
+def test_sensed_run_is_reproducible_and_starts_from_the_readings():
+    a, failed = C.run_controller(ENCODERS, "nominal", t_final=0.05)
+    assert failed is None
+    b, _ = C.run_controller(ENCODERS, "nominal", t_final=0.05)
+    assert a.estimate.tobytes() == b.estimate.tobytes()
+    assert a.x.tobytes() == b.x.tobytes()
+    angles, rates = [0, 1, 2, 6, 7, 8], [3, 4, 5, 9, 10, 11]
+    # the first reading: the true angle, one count RMS of noise, rounded
+    e0 = a.estimate[angles, 0] - a.x[angles, 0]
+    assert np.all(np.abs(e0) <= 4.5 * C.ENCODER_RESOLUTION)
+    assert np.all(a.estimate[rates, 0] == 0.0)
+    # within 5 samples the estimate follows the angles to a few counts
+    assert np.max(np.abs(a.estimate[angles] - a.x[angles])) < 1e-3
+
+
+def test_the_noise_seed_reaches_the_run(monkeypatch):
+    a, _ = C.run_controller(MOTOR, "nominal", t_final=0.03)
+    monkeypatch.setattr(C, "NOISE_SEED", C.NOISE_SEED + 1)
+    b, _ = C.run_controller(MOTOR, "nominal", t_final=0.03)
+    assert not np.array_equal(a.estimate, b.estimate)
+
+
+def test_unknown_sensing_is_named():
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=r"unknown sensing 'psychic'; choose from "
+                             r"\['full', 'encoders', 'motor'\]"):
+        C.build_compare_loop(C.RECOMMENDED, overrides={"sensing": "psychic"})
+
+
+def test_sensed_outputs_have_the_documented_shape(tmp_path):
+    C.compare(("nominal",), tmp_path, controllers=(C.RECOMMENDED, MOTOR),
+              t_final=0.2)
+    on_disk = json.loads((tmp_path / "compare.json").read_text())
+    rows = on_disk["cases"]["nominal"]["controllers"]
+    assert rows[C.RECOMMENDED]["sensing"] == "full"
+    assert rows[C.RECOMMENDED]["estimator"] is None
+    assert "estimation_error" not in rows[C.RECOMMENDED]
+    entry = rows[MOTOR]
+    assert entry["failed"] is None
+    assert (entry["sensing"], entry["estimator"]) == ("motor", "sdre")
+    err = entry["estimation_error"]
+    assert err["states"][:3] == ["theta1", "theta2", "theta3"]
+    assert len(err["rms_from_1s"]) == len(err["final"]) == 12
+    assert entry["min_detectability_margin"] > 0
+    text = (tmp_path / "compare.md").read_text()
+    assert "## Measured as it really is" in text
+    assert "compare_nominal_estimation.png" in text
+    assert (tmp_path / "compare_nominal_estimation.png").read_bytes()[:4] \
+        == b"\x89PNG"
+
+
+def test_sensed_loop_pickles_and_gives_bit_identical_results():
+    import pickle
+    import control as ct
+    system, plant, _ = C.build_compare_loop(MOTOR, "model-error",
+                                            t_final=0.1)
+    clone = pickle.loads(pickle.dumps(system))
+    x0 = sdrectl.paper.loop.initial_state(plant)
+    t = np.arange(4) * 0.01
+    X0, U = C._loop_start(system, plant, x0, t)
+    a = ct.input_output_response(system, t, U, X0=X0).outputs
+    b = ct.input_output_response(clone, t, U, X0=X0).outputs
+    assert a.tobytes() == b.tobytes()

@@ -75,6 +75,7 @@ from ..controllers import sdre_tracker
 from ..discretize import discretize
 from ..exceptions import SDREArgumentError, SDREError
 from ..interconnect import interconnect
+from ..log import DiagnosticsLog
 from ..plants.rrr2 import Elastic2RRR, precompile_for_workers
 from ..plants.trajectory import feedforward_block
 from .cases import PAPER_RESULTS, Case, get_case, get_reading, weights
@@ -87,6 +88,7 @@ __all__ = ["SPECS", "CONTROLLERS", "RECOMMENDED", "Q_FACTOR", "Q_INTEGRAL",
            "HIGH_GAIN", "U_MAX", "PD_GAINS", "SENSING", "SENSED",
            "ENCODER_COUNTS", "ENCODER_RESOLUTION", "ENCODER_NOISE",
            "TORQUE_UNCERTAINTY", "NOISE_SEED", "estimator_weights",
+           "SensedResult",
            "compare", "run_controller", "compare_case", "build_compare_loop",
            "write_compare"]
 
@@ -505,16 +507,23 @@ def run_controller(name: str, case: Union[str, Case] = "nominal", *,
         np.zeros((0, t.size)), pose, reference_pose(t, MOTION_PERIOD),
         x[:3] - x[6:9], log, getattr(ctrl, "nsolves", 0),
         getattr(ctrl, "nevals", 0), t.size, wall, x0, on_reference,
-        estimate=y[15:27] if y.shape[0] > 15 else None)
+        estimate=y[15:27] if y.shape[0] > 15 else None,
+        estimator_log=_estimator_log(system))
     return run, None
+
+
+def _estimator_log(system):
+    est = {sys.name: sys for sys in system.syslist}.get("estimator")
+    return None if est is None else est.log.sorted()
 
 
 @dataclass
 class SensedResult(SimulationResult):
-    """A compare run; `estimate` is the estimator's ``x̂`` (12, N), None
-    with exact full-state feedback."""
+    """A compare run; `estimate` is the estimator's ``x̂`` (12, N) and
+    `estimator_log` its log, None with exact full-state feedback."""
 
     estimate: Optional[np.ndarray] = None
+    estimator_log: Optional[DiagnosticsLog] = None
 
 
 def _rms(u):
@@ -544,6 +553,33 @@ def _entry(run, companion, failed):
         if "1" in m["max_error_by_window_start"] else None,
         "real_time_factor": float(run.real_time_factor),
     }
+
+
+def _sensing_entry(name, run):
+    """The ``sensing`` keys of a row: set-up, estimator, estimation error.
+
+    ``estimation_error``: the RMS from 1 s on and the final value of
+    ``x̂ - x`` for each of the 12 states; ``min_detectability_margin``: the
+    smallest PBH detectability margin of ``(C, A(x̂))`` in the estimator's
+    log (how close the weakest mode came to unobservable).
+    """
+    spec = SPECS[name]
+    entry: dict[str, Any] = {"sensing": spec.get("sensing", "full"),
+                             "estimator": spec.get("estimator")}
+    if run is None or run.estimate is None:
+        return entry
+    err = run.estimate - run.x
+    late = run.t >= 1.0 if run.t[-1] >= 1.0 else slice(None)
+    entry["estimation_error"] = {
+        "states": list(make_plant().state_labels),
+        "rms_from_1s": np.sqrt(np.mean(err[:, late] ** 2, axis=1)).tolist(),
+        "final": err[:, -1].tolist()}
+    log = run.estimator_log
+    column = "measurement_detectability_margin"
+    if log is not None and len(log) and column in log.columns:
+        entry["min_detectability_margin"] = float(np.nanmin(
+            log.column(column)))
+    return entry
 
 
 def _task(task):
@@ -592,6 +628,7 @@ def compare_case(case: Union[str, Case],
         (run, failed), (comp, comp_failed) = results[2 * k], results[2 * k + 1]
         failed = failed or (comp_failed and f"companion run: {comp_failed}")
         entries[name] = _entry(run, comp, failed)
+        entries[name].update(_sensing_entry(name, run))
         runs[name] = run
     return entries, runs
 
@@ -650,7 +687,8 @@ def compare(cases: Sequence[str] = ("nominal", "model-error"),
 def is_compare_output(name):
     """Whether `name` is a file ``sdrectl compare`` writes."""
     return name in ("compare.json", "compare.md") or (
-        name.startswith("compare_") and name.endswith("_errors.png"))
+        name.startswith("compare_") and name.endswith(("_errors.png",
+                                                       "_estimation.png")))
 
 
 # ---------------------------------------------------------------- outputs
@@ -706,6 +744,7 @@ def compare_markdown(document):
                 lines.append(_row(f"`{name}`", e["factor_vs_paper"]))
         lines += ["", f"![tracking errors, {case}](compare_{case}_errors.png)",
                   ""]
+    lines += _sensing_markdown(document)
     return "\n".join(lines) + "\n"
 
 
@@ -735,6 +774,77 @@ def _error_figure(runs, case, path):
     plt.close(fig)
 
 
+def _estimation_figure(runs, case, path):
+    """``|x̂ - x|`` of the link angles, link rates and motor rates of every
+    sensed run (largest of the three joints at each time)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    groups = (("link angles |θ̂ - θ| [rad]", slice(0, 3)),
+              ("link rates |dθ̂ - dθ| [rad/s]", slice(3, 6)),
+              ("motor rates |dφ̂ - dφ| [rad/s]", slice(9, 12)))
+    for name, run in runs.items():
+        if run is None or getattr(run, "estimate", None) is None:
+            continue
+        err = np.abs(run.estimate - run.x)
+        for ax, (_, rows) in zip(axes, groups):
+            ax.semilogy(run.t, np.maximum(err[rows].max(axis=0), 1e-16),
+                        label=_LEGENDS.get(name, name), lw=1)
+    axes[0].axhline(ENCODER_RESOLUTION, color="k", ls=":", lw=1,
+                    label="one encoder count")
+    for ax, (label, _) in zip(axes, groups):
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=2, fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"Estimation error (largest joint): {get_case(case).title}",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    atomic_savefig(fig, path, dpi=200)
+    plt.close(fig)
+
+
+def _sensing_markdown(document):
+    """The sensing section of ``compare.md`` (empty without sensed rows)."""
+    rows = [(case, name, e) for case, block in document["cases"].items()
+            for name, e in block["controllers"].items()
+            if e.get("estimation_error")]
+    if not rows:
+        return []
+    lines = ["## Measured as it really is", "",
+             f"The `+encoders`, `+encoders-ekf` and `+motor` rows run the "
+             f"recommended tracker on 17-bit encoders ({ENCODER_COUNTS} "
+             f"counts per revolution, {ENCODER_RESOLUTION:.3g} rad, plus "
+             "one count RMS of white noise) on the links and the motors "
+             "(`encoders`) or on the motors only (`motor`); the rest of the "
+             "state is estimated by `sdrectl.sdre_estimator` (SDRE filter; "
+             "`-ekf`: extended Kalman filter) on the controller's model.  "
+             "RN = diag(σ² + q²/12) from the encoders, QN = "
+             f"({TORQUE_UNCERTAINTY:g} Nm)² I3 of unexplained torque "
+             "(the model-error case's 11 % torque error at 21.7 Nm RMS), "
+             "the same for every row and case.  Estimation error x̂ − x, "
+             "RMS from 1 s on (largest of the three joints):", "",
+             "| case | row | link angle [rad] | link rate [rad/s] | motor "
+             "angle [rad] | motor rate [rad/s] | final link angle [rad] | "
+             "min detectability margin |",
+             "|---" * 8 + "|"]
+    for case, name, e in rows:
+        rms = np.asarray(e["estimation_error"]["rms_from_1s"])
+        final = np.asarray(e["estimation_error"]["final"])
+        cells = [float(np.max(rms[k:k + 3])) for k in (0, 3, 6, 9)]
+        cells += [float(np.max(np.abs(final[:3]))),
+                  e.get("min_detectability_margin", "")]
+        lines.append(_row(f"{case} | `{name}`", cells))
+    lines.append("")
+    for case in document["cases"]:
+        if any(c == case for c, _, _ in rows):
+            lines += [f"![estimation error, {case}]"
+                      f"(compare_{case}_estimation.png)", ""]
+    return lines
+
+
 def write_compare(document: Mapping[str, Any],
                   runs: Mapping[str, Mapping[str, Optional[SimulationResult]]],
                   out_dir: StrPath) -> None:
@@ -749,6 +859,10 @@ def write_compare(document: Mapping[str, Any],
         for case, case_runs in runs.items():
             _error_figure(case_runs, case,
                           os.path.join(stage, f"compare_{case}_errors.png"))
+            if any(getattr(r, "estimate", None) is not None
+                   for r in case_runs.values()):
+                _estimation_figure(case_runs, case, os.path.join(
+                    stage, f"compare_{case}_estimation.png"))
         atomic_write_text(os.path.join(stage, "compare.md"),
                           compare_markdown(document))
         atomic_write_json(os.path.join(stage, "compare.json"),
