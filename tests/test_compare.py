@@ -207,6 +207,7 @@ def test_sensed_outputs_have_the_documented_shape(tmp_path):
     err = entry["estimation_error"]
     assert err["states"][:3] == ["theta1", "theta2", "theta3"]
     assert len(err["rms_from_1s"]) == len(err["final"]) == 12
+    assert len(entry["rms_error_last_1s"]) == 3
     assert entry["min_detectability_margin"] > 0
     text = (tmp_path / "compare.md").read_text()
     assert "## Measured as it really is" in text

@@ -155,14 +155,13 @@ for label, name in setups.items():
     runs[label] = run
     e = tracking_errors(run.pose, run.pose_ref)[:, -1]
     print(f"{label:9s} final e = {e[0]:+.2e} m, {e[1]:+.2e} m, "
-          f"{np.degrees(e[2]):+.2e} deg;  peak |u| = "
+          f"{e[2]:+.2e} deg;  peak |u| = "
           f"{np.max(np.abs(run.u)):.1f} Nm")
 
 # %%
 fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
 for label, run in runs.items():
-    e = np.abs(tracking_errors(run.pose, run.pose_ref))
-    e[2] = np.degrees(e[2])
+    e = np.abs(tracking_errors(run.pose, run.pose_ref))   # m, m, deg
     for k, ax in enumerate(axes):
         ax.semilogy(run.t, np.maximum(e[k], 1e-12), label=label, lw=1)
 for ax, ylabel in zip(axes, ["|e_x| [m]", "|e_y| [m]", "|e_θ| [deg]"]):

@@ -559,7 +559,9 @@ def _sensing_entry(name, run):
     """The ``sensing`` keys of a row: set-up, estimator, estimation error.
 
     ``estimation_error``: the RMS from 1 s on and the final value of
-    ``x̂ - x`` for each of the 12 states; ``min_detectability_margin``: the
+    ``x̂ - x`` for each of the 12 states; ``rms_error_last_1s``: the RMS
+    tracking error ``(x, y, θ)`` in m, m, deg over the last second (the
+    noise floor); ``min_detectability_margin``: the
     smallest PBH detectability margin of ``(C, A(x̂))`` in the estimator's
     log (how close the weakest mode came to unobservable).
     """
@@ -568,6 +570,11 @@ def _sensing_entry(name, run):
                              "estimator": spec.get("estimator")}
     if run is None or run.estimate is None:
         return entry
+    # with noisy readings the last sample's error is one draw of the
+    # noise floor: the RMS over the last second says how large it is
+    last = run.t >= run.t[-1] - 1.0
+    e = tracking_errors(run.pose, run.pose_ref)[:, last]
+    entry["rms_error_last_1s"] = np.sqrt(np.mean(e ** 2, axis=1)).tolist()
     err = run.estimate - run.x
     late = run.t >= 1.0 if run.t[-1] >= 1.0 else slice(None)
     entry["estimation_error"] = {
@@ -828,14 +835,16 @@ def _sensing_markdown(document):
              "RMS from 1 s on (largest of the three joints):", "",
              "| case | row | link angle [rad] | link rate [rad/s] | motor "
              "angle [rad] | motor rate [rad/s] | final link angle [rad] | "
-             "min detectability margin |",
-             "|---" * 8 + "|"]
+             "min detectability margin | RMS e_x, e_y [m], e_θ [deg] over "
+             "the last 1 s |",
+             "|---" * 9 + "|"]
     for case, name, e in rows:
         rms = np.asarray(e["estimation_error"]["rms_from_1s"])
         final = np.asarray(e["estimation_error"]["final"])
         cells = [float(np.max(rms[k:k + 3])) for k in (0, 3, 6, 9)]
         cells += [float(np.max(np.abs(final[:3]))),
-                  e.get("min_detectability_margin", "")]
+                  e.get("min_detectability_margin", ""),
+                  ", ".join(f"{v:.2g}" for v in e["rms_error_last_1s"])]
         lines.append(_row(f"{case} | `{name}`", cells))
     lines.append("")
     for case in document["cases"]:
