@@ -6,7 +6,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -201,8 +201,9 @@ plt.show()
 # `k (φ − θ)` alone.  The PBH test (`sdrectl.diagnostics`) measures how
 # far each mode of the frozen pair `(C, A(x))` is from unobservable:
 # `σ_min([A − λI; C])`, scaled.  Along the run, the motor-only pair is
-# observable everywhere, but its weakest mode is much closer to
-# unobservable than with link encoders.
+# observable everywhere: the springs are stiff, and its weakest mode keeps
+# a margin within a factor of about 2.5 of the link encoders'.
+# Observability is not what limits the motor-only robot.
 
 # %%
 def weakest_observability(run, measured, stride=10):
@@ -216,35 +217,43 @@ stride = 10
 t_obs = runs["motor"].t[::stride]
 fig, ax = plt.subplots(figsize=(8, 3))
 for label in ("encoders", "motor"):
-    ax.semilogy(t_obs, weakest_observability(runs[label],
-                                             compare.SENSING[label], stride),
-                label=label)
+    margin = weakest_observability(runs[label], compare.SENSING[label], stride)
+    print(f"{label:9s} smallest PBH observability margin along the run: "
+          f"{margin.min():.2e}")
+    ax.semilogy(t_obs, margin, label=label)
 ax.set(xlabel="t [s]", ylabel="smallest PBH margin",
        title="How observable the weakest mode is, along the run")
 ax.legend(fontsize=8)
 plt.show()
 
 # %% [markdown]
-# **The bias of the stiffness error.** The estimator infers the spring
-# deflection from the motor side, `φ − θ = (τ − I^r φ̈) / k`, with its
-# model's `k` 10 % too small: at rest it overestimates the deflection by
-# `τ/(0.9 k) − τ/k ≈ 0.11 τ/k`.  The integral action then drives the
-# *estimated* link angles to the reference, and the true ones stay off by
-# that bias.  The estimator's final link-angle error against this
-# prediction:
+# **The bias of the 10 % model error.**  The estimator's model has
+# stiffness, inertias and masses all 10 % small.  On the link side that
+# scaling cancels (gravity and spring torques scale together, so the model
+# predicts the true static deflection `g/k`); on the motor side it does not:
+# the model needs only `0.9 τ` to hold a deflection that takes `τ`.  Had the
+# estimator trusted the motor equation, it would have put the links off by
+# `(1/0.9 − 1) τ/k ≈ 0.11 τ/k`.  With the torque uncertainty `QN` it
+# spreads the disagreement between a torque it does not explain and small
+# offsets of the motor and link angles.  With motor encoders only, nothing
+# measures the link side, so the link offset goes straight into the pose
+# (the integral action drives the *estimated* angles to the reference):
 
 # %%
 run = runs["motor"]
 k = plant.params["k1"]
-predicted = -(1 / 0.9 - 1) * run.u[:, -1] / k
 print("link-angle estimation error at the end [rad]:",
       (run.estimate[0:3, -1] - run.x[0:3, -1]).round(7))
-print("predicted static bias -0.11 tau/k [rad]:     ", predicted.round(7))
+print("motor-angle estimation error at the end [rad]:",
+      (run.estimate[6:9, -1] - run.x[6:9, -1]).round(7))
+print("upper bound 0.11 tau/k [rad]:                ",
+      ((1 / 0.9 - 1) * np.abs(run.u[:, -1]) / k).round(7))
+e = tracking_errors(run.pose, run.pose_ref)[:, -1]
+print(f"final pose error: {e[0]:+.2e} m, {e[1]:+.2e} m, {e[2]:+.2e} deg")
 
 # %% [markdown]
-# The bias is a property of the model, not of the estimator: no choice of
-# `QN` and `RN` removes it, because with motor encoders alone nothing
-# measures the link side.  A link encoder does (the `encoders` set-up), or a
-# better stiffness.  `sdrectl compare` reports all three set-ups (and the
-# EKF baseline) for both cases; `docs/compare/compare.md` has the full
-# table.
+# No choice of `QN` and `RN` removes a bias that the measurements cannot
+# see; a link encoder does (the `encoders` set-up), or a better model.
+# `sdrectl compare` reports all three set-ups (and the EKF baseline) for
+# both cases against the paper's printed figures; `docs/compare/compare.md`
+# has the table and `docs/sensing.md` the discussion.
