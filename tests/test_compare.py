@@ -228,3 +228,26 @@ def test_sensed_loop_pickles_and_gives_bit_identical_results():
     a = ct.input_output_response(system, t, U, X0=X0).outputs
     b = ct.input_output_response(clone, t, U, X0=X0).outputs
     assert a.tobytes() == b.tobytes()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["nominal", "model-error"])
+def test_encoders_beat_the_printed_figures_up_to_the_noise_floor(case):
+    # docs/sensing.md: with link and motor encoders the recommended tracker
+    # keeps below the printed start-up torque and beats every printed error
+    # after settling; a final error that does not is within the noise floor
+    # of the last second (one draw of the encoder noise, not a bias)
+    entries, _ = C.compare_case(case, [ENCODERS], jobs=2)
+    e = entries[ENCODERS]
+    assert e["failed"] is None
+    printed = C._printed(case)
+    assert e["peak_startup_torque"] <= printed["peak_startup_torque"]
+    for ours, paper in zip(e["max_error_after_settling"],
+                           printed["max_error_after_settling"]):
+        assert abs(ours) < abs(paper)
+    for ours, paper, floor in zip(e["final_error"], printed["final_error"],
+                                  e["rms_error_last_1s"]):
+        assert abs(ours) < abs(paper) or abs(ours) < 3 * floor
+    # the estimate of the measured angles is good to about one count
+    rms = e["estimation_error"]["rms_from_1s"]
+    assert max(rms[0:3] + rms[6:9]) < 10 * C.ENCODER_RESOLUTION
