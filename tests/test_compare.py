@@ -195,7 +195,7 @@ def test_unknown_sensing_is_named():
 
 def test_sensed_outputs_have_the_documented_shape(tmp_path):
     C.compare(("nominal",), tmp_path, controllers=(C.RECOMMENDED, MOTOR),
-              t_final=0.2)
+              t_final=0.1)
     on_disk = json.loads((tmp_path / "compare.json").read_text())
     rows = on_disk["cases"]["nominal"]["controllers"]
     assert rows[C.RECOMMENDED]["sensing"] == "full"

@@ -768,14 +768,20 @@ def _error_figure(runs, case, path):
         for k, ax in enumerate(axes):
             ax.semilogy(run.t, np.maximum(np.abs(e[k]), 1e-16),
                         label=_LEGENDS.get(name, name), lw=1)
+    _finish_figure(fig, axes, labels, "Tracking error of every controller: "
+                   f"{get_case(case).title}", path)
+
+
+def _finish_figure(fig, axes, labels, title, path, fontsize=None):
+    """Labels, grid, one legend below, title; save and close."""
+    import matplotlib.pyplot as plt
     for ax, label in zip(axes, labels):
-        ax.set_ylabel(label)
+        ax.set_ylabel(label, fontsize=fontsize)
         ax.grid(True, which="both", alpha=0.3)
     handles, names = axes[0].get_legend_handles_labels()
     fig.legend(handles, names, loc="lower center", ncol=2, fontsize=8)
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle(f"Tracking error of every controller: {get_case(case).title}",
-                 fontsize=10)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
     atomic_savefig(fig, path, dpi=200)
     plt.close(fig)
@@ -800,17 +806,9 @@ def _estimation_figure(runs, case, path):
                         label=_LEGENDS.get(name, name), lw=1)
     axes[0].axhline(ENCODER_RESOLUTION, color="k", ls=":", lw=1,
                     label="one encoder count")
-    for ax, (label, _) in zip(axes, groups):
-        ax.set_ylabel(label, fontsize=8)
-        ax.grid(True, which="both", alpha=0.3)
-    handles, names = axes[0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="lower center", ncol=2, fontsize=8)
-    axes[-1].set_xlabel("t [s]")
-    fig.suptitle(f"Estimation error (largest joint): {get_case(case).title}",
-                 fontsize=10)
-    fig.tight_layout(rect=(0, 0.07, 1, 1))
-    atomic_savefig(fig, path, dpi=200)
-    plt.close(fig)
+    _finish_figure(fig, axes, [label for label, _ in groups],
+                   f"Estimation error (largest joint): {get_case(case).title}",
+                   path, fontsize=8)
 
 
 def _sensing_markdown(document):
@@ -841,7 +839,7 @@ def _sensing_markdown(document):
     for case, name, e in rows:
         rms = np.asarray(e["estimation_error"]["rms_from_1s"])
         final = np.asarray(e["estimation_error"]["final"])
-        cells = [float(np.max(rms[k:k + 3])) for k in (0, 3, 6, 9)]
+        cells: list[Any] = [float(np.max(rms[k:k + 3])) for k in (0, 3, 6, 9)]
         cells += [float(np.max(np.abs(final[:3]))),
                   e.get("min_detectability_margin", ""),
                   ", ".join(f"{v:.2g}" for v in e["rms_error_last_1s"])]
