@@ -415,7 +415,7 @@ def sensor(plant: ct.InputOutputSystem, measured: _Labels, *,
 
 
 class MeasuredModel(SDRESystem):
-    """A model whose outputs are what a sensor reads (see :func:`measured_model`).
+    """A model whose outputs are what a sensor reads (:func:`measured_model`).
 
     The states, inputs, parameters, ``A(x)``, ``B(x)`` and dynamics are the
     base model's; ``C(x)`` keeps the rows of the measured outputs.

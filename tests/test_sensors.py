@@ -18,7 +18,7 @@ pytestmark = pytest.mark.filterwarnings(
 
 
 def _ramp_plant(dt=DT):
-    """x = [s, v]: s ramps at v; outputs s and v (a discrete double integrator)."""
+    """x = [s, v], s ramps at rate v; outputs s and v (discrete time)."""
     return ct.nlsys(lambda t, x, u, p: [x[0] + dt * x[1], x[1]],
                     lambda t, x, u, p: x, states=["s", "v"],
                     outputs=["s", "v"], inputs=0, dt=dt, name="plant")
@@ -264,3 +264,58 @@ def test_bad_noise_arguments_are_named(args, match):
     with pytest.raises((sdrectl.SDREArgumentError,
                         sdrectl.SDREDimensionError), match=match):
         S.noise(*args)
+
+
+# ---------------------------------------------------------------- the model
+def _pendulum(outputs=None):
+    kw = {} if outputs is None else dict(
+        C=lambda x, p: np.eye(2), outputs=outputs)
+    return sdrectl.sdresys(
+        lambda x, p: [[0, 1], [-np.sinc(x[0] / np.pi), -0.1]],
+        lambda x, p: [[0], [1]], states=["theta", "omega"], inputs=["tau"],
+        name="pendulum", **kw)
+
+
+def test_measured_model_keeps_the_measured_rows_named_as_the_readings():
+    pend = _pendulum()
+    enc = S.sensor(pend, ["omega"], resolution=1e-3)
+    model = S.measured_model(pend, enc)
+    x = np.array([0.4, -1.2])
+    sdc, base = model.sdc(x), pend.sdc(x)
+    assert model.output_labels == ["omega_meas"]
+    np.testing.assert_array_equal(sdc.C, [[0.0, 1.0]])
+    assert sdc.A.tobytes() == base.A.tobytes()
+    assert model.dynamics(0, x, [0.3]).tobytes() == \
+        pend.dynamics(0, x, [0.3]).tobytes()
+    assert model.output(0, x, [0.0]).tolist() == [-1.2]
+
+
+def test_the_estimator_joins_the_sensor_by_name():
+    pend = _pendulum()
+    enc = S.sensor(pend, ["theta"], resolution=1e-3, noise_std=1e-3)
+    est = sdrectl.sdre_estimator(S.measured_model(pend, enc), QN=0.1,
+                                 RN=np.diag(enc.variance()))
+    assert est.input_labels == ["theta_meas", "tau"]
+
+
+def test_measured_model_of_the_robot_keeps_its_compiled_sample_step():
+    from sdrectl.paper.loop import PAPER_DT, initial_state, make_model
+    robot = make_model("nominal")
+    enc = S.sensor(robot, ["phi1", "phi2", "phi3"])
+    a = sdrectl.discretize(S.measured_model(robot, enc), PAPER_DT)
+    b = sdrectl.discretize(robot, PAPER_DT)
+    x, u = initial_state(robot), np.array([10.0, 20.0, 30.0])
+    assert a.updfcn(0, x, u, {}).tobytes() == b.updfcn(0, x, u, {}).tobytes()
+
+
+@pytest.mark.parametrize("model, sensor, match", [
+    ("plant", "enc", r"model must be an sdrectl.SDRESystem .*; received str"),
+    ("pend", "junk", r"sensor must be a Sensor .*; received str"),
+    ("pend2", "enc", r"the sensor measures \['s'\], which are not outputs "
+                     r"of the model 'pendulum'"),
+])
+def test_measured_model_bad_arguments(model, sensor, match):
+    enc = S.sensor(_ramp_plant(), ["s"])
+    models = {"plant": "plant", "pend": _pendulum(), "pend2": _pendulum()}
+    with pytest.raises(sdrectl.SDREArgumentError, match=match):
+        S.measured_model(models[model], enc if sensor == "enc" else "junk")
