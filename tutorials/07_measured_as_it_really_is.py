@@ -173,9 +173,9 @@ plt.show()
 
 # %% [markdown]
 # The estimation error `x̂ − x` of the link angles and rates: with link
-# encoders the angles are known to about a count and the rates are
-# reconstructed to mrad/s; with motor encoders only, the link angles are
-# inferred from the motor angles through the springs, and carry a bias.
+# encoders the angles are known to about a count and the rates to a few
+# mrad/s; with motor encoders only, the link angles are inferred from the
+# motor angles through the springs, and are about twice as noisy.
 
 # %%
 fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
@@ -230,30 +230,30 @@ plt.show()
 # **The bias of the 10 % model error.**  The estimator's model has
 # stiffness, inertias and masses all 10 % small.  On the link side that
 # scaling cancels (gravity and spring torques scale together, so the model
-# predicts the true static deflection `g/k`); on the motor side it does not:
-# the model needs only `0.9 τ` to hold a deflection that takes `τ`.  Had the
+# predicts the true static deflection); on the motor side it does not: the
+# model needs only `0.9 τ` to hold a deflection that takes `τ`.  Had the
 # estimator trusted the motor equation, it would have put the links off by
-# `(1/0.9 − 1) τ/k ≈ 0.11 τ/k`.  With the torque uncertainty `QN` it
-# spreads the disagreement between a torque it does not explain and small
-# offsets of the motor and link angles.  With motor encoders only, nothing
-# measures the link side, so the link offset goes straight into the pose
-# (the integral action drives the *estimated* angles to the reference):
+# `(1/0.9 − 1) τ/k ≈ 0.11 τ/k`.  With the torque uncertainty `QN` it puts
+# most of the disagreement into the *motor* angles, which the encoders see,
+# and leaves the links, which nothing sees, within about a count.  The mean
+# estimation error over the second half of the run, against that bound:
 
 # %%
 run = runs["motor"]
+half = run.t >= run.t[-1] / 2
+err = run.estimate - run.x
 k = plant.params["k1"]
-print("link-angle estimation error at the end [rad]:",
-      (run.estimate[0:3, -1] - run.x[0:3, -1]).round(7))
-print("motor-angle estimation error at the end [rad]:",
-      (run.estimate[6:9, -1] - run.x[6:9, -1]).round(7))
-print("upper bound 0.11 tau/k [rad]:                ",
+print("link-angle bias  [rad]:", err[0:3, half].mean(axis=1).round(7))
+print("motor-angle bias [rad]:", err[6:9, half].mean(axis=1).round(7))
+print("bound 0.11 tau/k [rad]:",
       ((1 / 0.9 - 1) * np.abs(run.u[:, -1]) / k).round(7))
-e = tracking_errors(run.pose, run.pose_ref)[:, -1]
-print(f"final pose error: {e[0]:+.2e} m, {e[1]:+.2e} m, {e[2]:+.2e} deg")
+e = tracking_errors(run.pose, run.pose_ref)[:, half]
+print("pose error mean:", e.mean(axis=1).round(7), " std:", e.std(axis=1).round(7))
 
 # %% [markdown]
-# No choice of `QN` and `RN` removes a bias that the measurements cannot
-# see; a link encoder does (the `encoders` set-up), or a better model.
+# On this robot the motor-only set-up is limited by the encoder noise as it
+# comes through the springs (its pose noise is about twice that of the
+# `encoders` set-up), not by observability and hardly by the model error.
 # `sdrectl compare` reports all three set-ups (and the EKF baseline) for
 # both cases against the paper's printed figures; `docs/compare/compare.md`
 # has the table and `docs/sensing.md` the discussion.

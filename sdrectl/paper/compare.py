@@ -802,12 +802,13 @@ def _estimation_figure(runs, case, path):
             continue
         err = np.abs(run.estimate - run.x)
         for ax, (_, rows) in zip(axes, groups):
-            ax.semilogy(run.t, np.maximum(err[rows].max(axis=0), 1e-16),
+            # floor: the rates start exactly at rest (a zero error)
+            ax.semilogy(run.t, np.maximum(err[rows].max(axis=0), 1e-8),
                         label=_LEGENDS.get(name, name), lw=1)
     axes[0].axhline(ENCODER_RESOLUTION, color="k", ls=":", lw=1,
                     label="one encoder count")
     _finish_figure(fig, axes, [label for label, _ in groups],
-                   f"Estimation error (largest joint): {get_case(case).title}",
+                   f"Estimation error x̂ - x (largest joint), {case} case",
                    path, fontsize=8)
 
 
@@ -830,7 +831,10 @@ def _sensing_markdown(document):
              f"({TORQUE_UNCERTAINTY:g} Nm)² I3 of unexplained torque "
              "(the model-error case's 11 % torque error at 21.7 Nm RMS), "
              "the same for every row and case.  Estimation error x̂ − x, "
-             "RMS from 1 s on (largest of the three joints):", "",
+             "RMS from 1 s on (largest of the three joints); the smallest "
+             "detectability margin of (C, A(x̂)) in the estimator's log "
+             "(its non-stable modes); the RMS tracking error over the last "
+             "second, the noise floor that a final error is one draw of:", "",
              "| case | row | link angle [rad] | link rate [rad/s] | motor "
              "angle [rad] | motor rate [rad/s] | final link angle [rad] | "
              "min detectability margin | RMS e_x, e_y [m], e_θ [deg] over "
