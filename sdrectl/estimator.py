@@ -63,7 +63,8 @@ log also carries them under the estimator's names:
 ``noise_stabilizable``, ``noise_stabilizability_margin``
     stabilizability of ``(A(x̂), G Q_N^{1/2})`` (the dual's ``detectable``);
 ``innovation_norm``
-    ``||y - h(x̂)||``, the measurement residual;
+    ``||y - h(x̂)||``, the measurement residual of the evaluation that
+    computed the gain (a cached gain is not logged again);
 ``gain_norm``
     the 2-norm of ``L``;
 ``riccati_residual``, ``max_cl_real``, ``min_damping``
@@ -84,6 +85,7 @@ warm-starts afresh, and a fresh block and its pickle give bit-identical
 simulations.
 """
 
+import inspect
 import logging
 import math
 import threading
@@ -95,13 +97,11 @@ import control as ct
 
 from ._typing import ArrayLike, FloatArray, Params, Signals
 from . import riccati as _riccati
+from ._estimator_loop import closed_loop_with_estimator
 from .cache import ExactCache
-from .diagnostics import (PointwiseDiagnostics, pointwise_diagnostics,
-                          symmetric_sqrt)
-from .exceptions import (AssemblyError, RiccatiError, SDCDomainError,
-                         SDREArgumentError, SDREDimensionError,
-                         SingularConfigurationError)
-from .interconnect import interconnect
+from .controllers import _MODEL_FAILURES, _unavailable_diagnostics
+from .diagnostics import pointwise_diagnostics
+from .exceptions import RiccatiError, SDREArgumentError, SDREDimensionError
 from .laws import zoh_pair
 from .log import ControllerLog, log_record
 from .policy import FailurePolicy
@@ -116,23 +116,6 @@ logger = logging.getLogger("sdrectl")
 FORMS = ("differential", "algebraic")
 
 _FD_STEP = np.finfo(float).eps ** (1.0 / 3.0)
-
-# The model's own failures that the failure policy handles, as in
-# sdrectl.controllers (which imports this module, so not from there).
-_MODEL_FAILURES = (SDCDomainError, AssemblyError, SingularConfigurationError)
-
-
-def _unavailable_diagnostics(discrete: bool) -> PointwiseDiagnostics:
-    """Record of an estimate at which the frozen pair could not be formed
-    (every figure unknown), as :mod:`sdrectl.controllers` logs one."""
-    nan = float("nan")
-    return PointwiseDiagnostics(
-        controllable=False, pbh_controllable=False, controllable_dim=-1,
-        pbh_controllability_margin=nan, naive_rank=-1, stabilizable=False,
-        stabilizability_margin=nan, detectable=False,
-        detectability_margin=nan, riccati_residual=nan, min_damping=nan,
-        max_cl_real=nan, ok=False, discrete=discrete, level="lean")
-
 
 # --------------------------------------------------------------- the model
 class _ModelView:
@@ -174,12 +157,24 @@ class _ModelView:
         """``h(x) = C(x) x``."""
         return self.sdc._evaluate(x, params, need_C=True).C @ x
 
-    def frozen(self, x: FloatArray, u: FloatArray, params: dict[str, Any]
-               ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def evaluate(self, x: FloatArray, u: FloatArray, params: dict[str, Any]
+                 ) -> tuple[FloatArray, FloatArray, Any]:
+        """``(f(x, u), h(x), SDC(A, B, C))`` from one evaluation of the
+        model's SDC matrices."""
+        sdc = self.sdc._evaluate(x, params, need_C=True)
+        if self.step is not None:
+            f = self.predict(x, u, params)
+        else:
+            f = sdc.A @ x + sdc.B @ u
+        return f, sdc.C @ x, sdc
+
+    def frozen(self, x: FloatArray, u: FloatArray, params: dict[str, Any],
+               sdc: Any = None) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(A, B, C)`` at ``x``: the SDC (ZOH for a discretized model) or
         the Jacobians of ``f`` and ``h``; ``B`` is the SDC's, the default
-        noise input matrix."""
-        A, B, C = self.sdc._evaluate(x, params, need_C=True)
+        noise input matrix.  `sdc`: the SDC matrices at ``x`` if known."""
+        A, B, C = self.sdc._evaluate(x, params, need_C=True) if sdc is None \
+            else sdc
         if self.step is not None:
             A, B = zoh_pair(A, B, self.dt)
         if self.jacobian:
@@ -342,7 +337,6 @@ class SDREEstimator(ct.NonlinearIOSystem):
                      f"{list(view.sdc.output_labels)}")
         self.QN, self.RN = validate_weights(QN, RN, g, p, names=("QN", "RN"))
         self._RN_inv = np.linalg.inv(self.RN)
-        self._QN_half = symmetric_sqrt(self.QN)
         self._W_const = (None if self.G is None or callable(self.G) else
                          self.G @ self.QN @ self.G.T)
         self.P0 = None if P0 is None else _covariance(P0, n, "P0")
@@ -475,11 +469,11 @@ class SDREEstimator(ct.NonlinearIOSystem):
             return APCt @ np.linalg.inv(self.RN + C @ P @ C.T)
         return P @ C.T @ self._RN_inv
 
-    def _compute(self, t, xhat, uc, P, innovation):
+    def _compute(self, t, xhat, uc, P, innovation, sdc=None):
         """Gain at the estimate ``xhat`` (policy applied, logged)."""
         params = self._model_params
         try:
-            A, B, C = self._view.frozen(xhat, uc, params)
+            A, B, C = self._view.frozen(xhat, uc, params, sdc)
         except _MODEL_FAILURES as exc:
             return self._fail(t, xhat, type(exc).__name__, str(exc), None,
                               exc, innovation)
@@ -523,16 +517,16 @@ class SDREEstimator(ct.NonlinearIOSystem):
 
     def _diagnose(self, A, C, W, L, solution):
         discrete = self._view.discrete
+        level = "full" if self.diagnostics == "full" else "lean"
         if solution is None:
             eigs = np.linalg.eigvals(A - L @ C)
             return pointwise_diagnostics(
                 A.T, C.T, _symmetric(W), cl_eigs=eigs, discrete=discrete,
-                residual_tol=self.rtol, level=self.diagnostics)
+                residual_tol=self.rtol, level=level)
         return pointwise_diagnostics(
             A.T, C.T, _symmetric(W), X=solution.X, R=self.RN,
             cl_eigs=solution.eigenvalues, residual=solution.residual,
-            residual_tol=self.rtol, discrete=discrete,
-            level=self.diagnostics)
+            residual_tol=self.rtol, discrete=discrete, level=level)
 
     def _append(self, t, x, diag, action, method, cause, innovation, L,
                 fallback=False):
@@ -582,9 +576,10 @@ class SDREEstimator(ct.NonlinearIOSystem):
             self._last_good = candidate
             return candidate
         held = self._last_good
+        assert held is not None             # else the policy raised
         return _Gain(held.L, held.A, held.C, held.W, index)
 
-    def _gain(self, t, xhat, uc, P, innovation):
+    def _gain(self, t, xhat, uc, P, innovation, sdc=None):
         """The gain for these exact inputs, from the cache if seen."""
         parts = [xhat.tobytes()]
         if P is not None:
@@ -594,7 +589,7 @@ class SDREEstimator(ct.NonlinearIOSystem):
         key = b"".join(parts)
         gain = self._gains.get(key)
         if gain is None:
-            gain = self._compute(t, xhat, uc, P, innovation)
+            gain = self._compute(t, xhat, uc, P, innovation, sdc)
             self._gains.put(key, gain)
         self.log.note_evaluation(t, gain.index)
         return gain
@@ -615,9 +610,11 @@ class SDREEstimator(ct.NonlinearIOSystem):
         P = x[n:].reshape(n, n) if self.form == "differential" else None
         params = self._model_params
         with self._lock:
-            innovation = y - self._view.measure(xhat, params)
-            gain = self._gain(t, xhat, uc, P, innovation)
-            prediction = self._view.predict(xhat, uc, params)
+            # the prediction and the measurement are needed whatever the
+            # policy: a model that cannot be evaluated at xhat raises here
+            prediction, h, sdc = self._view.evaluate(xhat, uc, params)
+            innovation = y - h
+            gain = self._gain(t, xhat, uc, P, innovation, sdc)
         dxhat = prediction + gain.L @ innovation
         if P is None:
             return dxhat
@@ -632,7 +629,7 @@ class SDREEstimator(ct.NonlinearIOSystem):
     def _output(self, t: float, x: ArrayLike, u: ArrayLike, _params: Params
                 ) -> FloatArray:
         """Output function: the estimate (the first n states)."""
-        return np.array(x[:self._n], dtype=float)
+        return np.array(np.asarray(x)[:self._n], dtype=float)
 
     # --- user-facing evaluation ---------------------------------------------
     def gain(self, xhat: ArrayLike, P: Optional[ArrayLike] = None,
@@ -686,23 +683,15 @@ def _vector(v: ArrayLike, size: int, label: str) -> FloatArray:
 
 def _covariance(P: ArrayLike, n: int, label: str) -> FloatArray:
     P = _matrix(P, label, (n, n), "a covariance of the states")
-    if np.linalg.norm(P - P.T) > 1e-10 * max(np.linalg.norm(P), 1.0):
+    if np.linalg.norm(P - P.T) > 1e-10 * max(float(np.linalg.norm(P)), 1.0):
         raise SDREArgumentError(f"{label} must be symmetric")
     return P
 
 
 def sdre_estimator(model: Any, QN: ArrayLike, RN: ArrayLike,
                    P0: Optional[ArrayLike] = None,
-                   G: Union[ArrayLike, Any, None] = None, *,
-                   form: str = "differential", jacobian: bool = False,
-                   estimate_labels: Signals = "xhat[{i}]",
-                   covariance_labels: Union[str, Sequence[str]] = "P[{i},{j}]",
-                   measurement_labels: Signals = None,
-                   control_labels: Signals = None, on_failure: str = "raise",
-                   diagnostics: Union[bool, str] = True, method: str = "auto",
-                   rtol: float = 1e-8, warm_start: Optional[bool] = None,
-                   cache_size: int = 8, name: Optional[str] = None,
-                   params: Params = None) -> SDREEstimator:
+                   G: Union[ArrayLike, Any, None] = None, **options: Any
+                   ) -> SDREEstimator:
     r"""State-dependent estimator block (SDRE filter, or EKF).
 
     The nonlinear counterpart of :func:`control.create_estimator_iosystem`,
@@ -726,6 +715,9 @@ def sdre_estimator(model: Any, QN: ArrayLike, RN: ArrayLike,
     G : array_like or callable, optional
         Noise input matrix ``(n, g)`` or ``G(x, params)``.  Default: the
         model's ``B(x̂)`` (python-control's default ``G = sys.B``).
+    **options
+        The keyword-only options below (an unknown one raises
+        :class:`TypeError`).
     form : {'differential', 'algebraic'}, optional
         ``'differential'`` (default): states ``xhat`` and ``P``, the
         covariance integrated along the estimate.  ``'algebraic'``: states
@@ -803,73 +795,12 @@ def sdre_estimator(model: Any, QN: ArrayLike, RN: ArrayLike,
     >>> bool(est.log.summary()['all_stabilizable'])     # (C, A) detectable
     True
     """
-    return SDREEstimator(
-        model, QN, RN, P0, G, form=form, jacobian=jacobian,
-        estimate_labels=estimate_labels, covariance_labels=covariance_labels,
-        measurement_labels=measurement_labels, control_labels=control_labels,
-        on_failure=on_failure, diagnostics=diagnostics, method=method,
-        rtol=rtol, warm_start=warm_start, cache_size=cache_size, name=name,
-        params=params)
+    return SDREEstimator(model, QN, RN, P0, G, **options)
 
 
-def closed_loop_with_estimator(plant: ct.InputOutputSystem,
-                               ctrl: ct.InputOutputSystem,
-                               estimator: ct.InputOutputSystem, nstates: int,
-                               name: Optional[str] = None
-                               ) -> ct.InputOutputSystem:
-    """Join a plant, an estimator and a state-feedback block, as
-    :func:`control.create_statefbk_iosystem` does with ``estimator=``.
-
-    The controller's last `nstates` inputs (its state inputs) are renamed
-    to the estimator's outputs, so that it reads the estimates; every input
-    of the estimator must be a plant output (a measurement) or a
-    controller output (a control).  The closed loop's states are the
-    plant's, the estimator's, then the controller's (its integrators); its
-    inputs are the controller's exogenous inputs and any unconnected
-    input; its outputs the plant's outputs, then the controls.  Used by
-    :func:`sdrectl.create_sdre_iosystem`; the estimator may be an
-    :class:`SDREEstimator` or :func:`control.create_estimator_iosystem`'s.
-
-    Raises
-    ------
-    SDREArgumentError
-        If the estimator's timebase is not the plant's, its number of
-        outputs is not `nstates`, or one of its inputs is neither a plant
-        output nor a controller output.
-    """
-    if not isinstance(estimator, ct.InputOutputSystem):
-        raise SDREArgumentError(
-            "estimator must be an I/O system (sdrectl.sdre_estimator or "
-            "control.create_estimator_iosystem); received "
-            f"{type(estimator).__name__}")
-    discrete = ct.isdtime(plant, strict=True)
-    if discrete != ct.isdtime(estimator, strict=True) or (
-            discrete and estimator.dt != plant.dt):
-        raise SDREArgumentError(
-            f"estimator {estimator.name!r} has dt={estimator.dt!r} but the "
-            f"simulated plant {plant.name!r} has dt={plant.dt!r}: a "
-            + ("continuous estimator cannot be joined to a discrete plant; "
-               "build the estimator on the discrete model (sdrectl."
-               "discretize(model, dt)) or on a discrete-time SDRESystem"
-               if discrete else "discrete estimator needs a discrete plant "
-               "with the same sample time (create_sdre_iosystem's dt=)"))
-    if estimator.noutputs != nstates:
-        raise SDREArgumentError(
-            f"estimator {estimator.name!r} must output the {nstates} state "
-            f"estimates the controller reads; it has {estimator.noutputs} "
-            f"outputs {estimator.output_labels}")
-    known = set(plant.output_labels) | set(ctrl.output_labels)
-    unknown = [s for s in estimator.input_labels if s not in known]
-    if unknown:
-        raise SDREArgumentError(
-            f"estimator {estimator.name!r} inputs {unknown} are neither "
-            f"outputs of the plant {plant.name!r} "
-            f"({list(plant.output_labels)}) nor controls "
-            f"({list(ctrl.output_labels)}); name its inputs like the "
-            "plant's signals (measurement_labels=, control_labels=)")
-    exogenous = list(ctrl.input_labels[:ctrl.ninputs - nstates])
-    ctrl.update_names(inputs=exogenous + list(estimator.output_labels))
-    return interconnect(
-        [plant, estimator, ctrl], inputs=exogenous or None, add_unused=True,
-        outputs=list(plant.output_labels) + list(ctrl.output_labels),
-        name=name or f"{plant.name}_{ctrl.name}")
+# help() and the API page show the options with their defaults (the call
+# passes them on to SDREEstimator, which raises TypeError on an unknown one)
+sdre_estimator.__signature__ = inspect.signature(  # type: ignore[attr-defined]
+    SDREEstimator.__init__).replace(parameters=list(inspect.signature(
+        SDREEstimator.__init__).parameters.values())[1:],
+    return_annotation=SDREEstimator)

@@ -238,3 +238,385 @@ def test_create_sdre_iosystem_with_estimator_equals_python_control(
     tol = 1e-10 if dt else 1e-5
     np.testing.assert_allclose(a.states, b.states[order], rtol=0, atol=tol)
     np.testing.assert_allclose(a.outputs, b.outputs, rtol=0, atol=tol)
+
+
+def test_python_controls_own_estimator_can_feed_an_sdre_controller():
+    ss_sys, plant = plant_pair()
+    QN, RN = weights(1, 2)
+    theirs = ct.create_estimator_iosystem(ss_sys, QN, RN)
+    ours = sdre_estimator(plant, QN, RN, diagnostics=False)
+    loops = [sdrectl.create_sdre_iosystem(plant, np.eye(3), 0.5, estimator=e,
+                                          warm_start=False)[1]
+             for e in (ours, theirs)]
+    X = np.concatenate([[1.0, -0.5, 0.3, 0.0, 0.2, 0.0], np.eye(3).ravel()])
+    np.testing.assert_allclose(loops[0].dynamics(0, X, []),
+                               loops[1].dynamics(0, X, []), rtol=1e-12,
+                               atol=1e-12)
+
+
+# --- a nonlinear pendulum measured by its angle ------------------------------
+DAMPING = 0.5
+
+
+def pendulum_A(x, params):
+    # theta'' = -sin(theta) - b omega + tau, with sin(theta) = sinc * theta
+    return [[0.0, 1.0], [-np.sinc(x[0] / np.pi), -DAMPING]]
+
+
+def pendulum_B(x, params):
+    return [[0.0], [1.0]]
+
+
+def pendulum_C(x, params):
+    return [[1.0, 0.0]]
+
+
+def pendulum(dt=0):
+    plant = sdresys(pendulum_A, pendulum_B, pendulum_C,
+                    states=["theta", "omega"], inputs=["tau"],
+                    outputs=["angle"], name="pendulum")
+    return sdrectl.discretize(plant, dt) if dt else plant
+
+
+def noisy(plant):
+    """The pendulum driven by ``u + w`` and measured as ``angle + v``."""
+    return ct.interconnect(
+        [plant, ct.summing_junction(["u", "w"], "tau", name="torque"),
+         ct.summing_junction(["angle", "v"], "y", name="sensor")],
+        inputs=["u", "w", "v"], outputs=["y"], name="noisy",
+        dt=plant.dt)
+
+
+@pytest.mark.parametrize("form, jacobian", [
+    ("differential", False), ("algebraic", False), ("differential", True),
+    ("algebraic", True)])
+def test_pendulum_estimate_converges_from_a_wrong_initial_estimate(
+        form, jacobian):
+    plant = pendulum()
+    est = sdre_estimator(plant, QN=0.1, RN=1e-4, form=form,
+                         jacobian=jacobian, control_labels=["tau"])
+    loop = ct.interconnect([plant, est], inputs=["tau"],
+                           outputs=["xhat[0]", "xhat[1]"])
+    T = np.linspace(0, 8, 81)
+    # a large swing (the nonlinearity matters), the estimate at rest
+    x0 = np.concatenate([[2.0, 0.0], est.initial_state([0.0, 0.0])])
+    resp = ct.input_output_response(
+        loop, T, np.sin(T), x0,
+        solve_ivp_kwargs=dict(rtol=1e-7, atol=1e-9))
+    error = np.abs(resp.states[:2] - resp.outputs)
+    assert error[:, 0].max() == 2.0
+    assert error[:, T >= 6].max() < 1e-4
+    assert np.abs(resp.states[0]).max() > 1.5        # a large swing
+    summary = est.log.summary()
+    assert summary["all_stabilizable"] is True       # (C, A) detectable
+    assert est.log.measurement_detectable.all()
+    assert (est.log.measurement_detectability_margin > 1e-3).all()
+
+
+def linearized_covariance(dt, QN, RN, theta):
+    """The a priori steady-state error covariance of the discrete Kalman
+    filter of the pendulum linearized at the angle `theta` (ZOH over dt)."""
+    A = [[0, 1], [-np.cos(theta), -DAMPING]]
+    sysd = ct.c2d(ct.ss(A, [[0], [1]], [[1, 0]], 0), dt)
+    _, P, _ = ct.dlqe(sysd.A, sysd.B, sysd.C, QN, RN)
+    return P
+
+
+def linear_filter_rms(dt, QN, RN, W, V, window):
+    """RMS error of the steady Kalman filter of the pendulum linearized at
+    rest, run on the linearized plant with the noise sequences W, V."""
+    sysd = ct.c2d(ct.ss([[0, 1], [-1, -DAMPING]], [[0], [1]], [[1, 0]], 0),
+                  dt)
+    A, B, C = sysd.A, sysd.B[:, 0], sysd.C[0]
+    L = ct.dlqe(A, sysd.B, sysd.C, QN, RN)[0][:, 0]
+    x, xhat, errors = np.zeros(2), np.zeros(2), []
+    for w, v in zip(W, V):
+        errors.append(x - xhat)
+        xhat = A @ xhat + L * (C @ x + v - C @ xhat)
+        x = A @ x + B * w
+    return np.sqrt(np.mean(np.array(errors)[window] ** 2, axis=0))
+
+
+@pytest.mark.parametrize("form, jacobian", [
+    ("differential", False), ("algebraic", False),
+    pytest.param("differential", True, marks=pytest.mark.slow),
+    pytest.param("algebraic", True, marks=pytest.mark.slow)])
+def test_pendulum_rms_estimation_error_is_below_the_linearized_bound(
+        form, jacobian):
+    """Noise as seeded exogenous inputs: a process noise torque ``w`` of
+    covariance QN per sample and an angle noise ``v`` of covariance RN.
+    The bound: near an angle theta the pendulum is its linearization
+    there, whose steady Kalman filter has the a priori error covariance
+    P(theta) (dlqe of the ZOH pair); over the angles the swing visits, the
+    RMS error is about sqrt(max P_ii(theta)).  An RMS over 1000
+    correlated samples spreads: for the linear filter its 99.9th
+    percentile is 1.35 sqrt(P_ii) (190 windows of a 200000-step linear
+    simulation), so the bound is 1.5 sqrt(max P_ii(theta)).  This seed's
+    noise is a bad draw (the linear filter itself gets 1.28 and 1.41 on
+    it), so the test also compares with that filter run on the same noise,
+    the draw's luck removed: the nonlinear estimators are within 2 % of
+    it, the test allows 10 %.  An estimate that is not corrected (the
+    plant's own swing, below) is far above both.
+    """
+    dt, QN, RN = 0.02, 1e-3, 1e-4
+    plant = pendulum(dt)
+    est = sdre_estimator(plant, QN, RN, form=form, jacobian=jacobian,
+                         measurement_labels=["y"], control_labels=["u"],
+                         diagnostics=False)
+    loop = ct.interconnect([noisy(plant), est], inputs=["u", "w", "v"],
+                           outputs=["xhat[0]", "xhat[1]"], dt=dt)
+    T = np.arange(0, 25, dt)
+    rng = np.random.default_rng(20)
+    U = np.vstack([0.5 * np.sin(T),
+                   rng.normal(scale=np.sqrt(QN), size=T.size),
+                   rng.normal(scale=np.sqrt(RN), size=T.size)])
+    x0 = np.concatenate([[1.0, 0.0], est.initial_state([0.0, 0.0])])
+    resp = ct.input_output_response(loop, T, U, x0)
+    steady = T >= 5
+    error = resp.states[:2, steady] - resp.outputs[:, steady]
+    rms = np.sqrt(np.mean(error ** 2, axis=1))
+    swing = np.abs(resp.states[0]).max()
+    worst = np.max([np.diag(linearized_covariance(dt, QN, RN, theta))
+                    for theta in np.linspace(0, swing, 16)], axis=0)
+    bound = 1.5 * np.sqrt(worst)
+    assert np.all(rms < bound), (rms, bound)
+    linear = linear_filter_rms(dt, QN, RN, U[1], U[2], steady)
+    assert np.all(rms < 1.1 * linear), (rms, linear)
+    # the test can fail: without the correction the error is far larger
+    open_loop = np.sqrt(np.mean((resp.states[:2, steady]) ** 2, axis=1))
+    assert np.all(open_loop > 5 * bound)
+
+
+# --- an unobservable measurement -------------------------------------------------
+def integrator_measured_by_its_velocity():
+    """x' = v, v' = -v + u, measured by v only: x is unobservable and not
+    stable (a free integrator), so (C, A) is not detectable anywhere."""
+    return sdresys(lambda x, p: [[0.0, 1.0], [0.0, -1.0]],
+                   lambda x, p: [[0.0], [1.0]], lambda x, p: [[0.0, 1.0]],
+                   states=["x", "v"], inputs=["u"], outputs=["speed"])
+
+
+def test_unobservable_measurement_is_refused_by_the_algebraic_form():
+    est = sdre_estimator(integrator_measured_by_its_velocity(), 1.0, 0.1,
+                         form="algebraic")
+    with pytest.raises(sdrectl.RiccatiError, match="sdre_estimator: .*"
+                       "at t=0, xhat="):
+        est.dynamics(0, [1.0, 0.0], [0.0, 0.0])
+    assert est.log.raw.action.tolist() == ["raised"]
+
+
+def test_unobservable_measurement_is_logged_as_not_detectable():
+    est = sdre_estimator(integrator_measured_by_its_velocity(), 1.0, 0.1,
+                         on_failure="warn")
+    with pytest.warns(RuntimeWarning, match="not detectable"):
+        est.dynamics(0, [1.0, 0.0] + [1.0, 0, 0, 1.0], [0.0, 0.0])
+    log = est.log.raw
+    assert log.measurement_detectable.tolist() == [False]
+    assert log.measurement_detectability_margin[0] < 1e-8
+    assert log.action.tolist() == ["warned"]
+    assert est.log.summary()["all_stabilizable"] is False
+
+
+def test_the_default_differential_form_raises_when_not_detectable():
+    est = sdre_estimator(integrator_measured_by_its_velocity(), 1.0, 0.1)
+    with pytest.raises(sdrectl.RiccatiError, match="not detectable"):
+        est.dynamics(0, [1.0, 0.0] + [1.0, 0, 0, 1.0], [0.0, 0.0])
+
+
+def near_unobservable(eps):
+    """Two undamped oscillators (their modes must be observed) measured as
+    ``y = theta1 + (cos(theta1) + eps) theta2``: at theta1 = pi/2 the
+    second is barely seen."""
+    def A(x, p):
+        return [[0, 1, 0, 0], [-np.sinc(x[0] / np.pi), 0, 0, 0],
+                [0, 0, 0, 1], [0, 0, -4.0, 0]]
+
+    return sdresys(A, lambda x, p: [[0.0], [1.0], [0.0], [1.0]],
+                   lambda x, p: [[1.0, 0.0, np.cos(x[0]) + eps, 0.0]],
+                   states=["theta1", "omega1", "theta2", "omega2"],
+                   inputs=["tau"], outputs=["y"])
+
+
+def test_a_near_unobservable_estimate_shows_in_the_log():
+    est = sdre_estimator(near_unobservable(1e-7), 0.1, 1e-4,
+                         form="algebraic", on_failure="hold")
+    est.gain([0.0, 0.0, 0.0, 0.0], t=0.0)
+    est.gain([np.pi / 2, 0.0, 0.0, 0.0], t=1.0)
+    margins = est.log.measurement_detectability_margin
+    assert margins[0] > 1e-2
+    assert margins[1] < 1e-6                    # barely observable there
+    assert est.log.raw.action.tolist()[0] == "solved"
+
+
+# --- bad inputs -----------------------------------------------------------------
+@pytest.mark.parametrize("kwargs, error, message", [
+    (dict(QN=np.eye(2)), sdrectl.SDREDimensionError,
+     r"QN must have shape \(1, 1\) \(covariance of the 1 process noise "
+     r"inputs \(the model's inputs, G = B\(x\)\)\); received shape \(2, 2\)"),
+    (dict(RN=np.eye(2)), sdrectl.SDREDimensionError,
+     r"RN must have shape \(1, 1\) \(covariance of the 1 measurements "
+     r"\['angle'\]\); received shape \(2, 2\)"),
+    (dict(G=np.ones((3, 1))), sdrectl.SDREDimensionError,
+     r"G must have shape \(2, 1\) \(noise input matrix: 2 rows"),
+    (dict(G=np.eye(2)), sdrectl.SDREDimensionError,
+     r"QN must have shape \(2, 2\)"),
+    (dict(RN=0.0), sdrectl.SDREArgumentError, "RN must be .*positive "
+     "definite"),
+    (dict(RN=-1.0), sdrectl.SDREArgumentError, "RN"),
+    (dict(QN=-1.0), sdrectl.SDREArgumentError, "QN must be .*semidefinite"),
+    (dict(P0=np.eye(3)), sdrectl.SDREDimensionError,
+     r"P0 must have shape \(2, 2\)"),
+    (dict(P0=[[1.0, 2.0], [0.0, 1.0]]), sdrectl.SDREArgumentError,
+     "P0 must be symmetric"),
+    (dict(form="steady"), sdrectl.SDREArgumentError,
+     r"form must be one of \('differential', 'algebraic'\); received "
+     "'steady'"),
+    (dict(on_failure="ignore"), sdrectl.SDREArgumentError, "on_failure"),
+    (dict(measurement_labels=["a", "b"]), sdrectl.SDREDimensionError,
+     "measurement_labels must name 1 signals; received 2"),
+    (dict(estimate_labels="xhat"), sdrectl.SDREArgumentError,
+     "estimate_labels must be a list of 2 names or a format string"),
+    (dict(covariance_labels="P[{i}]"), sdrectl.SDREArgumentError,
+     "covariance_labels must be .* with '{i}' and '{j}'"),
+])
+def test_bad_arguments_are_refused_with_a_message(kwargs, error, message):
+    args = dict(QN=0.1, RN=1e-4)
+    args.update(kwargs)
+    with pytest.raises(error, match=message):
+        sdre_estimator(pendulum(), **args)
+
+
+def test_an_unknown_option_is_refused_and_the_signature_lists_the_options():
+    import inspect
+    with pytest.raises(TypeError, match="unexpected keyword argument 'Q'"):
+        sdre_estimator(pendulum(), 0.1, 1e-4, Q=1.0)
+    parameters = inspect.signature(sdre_estimator).parameters
+    assert list(parameters)[:5] == ["model", "QN", "RN", "P0", "G"]
+    assert parameters["form"].default == "differential"
+    assert parameters["measurement_labels"].default is None
+
+
+def test_a_model_that_is_not_an_sdre_system_is_refused():
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match="must be an sdrectl.SDRESystem .* received "
+                       "StateSpace"):
+        sdre_estimator(ct.ss([[0.0]], [[1.0]], [[1.0]], 0), 1.0, 1.0)
+
+
+def test_a_callable_G_of_the_wrong_shape_is_refused_when_evaluated():
+    est = sdre_estimator(pendulum(), 0.1, 1e-4, form="algebraic",
+                         G=lambda x, p: np.ones((2, 2)))
+    with pytest.raises(sdrectl.SDREDimensionError,
+                       match=r"G\(x\) must return shape \(2, 1\)"):
+        est.gain([0.1, 0.0])
+
+
+def test_unknown_measured_signal_names_are_refused_when_joined():
+    plant = pendulum()
+    est = sdre_estimator(plant, 0.1, 1e-4, measurement_labels=["encoder"])
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=r"inputs \['encoder'\] are neither outputs of "
+                       r"the plant 'pendulum' \(\['angle'\]\)"):
+        sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0, estimator=est)
+
+
+def test_an_estimator_of_another_plant_is_refused():
+    plant = pendulum()
+    other = sdresys(pendulum_A, pendulum_B, pendulum_C,
+                    states=["q", "dq"], inputs=["torque"], outputs=["q_m"])
+    est = sdre_estimator(other, 0.1, 1e-4)
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match=r"inputs \['q_m', 'torque'\] are neither"):
+        sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0, estimator=est)
+
+
+def test_a_continuous_estimator_with_a_discrete_plant_is_refused():
+    plant = pendulum()
+    est = sdre_estimator(plant, 0.1, 1e-4)
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match="has dt=0 but the simulated plant .* has "
+                       "dt=0.01: a continuous estimator cannot be joined to "
+                       "a discrete plant"):
+        sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0, estimator=est,
+                                     dt=0.01)
+
+
+def test_a_discrete_estimator_with_another_sample_time_is_refused():
+    plant = pendulum()
+    est = sdre_estimator(pendulum(0.02), 0.1, 1e-4)
+    with pytest.raises(sdrectl.SDREArgumentError,
+                       match="has dt=0.02 but the simulated plant"):
+        sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0, estimator=est,
+                                     dt=0.01)
+
+
+# --- the paper's sampled loop with an estimator -------------------------------
+def test_sampled_design_with_a_discretized_estimator_regulates():
+    plant = pendulum()
+    est = sdre_estimator(pendulum(0.02), 0.01, 1e-4, form="algebraic")
+    ctrl, clsys = sdrectl.create_sdre_iosystem(
+        plant, np.eye(2), 1.0, dt=0.02, design="sampled", estimator=est)
+    assert clsys.state_labels[-2:] == ["sdre_estimator_xhat[0]",
+                                       "sdre_estimator_xhat[1]"]
+    T = np.arange(0, 8, 0.02)
+    resp = ct.input_output_response(clsys, T, 0, [1.0, 0.0, 0.0, 0.0])
+    assert np.abs(resp.states[:, -1]).max() < 1e-2
+    assert np.abs(resp.states[:2, -1] - resp.states[2:, -1]).max() < 1e-4
+    assert ctrl.log.summary()["all_ok"] is True
+
+
+# --- pickling ---------------------------------------------------------------------
+@pytest.mark.parametrize("form, jacobian", [
+    ("differential", False), ("algebraic", False), ("algebraic", True)])
+def test_pickled_estimator_and_closed_loop_give_identical_results(
+        form, jacobian):
+    plant = sdresys(pendulum_A, pendulum_B, pendulum_C,
+                    states=["theta", "omega"], inputs=["tau"],
+                    outputs=["angle"], name="pendulum")
+    est = sdre_estimator(plant, 0.1, 1e-4, form=form, jacobian=jacobian)
+    ctrl, clsys = sdrectl.create_sdre_iosystem(plant, np.eye(2), 1.0,
+                                               estimator=est)
+    clones = pickle.loads(pickle.dumps((est, clsys)))
+    T = np.linspace(0, 3, 31)
+    x0 = np.concatenate([[1.0, 0.0], est.initial_state([0.0, 0.0])])
+    runs = [ct.input_output_response(loop, T, 0, x0).states
+            for loop in (clsys, clones[1])]
+    assert np.array_equal(runs[0], runs[1])
+    u = [0.3, 0.1]
+    xe = est.initial_state([0.2, 0.1])
+    assert np.array_equal(est.dynamics(0, xe, u), clones[0].dynamics(0, xe, u))
+
+
+# --- the cache, the policy and the log -------------------------------------------
+@pytest.mark.parametrize("form", ["differential", "algebraic"])
+def test_repeated_inputs_are_answered_from_the_cache_bit_for_bit(form):
+    est = sdre_estimator(pendulum(), 0.1, 1e-4, form=form)
+    x = est.initial_state([0.3, -0.2])
+    first = est.dynamics(0.0, x, [0.25, 0.5])
+    again = est.dynamics(0.0, x, [0.25, 0.5])
+    assert np.array_equal(first, again)
+    assert est.nsolves == 1 and len(est.log.raw) == 1
+    est.dynamics(0.0, x, [0.26, 0.5])       # another measurement, same gain
+    assert est.nsolves == 1
+    log = est.log
+    # the innovation of the evaluation that computed the gain
+    assert log.raw.innovation_norm.tolist() == [pytest.approx(0.05)]
+    assert set(log.columns) >= {
+        "measurement_detectable", "measurement_detectability_margin",
+        "noise_stabilizable", "noise_stabilizability_margin",
+        "innovation_norm", "gain_norm", "riccati_residual", "max_cl_real"}
+    assert log.max_cl_real[0] < 0                 # A - L C is stable here
+    if form == "algebraic":
+        assert log.riccati_residual[0] < 1e-8
+    else:
+        assert np.isnan(log.riccati_residual[0])
+
+
+def test_hold_keeps_the_last_good_gain_where_the_pair_is_not_detectable():
+    est = sdre_estimator(near_unobservable(0.0), 0.1, 1e-4,
+                         form="algebraic", on_failure="hold")
+    good = est.gain([0.0, 0.0, 0.0, 0.0], t=0.0)
+    held = est.gain([np.pi / 2, 0.0, 0.0, 0.0], t=1.0)
+    assert np.array_equal(good, held)
+    assert est.log.raw.action.tolist() == ["solved", "held"]
+    assert est.log.raw.measurement_detectable.tolist() == [True, False]
