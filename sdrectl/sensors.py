@@ -8,7 +8,7 @@ and to an estimator by signal name, like every other block
 (:func:`sdrectl.interconnect`).
 
 Noise is an input, not a random draw inside the block
-----------------------------------------------------
+-----------------------------------------------------
 python-control evaluates a block's output function several times at one
 time point and treats outputs that differ as an algebraic loop, and a run
 must be reproducible.  The noise is therefore an exogenous input of the
