@@ -40,7 +40,9 @@ parameters (or none) there.  :meth:`SDRESystem.sdc`,
 parameters explicitly and do not have that restriction.
 """
 
+import math
 from collections import namedtuple
+from collections.abc import Mapping
 from typing import Any, Optional, Sequence, Union, cast
 
 import numpy as np
@@ -56,6 +58,34 @@ __all__ = ["SDC", "SDRESystem", "sdresys"]
 
 SDC = namedtuple("SDC", ["A", "B", "C"])
 SDC.__doc__ = """State-dependent coefficient matrices ``(A, B, C)`` at one state."""
+
+
+def _check_name_and_params(name: Any, params: Any) -> None:
+    """`name` is a str or None, `params` a dict (mapping) or None."""
+    if name is not None and not isinstance(name, str):
+        raise SDREArgumentError(
+            f"name must be a str or None; received {name!r} "
+            f"({type(name).__name__})")
+    if params is not None and not isinstance(params, Mapping):
+        raise SDREArgumentError(
+            f"params must be a dict of parameter values or None; received "
+            f"{params!r} ({type(params).__name__})")
+
+
+def _check_timebase(dt: Any) -> None:
+    """python-control's timebases: 0, a positive sample time, True or None."""
+    if dt is None or dt is True:
+        return
+    if not isinstance(dt, (bool, np.bool_)):
+        try:
+            value = float(dt)
+        except (TypeError, ValueError):
+            value = math.nan
+        if math.isfinite(value) and value >= 0:
+            return
+    raise SDREArgumentError(
+        f"dt must be 0 (continuous time), a positive sample time, True "
+        f"(discrete, unspecified) or None; received {dt!r}")
 
 
 def _count(spec, what):
@@ -231,6 +261,8 @@ class SDRESystem(ct.NonlinearIOSystem):
                  states: Signals = None, inputs: Signals = None,
                  outputs: Signals = None, dt: Union[float, bool, None] = 0,
                  name: Optional[str] = None, **kwargs: Any) -> None:
+        _check_name_and_params(name, params)
+        _check_timebase(dt)
         for label, fun in (("A", A), ("B", B), ("C", C), ("f", f)):
             if fun is not None and not callable(fun):
                 raise SDREArgumentError(
@@ -462,6 +494,54 @@ class SDRESystem(ct.NonlinearIOSystem):
         if self.params:
             out += f"\nParameters: {list(self.params)}"
         return out
+
+
+class _InputSubsetSystem(SDRESystem):
+    """The SDC model of `model` driven by some of its inputs only.
+
+    ``B(x)`` keeps the columns `indices` of the model's; the other inputs
+    are left out (a disturbance the controller does not drive: the
+    ``control_indices`` of :func:`sdrectl.create_sdre_iosystem`, as in
+    :func:`control.create_statefbk_iosystem`).  States, outputs,
+    parameters, timebase and ``C(x)`` are the model's.
+
+    Examples
+    --------
+    >>> import sdrectl
+    >>> from sdrectl.system import _InputSubsetSystem
+    >>> plant = sdrectl.sdresys(lambda x, p: [[-1.0]], lambda x, p: [[1.0, 2.0]],
+    ...                         states=['x'], inputs=['u', 'd'])
+    >>> sub = _InputSubsetSystem(plant, [0])
+    >>> sub.input_labels, sub.sdc([1.0]).B
+    (['u'], array([[1.]]))
+    """
+
+    def __init__(self, model: SDRESystem, indices: Sequence[int]) -> None:
+        self.full = model
+        self.indices = [int(i) for i in indices]
+        super().__init__(
+            states=list(model.state_labels),
+            inputs=[model.input_labels[i] for i in self.indices],
+            outputs=list(model.output_labels), params=dict(model.params),
+            dt=model.dt, name=model.name)
+
+    def sdc_matrices(self, x: FloatArray, params: dict[str, Any]) -> Any:
+        A, B, C = self.full.sdc_matrices(x, params)
+        B = _checked(B, (self.nstates, self.full.ninputs),
+                     f"{self.full.name}: B(x)")
+        return A, B[:, self.indices], C
+
+    def sdc_A(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
+        return self.full.sdc_A(x, params)
+
+    def sdc_B(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
+        return self.sdc_matrices(x, params)[1]
+
+    def sdc_C(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
+        return self.full.sdc_C(x, params)
+
+    def sdc_f(self, x: FloatArray, params: dict[str, Any]) -> ArrayLike:
+        return self.full.sdc_f(x, params)
 
 
 def sdresys(A: MatrixFunction, B: MatrixFunction, C: Optional[MatrixFunction] = None,

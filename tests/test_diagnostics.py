@@ -871,14 +871,15 @@ def test_public_margins_take_the_compiled_path(monkeypatch):
     pbh_observability_margins(A, np.eye(6), [1.0, 2.0])
     assert used == ["nonstable_margin", "nonstable_margin", "margins",
                     "margins_at"]
-    # what the kernels do not take goes to the reference
-    with pytest.raises(np.linalg.LinAlgError):
+    # a NaN eigenvalue is refused before any path sees it
+    with pytest.raises(SDREArgumentError, match=r"eigs must be finite"):
         pbh_margins(A, B, [np.nan])
+    # a numpy tolerance is taken as the float it is
     odd, plain = stabilizability(A, B, np.float32(0.1)), \
         stabilizability(A, B, 0.1)
     assert odd[0] == plain[0]
     assert odd[1] == pytest.approx(plain[1], rel=MARGIN_RTOL)
-    assert used[-1] == "nonstable_margin" and len(used) == 5
+    assert used[-2:] == ["nonstable_margin"] * 2 and len(used) == 6
 
 
 def clustered(n, gap, scale=1.0, seed=0, complex_=False):
@@ -991,15 +992,18 @@ def test_one_workspace_for_two_pairs_changes_nothing(seed):
     A = rng.standard_normal((n, n))
     eigs = np.linalg.eigvals(A)
     select = eigs.real >= np.median(eigs.real)
-    AB = nd.pbh_pair(A, rng.standard_normal((n, 3)), True)
-    AC = nd.pbh_pair(A.T.copy(), rng.standard_normal((n, 6)), True)
+    B, Ct = rng.standard_normal((n, 3)), rng.standard_normal((n, 6))
+    AB = nd.pbh_pairs(A, B, True)
+    AC = nd.pbh_pairs(A.T.copy(), Ct, True)
     work = nd._pair_workspace(n, n + 6)
-    for AF in (AC, AB, AC):
-        np.testing.assert_array_equal(nd._scaled_pbh_in(AF, eigs, select, work),
-                                      nd.scaled_pbh(AF, eigs, select))
-    reference = diagnostics._scaled_pbh(AB, eigs[select])
-    np.testing.assert_allclose(nd.scaled_pbh(AB, eigs, select), reference,
-                               rtol=1e-12)
+    for pairs in (AC, AB, AC):
+        np.testing.assert_array_equal(
+            nd._pairs_pbh_in(pairs, eigs, select, work),
+            nd._pairs_pbh_in(pairs, eigs, select, nd._pairs_workspace(pairs)))
+    reference = diagnostics._pbh_margins(A, B, eigs[select], True)
+    np.testing.assert_allclose(
+        nd._pairs_pbh_in(AB, eigs, select, nd._pairs_workspace(AB)),
+        reference, rtol=1e-12)
 
 
 @needs_numba
@@ -1128,3 +1132,201 @@ def test_an_accepted_setting_keeps_its_checked_value():
             continue
         d = pointwise_diagnostics(A, B, np.eye(1), residual_tol=value)
         assert type(d.residual_tol) is float and d.residual_tol == 1.0
+
+
+# ------------------------------------ issue 19: decisions that were false
+
+ISSUE_PATHS = [False, pytest.param(True, marks=needs_numba)]
+
+PVTOL_A = np.array([[0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0],
+                    [0, 0, 0, 0, 0, 1], [0, 0, -9.8, -0.0125, 0, 0],
+                    [0, 0, 8.356e-55, 0, -0.0125, 0], [0, 0, 0, 0, 0, 0]])
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+@pytest.mark.parametrize("A", [
+    PVTOL_A,                                         # python-control PVTOL
+    np.array([[0.0, 1e-16], [0.0, 1.0]]),            # a rounding-level entry
+    np.diag([1.0, 1e-50, 1.0], k=1),                # Jordan, one 1e-50
+    np.array([[1.0, 1.0], [1.0, 1e155]]),            # overflowed the norm
+], ids=["pvtol", "1e-16", "jordan-1e-50", "1e155"])
+def test_a_full_input_or_output_is_never_called_a_rank_drop(monkeypatch,
+                                                            compiled, A):
+    """(A, I) is controllable and (I, A) observable for every A: the
+    balancing used to shrink rows of I to 1e-8 ... 1e-27, and hung on the
+    NaN of an overflowed norm."""
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    n = A.shape[0]
+    for decided in (stabilizability(A, np.eye(n)),
+                    detectability(A, np.eye(n))):
+        assert decided[0] and decided[1] >= 1 / math.sqrt(n + 1) * 0.99
+    d = pointwise_diagnostics(A, np.eye(n), np.eye(n))
+    assert d.ok and d.stabilizable and d.detectable
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+def test_a_margin_below_1e_154_does_not_underflow(monkeypatch, compiled):
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    margin = pbh_margins([[1e-155]], [[1.0]])
+    np.testing.assert_allclose(margin, [1 / math.sqrt(2)], rtol=1e-12)
+    np.testing.assert_allclose(pbh_margins([[1e-155]], [[1.0]], [1e-155]),
+                               margin, rtol=1e-12)
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+def test_a_joint_scaling_by_1e_200_decides_alike(monkeypatch, compiled):
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    rng = np.random.default_rng(19)
+    for _ in range(40):
+        n = int(rng.integers(2, 6))
+        A = rng.standard_normal((n, n))
+        B = rng.standard_normal((n, 1)) * (rng.random((n, 1)) < 0.6)
+        plain = stabilizability(A, B)
+        for s in (1e-200, 1e200):
+            scaled = stabilizability(s * A, s * B)
+            assert scaled[0] == plain[0]
+            assert scaled[1] == pytest.approx(plain[1], rel=1e-8, abs=1e-14)
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+def test_a_large_state_scaling_keeps_the_balanced_margin(monkeypatch,
+                                                         compiled):
+    """The larger of the two margins: the balanced one where the states'
+    units hide controllability (as before), the normalised one where the
+    balancing would manufacture a rank drop."""
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    (A, B), (As, Bs) = badly_scaled(0)
+    eigs = np.linalg.eigvals(A)
+    both = pbh_margins(As, Bs, eigs)
+    e, Ah, Fh = diagnostics._unit_pair(As, Bs)
+    normalised = diagnostics._scaled_pbh(
+        np.hstack([Ah, Fh]), diagnostics._scaled_eigenvalues(eigs, e))
+    assert np.all(both >= normalised * (1 - 1e-10))
+    assert np.min(both) > 1e3 * np.min(normalised)
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+def test_a_huge_pair_is_not_a_hang(monkeypatch, compiled):
+    """[[1, 1], [1, 1e155]]: the squares of the norm overflowed, the
+    normalisation gave NaN and TB01ID looped for ever."""
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    A = np.array([[1.0, 1.0], [1.0, 1e155]])
+    for B in (np.eye(2), np.array([[1.0], [0.0]]), np.array([[1e300], [0]])):
+        margins = pbh_margins(A, B)
+        assert np.all(np.isfinite(margins)) and np.all(margins <= 1)
+    assert stabilizability(1e300 * np.ones((3, 3)), np.eye(3))[0]
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+@pytest.mark.parametrize("call, message", [
+    (lambda: pbh_margins(np.eye(2), np.eye(2), eigs=[np.nan]),
+     r"eigs must be finite; received \[nan\]"),
+    (lambda: pbh_observability_margins(np.eye(2), np.eye(2), eigs=["a"]),
+     r"eigs must be an array of numbers"),
+    (lambda: stabilizability(np.diag([1.0, -1.0]), [[0.0], [1.0]],
+                             tol=np.nan),
+     r"tol must be None or a number >= 0 .*received nan"),
+    (lambda: detectability(np.eye(2), np.eye(2), tol=-1.0),
+     r"tol must be None or a number >= 0 .*received -1.0"),
+    (lambda: detectability(np.eye(2), np.eye(2), tol="big"),
+     r"tol must be None or a number >= 0 .*received 'big'"),
+    (lambda: pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                                   tol=math.nan),
+     r"tol must be None or a number >= 0"),
+    (lambda: pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                                   cl_eigs=[]),
+     r"cl_eigs must be a non-empty array of closed-loop eigenvalues"),
+    (lambda: pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                                   cl_eigs=["x", "y"]),
+     r"cl_eigs must be a non-empty array"),
+    (lambda: pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                                   residual="x"),
+     r"residual must be a relative Riccati residual, a number >= 0 .*"
+     r"received 'x'"),
+    (lambda: pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                                   residual=-1),
+     r"residual must be .*received -1"),
+    (lambda: pointwise_diagnostics(
+        1e70 * np.ones((6, 6)) + np.diag(np.arange(6.0)), np.ones((6, 1)),
+        np.eye(6), level="full"),
+     r"the Krylov matrix \[B, AB, \.\.\., A\^5 B\] of the naive "
+     r"controllability rank overflows .*level 'lean'"),
+])
+def test_bad_diagnostics_arguments_are_named(monkeypatch, compiled, call,
+                                             message):
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    with pytest.raises(SDREArgumentError, match=message):
+        call()
+
+
+def test_tol_inf_tests_every_mode_and_a_nan_residual_is_unknown():
+    assert stabilizability(-np.eye(2), np.zeros((2, 1)), tol=math.inf) \
+        == (False, 0.0)
+    d = pointwise_diagnostics(-np.eye(2), np.eye(2), np.eye(2),
+                              residual=math.nan)
+    assert d.ok and math.isnan(d.riccati_residual)
+
+
+# ---------------------------- python-control's PVTOL with an SDRE regulator
+
+PVTOL = {"m": 4.0, "J": 0.0475, "r": 0.25, "g": 9.8, "c": 0.05}
+PVTOL_STATES = ["x", "y", "theta", "xdot", "ydot", "thetadot"]
+
+
+def pvtol_update(t, x, u, params):
+    """The dynamics of python-control's examples/pvtol.py (with its input
+    limits), the inputs taken as deviations from the hover thrust."""
+    m, J, r, g, c = (PVTOL[k] for k in ("m", "J", "r", "g", "c"))
+    F2 = np.clip(u[1] + m * g, 0, 1.5 * m * g)
+    F1 = np.clip(u[0], -0.1 * F2, 0.1 * F2)
+    theta = x[2]
+    return np.array([
+        x[3], x[4], x[5],
+        (F1 * np.cos(theta) - F2 * np.sin(theta) - c * x[3]) / m,
+        (F1 * np.sin(theta) + F2 * np.cos(theta) - m * g - c * x[4]) / m,
+        r * F1 / J])
+
+
+def pvtol_sdc_A(x, params):
+    """``f(x) = A(x) x`` about hover: ``-g sin θ = (-g sinc θ) θ`` and
+    ``g (cos θ - 1) = (-2 g sin²(θ/2) / θ) θ``; at θ = 1.7e-55 the second
+    is the 8.356e-55 of issue 19."""
+    g, c, m = PVTOL["g"], PVTOL["c"], PVTOL["m"]
+    theta = x[2]
+    A = np.zeros((6, 6))
+    A[0, 3] = A[1, 4] = A[2, 5] = 1.0
+    A[3, 3] = A[4, 4] = -c / m
+    A[3, 2] = -g * np.sinc(theta / np.pi)
+    A[4, 2] = -2 * g * np.sin(theta / 2) ** 2 / theta if theta else 0.0
+    return A
+
+
+def pvtol_sdc_B(x, params):
+    m, J, r = PVTOL["m"], PVTOL["J"], PVTOL["r"]
+    theta = x[2]
+    return np.array([[0, 0], [0, 0], [0, 0],
+                     [np.cos(theta) / m, -np.sin(theta) / m],
+                     [np.sin(theta) / m, np.cos(theta) / m], [r / J, 0]])
+
+
+@pytest.mark.parametrize("compiled", ISSUE_PATHS)
+def test_pvtol_with_an_sdre_regulator_runs_without_riccati_error(
+        monkeypatch, compiled):
+    """Issue 19: this loop raised 'not detectable (PBH margin 1.24e-16)'
+    at t = 0, where θ = 1.7e-55 makes A(x)[4, 2] = -8.3e-55."""
+    import control as ct
+    import sdrectl
+    monkeypatch.setattr(diagnostics, "COMPILED", compiled)
+    plant = ct.nlsys(pvtol_update, None, states=PVTOL_STATES,
+                     inputs=["F1", "F2"], outputs=PVTOL_STATES, name="pvtol")
+    model = sdrectl.sdresys(pvtol_sdc_A, pvtol_sdc_B, states=PVTOL_STATES,
+                            inputs=["F1", "F2"], name="pvtol_sdc")
+    ctrl = sdrectl.sdre_regulator(model, np.eye(6), np.eye(2),
+                                  on_failure="raise")
+    loop = ct.interconnect([plant, ctrl], inputs=[], outputs=PVTOL_STATES)
+    x0 = [0.5, -0.3, 1.7e-55, 0.0, 0.0, 0.0]
+    assert pvtol_sdc_A(x0, None)[4, 2] == pytest.approx(-8.33e-55, rel=1e-2)
+    response = ct.input_output_response(loop, np.linspace(0, 5, 51), 0, x0)
+    assert np.all(np.abs(response.outputs[:, -1]) < 0.1)
+    summary = ctrl.log.summary()
+    assert summary["all_ok"] is True and summary["records"] == 51
