@@ -84,8 +84,12 @@ _DEFAULT_READING = "joint-rad"
 _COMPARE_CONTROLLERS = (
     "paper", "sdre-trajgen", "sdre-trajgen-integral",
     "sdre-trajgen-integral-sampled", "sdre-trajgen-integral-sampled-sat",
-    "lqr-initial", "pd-gravity")
-"""``sdrectl.paper.compare.CONTROLLERS``, in its order."""
+    "lqr-initial", "pd-gravity",
+    "sdre-trajgen-integral-sampled-sat+encoders",
+    "sdre-trajgen-integral-sampled-sat+encoders-ekf",
+    "sdre-trajgen-integral-sampled-sat+motor")
+"""``sdrectl.paper.compare.CONTROLLERS``, in its order (the last three: the
+recommended tracker on encoders, ``compare.SENSED``)."""
 
 _RECOMMENDED = "sdre-trajgen-integral-sampled-sat"
 """``sdrectl.paper.compare.RECOMMENDED``."""
