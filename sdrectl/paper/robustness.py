@@ -109,9 +109,12 @@ def _controller_name(name, stacklevel=2):
 
 def loop_controllers():
     """Controllers whose whole loop comes from :mod:`.compare` (feedforward,
-    saturation): every SDRE spec of ``sdrectl compare``."""
+    saturation): every SDRE spec of ``sdrectl compare`` with exact
+    full-state feedback (a sensed row's loop takes the encoder noise as its
+    input and starts its estimator from the readings: ``compare``'s own)."""
     from .compare import SPECS
-    return tuple(n for n, spec in SPECS.items() if spec["kind"] == "sdre")
+    return tuple(n for n, spec in SPECS.items() if spec["kind"] == "sdre"
+                 and spec.get("sensing", "full") == "full")
 
 
 def controller_names() -> tuple[str, ...]:
