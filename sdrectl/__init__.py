@@ -15,6 +15,8 @@ The package extends python-control with
   action, sampled-data design);
 * :func:`sdre_estimator`: the state-dependent estimator (SDRE filter,
   EKF) as an I/O block, the dual of the controllers;
+* :func:`sensor` (:mod:`sdrectl.sensors`): encoders and other
+  measurements as blocks, with seeded noise, quantization and delay;
 * :func:`discretize`: the paper's RK4 sample-and-hold plant;
 * :func:`interconnect`: ``ct.interconnect`` for loops whose simulation
   evaluates each block's output about once per point;
@@ -44,6 +46,7 @@ _EXPORTS = {
     ".controllers": ("SDREController", "create_sdre_iosystem",
                      "sdre_regulator", "sdre_tracker"),
     ".estimator": ("SDREEstimator", "sdre_estimator"),
+    ".sensors": ("sensor",),
     ".discretize": ("discretize",),
     ".interconnect": ("interconnect",),
 }
@@ -52,7 +55,7 @@ _MODULE_OF = {name: module for module, names in _EXPORTS.items()
 _SUBMODULES = ("autosdc", "cache", "cli", "config", "controllers",
                "diagnostics", "discretize", "estimator", "exceptions",
                "interconnect", "laws", "log", "paper", "plants", "policy",
-               "riccati", "system")
+               "riccati", "sensors", "system")
 """The public submodules (listed by ``dir(sdrectl)``)."""
 
 __all__ = [name for names in _EXPORTS.values() for name in names]
