@@ -1329,4 +1329,4 @@ def test_pvtol_with_an_sdre_regulator_runs_without_riccati_error(
     response = ct.input_output_response(loop, np.linspace(0, 5, 51), 0, x0)
     assert np.all(np.abs(response.outputs[:, -1]) < 0.1)
     summary = ctrl.log.summary()
-    assert summary["all_ok"] is True and summary["records"] == 51
+    assert summary["all_ok"] is True and summary["trajectory_records"] == 51
