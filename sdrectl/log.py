@@ -118,6 +118,40 @@ class LogSummary(dict):
         ("passes", "simulation passes", "{}"),
     )
 
+    def verdict(self) -> str:
+        """The plain answer first: every check passed, or which failed,
+        where and by how much.
+
+        Examples
+        --------
+        >>> from sdrectl.log import LogSummary
+        >>> LogSummary(records=3, failures=0, all_ok=True,
+        ...            min_margin_over_tol=2.5e6, lightly_damped=0).verdict()
+        'every check passed at all 3 records (smallest margin 2.5e+06 x its tolerance)'
+        """
+        records, failures = self.get("records", 0), self.get("failures", 0)
+        if not records or self.get("all_ok") is None:
+            return ""
+        if failures:
+            kinds = ", ".join(f"{n} {label}"
+                              for label, n in self.get("failed", {}).items())
+            first, last = self.get("failure_times") or (math.nan, math.nan)
+            where = (f"t = {first:.6g} s" if first == last
+                     else f"t = {first:.6g} to {last:.6g} s")
+            line = (f"{failures} of {records} records FAILED a check, at "
+                    f"{where}: {kinds}")
+        else:
+            line = f"every check passed at all {records} records"
+        ratio = self.get("min_margin_over_tol", math.nan)
+        if math.isfinite(ratio):     # inf: no mode needed a margin
+            line += f" (smallest margin {ratio:.3g} x its tolerance)"
+        damped = self.get("lightly_damped", 0)
+        if damped:
+            line += (f"; {damped} lightly damped (closed-loop damping ratio "
+                     f"down to {self.get('min_damping', math.nan):.2g}, "
+                     "a warning only)")
+        return line
+
     def _headline(self):
         """What ran, in words, for a controller's log (else '')."""
         if "view" not in self:
@@ -158,8 +192,8 @@ class LogSummary(dict):
             rows.append((label, text))
         width = max(len(label) for label, _ in rows)
         table = [f"{label:<{width}}  {text}" for label, text in rows]
-        headline = self._headline()
-        return "\n".join([headline] + table if headline else table)
+        lead = [line for line in (self.verdict(), self._headline()) if line]
+        return "\n".join(lead + table)
 
 
 class DiagnosticsLog:
@@ -410,7 +444,35 @@ class DiagnosticsLog:
             max_cl_real=_nan_reduce(np.max, self.column("max_cl_real")),
             lightly_damped=int(np.nansum(np.asarray(
                 self.column("lightly_damped"), dtype=float))),
+            **self._failure_figures(ok, t),
         )
+
+    def _failure_figures(self, ok, t):
+        """How many records failed each check (as
+        :meth:`~sdrectl.diagnostics.PointwiseDiagnostics.failed_checks`
+        names them), and over which times."""
+        if not len(self) or ok.all():
+            return {"failed": {}, "failure_times": None}
+        residual_bad = (self.column("riccati_residual")
+                        > self.column("residual_tol"))
+        explained = np.zeros(len(self), dtype=bool)
+        failed = {}
+        for check in ("stabilizab", "detectab"):
+            passed = self.column(f"{check}le").astype(bool)
+            untested = np.isnan(self.column(f"{check}ility_margin"))
+            for label, bad in ((f"not {check}le", ~passed & ~untested),
+                               (f"{check}ility not tested", ~passed & untested)):
+                if bad.any():
+                    failed[label] = int(bad.sum())
+            explained |= ~passed
+        if residual_bad.any():
+            failed["Riccati residual above tolerance"] = int(residual_bad.sum())
+        other = int(np.sum(~ok & ~explained & ~residual_bad))
+        if other:
+            failed["closed loop not stable"] = other
+        times = t[~ok]
+        return {"failed": failed,
+                "failure_times": (float(np.min(times)), float(np.max(times)))}
 
     # -- display
     def __repr__(self):

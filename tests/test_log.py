@@ -147,7 +147,8 @@ def test_summary_of_an_empty_log_claims_nothing():
 def test_summary_prints_a_readable_table():
     text = str(make_log().summary())
     lines = text.splitlines()
-    assert lines[0].split() == ["records", "4"]
+    assert lines[0].startswith("1 of 4 records FAILED a check")
+    assert lines[1].split() == ["records", "4"]
     assert any(line.startswith("stabilizable at every record")
                and line.endswith("False") for line in lines)
     assert any(line.startswith("smallest margin / tolerance")
@@ -295,7 +296,9 @@ def _assert_every_check_reported(ctrl):
     assert summary["failures"] == 0 and summary["all_ok"] is True
     text = str(summary)
     assert "diagnostics were off" not in text
-    assert text.splitlines()[0] == (
+    assert text.splitlines()[0].startswith(
+        f"every check passed at all {ctrl.nsolves} records")
+    assert text.splitlines()[1] == (
         f"{ctrl.nsolves} Riccati solves, {ctrl.nsolves} checked; "
         f"{ctrl.nsolves} records in all, 0 failed")
     return summary
@@ -382,3 +385,44 @@ def test_summary_view_is_checked():
     with pytest.raises(SDREArgumentError, match="view must be 'all' or "
                        "'trajectory'; received 'raw'"):
         ControllerLog().summary(view="raw")
+
+
+# --- the plain answer that leads the printed summary (issue 22) -------------
+
+def _diag_log(*cases):
+    from sdrectl.diagnostics import pointwise_diagnostics
+    log = DiagnosticsLog()
+    for t, (A, B, residual) in enumerate(cases):
+        log.append(0.1 * t, [1.0, 0.0],
+                   pointwise_diagnostics(np.array(A, float), np.array(B, float),
+                                         np.eye(2), residual=residual))
+    return log
+
+
+CHAIN = ([[0, 1], [0, 0]], [[0], [1]], 1e-15)
+UNREACHABLE_UNSTABLE = ([[1, 0], [0, -1]], [[0], [1]], 1e-15)
+INACCURATE = ([[0, 1], [0, 0]], [[0], [1]], 1e-3)
+
+
+def test_the_verdict_says_every_check_passed_and_how_far_from_failing():
+    summary = _diag_log(CHAIN, CHAIN).summary()
+    assert summary.verdict().startswith("every check passed at all 2 records")
+    assert f"{summary['min_margin_over_tol']:.3g} x its tolerance" in \
+        summary.verdict()
+    assert str(summary).splitlines()[0] == summary.verdict()
+    assert summary["failed"] == {} and summary["failure_times"] is None
+
+
+def test_the_verdict_names_each_failed_check_and_when():
+    summary = _diag_log(CHAIN, UNREACHABLE_UNSTABLE, INACCURATE).summary()
+    assert summary["failed"] == {"not stabilizable": 1,
+                                 "Riccati residual above tolerance": 1}
+    assert summary["failure_times"] == (pytest.approx(0.1), pytest.approx(0.2))
+    assert summary.verdict().startswith(
+        "2 of 3 records FAILED a check, at t = 0.1 to 0.2 s: 1 not "
+        "stabilizable, 1 Riccati residual above tolerance")
+    assert str(summary).splitlines()[0] == summary.verdict()
+
+
+def test_the_verdict_of_an_empty_log_is_empty():
+    assert DiagnosticsLog().summary().verdict() == ""

@@ -120,3 +120,49 @@ def test_ci_order_check_catches_an_install_between_the_commands():
     bad = CI.replace(readme[1], 'python -m pip install -e ".[fast]"\n' + readme[1])
     ci = ci_commands(bad)
     assert ci[ci.index(readme[0]) + 1] != readme[1]
+
+
+def _table_rows(text, first_cell):
+    return [[c.strip() for c in line.strip().strip("|").split("|")]
+            for line in text.splitlines()
+            if line.startswith(f"| {first_cell}")]
+
+
+def _same(cell, value):
+    shown = float(cell)
+    if abs(shown) < 1e-12 and abs(value) < 1e-12:    # rounding level both
+        return True
+    return shown == pytest.approx(value, rel=5e-3)
+
+
+def test_the_readme_results_are_the_committed_comparison():
+    """The README's numbers are those of docs/compare/compare.json, which
+    `sdrectl compare` wrote: a rerun that moves them fails here."""
+    import json
+    data = json.loads((README.parent / "docs" / "compare" / "compare.json")
+                      .read_text(encoding="utf-8"))
+    text = README.read_text(encoding="utf-8")
+    recommended = data["recommended"]
+    sensed = {"links and motors": "+encoders", "motors only": "+motor"}
+    checked = 0
+    for label, case in (("nominal", "nominal"), ("model 10 % off", "model-error")):
+        runs = data["cases"][case]["controllers"]
+        for row in _table_rows(text, label):
+            if row[1] == f"`{recommended}`":
+                run = runs[recommended]
+                expected = [run["max_error_after_settling"][0],
+                            run["max_error_after_settling"][2],
+                            run["final_error"][0], run["peak_startup_torque"]]
+            elif row[1] in sensed:
+                run = runs[recommended + sensed[row[1]]]
+                expected = [run["max_error_after_settling"][0],
+                            run["max_error_after_settling"][2],
+                            run["final_error"][0], run["final_error"][2],
+                            run["peak_startup_torque"]]
+            else:
+                continue
+            assert len(row) == 2 + len(expected), row
+            for cell, value in zip(row[2:], expected):
+                assert _same(cell, value), (label, row[1], cell, value)
+            checked += 1
+    assert checked == 6
