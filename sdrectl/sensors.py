@@ -44,6 +44,7 @@ from typing import Any, Optional, Sequence, Union
 import numpy as np
 import control as ct
 
+from ._arguments import per_entry
 from ._typing import ArrayLike, FloatArray
 from .exceptions import SDREArgumentError, SDREDimensionError
 from .system import SDRESystem
@@ -145,24 +146,7 @@ def noise(timepts: ArrayLike, n: Union[int, "Sensor"], seed: int
 
 def _per_signal(value, n, what, allow_zero):
     """A length-`n` float vector from a scalar or a sequence, checked."""
-    try:
-        v = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise SDREArgumentError(
-            f"{what} must be a number or one number per measured signal; "
-            f"received {value!r}") from None
-    if v.ndim == 0:
-        v = np.full(n, float(v))
-    if v.shape != (n,):
-        raise SDREDimensionError(
-            f"{what} must be a scalar or have one entry per measured signal "
-            f"({n}); received shape {v.shape}")
-    bad = ~np.isfinite(v) | ((v < 0) if allow_zero else (v <= 0))
-    if np.any(bad):
-        raise SDREArgumentError(
-            f"{what} must be {'non-negative' if allow_zero else 'positive'} "
-            f"and finite; received {value!r}")
-    return v
+    return per_entry(value, n, what, "measured signal", allow_zero=allow_zero)
 
 
 def _resolution(resolution, counts_per_rev, n):

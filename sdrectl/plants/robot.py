@@ -126,6 +126,7 @@ from typing import Any, Optional, Sequence, Union
 import numpy as np
 from scipy.linalg import lapack
 
+from .._arguments import per_entry
 from .._optional import require
 from .._typing import ArrayLike, FloatArray, Params
 from ..exceptions import SDREArgumentError, SDREDimensionError
@@ -203,28 +204,7 @@ def _joint_names(model):
 
 def _per_joint(value, name, n, *, positive):
     """A scalar or n values as a float vector; > 0 or >= 0 as asked."""
-    if isinstance(value, (bool, np.bool_)):
-        raise SDREArgumentError(
-            f"{name} must be a number or {n} numbers; received {value!r}")
-    try:
-        v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise SDREArgumentError(
-            f"{name} must be a number or {n} numbers (one per joint); "
-            f"received {value!r}") from None
-    if v.ndim == 0:
-        v = np.full(n, float(v))
-    if v.shape != (n,):
-        raise SDREDimensionError(
-            f"{name} must be a scalar or have {n} entries (one per joint); "
-            f"received shape {v.shape}")
-    ok = (v > 0) if positive else (v >= 0)
-    if not (np.all(np.isfinite(v)) and np.all(ok)):
-        bound = "> 0" if positive else ">= 0"
-        raise SDREArgumentError(
-            f"{name} must be finite and {bound} for every joint; received "
-            f"{v.tolist()}")
-    return v
+    return per_entry(value, n, name, "joint", allow_zero=not positive)
 
 
 class _Dynamics:
