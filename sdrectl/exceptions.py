@@ -47,7 +47,11 @@ class RiccatiError(SDREError, ArithmeticError):
     ----------
     cause : str
         Short machine-readable reason, for example ``'residual'``,
-        ``'not_stabilizing'``, ``'solver_failed'`` or ``'not_stabilizable'``.
+        ``'not_stabilizing'``, ``'solver_failed'``, ``'not_stabilizable'``
+        (the pair fails the scaled PBH test), ``'unobservable_boundary_mode'``
+        (a mode on the stability boundary that the state weight does not
+        see) or ``'ill_scaled'`` (a stabilizing solution exists, but the
+        problem is too badly scaled for the solvers to find it).
     details : dict
         Figures that support the diagnosis (residual, eigenvalues, ...).
     """
