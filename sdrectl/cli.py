@@ -440,9 +440,12 @@ def build_parser() -> argparse.ArgumentParser:
                     "state in its 0.01 s RK4 sample-and-hold loop with the "
                     "paper's tracker, SDRE trajectory-feedforward trackers "
                     "(with integral action, sampled-data design, saturation), "
-                    "an LQR designed once and a motor-side PD, and write "
-                    "compare.md, compare.json and one log-scale error plot "
-                    "per case into --out.  Each controller costs two "
+                    "an LQR designed once, a motor-side PD, and the "
+                    "recommended tracker measured by encoders with an SDRE "
+                    "or extended Kalman estimator, and write compare.md, "
+                    "compare.json, one log-scale error plot and one "
+                    "estimation-error plot per case into --out.  Each "
+                    "controller costs two "
                     "10 s simulations per case (run and companion).")
     _compare_arguments(cmp_)
 
