@@ -794,7 +794,9 @@ def test_deprecated_names_warn_on_one_line_each(tmp_path):
     (["compare", "--controllers", "paper,magic"], "magic",
      "paper, sdre-trajgen, sdre-trajgen-integral, "
      "sdre-trajgen-integral-sampled, sdre-trajgen-integral-sampled-sat, "
-     "lqr-initial, pd-gravity"),
+     "lqr-initial, pd-gravity, sdre-trajgen-integral-sampled-sat+encoders, "
+     "sdre-trajgen-integral-sampled-sat+encoders-ekf, "
+     "sdre-trajgen-integral-sampled-sat+motor"),
     (["robustness", "--case", "all"], "all", "nominal, model-error"),
     (["robustness", "--controller", "pd-gravity"], "pd-gravity",
      "paper, sdre-trajgen, sdre-trajgen-integral, "
