@@ -54,10 +54,14 @@ collect_ignore = [path for module in MISSING_EXTRAS
 
 
 def _missing_extras_line():
-    return "; ".join(
-        f"{module} missing: {', '.join(NEEDS_EXTRA[module][1])} not collected "
-        f"(python -m pip install -e \".[{extra}]\" adds them)"
-        for module, extra in MISSING_EXTRAS.items())
+    def one(module, extra):
+        files = NEEDS_EXTRA[module][1]
+        what = (f"{', '.join(files)} not collected, and the tests that need it "
+                "skipped" if files else "the tests and notebooks that need it "
+                "skipped")
+        return (f"{module} missing: {what} (python -m pip install -e "
+                f"\".[{extra}]\" adds them)")
+    return "; ".join(one(module, extra) for module, extra in MISSING_EXTRAS.items())
 
 
 def pytest_report_header(config):

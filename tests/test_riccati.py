@@ -263,6 +263,9 @@ def test_a_solvable_badly_scaled_equation_is_called_ill_scaled(A, B):
         assert np.max(np.linalg.eigvals(A - B @ sol.K).real) < 0
 
 
+# SciPy's fallback solver warns on the way to failing on this pair (its
+# balancing casts a non-finite scaling exponent); the answer is the error.
+@pytest.mark.filterwarnings("ignore:invalid value encountered in cast:RuntimeWarning")
 def test_stabilizable_only_in_rescaled_states_is_ill_scaled():
     """x1 is seen through a coupling of 6e-242 only: observable, with a
     margin of 0.8 in rescaled states and 3e-16 as given."""
