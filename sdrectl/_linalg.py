@@ -110,3 +110,37 @@ def _gain_and_residual(problem, X, with_matrix=False):
 
 def _closed_loop_eigenvalues(problem, K):
     return np.linalg.eigvals(problem.A - problem.B @ K)
+
+
+#: Relative step of :func:`central_jacobian`: balances the truncation error
+#: (h^2) and the rounding error (eps / h) of a central difference.
+CENTRAL_STEP = np.finfo(float).eps ** (1.0 / 3.0)
+
+
+def central_jacobian(fun, x):
+    """Central-difference Jacobian of ``fun`` at ``x`` (``2 n`` calls).
+
+    The step of column ``j`` is ``CENTRAL_STEP * max(1, |x_j|)``, and the
+    difference is divided by the step actually taken (``up - down`` as
+    represented), not by ``2 h``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sdrectl._linalg import central_jacobian
+    >>> J = central_jacobian(lambda z: np.array([z[0] * z[1], z[1] ** 2]),
+    ...                      np.array([2.0, 3.0]))
+    >>> bool(np.allclose(J, [[3.0, 2.0], [0.0, 6.0]], atol=1e-8))
+    True
+    """
+    columns = []
+    for j in range(x.size):
+        h = CENTRAL_STEP * max(1.0, abs(x[j]))
+        up, down = x.copy(), x.copy()
+        up[j] += h
+        down[j] -= h
+        columns.append((np.asarray(fun(up), dtype=float)
+                        - np.asarray(fun(down), dtype=float))
+                       / (up[j] - down[j]))
+    return np.column_stack(columns)
+

@@ -28,6 +28,7 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 import control as ct
 
+from ._linalg import central_jacobian
 from ._typing import ArrayLike, FloatArray, Params
 from .exceptions import (SDCEvaluationError, SDREArgumentError,
                          SDREDimensionError, SDREError)
@@ -241,7 +242,6 @@ def secant_correction(M: ArrayLike, dx: ArrayLike, df: ArrayLike,
 DERIVATIVES = ("auto", "complex", "central", "jax")
 
 _COMPLEX_STEP = 1e-20           # Im f(x + i h e_j) / h: no cancellation, any h
-_CENTRAL_STEP = _EPS ** (1 / 3)  # balances truncation h^2 and rounding eps / h
 _AFFINE_RTOL = 1e-8             # tolerated defect of f(x, u1 + u2) - ... + f(x, 0)
 
 
@@ -328,14 +328,8 @@ def _complex_jacobian(g: _Function, x: FloatArray, u: FloatArray,
 def _central_jacobian(g: _Function, x: FloatArray, u: FloatArray,
                       params: dict[str, Any]) -> FloatArray:
     """Central-difference Jacobian (2 n calls), relative step eps^(1/3)."""
-    J = np.empty((g.size, x.size))
-    for j in range(x.size):
-        h = _CENTRAL_STEP * max(1.0, abs(x[j]))
-        up, down = x.copy(), x.copy()
-        up[j] += h
-        down[j] -= h
-        J[:, j] = (g(up, u, params) - g(down, u, params)) / (up[j] - down[j])
-    return J
+    return central_jacobian(lambda z: g(z, u, params), x).reshape(g.size,
+                                                                    x.size)
 
 
 class _JaxJacobian:

@@ -100,6 +100,7 @@ import control as ct
 
 from ._typing import ArrayLike, FloatArray, Params, Signals
 from . import riccati as _riccati
+from ._linalg import central_jacobian
 from ._estimator_loop import closed_loop_with_estimator
 from .cache import ExactCache
 from .controllers import _MODEL_FAILURES, _unavailable_diagnostics
@@ -118,7 +119,6 @@ logger = logging.getLogger("sdrectl")
 
 FORMS = ("differential", "algebraic")
 
-_FD_STEP = np.finfo(float).eps ** (1.0 / 3.0)
 """Relative step of the central differences of ``jacobian=True``."""
 
 
@@ -183,21 +183,9 @@ class _ModelView:
         if self.step is not None:
             A, B = zoh_pair(A, B, self.dt)
         if self.jacobian:
-            A = _jacobian(lambda z: self.predict(z, u, params), x)
-            C = _jacobian(lambda z: self.measure(z, params), x)
+            A = central_jacobian(lambda z: self.predict(z, u, params), x)
+            C = central_jacobian(lambda z: self.measure(z, params), x)
         return A, B, C
-
-
-def _jacobian(fun: Any, x: FloatArray) -> FloatArray:
-    """Central finite-difference Jacobian of ``fun`` at ``x``."""
-    columns = []
-    for j in range(x.size):
-        h = _FD_STEP * max(1.0, abs(x[j]))
-        up, down = x.copy(), x.copy()
-        up[j] += h
-        down[j] -= h
-        columns.append((fun(up) - fun(down)) / (2.0 * h))
-    return np.column_stack(columns)
 
 
 # ------------------------------------------------------------ construction
