@@ -127,6 +127,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from .._arguments import per_entry
+from ..autosdc import gauss_legendre, mean_value_jacobian
 from .._optional import require
 from .._typing import ArrayLike, FloatArray, Params
 from ..exceptions import SDREArgumentError, SDREDimensionError
@@ -174,8 +175,7 @@ def gauss_legendre_unit(count: int) -> tuple[FloatArray, FloatArray]:
             not isinstance(count, (int, np.integer)) or count < 1:
         raise SDREArgumentError(
             f"gravity_nodes must be an int >= 1; received {count!r}")
-    x, w = np.polynomial.legendre.leggauss(int(count))
-    return 0.5 * (x + 1.0), 0.5 * w
+    return gauss_legendre(int(count))
 
 
 def _joint_names(model):
@@ -266,9 +266,7 @@ class _Dynamics:
     def gravity_sdc(self, q, qe, ge):
         """``G`` with ``g(q) - g(q_e) = G (q - q_e)`` to rounding."""
         dq = q - qe
-        G = np.zeros((self.n, self.n))
-        for s, w in zip(self.nodes, self.weights):
-            G += w * self.gravity_jacobian(qe + s * dq)
+        G = mean_value_jacobian(self.gravity_jacobian, q, qe, self.nodes.size)
         g = self.gravity(q)
         rho = g - ge - G @ dq
         scale = np.abs(g).sum() + np.abs(ge).sum() + np.abs(G @ dq).sum()
