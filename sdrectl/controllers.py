@@ -1136,16 +1136,9 @@ def _warn_unverified_state_outputs(plant, fed):
 
 
 def _check_integrator(integrator, substeps):
-    from .discretize import INTEGRATORS
+    from .discretize import check_integrator
 
-    if integrator not in INTEGRATORS:
-        raise SDREArgumentError(
-            f"integrator must be one of {sorted(INTEGRATORS)}; received "
-            f"{integrator!r}")
-    if (not isinstance(substeps, (int, np.integer))
-            or isinstance(substeps, bool) or substeps < 1):
-        raise SDREArgumentError(
-            f"substeps must be a positive int; received {substeps!r}")
+    check_integrator(integrator, substeps, label="integrator")
 
 
 def _controller_for(model, Q, R, H, feedfwd_pattern, integral_action,

@@ -89,6 +89,19 @@ def _rk4(f, t, x, h, u, params):
 
 INTEGRATORS = {"euler": _euler, "heun": _heun, "rk4": _rk4}
 
+
+def check_integrator(method, substeps, label="method"):
+    """Refuse an unknown integrator or a bad number of substeps, naming the
+    integrator argument as its caller calls it (`label`)."""
+    if isinstance(substeps, (bool, np.bool_)) or \
+            not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise SDREArgumentError(
+            f"substeps must be a positive int; received {substeps!r}")
+    if method not in INTEGRATORS:
+        raise SDREArgumentError(
+            f"{label} must be one of {sorted(INTEGRATORS)}; received "
+            f"{method!r}")
+
 # Stability polynomials R(z) = sum z^k / k! (k <= order): one step of each
 # method multiplies the mode exp(lambda t) by R(h lambda).
 _ORDER = {"euler": 1, "heun": 2, "rk4": 4}
@@ -375,14 +388,7 @@ def discretize(plant: ct.NonlinearIOSystem, dt: float, method: str = "rk4",
         raise SDREArgumentError(
             f"dt must be a positive number of seconds; received {dt!r} "
             f"({type(dt).__name__})")
-    if isinstance(substeps, (bool, np.bool_)) or \
-            not isinstance(substeps, (int, np.integer)) or substeps < 1:
-        raise SDREArgumentError(
-            f"substeps must be a positive int; received {substeps!r}")
-    if method not in INTEGRATORS:
-        raise SDREArgumentError(
-            f"method must be one of {sorted(INTEGRATORS)}; received "
-            f"{method!r}")
+    check_integrator(method, substeps)
     update = ZOHUpdate(plant, method, substeps, float(dt) / int(substeps))
     sys = ct.nlsys(
         update, _output_function(plant), inputs=plant.input_labels,
